@@ -1,0 +1,134 @@
+"""The fidelity levels behind one interface: ``metrics(params, model)`` and ``simulate(params, model)``.
+
+``paper`` -- the published model (:mod:`pdm._paper`); ``rolling`` -- exact rigid rolling (:mod:`pdm._rolling`);
+``twin`` -- the MuJoCo contact twin (:mod:`pdm._twin`), which runs as its own batched simulation.
+
+Functions here take ONE parameter set; :func:`evaluate` is the batched, jitted entry point: it vmaps over a
+batch with ``in_axes``, checks every row's validity as data (no exception under jit), evaluates invalid rows on a
+safe stand-in parameter set (so neither values nor gradients of valid rows see NaNs) and masks their outputs.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from . import _metrics, _paper, _rolling
+from ._params import Params
+
+__all__ = ["ANALYTIC_MODELS", "MODELS", "evaluate", "metrics", "simulate", "violations"]
+
+ANALYTIC_MODELS = {"paper": _paper, "rolling": _rolling}
+MODELS = ("paper", "rolling", "twin")
+
+
+def _check_model(model: str):
+    if model not in MODELS:
+        from ._units import ConfigError
+
+        raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+
+
+def violations(p: Params):
+    """Bit mask of broken parameter rules (0 = valid) for one parameter set, jittable. Bits: see
+    :data:`pdm._metrics.FLAGS`."""
+    o, s, c = p.object, p.platform.slope, p.contact
+    sizes = jnp.stack([o.r_small, o.r_big, o.wheel_width, o.axle_length, o.axle_radius, o.density])
+    bad_sizes = jnp.any(~(sizes > 0)) | ~(o.axle_mass >= 0) | ~(o.axle_radius < o.r_small)
+    fr = jnp.stack([c.mu_static, c.mu_dynamic, c.rolling_resistance])
+    return (
+        jnp.where(~(o.r_big > o.r_small), 1, 0)
+        | jnp.where(bad_sizes, 2, 0)
+        | jnp.where(~((s > 0) & (s < 0.5 * jnp.pi)), 4, 0)
+        | jnp.where(jnp.any(~(fr >= 0)), 8, 0)
+        | jnp.where(~((o.axle_length > o.r_big - o.r_small) & (o.axle_length > o.wheel_width)), 16, 0)
+    )
+
+
+def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
+    """Metrics of one parameter set under an analytical model (for the twin use :func:`pdm.twin_metrics`)."""
+    _check_model(model)
+    if model == "twin":
+        raise ValueError("the twin is a batched simulation: use pdm.evaluate(..., model='twin')")
+    return ANALYTIC_MODELS[model].metrics(p)
+
+
+def simulate(p: Params, model: str = "rolling"):
+    """Time-sampled trajectory of one parameter set (``simulation.n_frames`` samples over the duration)."""
+    _check_model(model)
+    if model == "twin":
+        from . import _twin
+
+        return _twin.simulate_one(p)
+    return ANALYTIC_MODELS[model].trajectory(p)
+
+
+def state_at(p: Params, times, model: str = "rolling"):
+    """Heading [rad] and small-wheel-centre position [m] (trajectory frame, shape (..., 3)) at ``times`` [s].
+
+    Cubic Hermite interpolation of the simulated trajectory (RK4, error far below 1e-9 rad at the default
+    sampling) for the analytical models; linear for the twin's sampled frames.
+    """
+    from ._motion import hermite_interp
+
+    tr = simulate(p, model)
+    times = jnp.asarray(times, dtype=jnp.result_type(float))
+    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
+    xy = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(3)], axis=-1)
+    if model != "twin":
+        # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
+        xy0 = tr.small_center[0]
+        pivot_r = _pivot_radius(p, model)
+        xy = jnp.stack(
+            [
+                xy0[0] - pivot_r + pivot_r * jnp.cos(heading),
+                pivot_r * jnp.sin(heading),
+                jnp.broadcast_to(xy0[2], heading.shape),
+            ],
+            axis=-1,
+        )
+    return heading, xy
+
+
+def _pivot_radius(p: Params, model: str):
+    from ._geometry import path_radius, tilted_geometry
+
+    return path_radius(p.object) if model == "paper" else tilted_geometry(p.object).u_s
+
+
+def _safe_metrics(p: Params, safe: Params, model: str):
+    bad = violations(p)
+    valid = bad == 0
+    # Double-where: evaluate invalid rows at a valid stand-in so that no NaN reaches valid rows' gradients.
+    q = jax.tree_util.tree_map(lambda x, y: jnp.where(valid, x, y), p, safe)
+    m = ANALYTIC_MODELS[model].metrics(q)
+    nan = jnp.nan
+    masked = {
+        k: (jnp.where(valid, v, nan) if k not in ("slips", "status", "flags") else v) for k, v in m._asdict().items()
+    }
+    flags = jnp.where(valid, m.flags, bad)
+    masked["flags"] = flags
+    masked["status"] = _metrics.status_from_flags(flags)
+    masked["slips"] = jnp.where(valid, m.slips, False)
+    return _metrics.Metrics(**masked)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes", "model"))
+def _evaluate_jit(params, in_axes, model, safe):
+    return jax.vmap(lambda q: _safe_metrics(q, safe, model), in_axes=(in_axes,))(params)
+
+
+def evaluate(params: Params, in_axes, model: str = "rolling") -> _metrics.Metrics:
+    """Metrics for a batch: ``params`` with leaves batched along axis 0 where ``in_axes`` says 0.
+
+    Returns :class:`~pdm.Metrics` of arrays of shape (N,). Invalid rows carry NaN values, ``status`` 2 and the
+    broken rules in ``flags``. Compiled once per (model, batch shape, in_axes structure).
+    """
+    _check_model(model)
+    if model == "twin":
+        from . import _twin
+
+        return _twin.evaluate(params, in_axes)
+    return _evaluate_jit(params, in_axes, model, Params())

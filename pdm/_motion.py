@@ -1,0 +1,202 @@
+"""Exact solution of a one-degree-of-freedom rolling motion from its energy integral.
+
+Both analytical models reduce to one coordinate, the heading theta, with theta-dot^2 = w(theta) known in closed form
+(energy, or the linear first-order equation dw/dtheta = P(theta) - q w when rolling resistance acts). Then:
+
+* the time to reach a heading is a quadrature in theta, t(theta1) = int_0^theta1 dtheta / sqrt(w). The
+  substitution theta = theta1 sin^2(pi u / 2) removes the inverse-square-root singularities at both ends (w ~ theta
+  at the release, w ~ theta_max - theta at a turning point), leaving an analytic integrand on which Gauss-Legendre
+  converges exponentially;
+* the turning point theta_max (w = 0) and the heading reached at a given time are roots, found by bracketing and
+  Newton steps under ``stop_gradient`` and differentiated by the implicit function theorem, never through an
+  iteration count;
+* trajectories on a time grid come from a fixed-step RK4 ``lax.scan`` of theta'' = f(theta, theta').
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+__all__ = ["Swing", "hermite_interp", "integrate", "swing", "theta_max", "time_to"]
+
+_N_QUAD = 48
+_X, _W = np.polynomial.legendre.leggauss(_N_QUAD)
+_U = 0.5 * (_X + 1.0)  # nodes on (0, 1)
+_WU = 0.5 * _W
+
+
+def time_to(w_fn, theta1):
+    """t(theta1) = int_0^theta1 dtheta / sqrt(w(theta)) [s]; ``w_fn`` maps theta [rad] to theta-dot^2 [1/s^2].
+
+    Exact to ~1e-13 relative for the models here (48-node Gauss-Legendre on the analytic, de-singularised
+    integrand). ``theta1`` may equal the turning point theta_max.
+    """
+    u = jnp.asarray(_U)
+    s = jnp.sin(0.5 * jnp.pi * u)
+    c = jnp.cos(0.5 * jnp.pi * u)
+    theta = theta1 * s**2
+    dtheta_du = theta1 * jnp.pi * s * c
+    w = jax.vmap(w_fn)(theta)
+    return jnp.sum(jnp.asarray(_WU) * dtheta_du / jnp.sqrt(jnp.maximum(w, 1e-300)))
+
+
+def _ift(f, x_sg):
+    """One Newton step from a converged root ``x_sg`` whose derivative w.r.t. parameters closed over by ``f`` is
+    the implicit-function-theorem one: dx/dp = -(df/dp) / (df/dx)."""
+    x_sg = lax.stop_gradient(x_sg)
+    dfdx = lax.stop_gradient(jax.grad(f)(x_sg))
+    return x_sg - f(x_sg) / dfdx
+
+
+def theta_max(w_fn, upper=jnp.pi, n_iter=8):
+    """First root of w on (0, upper]: the turning point of the first swing [rad].
+
+    Requires w > 0 just after the release and w(upper) <= 0 (true for both models: w(pi) = 0 without
+    dissipation, < 0 with it). Newton from ``upper`` safeguarded by a bracket, then an IFT step.
+    """
+    dw = jax.grad(w_fn)
+
+    def body(_, state):
+        lo, hi, x = state
+        fx = w_fn(x)
+        lo = jnp.where(fx > 0, x, lo)
+        hi = jnp.where(fx > 0, hi, x)
+        step = fx / dw(x)
+        xn = x - step
+        ok = (xn > lo) & (xn < hi) & jnp.isfinite(xn)
+        return lo, hi, jnp.where(ok, xn, 0.5 * (lo + hi))
+
+    upper = lax.stop_gradient(jnp.asarray(upper, dtype=float))
+    state = (jnp.zeros_like(upper), upper, upper)
+    _, _, root = lax.fori_loop(0, n_iter, body, state)
+    # Without dissipation the root sits exactly at pi, where w'(pi) != 0: the IFT step is well defined.
+    return _ift(w_fn, root)
+
+
+# Chebyshev machinery on u in [0, 1] (x = 2u - 1), n points of the first kind.
+_NC = 32
+_XC = np.cos(np.pi * (np.arange(_NC) + 0.5) / _NC)
+_UC = 0.5 * (_XC + 1.0)
+_VAND = np.polynomial.chebyshev.chebvander(_XC, _NC - 1)
+_TO_COEF = np.linalg.inv(_VAND)  # values at the nodes -> Chebyshev coefficients
+_INT = np.stack(
+    [np.polynomial.chebyshev.chebint(np.eye(_NC)[k], lbnd=-1.0, scl=0.5) for k in range(_NC)], axis=1
+)  # coefficients of g -> coefficients of int_0^u g du'   (shape (NC + 1, NC))
+_T_COEF = _INT @ _TO_COEF
+
+
+_K = np.arange(_T_COEF.shape[0])
+_NG = 33  # equispaced u samples used to bracket a time before Newton steps
+_UG = np.linspace(0.0, 1.0, _NG)
+_VG = np.cos(_K[None, :] * np.arccos(np.clip(2 * _UG - 1, -1, 1))[:, None])
+
+
+def _cheb(coef, u):
+    """Chebyshev series on u in [0, 1] at one point by Clenshaw's recurrence, unrolled at trace time so that XLA
+    fuses it into one elementwise kernel over a vmapped batch."""
+    x = 2.0 * u - 1.0
+    b1 = b2 = jnp.zeros_like(x)
+    for j in range(coef.shape[0] - 1, 0, -1):
+        b1, b2 = coef[j] + 2 * x * b1 - b2, b1
+    return coef[0] + x * b1 - b2
+
+
+class Swing(NamedTuple):
+    """The first swing, release (theta = 0) to turning point ``th_max``, as Chebyshev series in u with
+    theta = th_max sin^2(pi u / 2): ``t_coef`` for t(u) and ``g_coef`` for dt/du (exponentially accurate; the
+    substitution removes the 1/sqrt singularities of dt/dtheta at both ends)."""
+
+    th_max: object
+    t_coef: object
+    g_coef: object
+
+    def time_at_u(self, u):
+        return _cheb(self.t_coef, u)
+
+    @property
+    def t_turn(self):
+        """Time of the turning point [s] (half a period without dissipation)."""
+        return self.time_at_u(jnp.asarray(1.0))
+
+    def time_at_heading(self, theta):
+        """t [s] at heading theta <= th_max."""
+        r = jnp.clip(theta / self.th_max, 0.0, 1.0)
+        return self.time_at_u(jnp.arcsin(jnp.sqrt(r)) * 2 / jnp.pi)
+
+    def heading_at_time(self, T, n_newton=4):
+        """Heading [rad] at time T during the swing (T >= t_turn gives th_max); IFT-differentiable.
+
+        A bracket from 33 equispaced samples of t(u) (one small matrix product), linear interpolation, then
+        Newton steps on t(u) = T with dt/du from its own series; the last step carries the IFT derivative."""
+        sg = lax.stop_gradient
+        t_turn = self.t_turn
+        Tc = jnp.minimum(T, t_turn)
+        t_grid = sg(jnp.asarray(_VG) @ self.t_coef)
+        k = jnp.clip(jnp.sum(t_grid < sg(Tc)) - 1, 0, _NG - 2)
+        t0, t1 = t_grid[k], t_grid[k + 1]
+        u0 = _UG[0] + (k + jnp.where(t1 > t0, (sg(Tc) - t0) / jnp.where(t1 > t0, t1 - t0, 1.0), 0.0)) / (_NG - 1)
+        g_coef = sg(jnp.concatenate([self.g_coef, jnp.zeros(1)]))
+
+        def newton(_, u):
+            fu = sg(self.time_at_u(u)) - sg(Tc)
+            return jnp.clip(u - fu / _cheb(g_coef, u), 0.0, 1.0)
+
+        u = sg(lax.fori_loop(0, n_newton, newton, u0))
+        u = u - (self.time_at_u(u) - Tc) / _cheb(g_coef, u)  # IFT: du/dp = -(dt/dp) / (dt/du)
+        theta = self.th_max * jnp.sin(0.5 * jnp.pi * u) ** 2
+        return jnp.where(T >= t_turn, self.th_max, theta)
+
+
+def swing(w_fn, th_max) -> Swing:
+    """Build the :class:`Swing` of theta'^2 = w(theta) up to its turning point ``th_max`` (32 evaluations of w)."""
+    u = jnp.asarray(_UC)
+    s, c = jnp.sin(0.5 * jnp.pi * u), jnp.cos(0.5 * jnp.pi * u)
+    theta = th_max * s**2
+    g = th_max * jnp.pi * s * c / jnp.sqrt(jnp.maximum(jax.vmap(w_fn)(theta), 1e-300))
+    return Swing(th_max, jnp.asarray(_T_COEF) @ g, jnp.asarray(_TO_COEF) @ g)
+
+
+def integrate(accel_fn, duration, n_frames: int, substeps: int):
+    """Fixed-step RK4 of theta'' = accel_fn(theta, theta') from rest at theta = 0.
+
+    Returns (t, theta, theta_dot), each of shape (n_frames,), sampled uniformly over [0, duration].
+    """
+    dt = duration / ((n_frames - 1) * substeps)
+
+    def rhs(y):
+        return jnp.stack([y[1], accel_fn(y[0], y[1])])
+
+    def step(y, _):
+        k1 = rhs(y)
+        k2 = rhs(y + 0.5 * dt * k1)
+        k3 = rhs(y + 0.5 * dt * k2)
+        k4 = rhs(y + dt * k3)
+        return y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), None
+
+    def frame(y, _):
+        y, _ = lax.scan(step, y, None, length=substeps)
+        return y, y
+
+    y0 = jnp.zeros(2, dtype=jnp.result_type(duration, float))
+    _, ys = lax.scan(frame, y0, None, length=n_frames - 1)
+    ys = jnp.concatenate([y0[None], ys], axis=0)
+    t = jnp.linspace(0.0, 1.0, n_frames) * duration
+    return t, ys[:, 0], ys[:, 1]
+
+
+def hermite_interp(t_grid, x, v, times):
+    """Cubic Hermite interpolation of x(t) with derivative v(t) on a uniform grid; O(h^4) accurate."""
+    h = t_grid[1] - t_grid[0]
+    times = jnp.clip(times, t_grid[0], t_grid[-1])
+    i = jnp.clip(jnp.floor((times - t_grid[0]) / h).astype(int), 0, t_grid.shape[0] - 2)
+    s = (times - t_grid[i]) / h
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h10 = s**3 - 2 * s**2 + s
+    h01 = -2 * s**3 + 3 * s**2
+    h11 = s**3 - s**2
+    return h00 * x[i] + h10 * h * v[i] + h01 * x[i + 1] + h11 * h * v[i + 1]
