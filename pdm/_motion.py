@@ -68,7 +68,7 @@ def theta_max(w_fn, upper=jnp.pi, n_iter=8):
         hi = jnp.where(fx > 0, hi, x)
         step = fx / dw(x)
         xn = x - step
-        ok = (xn > lo) & (xn < hi) & jnp.isfinite(xn)
+        ok = (xn >= lo) & (xn <= hi) & jnp.isfinite(xn)  # inclusive: a converged step may round onto hi
         return lo, hi, jnp.where(ok, xn, 0.5 * (lo + hi))
 
     upper = lax.stop_gradient(jnp.asarray(upper, dtype=float))

@@ -209,6 +209,7 @@ class TwinParams:
     solimp_dmax: Any = _leaf(0.99, "dimensionless")
     solimp_width: Any = _leaf(0.001, "length")
     impratio: Any = _leaf(1.0, "dimensionless")
+    slip_ratio: Any = _leaf(0.05, "dimensionless")
     backend: str = _static("mujoco")
     cone: str = _static("elliptic")
     condim: int = _static(3)
@@ -217,6 +218,7 @@ class TwinParams:
     ls_iterations: int = _static(20)
     noslip_iterations: int = _static(0)
     chunk_size: int = _static(256)
+    threads: int = _static(0)
 
     def __post_init__(self):
         v = _concrete_scalar(self.timestep)
@@ -235,6 +237,7 @@ class TwinParams:
             val = getattr(self, name)
             _check(f"twin.{name}", val, int(val) >= 1, "must be an integer >= 1")
         _check("twin.noslip_iterations", self.noslip_iterations, int(self.noslip_iterations) >= 0, "must be >= 0")
+        _check("twin.threads", self.threads, int(self.threads) >= 0, "must be >= 0 (0: one per core)")
 
 
 @_pytree

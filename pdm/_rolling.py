@@ -117,7 +117,13 @@ class ContactForces(NamedTuple):
         return jnp.maximum(self.mu_s, self.mu_b)
 
 
-def contact_forces(d: RollingDynamics, theta, theta_dot, theta_ddot) -> ContactForces:
+def _safe_sqrt(x):
+    """sqrt with a finite (zero) derivative at 0, so that unselected branches never inject NaN gradients."""
+    pos = x > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
+
+
+def contact_forces(d: RollingDynamics, theta, theta_dot, theta_ddot, w=None) -> ContactForces:
     """Newton-Euler in the heading frame for the prescribed rolling motion (forces of the surface on the body).
 
     Force: N_s + N_b = M g cos(beta); f2_s + f2_b = M d_G theta'' - M g sin(beta) cos(theta);
@@ -126,7 +132,7 @@ def contact_forces(d: RollingDynamics, theta, theta_dot, theta_ddot) -> ContactF
     """
     geo, beta = d.geo, d.beta
     Mg = geo.M * G0
-    w = theta_dot**2
+    w = theta_dot**2 if w is None else w
     rho_s, rho_b = geo.rho_s, geo.rho_b
     n_sum = Mg * jnp.cos(beta)
     rn_sum = d.H0 + d.H1 * jnp.sin(theta) + d.H2 * w
@@ -149,16 +155,16 @@ def _least_friction_split(a, c, F1, N_s, N_b):
     Nb = jnp.where(lifted, 1.0, N_b)
 
     def g1(x):
-        return jnp.sqrt(x**2 + a**2) / Ns
+        return _safe_sqrt(x**2 + a**2) / Ns
 
     def g2(x):
-        return jnp.sqrt((F1 - x) ** 2 + c**2) / Nb
+        return _safe_sqrt((F1 - x) ** 2 + c**2) / Nb
 
     # Crossing g1 = g2: (Nb^2 - Ns^2) x^2 + 2 Ns^2 F1 x + Nb^2 a^2 - Ns^2 (F1^2 + c^2) = 0.
     A2 = Nb**2 - Ns**2
     B = 2 * Ns**2 * F1
     C0 = Nb**2 * a**2 - Ns**2 * (F1**2 + c**2)
-    disc = jnp.sqrt(jnp.maximum(B**2 - 4 * A2 * C0, 0.0))
+    disc = _safe_sqrt(B**2 - 4 * A2 * C0)
     # Stable root choice (no cancellation), then pick the one inside [min(0,F1), max(0,F1)].
     sgnB = jnp.where(B >= 0, 1.0, -1.0)
     qq = -0.5 * (B + sgnB * disc)
@@ -216,7 +222,7 @@ def metrics(p: Params) -> _metrics.Metrics:
 
     def cf_at(th):
         w = d.w(th)
-        return contact_forces(d, th, jnp.sqrt(jnp.maximum(w, 0.0)), d.accel(th, 0.0, w))
+        return contact_forces(d, th, None, d.accel(th, 0.0, w), w=w)
 
     def mu_and_load(th):
         cf = cf_at(th)

@@ -1,0 +1,33 @@
+"""Shared test setup: float64 everywhere, one tree comparison helper, shared fixtures."""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import pdm  # noqa: E402
+
+CONFIGS = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs"
+
+
+def tree_allclose(a, b, rtol=1e-7, atol=0.0):
+    """True when two pytrees have the same structure and all leaves are close (NaNs equal)."""
+    la, ta = jax.tree_util.tree_flatten(a)
+    lb, tb = jax.tree_util.tree_flatten(b)
+    if ta != tb:
+        return False
+    return all(
+        np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb)
+    )
+
+
+@pytest.fixture(scope="session")
+def basic():
+    """The paper's basic test (Sec. 5.1) from the shipped config."""
+    return pdm.load_config(CONFIGS / "paper_basic.yaml")
+
+
+__all__ = ["CONFIGS", "jnp", "tree_allclose"]

@@ -1,0 +1,143 @@
+"""The exact rolling model against an independent brute-force rigid-body integration (tests/reference_rigid.py),
+conservation of energy and its own closed forms.
+
+Tolerances: the reference integrates the full 6-DOF Newton-Euler equations with no-slip constraints by DOP853 at
+rtol 1e-10 (energy drift ~1e-14 J, constraint error ~1e-13), so agreement to 1e-7 relative (times, headings) and
+1e-6 N (forces) is far above both methods' own errors and far below any modelling difference.
+"""
+
+import math
+
+import jax
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+from reference_rigid import simulate_reference, t_quarter_reference
+
+import pdm
+from pdm import _rolling
+
+
+def _ref_args(p):
+    o = p.object
+    return dict(
+        r_small=float(o.r_small),
+        r_big=float(o.r_big),
+        width=float(o.wheel_width),
+        axle_length=float(o.axle_length),
+        density=float(o.density),
+        slope=float(p.platform.slope),
+        axle_mass=float(o.axle_mass),
+        axle_radius=float(o.axle_radius),
+    )
+
+
+CASES = {
+    "basic 2.7 deg": {},
+    "4.5 deg": {"platform.slope": math.radians(4.5)},
+    "r_small 27.167 mm": {"object.r_small": 0.027167},
+    "wide, short, heavy axle, 6 deg": {
+        "object.wheel_width": 0.05,
+        "object.axle_length": 0.12,
+        "object.axle_mass": 0.3,
+        "object.axle_radius": 0.004,
+        "platform.slope": math.radians(6.0),
+    },
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_t_quarter_matches_reference(basic, case):
+    p = pdm.replace(basic, CASES[case])
+    ref = t_quarter_reference(**_ref_args(p))
+    assert float(pdm.metrics(p, "rolling").t_quarter) == pytest.approx(ref, rel=1e-7)
+
+
+@pytest.fixture(scope="module")
+def reference_run(basic):
+    return simulate_reference(**_ref_args(basic), t_end=6.0, n_out=61)
+
+
+def test_trajectory_and_forces_match_reference(basic, reference_run):
+    ref = reference_run
+    p = pdm.replace(basic, {})
+    heading, xyz = pdm.state_at(p, ref["t"])
+    np.testing.assert_allclose(np.asarray(heading), ref["heading"], atol=1e-8)
+    np.testing.assert_allclose(np.asarray(xyz), ref["small_center"], atol=1e-8)
+    # R_max over 6 s: the distance from P of the reference's small centre, against the exact metric.
+    d = np.hypot(ref["small_center"][:, 0] + 0.852, ref["small_center"][:, 1])
+    assert float(pdm.metrics(p).R_max) == pytest.approx(d.max(), abs=1e-8)
+    # Contact forces along the reference's motion (normal and rolling-direction friction per wheel, lateral sum).
+    d_ = _rolling.dynamics(p)
+    thd = np.sqrt(np.maximum(np.asarray(jax.vmap(d_.w)(heading)), 0))
+    thd = np.where(ref["t"] > ref["t"][np.argmax(heading)], -thd, thd)
+    cf = jax.vmap(lambda th, w: _rolling.contact_forces(d_, th, w, d_.accel(th, w)))(heading, thd)
+    first = ref["t"] <= 6.0
+    np.testing.assert_allclose(np.asarray(cf.N_s)[first], ref["N_small"][first], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(cf.N_b)[first], ref["N_big"][first], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(cf.f2_s)[first], ref["f_roll_small"][first], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(cf.f2_b)[first], ref["f_roll_big"][first], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(cf.F1)[first], ref["f_lateral_sum"][first], atol=1e-6)
+
+
+def test_least_friction_split_is_no_worse_than_any_split(basic, reference_run):
+    """The reported per-wheel requirement is the minimum over lateral splits: the reference's equal split needs
+    at least as much, and no split of a fine scan needs less."""
+    p = basic
+    d = _rolling.dynamics(p)
+    for th in np.linspace(0.0, math.pi / 2, 7):
+        w = d.w(th)
+        cf = _rolling.contact_forces(d, th, np.sqrt(w), d.accel(th, 0.0, w))
+        a, c, F1, Ns, Nb = (float(v) for v in (cf.f2_s, cf.f2_b, cf.F1, cf.N_s, cf.N_b))
+
+        def need(x, a=a, c=c, F1=F1, Ns=Ns, Nb=Nb):
+            return max(math.hypot(x, a) / Ns, math.hypot(F1 - x, c) / Nb)
+
+        best = minimize_scalar(need, bounds=(-3 * abs(F1) - 1, 3 * abs(F1) + 1), method="bounded", options={"xatol": 1e-12})
+        assert float(cf.mu) == pytest.approx(best.fun, rel=1e-8, abs=1e-12)
+        for x in np.linspace(-2, 2, 41) * (abs(F1) + 0.1):
+            assert float(cf.mu) <= need(x) + 1e-12
+
+
+def test_energy_is_conserved(basic):
+    """Without rolling resistance the time-stepped motion (RK4) conserves T + V to 1e-12 of the energy scale."""
+    tr = pdm.simulate(basic, "rolling")
+    scale = float(pdm.tilted_geometry(basic.object).M) * 9.80665 * 1.0 * math.sin(0.047)
+    assert np.ptp(np.asarray(tr.energy)) < 1e-12 * scale
+
+
+def test_rolling_resistance_dissipates(basic):
+    p = pdm.replace(basic, {"contact.rolling_resistance": 0.004})
+    tr = pdm.simulate(p, "rolling")
+    e = np.asarray(tr.energy)
+    assert np.all(np.diff(e) <= 1e-12) and e[-1] < -1e-3
+    m0, m1 = pdm.metrics(basic), pdm.metrics(p)
+    assert float(m1.t_quarter) > float(m0.t_quarter)
+    # the exact first-swing solution and the time-stepped one agree on t_quarter (RK4 + linear crossing)
+    i = np.argmax(np.asarray(tr.theta) >= math.pi / 2)
+    t0, t1 = float(tr.t[i - 1]), float(tr.t[i])
+    assert t0 <= float(m1.t_quarter) <= t1
+
+
+def test_exact_circle_radius_is_R_plus_half_width(basic):
+    """The small centre circles the apex at R + (b/2) cos(alpha): eq. (7)'s R is the circle through the
+    wheel's mid-plane; the real contact is on the outer rim edge."""
+    g = pdm.tilted_geometry(basic.object)
+    tr = pdm.simulate(basic, "rolling")
+    centre = np.array([-float(g.u_s), 0.0])
+    r = np.hypot(*(np.asarray(tr.small_center)[:, :2] - centre).T)
+    expected = 0.852 + 0.014 * math.cos(float(g.alpha))
+    np.testing.assert_allclose(r, expected, rtol=1e-12)
+
+
+def test_stalls_when_resistance_exceeds_slope(basic):
+    p = pdm.replace(basic, {"contact.rolling_resistance": 0.1})  # 0.1 > tan(2.7 deg) = 0.047
+    m = pdm.metrics(p)
+    assert int(m.status) == 2 and not np.isfinite(float(m.t_quarter))
+    assert "does not start rolling" in pdm.describe_flags(int(m.flags))
+
+
+def test_low_friction_slips(basic):
+    p = pdm.replace(basic, {"contact.mu_static": 0.05})
+    m = pdm.metrics(p)
+    assert bool(m.slips) and int(m.status) == 1 and float(m.slip_margin) < 0
