@@ -176,7 +176,7 @@ def cmd_run(args) -> int:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:
         _print_human(res)
-        for flag, path in (("plot", args.plot), ("trajectory", args.trajectory), ("snapshots", args.snapshots)):
+        for _flag, path in (("plot", args.plot), ("trajectory", args.trajectory), ("snapshots", args.snapshots)):
             if path:
                 print(f"wrote {path}")
     return 0

@@ -14,6 +14,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import _metrics, _paper, _rolling
 from ._params import Params
@@ -120,15 +121,54 @@ def _evaluate_jit(params, in_axes, model, safe):
     return jax.vmap(lambda q: _safe_metrics(q, safe, model), in_axes=(in_axes,))(params)
 
 
-def evaluate(params: Params, in_axes, model: str = "rolling") -> _metrics.Metrics:
+DEFAULT_CHUNK = 32768
+
+
+def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | None = None) -> _metrics.Metrics:
     """Metrics for a batch: ``params`` with leaves batched along axis 0 where ``in_axes`` says 0.
 
     Returns :class:`~pdm.Metrics` of arrays of shape (N,). Invalid rows carry NaN values, ``status`` 2 and the
-    broken rules in ``flags``. Compiled once per (model, batch shape, in_axes structure).
+    broken rules in ``flags``. Batches larger than ``chunk_size`` (default 32768) run as fixed-shape chunks (the
+    last one padded) so that one compiled function is reused and memory stays bounded; chunks are dealt round-
+    robin to the local devices (both CPU cores with ``--xla_force_host_platform_device_count=2``, or all GPUs)
+    and dispatched asynchronously, so the devices work concurrently.
     """
     _check_model(model)
     if model == "twin":
         from . import _twin
 
         return _twin.evaluate(params, in_axes)
-    return _evaluate_jit(params, in_axes, model, Params())
+    chunk = int(chunk_size or DEFAULT_CHUNK)
+    flat_p, tree = jax.tree_util.tree_flatten(params)
+    flat_a = jax.tree_util.tree_flatten(in_axes, is_leaf=lambda x: x is None)[0]
+    sizes = {np.shape(x)[0] for x, a in zip(flat_p, flat_a) if a == 0}
+    n = sizes.pop() if sizes else 1
+    safe = Params()
+    if n <= chunk:
+        return _evaluate_jit(shard_batch(params, in_axes), in_axes, model, safe)
+    devices = jax.local_devices()
+    outs = []
+    for k, start in enumerate(range(0, n, chunk)):
+        idx = np.minimum(np.arange(start, start + chunk), n - 1)  # pad the last chunk with its last row
+        dev = devices[k % len(devices)]
+        part = [jax.device_put(np.asarray(x)[idx], dev) if a == 0 else x for x, a in zip(flat_p, flat_a)]
+        outs.append(_evaluate_jit(jax.tree_util.tree_unflatten(tree, part), in_axes, model, safe))
+    return jax.tree_util.tree_map(lambda *xs: np.concatenate([np.asarray(x) for x in xs])[:n], *outs)
+
+
+def shard_batch(params: Params, in_axes):
+    """Spread the batched leaves over all local devices along the batch axis (both CPU cores when JAX runs with
+    ``--xla_force_host_platform_device_count=2``; every GPU on a multi-GPU host). The jitted vmap then runs
+    SPMD-partitioned. No-op on one device or when the batch does not divide evenly."""
+    devices = jax.local_devices()
+    flat_p, tree = jax.tree_util.tree_flatten(params)
+    flat_a = jax.tree_util.tree_flatten(in_axes, is_leaf=lambda x: x is None)[0]
+    leaves = [x for x, a in zip(flat_p, flat_a) if a == 0]
+    if len(devices) < 2 or not leaves or leaves[0].shape[0] % len(devices):
+        return params
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    mesh = Mesh(np.array(devices), ("batch",))
+    batched = NamedSharding(mesh, PartitionSpec("batch"))
+    out = [jax.device_put(x, batched) if a == 0 else x for x, a in zip(flat_p, flat_a)]
+    return jax.tree_util.tree_unflatten(tree, out)

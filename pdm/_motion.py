@@ -53,17 +53,20 @@ def _ift(f, x_sg):
     return x_sg - f(x_sg) / dfdx
 
 
-def theta_max(w_fn, upper=jnp.pi, n_iter=8):
+def theta_max(w_fn, upper=jnp.pi, n_iter=6, w_nodiff=None):
     """First root of w on (0, upper]: the turning point of the first swing [rad].
 
     Requires w > 0 just after the release and w(upper) <= 0 (true for both models: w(pi) = 0 without
-    dissipation, < 0 with it). Newton from ``upper`` safeguarded by a bracket, then an IFT step.
+    dissipation, < 0 with it). Newton from ``upper`` safeguarded by a bracket, then an IFT step. Pass
+    ``w_nodiff``, the same function over stop_gradient'ed parameters, so that forward-mode AD does not carry
+    tangents through the iterations (only the final IFT step needs them).
     """
-    dw = jax.grad(w_fn)
+    w_it = w_fn if w_nodiff is None else w_nodiff
+    dw = jax.grad(w_it)
 
     def body(_, state):
         lo, hi, x = state
-        fx = w_fn(x)
+        fx = w_it(x)
         lo = jnp.where(fx > 0, x, lo)
         hi = jnp.where(fx > 0, hi, x)
         step = fx / dw(x)
@@ -79,7 +82,7 @@ def theta_max(w_fn, upper=jnp.pi, n_iter=8):
 
 
 # Chebyshev machinery on u in [0, 1] (x = 2u - 1), n points of the first kind.
-_NC = 32
+_NC = 20  # 1e-12 relative on t_quarter and t_turn (measured against 48-node Gauss-Legendre)
 _XC = np.cos(np.pi * (np.arange(_NC) + 0.5) / _NC)
 _UC = 0.5 * (_XC + 1.0)
 _VAND = np.polynomial.chebyshev.chebvander(_XC, _NC - 1)

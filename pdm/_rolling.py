@@ -43,7 +43,7 @@ from ._params import Params
 
 __all__ = ["RollingDynamics", "contact_forces", "dynamics", "metrics", "trajectory"]
 
-_N_MU = 17  # heading samples on [0, pi/2] for the maximum required friction coefficient
+_N_MU = 13  # heading samples on [0, pi/2] for the maximum required friction coefficient
 
 
 class RollingDynamics(NamedTuple):
@@ -188,22 +188,29 @@ _N_REFINE = 3  # successive-parabola steps refining the heading of the largest r
 
 def _max_over_heading(f, hi):
     """max of f(theta) on [0, hi] (``f`` returns (value, aux)): a grid, then parabolic refinement around the best
-    node under stop_gradient; the value at the refined heading carries the exact derivative (envelope theorem).
-    Returns the maximum and ``aux`` on the grid."""
+    node, all under stop_gradient; only the final evaluation at the maximiser carries derivatives, which are exact
+    by the envelope theorem (d/dp max_theta f = df/dp at the maximiser; at an end point of [0, hi] likewise).
+    Returns the maximum and ``aux`` on the grid (no derivatives)."""
     sg = jax.lax.stop_gradient
-    h = sg(hi) / (_N_MU - 1)
-    thetas = jnp.linspace(0.0, 1.0, _N_MU) * hi
-    vals, aux = jax.vmap(f)(thetas)
+    hi_sg = sg(hi)
+    h = hi_sg / (_N_MU - 1)
+    thetas = jnp.linspace(0.0, 1.0, _N_MU) * hi_sg
+    vals, aux = sg(jax.vmap(f)(thetas))
     i = jnp.argmax(vals)
-    th, f0 = sg(thetas[i]), sg(vals[i])
+    th, f0 = thetas[i], vals[i]
+    th_best, f_best = th, f0
     for _ in range(_N_REFINE):
-        fm, fp = sg(f(jnp.maximum(th - h, 0.0))[0]), sg(f(jnp.minimum(th + h, sg(hi)))[0])
+        fm, fp = sg(f(jnp.maximum(th - h, 0.0))[0]), sg(f(jnp.minimum(th + h, hi_sg))[0])
         curv = fm - 2 * f0 + fp
         step = jnp.where(curv < 0, 0.5 * h * (fm - fp) / jnp.where(curv < 0, curv, -1.0), 0.0)
-        th = jnp.clip(th + jnp.clip(step, -h, h), 0.0, sg(hi))
+        th = jnp.clip(th + jnp.clip(step, -h, h), 0.0, hi_sg)
         f0 = sg(f(th)[0])
+        better = f0 > f_best
+        th_best, f_best = jnp.where(better, th, th_best), jnp.where(better, f0, f_best)
         h = 0.5 * h
-    return jnp.maximum(f(th)[0], jnp.max(vals)), aux
+    # keep the end point exact (theta = hi moves with the parameters when hi = theta_max < pi/2)
+    th_best = jnp.where(th_best >= hi_sg, hi, th_best)
+    return f(th_best)[0], aux
 
 
 def metrics(p: Params) -> _metrics.Metrics:
@@ -212,7 +219,7 @@ def metrics(p: Params) -> _metrics.Metrics:
     geo = d.geo
     R = path_radius(p.object)
     starts = d.starts()
-    th_max = _motion.theta_max(d.w)
+    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
     sw = _motion.swing(d.w, th_max)
     th_peak = sw.heading_at_time(p.simulation.duration)
     quarter = jnp.minimum(0.5 * jnp.pi, th_max)

@@ -19,9 +19,7 @@ def tree_allclose(a, b, rtol=1e-7, atol=0.0):
     lb, tb = jax.tree_util.tree_flatten(b)
     if ta != tb:
         return False
-    return all(
-        np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb)
-    )
+    return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb))
 
 
 @pytest.fixture(scope="session")

@@ -69,8 +69,14 @@ BAD = [
     (["platform.slope=0 deg"], "platform.slope: '0 deg': must be in (0, 90) deg"),
     (["platform.slope=2.7"], "platform.slope: 2.7: needs a unit string like '2.7 deg' (SI is not assumed)"),
     (["contact.mu_static=-0.1"], "contact.mu_static: -0.1: must be >= 0"),
-    (["object.r_small=30 zorks"], "object.r_small: '30 zorks': is not a quantity pint can parse (expected e.g. '30 mm')"),
-    (["object.r_small=30 kg"], "object.r_small: '30 kg': has the wrong dimension [mass]: expected [length] (e.g. '30 mm')"),
+    (
+        ["object.r_small=30 zorks"],
+        "object.r_small: '30 zorks': is not a quantity pint can parse (expected e.g. '30 mm')",
+    ),
+    (
+        ["object.r_small=30 kg"],
+        "object.r_small: '30 kg': has the wrong dimension [mass]: expected [length] (e.g. '30 mm')",
+    ),
     (["platform.slope=3 mm"], "platform.slope: '3 mm': must be an angle (e.g. '2.7 deg'), got [length]"),
     (["object.material=gold"], "object.material: 'gold': is not in materials.yaml (known: brass, copper, steel, wood)"),
     (["twin.backend=gpu"], "twin.backend: 'gpu': must be one of mjx, mujoco"),
@@ -109,5 +115,5 @@ def test_replace_and_batch(basic):
 
 
 def test_unknown_path_in_replace(basic):
-    with pytest.raises(pdm.ConfigError, match="did you mean 'platform.slope'"):
+    with pytest.raises(pdm.ConfigError, match=r"did you mean 'platform\.slope'"):
         pdm.replace(basic, {"platform.slop": 0.1})

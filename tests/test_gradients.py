@@ -50,6 +50,7 @@ def jac_case(request, basic):
 def test_ad_matches_central_fd(jac_case, path):
     model, p, f, jf, jr = jac_case
     x = float(pdm.get(p, path))
+
     def at(v):
         return np.asarray(f(pdm.replace(p, {path: v})))
 

@@ -54,7 +54,9 @@ def test_K_matches_53_and_a_matches_41(basic):
     q = pdm.paper_quantities(basic, jnp.array([0.0, 1.0]))
     np.testing.assert_allclose(np.asarray(q.a), [K, K * math.cos(1.0)], rtol=1e-12)
     # (49) with (48) corrected to mu M' g cos(beta): mu >= f_sum / (M' g cos beta) must equal (49)'s expression
-    np.testing.assert_allclose(np.asarray(q.mu_bound), np.asarray(q.friction_sum) / (M * gr * math.cos(beta)), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(q.mu_bound), np.asarray(q.friction_sum) / (M * gr * math.cos(beta)), rtol=1e-12
+    )
 
 
 def test_velocity_follows_54(basic):

@@ -11,8 +11,8 @@ import math
 import jax
 import numpy as np
 import pytest
-from scipy.optimize import minimize_scalar
 from reference_rigid import simulate_reference, t_quarter_reference
+from scipy.optimize import minimize_scalar
 
 import pdm
 from pdm import _rolling
@@ -93,7 +93,9 @@ def test_least_friction_split_is_no_worse_than_any_split(basic, reference_run):
         def need(x, a=a, c=c, F1=F1, Ns=Ns, Nb=Nb):
             return max(math.hypot(x, a) / Ns, math.hypot(F1 - x, c) / Nb)
 
-        best = minimize_scalar(need, bounds=(-3 * abs(F1) - 1, 3 * abs(F1) + 1), method="bounded", options={"xatol": 1e-12})
+        best = minimize_scalar(
+            need, bounds=(-3 * abs(F1) - 1, 3 * abs(F1) + 1), method="bounded", options={"xatol": 1e-12}
+        )
         assert float(cf.mu) == pytest.approx(best.fun, rel=1e-8, abs=1e-12)
         for x in np.linspace(-2, 2, 41) * (abs(F1) + 0.1):
             assert float(cf.mu) <= need(x) + 1e-12
