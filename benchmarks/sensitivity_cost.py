@@ -1,0 +1,96 @@
+"""Cost of local sensitivity maps: forward-mode derivatives of every output w.r.t. 8 parameters at every
+combination, relative to the forward sweep on the same combinations, and relative to central finite differences
+(2 x 8 + 1 = 17 forward evaluations), all measured in the same run. CPU time is reported beside wall time
+(both cores are used).
+
+Usage: python benchmarks/sensitivity_cost.py [--n 65536]      Target: <= 4x the forward sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+
+os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import numpy as np  # noqa: E402
+
+import pdm  # noqa: E402
+from pdm import _sensitivity  # noqa: E402
+
+WRT = [
+    "platform.slope",
+    "object.r_small",
+    "object.r_big",
+    "object.wheel_width",
+    "object.axle_length",
+    "object.density",
+    "contact.mu_static",
+    "contact.rolling_resistance",
+]
+OUT = _sensitivity.DIFFERENTIABLE_OUTPUTS
+
+
+def cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def timed(fn, repeat=3):
+    best_wall, best_cpu = np.inf, np.inf
+    for _ in range(repeat):
+        c0, t0 = cpu(), time.perf_counter()
+        jax.block_until_ready(fn())
+        best_wall, best_cpu = min(best_wall, time.perf_counter() - t0), min(best_cpu, cpu() - c0)
+    return best_wall, best_cpu
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=65536)
+    ap.add_argument("--chunk", type=int, default=8192)
+    args = ap.parse_args()
+    base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
+    rng = np.random.default_rng(0)
+    n = args.n
+    vals = {
+        "platform.slope": np.radians(rng.uniform(0.5, 5.0, n)),
+        "object.r_small": rng.uniform(0.024, 0.034, n),
+        "contact.rolling_resistance": rng.uniform(0.0, 0.003, n),
+    }
+    # every parameter in WRT is a batched leaf, so forward, AD and FD all use one in_axes (one compilation)
+    vals = {**{w: np.full(n, float(pdm.get(base, w))) for w in WRT}, **vals}
+    b, axes = pdm.batch(base, vals)
+    fwd = lambda: pdm.evaluate(b, axes, "rolling", chunk_size=args.chunk)  # noqa: E731
+    loc = lambda: _sensitivity.local_sensitivity(b, axes, "rolling", OUT, WRT, chunk_size=args.chunk)  # noqa: E731
+
+    def fd():
+        # central differences: 2 evaluations per parameter (+ the forward one)
+        outs = [fwd()]
+        for w in WRT:
+            x = vals[w]
+            h = 1e-6 * np.maximum(np.abs(x), 1e-3)
+            for s in (+1, -1):
+                q, _ = pdm.batch(base, {**vals, w: x + s * h})
+                outs.append(pdm.evaluate(q, axes, "rolling", chunk_size=args.chunk))
+        return outs
+
+    jax.block_until_ready(fwd())
+    jax.block_until_ready(loc())
+    tf, cf = timed(fwd)
+    tl, cl = timed(loc)
+    tfd, cfd = timed(fd, repeat=1)
+    print(f"machine: {os.cpu_count()} cores, jax {jax.__version__}, devices {len(jax.devices())}; N = {n:,d}")
+    print(f"forward sweep          : wall {tf:7.3f} s  cpu {cf:7.3f} s")
+    print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {tl / tf:5.2f}x forward (target <= 4x)")
+    print(f"central FD (17 evals)  : wall {tfd:7.3f} s  cpu {cfd:7.3f} s  -> {tfd / tf:5.2f}x forward")
+    print(f"AD / FD                : {tl / tfd:5.2f}")
+
+
+if __name__ == "__main__":
+    main()
