@@ -93,33 +93,51 @@ _INT = np.stack(
 _T_COEF = _INT @ _TO_COEF
 
 
-_K = np.arange(_T_COEF.shape[0])
 _NG = 33  # equispaced u samples used to bracket a time before Newton steps
 _UG = np.linspace(0.0, 1.0, _NG)
-_VG = np.cos(_K[None, :] * np.arccos(np.clip(2 * _UG - 1, -1, 1))[:, None])
+_VG = np.polynomial.chebyshev.chebvander(2 * _UG - 1, _NC)  # (NG, NC + 1): values of T_k on the samples
 
 
-def _cheb(coef, u):
-    """Chebyshev series on u in [0, 1] at one point by Clenshaw's recurrence, unrolled at trace time so that XLA
-    fuses it into one elementwise kernel over a vmapped batch."""
+def _basis(u, n):
+    """(T_0(x), ..., T_{n-1}(x)) at x = 2u - 1 by the three-term recurrence (unrolled)."""
     x = 2.0 * u - 1.0
-    b1 = b2 = jnp.zeros_like(x)
-    for j in range(coef.shape[0] - 1, 0, -1):
-        b1, b2 = coef[j] + 2 * x * b1 - b2, b1
-    return coef[0] + x * b1 - b2
+    out = [jnp.ones_like(x), x]
+    for _ in range(n - 2):
+        out.append(2 * x * out[-1] - out[-2])
+    return jnp.stack(out[:n])
+
+
+@jax.custom_jvp
+def _time_of_u(u, g):
+    """t(u) = int_0^u g(u') du' from the node values g of dt/du (a quadrature-weight vector dotted with g)."""
+    return (_basis(u, _NC + 1) @ jnp.asarray(_T_COEF)) @ g
+
+
+@_time_of_u.defjvp
+def _time_of_u_jvp(primals, tangents):
+    # Written by hand so that forward mode pushes each tangent through one 20-term dot product instead of the
+    # coefficient matrix: dt = w(u) . dg + g(u) du, with w(u) the quadrature weights and g(u) = dt/du.
+    u, g = primals
+    du, dg = tangents
+    w = _basis(u, _NC + 1) @ jnp.asarray(_T_COEF)
+    g_at_u = (_basis(u, _NC) @ jnp.asarray(_TO_COEF)) @ g
+    return w @ g, w @ dg + g_at_u * du
 
 
 class Swing(NamedTuple):
-    """The first swing, release (theta = 0) to turning point ``th_max``, as Chebyshev series in u with
-    theta = th_max sin^2(pi u / 2): ``t_coef`` for t(u) and ``g_coef`` for dt/du (exponentially accurate; the
+    """The first swing, release (theta = 0) to turning point ``th_max``, in u with theta = th_max sin^2(pi u / 2):
+    ``g`` holds dt/du at the Chebyshev nodes; t(u) is its exact Chebyshev integral (exponentially accurate: the
     substitution removes the 1/sqrt singularities of dt/dtheta at both ends)."""
 
     th_max: object
-    t_coef: object
-    g_coef: object
+    g: object
 
     def time_at_u(self, u):
-        return _cheb(self.t_coef, u)
+        return _time_of_u(u, self.g)
+
+    def rate_at_u(self, u):
+        """dt/du at u (interpolated from the nodes)."""
+        return (_basis(u, _NC) @ jnp.asarray(_TO_COEF)) @ self.g
 
     @property
     def t_turn(self):
@@ -139,29 +157,30 @@ class Swing(NamedTuple):
         sg = lax.stop_gradient
         t_turn = self.t_turn
         Tc = jnp.minimum(T, t_turn)
-        t_grid = sg(jnp.asarray(_VG) @ self.t_coef)
+        g = sg(self.g)
+        t_grid = jnp.asarray(_VG @ _T_COEF) @ g
         k = jnp.clip(jnp.sum(t_grid < sg(Tc)) - 1, 0, _NG - 2)
         t0, t1 = t_grid[k], t_grid[k + 1]
         u0 = _UG[0] + (k + jnp.where(t1 > t0, (sg(Tc) - t0) / jnp.where(t1 > t0, t1 - t0, 1.0), 0.0)) / (_NG - 1)
-        g_coef = sg(jnp.concatenate([self.g_coef, jnp.zeros(1)]))
+        frozen = Swing(sg(self.th_max), g)
 
         def newton(_, u):
-            fu = sg(self.time_at_u(u)) - sg(Tc)
-            return jnp.clip(u - fu / _cheb(g_coef, u), 0.0, 1.0)
+            fu = frozen.time_at_u(u) - sg(Tc)
+            return jnp.clip(u - fu / frozen.rate_at_u(u), 0.0, 1.0)
 
         u = sg(lax.fori_loop(0, n_newton, newton, u0))
-        u = u - (self.time_at_u(u) - Tc) / _cheb(g_coef, u)  # IFT: du/dp = -(dt/dp) / (dt/du)
+        u = u - (self.time_at_u(u) - Tc) / frozen.rate_at_u(u)  # IFT: du/dp = -(dt/dp) / (dt/du)
         theta = self.th_max * jnp.sin(0.5 * jnp.pi * u) ** 2
         return jnp.where(T >= t_turn, self.th_max, theta)
 
 
 def swing(w_fn, th_max) -> Swing:
-    """Build the :class:`Swing` of theta'^2 = w(theta) up to its turning point ``th_max`` (32 evaluations of w)."""
+    """Build the :class:`Swing` of theta'^2 = w(theta) up to its turning point ``th_max`` (20 evaluations of w)."""
     u = jnp.asarray(_UC)
     s, c = jnp.sin(0.5 * jnp.pi * u), jnp.cos(0.5 * jnp.pi * u)
     theta = th_max * s**2
     g = th_max * jnp.pi * s * c / jnp.sqrt(jnp.maximum(jax.vmap(w_fn)(theta), 1e-300))
-    return Swing(th_max, jnp.asarray(_T_COEF) @ g, jnp.asarray(_TO_COEF) @ g)
+    return Swing(th_max, g)
 
 
 def integrate(accel_fn, duration, n_frames: int, substeps: int):
