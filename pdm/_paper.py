@@ -87,28 +87,11 @@ def metrics(p: Params) -> _metrics.Metrics:
     )
 
 
-class PaperTrajectory(NamedTuple):
-    """Same frame and meaning as :class:`pdm._rolling.Trajectory` (contacts directly below the centres, as the
-    paper assumes; normal forces per wheel are not part of the paper's model and are NaN)."""
-
-    t: object
-    theta: object
-    theta_dot: object
-    small_center: object
-    big_center: object
-    small_contact: object
-    big_contact: object
-    cog: object
-    cog_world: object
-    N_small: object
-    N_big: object
-    mu_small: object
-    mu_big: object
-    energy: object
-
-
-def trajectory(p: Params) -> PaperTrajectory:
-    from ._rolling import to_world
+def trajectory(p: Params):
+    """The paper's motion as a :class:`pdm._rolling.Trajectory` (same frame and fields). Contacts lie directly
+    below the centres, as the paper assumes; per-wheel normal forces and the energy are not part of the paper's
+    model and are NaN; ``mu_*`` is the bound (49) along the motion."""
+    from ._rolling import Trajectory, to_world
 
     d = dynamics(p)
     g = d.geo
@@ -122,7 +105,7 @@ def trajectory(p: Params) -> PaperTrajectory:
     cog = on_circle(g.R + g.x_bar, g.z_bar)
     mu = quantities(p, th).mu_bound
     nan = jnp.full_like(th, jnp.nan)
-    return PaperTrajectory(
+    return Trajectory(
         t=t,
         theta=th,
         theta_dot=thd,
@@ -140,4 +123,4 @@ def trajectory(p: Params) -> PaperTrajectory:
     )
 
 
-__all__ += ["PaperQuantities", "PaperTrajectory"]
+__all__ += ["PaperQuantities"]
