@@ -3,10 +3,12 @@
 A fit is a weighted least-squares problem over the free parameters x (SI): residuals r(x) in units of each
 datum's standard deviation, cost = 0.5 * sum r^2. Bounds are handled by a smooth transform to an unconstrained
 vector z (sigmoid between two bounds, a scaled softplus above a lower bound, an affine map when unbounded), and
-the cost is minimised in z by optax -- optionally a few Adam steps, then L-BFGS with a zoom line search -- inside
-one jitted ``lax.while_loop`` (compiled once per problem). The residual Jacobian is always taken in forward mode
-(``jax.jacfwd``, wrapped in a ``custom_vjp`` so that optax's reverse-mode calls use it): the problems have few
-parameters and long time integrations, and the MJX twin only supports forward mode.
+the cost is minimised in z by optax -- optionally a few Adam steps, then L-BFGS with a zoom line search -- in one
+jitted ``lax.while_loop`` (:func:`minimize`). The model is one jitted function per problem structure returning
+cost, gradient, residuals, their Jacobian and the predictions (:func:`_compiled`); data, base values and bounds
+are its arguments, so fits that differ only in those compile nothing. The Jacobian is always forward mode
+(``jax.jacfwd``): the problems have few parameters and long time integrations, and the MJX twin only supports
+forward mode through its constraint solver.
 
 Uncertainty: the Gauss-Newton covariance at the optimum, cov = s^2 (J^T J)^-1 with J = dr/dx in SI and
 s^2 = RSS / (m - n) (``covariance: estimated``, the default) or s^2 = 1 (``covariance: known``: trust the stated
@@ -191,17 +193,32 @@ def _closest(name, valid) -> str:
     return f" (did you mean {near[0]!r}?)" if near else ""
 
 
-def minimize(cost: Callable, z0, opt: Optimizer, args=()):
-    """Minimise ``cost(z, *args)`` (scalar) from ``z0`` (n,) with optax: Adam warm-up then L-BFGS + zoom line search.
+_OBJECTIVES: dict[int, Callable] = {}
+_TOKENS = iter(range(1, 1 << 62))
 
-    Everything runs in one jitted computation (``lax.scan`` for Adam, ``lax.while_loop`` for L-BFGS), so repeated
-    calls with new ``args`` (same shapes) reuse the compilation. Returns a dict of NumPy values: ``z`` (n,),
-    ``cost``, ``grad_inf``, ``iterations``, ``reason`` ('gtol', 'ftol', 'max_iter', 'linesearch', 'nonfinite'),
-    ``history`` (iterations + 1, 2): cost and gradient inf-norm per L-BFGS iteration (Adam steps excluded), and
-    ``adam_history`` (adam_steps,) costs.
+
+def minimize(value_and_grad: Callable, z0, opt: Optimizer) -> dict:
+    """Minimise a smooth scalar function with optax: Adam warm-up, then L-BFGS with a zoom line search.
+
+    ``value_and_grad(z) -> (f, g)`` is a host function of a NumPy vector z (n,) -- typically a jitted JAX
+    function compiled once per problem structure. The optimiser itself (optax's ``adam`` in a ``lax.scan`` and
+    ``lbfgs`` + ``scale_by_zoom_linesearch`` in a ``lax.while_loop``) is one jitted program, compiled once per
+    (settings, n) and reused by every fit and design: it reaches the objective through ``jax.pure_callback``, so the
+    model is never traced into it (which would compile one copy of the model's Jacobian per line-search branch).
+
+    Stops when the gradient's largest component is <= gtol * (1 + |f|), when the relative change of f stays
+    <= ftol for 3 iterations, when the line search finds no decrease, or after ``max_iter`` iterations.
+    Returns NumPy values: ``z`` (n,), ``cost``, ``grad_inf``, ``iterations``, ``reason`` ('gtol', 'ftol',
+    'max_iter', 'linesearch', 'nonfinite'), ``history`` (iterations + 1, 2) of (f, |g|_inf) per L-BFGS iteration
+    and ``adam_history`` (adam_steps,) of f.
     """
-    out = _minimize_jit(cost, opt)(jnp.asarray(z0, dtype=float), tuple(args))
-    out = jax.tree_util.tree_map(np.asarray, out)
+    token = next(_TOKENS)
+    _OBJECTIVES[token] = value_and_grad
+    try:
+        out = _lbfgs_program(opt)(jnp.asarray(z0, dtype=float), jnp.asarray(float(token)))
+        out = jax.tree_util.tree_map(np.asarray, out)
+    finally:
+        del _OBJECTIVES[token]
     k = int(out["iterations"])
     reasons = ("running", "gtol", "ftol", "max_iter", "linesearch", "nonfinite")
     return {
@@ -215,21 +232,52 @@ def minimize(cost: Callable, z0, opt: Optimizer, args=()):
     }
 
 
-@functools.lru_cache(maxsize=32)
-def _minimize_jit(cost, opt: Optimizer):
+def _host_value_and_grad(token, z):
+    # A callback runs with the default device pinned; unpin it so that the objective's jitted functions hit the
+    # compilation cache of calls made outside the optimiser (same tracing context).
+    with jax.default_device(None):
+        f, g = _OBJECTIVES[int(token)](np.asarray(z))
+    return np.asarray(f, dtype=np.float64), np.asarray(g, dtype=np.float64).reshape(np.shape(z))
+
+
+def _callback(z, token):
+    shapes = (jax.ShapeDtypeStruct((), jnp.float64), jax.ShapeDtypeStruct(z.shape, jnp.float64))
+    return jax.pure_callback(_host_value_and_grad, shapes, token, z)
+
+
+@jax.custom_vjp
+def _objective(z, token):
+    return _callback(z, token)[0]
+
+
+def _objective_fwd(z, token):
+    f, g = _callback(z, token)
+    return f, g
+
+
+def _objective_bwd(g, ct):
+    return ct * g, jnp.zeros(())
+
+
+_objective.defvjp(_objective_fwd, _objective_bwd)
+
+
+@functools.lru_cache(maxsize=8)
+def _lbfgs_program(opt: Optimizer):
     import optax
 
-    def run(z0, args):
-        f = functools.partial(_call, cost, args=args)
+    def run(z0, token):
+        def f(z):
+            return _objective(z, token)
+
         n_adam = opt.adam_steps
         adam_hist = jnp.zeros((0,))
         if n_adam > 0:
             adam = optax.adam(opt.adam_learning_rate)
-            vg = jax.value_and_grad(f)
 
             def adam_step(carry, _):
                 z, st, best_z, best_f = carry
-                val, g = vg(z)
+                val, g = _callback(z, token)
                 better = val < best_f
                 best_z = jnp.where(better, z, best_z)
                 best_f = jnp.where(better, val, best_f)
@@ -245,16 +293,13 @@ def _minimize_jit(cost, opt: Optimizer):
             ),
         )
         n_max = opt.max_iter
-        state0 = solver.init(z0)
-        f0, g0 = jax.value_and_grad(f)(z0)
-        hist = jnp.full((n_max + 1, 2), jnp.nan).at[0].set(jnp.stack([f0, jnp.max(jnp.abs(g0))]))
-
-        def cond(c):
-            return c["reason"] == 0
+        f0, g0 = _callback(z0, token)
+        g0inf = jnp.max(jnp.abs(g0))
+        hist = jnp.full((n_max + 1, 2), jnp.nan).at[0].set(jnp.stack([f0, g0inf]))
 
         def body(c):
-            # The line search leaves value and gradient at the new point in the state: carry them (this is what
-            # optax.value_and_grad_from_state does, without tracing a second gradient evaluation).
+            # The line search leaves value and gradient at the new point in the state: carry them (what
+            # optax.value_and_grad_from_state does).
             z, st, val, g = c["z"], c["state"], c["cost"], c["grad"]
             upd, st = solver.update(g, st, z, value=val, grad=g, value_fn=f)
             zn = optax.apply_updates(z, upd)
@@ -267,6 +312,7 @@ def _minimize_jit(cost, opt: Optimizer):
             small = jnp.where(rel <= opt.ftol, c["small"] + 1, 0)
             ls_failed = (info.decrease_error > 0) & (fn >= val)
             finite = jnp.isfinite(fn) & jnp.all(jnp.isfinite(zn))
+            keep = finite & ~ls_failed
             reason = jnp.where(
                 ~finite,
                 5,
@@ -276,7 +322,6 @@ def _minimize_jit(cost, opt: Optimizer):
                     jnp.where(small >= 3, 2, jnp.where(ls_failed, 4, jnp.where(k >= n_max, 3, 0))),
                 ),
             )
-            keep = finite & ~ls_failed
             return {
                 "z": jnp.where(keep, zn, z),
                 "state": st,
@@ -289,19 +334,19 @@ def _minimize_jit(cost, opt: Optimizer):
                 "history": c["history"].at[k].set(jnp.stack([fn, ginf])),
             }
 
-        r0 = jnp.where(jnp.max(jnp.abs(g0)) <= opt.gtol * (1 + jnp.abs(f0)), 1, jnp.where(jnp.isfinite(f0), 0, 5))
+        r0 = jnp.where(g0inf <= opt.gtol * (1 + jnp.abs(f0)), 1, jnp.where(jnp.isfinite(f0), 0, 5))
         c0 = {
             "z": z0,
-            "state": state0,
+            "state": solver.init(z0),
             "k": jnp.asarray(0),
             "small": jnp.asarray(0),
             "cost": f0,
             "grad": g0,
-            "grad_inf": jnp.max(jnp.abs(g0)),
+            "grad_inf": g0inf,
             "reason": r0,
             "history": hist,
         }
-        c = jax.lax.while_loop(cond, body, c0)
+        c = jax.lax.while_loop(lambda c: c["reason"] == 0, body, c0)
         return {
             "z": c["z"],
             "cost": c["cost"],
@@ -315,33 +360,8 @@ def _minimize_jit(cost, opt: Optimizer):
     return jax.jit(run)
 
 
-def _call(cost, z, args):
-    return cost(z, *args)
-
-
 def _twice(r):
     return r, r
-
-
-def forward_jacobian(fun: Callable) -> Callable:
-    """``fun(x, data) -> r`` (m,) wrapped so that reverse-mode AD of any function of r uses the forward-mode
-    Jacobian J = jacfwd(fun) w.r.t. ``x`` (n columns; ``data`` gets zero cotangents): cheap for few parameters and
-    long integrations, and the only mode the MJX twin supports."""
-
-    @jax.custom_vjp
-    def f(x, data):
-        return fun(x, data)
-
-    def fwd(x, data):
-        J, r = jax.jacfwd(lambda y: _twice(fun(y, data)), has_aux=True)(x)
-        return r, (J, data)
-
-    def bwd(res, g):
-        J, data = res
-        return J.T @ g, jax.tree_util.tree_map(jnp.zeros_like, data)
-
-    f.defvjp(fwd, bwd)
-    return f
 
 
 # -------------------------------------------------------------------------------------------------- datasets
@@ -372,7 +392,7 @@ class Dataset:
 
 
 def _frames_for(duration: float, dt_frame: float = 0.01) -> int:
-    return max(101, int(math.ceil(duration / dt_frame)) + 1)
+    return max(101, math.ceil(duration / dt_frame) + 1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -387,6 +407,7 @@ class _DataStatic:
     settings_paths: tuple
     metrics: tuple
     finite_idx: tuple
+    spf: int = 0  # twin: MuJoCo steps per frame
 
 
 @dataclasses.dataclass(frozen=True)
@@ -409,8 +430,30 @@ def _track_pred(static: _Static, ds: _DataStatic, x, base: Params, a, times):
 
     p = _run_params(static, ds, x, base, a["ov"])
     tau = a["offset"] if ds.offset_index is None else x[ds.offset_index]
+    if static.model == "twin":
+        return _twin_state(a["mx"], p, times - tau, ds.spf)
     heading, xyz = state_at(p, times - tau, static.model)
     return heading, xyz[..., :2]
+
+
+def _twin_run(mx, p: Params, spf: int):
+    """(Trajectory, TwinSlip, Metrics) of one twin run on MJX, traceable in ``p`` (forward-mode AD); ``mx`` the
+    compiled template of :func:`pdm._twin_mjx.template` (built from concrete settings outside the trace)."""
+    from ._twin import analyse
+    from ._twin_mjx import record_row
+
+    return analyse(p, record_row(mx, p, spf, int(p.simulation.n_frames)))
+
+
+def _twin_state(mx, p: Params, times, spf: int):
+    """Twin heading [rad] and small-centre xy [m] at ``times`` [s]: Hermite in the heading (with its rate), linear
+    in position, between the twin's frames (as :func:`pdm.state_at` does for the twin)."""
+    from ._motion import hermite_interp
+
+    tr = _twin_run(mx, p, spf)[0]
+    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
+    xy = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(2)], axis=-1)
+    return heading, xy
 
 
 def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):
@@ -418,35 +461,46 @@ def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):
     p = _run_params(static, ds, x, base, a["ov"])
     paths, vals = ds.settings_paths, a["settings"]
     if static.model == "twin":
-        return _twin_summary(p, paths, vals, ds.metrics)
-    from ._models import ANALYTIC_MODELS
 
-    mod = ANALYTIC_MODELS[static.model]
+        def metrics_of(q):
+            return _twin_run(a["mx"], q, ds.spf)[2]
+    else:
+        from ._models import ANALYTIC_MODELS
+
+        metrics_of = ANALYTIC_MODELS[static.model].metrics
 
     def one(row):
         q = replace(p, {k: jnp.where(jnp.isnan(row[i]), get(p, k), row[i]) for i, k in enumerate(paths)})
-        m = mod.metrics(q)
+        m = metrics_of(q)
         return {n: getattr(m, n) for n in ds.metrics}
 
     return jax.vmap(one)(vals)
 
 
-def _residuals(static: _Static, x, base: Params, arrays):
-    """Weighted residuals r (m,) [sigmas]; non-finite model values become _BIG (line searches back off)."""
-    parts = []
+def _residuals_and_predictions(static: _Static, x, base: Params, arrays):
+    """Weighted residuals r (m,) [sigmas] (non-finite model values become _BIG, so line searches back off) and the
+    model's predictions per dataset (tracked: (heading, xy) at the data times; summary: {metric: (n_runs,)})."""
+    parts, preds = [], []
     for ds, a in zip(static.sets, arrays):
         if ds.kind == "trajectory":
             heading, xy = _track_pred(static, ds, x, base, a, a["t"])
             parts.append(((xy - a["xy"]) / a["sigma_xy"] * a["sw"][:, None]).ravel())
             if ds.use_heading:
                 parts.append((heading - a["heading"]) / a["sigma_h"] * a["sw"])
+            preds.append((heading, xy))
         else:
             pred = _summary_pred(static, ds, x, base, a)
             for name, idx in zip(ds.metrics, ds.finite_idx):
                 idx = np.asarray(idx, dtype=int)
                 parts.append((pred[name][idx] - a["measured"][name][idx]) / a["sigma"][name][idx])
+            preds.append(pred)
     r = jnp.concatenate(parts)
-    return jnp.where(jnp.isfinite(r), r, _BIG)
+    return jnp.where(jnp.isfinite(r), r, _BIG), preds
+
+
+def _residuals(static: _Static, x, base: Params, arrays):
+    """Weighted residuals r (m,) [sigmas] at free values x (n,) SI."""
+    return _residuals_and_predictions(static, x, base, arrays)[0]
 
 
 def _to_x(z, tr):
@@ -458,18 +512,35 @@ def _to_x(z, tr):
     return jnp.where(kind == 3, both, jnp.where(kind == 1, lower, jnp.where(kind == 2, upper, free)))
 
 
+def _dx_dz(z, tr):
+    """Elementwise derivative of the bounds transform (n,)."""
+    return jax.jvp(lambda u: _to_x(u, tr), (z,), (jnp.ones_like(z),))[1]
+
+
 @functools.lru_cache(maxsize=16)
 def _compiled(static: _Static):
-    """Cost, Jacobian and prediction functions of one problem structure, jitted once and reused for every fit with
-    the same structure and data shapes (data, base values and bounds are arguments, not constants)."""
-    res = forward_jacobian(lambda x, data: _residuals(static, x, *data))
+    """The jitted functions of one problem structure, compiled once and reused for every fit with the same structure
+    and data shapes (data, base values and bounds are arguments, not constants):
 
-    def cost(z, tr, data):
-        r = res(_to_x(z, tr), data)
-        return 0.5 * jnp.sum(r**2) / r.shape[0]  # normalised: ~0.5 at a good fit with correct sigmas
+    * ``full(z, tr, data) -> (f, g, r, J, x, predictions)``: normalised cost f = 0.5 |r|^2 / m, its gradient
+      w.r.t. z, the residuals r (m,), their forward-mode Jacobian J (m, n) w.r.t. the SI parameters x, x, and the
+      model's predictions at the data;
+    * ``predict(x, data)``: per dataset the model at the data (tracked: heading, xy; summary: metrics);
+    * ``dense(x, data, i, times)``: tracked dataset ``i`` at other times (plots).
+    """
 
-    def jac(x, data):
-        return jax.jacfwd(lambda y: _twice(_residuals(static, y, *data)), has_aux=True)(x)
+    def full(z, tr, data):
+        x = _to_x(z, tr)
+
+        def res(y):
+            r, preds = _residuals_and_predictions(static, y, *data)
+            return r, (r, preds)
+
+        J, (r, preds) = jax.jacfwd(res, has_aux=True)(x)
+        m = r.shape[0]
+        f = 0.5 * jnp.sum(r**2) / m  # ~0.5 at a good fit with correct sigmas
+        g = (J.T @ r / m) * _dx_dz(z, tr)
+        return f, g, r, J, x, preds
 
     def predict(x, data):
         base, arrays = data
@@ -485,13 +556,14 @@ def _compiled(static: _Static):
         base, arrays = data
         return _track_pred(static, static.sets[i], x, base, arrays[i], times)
 
-    return cost, jax.jit(jac), jax.jit(predict), jax.jit(dense, static_argnums=2)
+    return jax.jit(full), jax.jit(predict), jax.jit(dense, static_argnums=2)
 
 
 @dataclasses.dataclass
 class FitProblem:
     """Everything a fit needs: ``base`` Params (fixed values), ``model``, ``free`` parameters, ``datasets``,
-    ``optimizer`` settings and ``covariance`` ('estimated' or 'known')."""
+    ``optimizer`` settings, ``covariance`` ('estimated' or 'known') and ``compare``: other models whose misfit at
+    the base values is reported next to the fit's (how much of the gap the calibration explains)."""
 
     base: Params
     model: str
@@ -499,6 +571,7 @@ class FitProblem:
     datasets: list[Dataset]
     optimizer: Optimizer = dataclasses.field(default_factory=Optimizer)
     covariance: str = "estimated"
+    compare: tuple = ()
 
     @property
     def names(self) -> list[str]:
@@ -508,11 +581,26 @@ class FitProblem:
     def m(self) -> int:
         return sum(d.n_residuals for d in self.datasets)
 
+    def _concrete(self, d: Dataset) -> Params:
+        """The parameter set of dataset ``d`` at the initial values (concrete: for the twin's template)."""
+        return self.params_at(np.array([f.initial for f in self.free]), d.overrides)
+
+    def params_at(self, x, overrides: Mapping | None = None) -> Params:
+        """The full parameter set at free values ``x`` (n,) SI, plus a dataset's ``overrides``."""
+        upd = {f.name: float(x[i]) for i, f in enumerate(self.free) if not f.name.startswith("time_offset")}
+        upd.update(overrides or {})
+        return replace(self.base, upd)
+
     def static(self) -> _Static:
         sets = []
         for d in self.datasets:
             cont = {k: v for k, v in d.overrides.items() if not field_info(k)["static"]}
             stat = tuple(sorted((k, v) for k, v in d.overrides.items() if field_info(k)["static"]))
+            spf = 0
+            if self.model == "twin":
+                from ._mjcf import frame_timestep
+
+                spf = frame_timestep(self._concrete(d))[1]
             if d.kind == "trajectory":
                 sets.append(
                     _DataStatic(
@@ -524,14 +612,22 @@ class FitProblem:
                         (),
                         (),
                         (),
+                        spf,
                     )
                 )
             else:
                 idx = tuple(tuple(np.flatnonzero(np.isfinite(d.data.measured[m])).tolist()) for m in d.metrics)
                 sets.append(
                     _DataStatic(
-                        "summary", False, None, tuple(sorted(cont)), stat, tuple(sorted(d.data.settings)),
-                        tuple(d.metrics), idx,
+                        "summary",
+                        False,
+                        None,
+                        tuple(sorted(cont)),
+                        stat,
+                        tuple(sorted(d.data.settings)),
+                        tuple(d.metrics),
+                        idx,
+                        spf,
                     )
                 )
         return _Static(self.model, tuple(self.names), tuple(sets))
@@ -541,6 +637,11 @@ class FitProblem:
         out = []
         for d, ds in zip(self.datasets, self.static().sets):
             ov = jnp.asarray([float(d.overrides[k]) for k in ds.ov_paths], dtype=float)
+            extra = {}
+            if self.model == "twin":
+                from ._twin_mjx import template
+
+                extra["mx"] = template(self._concrete(d))
             if d.kind == "trajectory":
                 run: TrackedRun = d.data
                 out.append(
@@ -553,6 +654,7 @@ class FitProblem:
                         "sigma_h": jnp.asarray(d.sigma_heading),
                         "offset": jnp.asarray(d.offset_value),
                         "ov": ov,
+                        **extra,
                     }
                 )
             else:
@@ -565,6 +667,7 @@ class FitProblem:
                         "measured": {m: jnp.asarray(tab.measured[m]) for m in d.metrics},
                         "sigma": {m: jnp.asarray(d.sigma[m]) for m in d.metrics},
                         "ov": ov,
+                        **extra,
                     }
                 )
         return tuple(out)
@@ -578,30 +681,14 @@ class FitProblem:
 
     def predict(self, x) -> list:
         """Per dataset: (heading (n,), xy (n, 2)) at the data times, or {metric: (n_runs,)}, at free values ``x``."""
-        return _compiled(self.static())[2](jnp.asarray(x, dtype=float), self.data())
+        return _compiled(self.static())[1](jnp.asarray(x, dtype=float), self.data())
 
     def track_prediction(self, x, i: int, times):
         """Heading [rad] and xy [m] of tracked dataset ``i`` at data times ``times`` [s]."""
-        return _compiled(self.static())[3](jnp.asarray(x, dtype=float), self.data(), i, jnp.asarray(times))
+        return _compiled(self.static())[2](jnp.asarray(x, dtype=float), self.data(), i, jnp.asarray(times))
 
     def transform(self) -> Transform:
         return Transform(self.free)
-
-
-def _twin_summary(p: Params, paths, vals, names):
-    """Twin metrics of a summary table's runs (one batched evaluation through :mod:`pdm._twin`)."""
-    from . import _twin
-    from ._params import _no_validation
-
-    n = vals.shape[0]
-    upd = {k: jnp.where(jnp.isnan(vals[:, i]), get(p, k), vals[:, i]) for i, k in enumerate(paths)}
-    if not upd:  # the twin evaluates a batch: give it the rows as equal slopes
-        upd = {"platform.slope": jnp.full((n,), p.platform.slope)}
-    b = replace(p, upd)
-    with _no_validation():
-        axes = replace(jax.tree_util.tree_map(lambda _: None, p), {k: 0 for k in upd})
-    m = _twin.evaluate(b, axes)
-    return {name: jnp.asarray(getattr(m, name)) for name in names}
 
 
 # --------------------------------------------------------------------------------------------------- results
@@ -632,7 +719,9 @@ class FitResult:
     residual_stats: dict[str, dict]
     at_bound: list[str]
     covariance_mode: str
+    comparison: dict = dataclasses.field(default_factory=dict)
     problem: FitProblem | None = dataclasses.field(default=None, repr=False)
+    predictions: list | None = dataclasses.field(default=None, repr=False)
     x: np.ndarray | None = dataclasses.field(default=None, repr=False)
 
     def to_json(self) -> dict:
@@ -661,6 +750,7 @@ class FitResult:
             "iterations": self.iterations,
             "at_bound": self.at_bound,
             "residuals": self.residual_stats,
+            "comparison": self.comparison,
             "history": [{k: (num(v) if isinstance(v, float) else v) for k, v in h.items()} for h in self.history],
         }
 
@@ -674,15 +764,17 @@ def fit(problem: FitProblem) -> FitResult:
         raise ConfigError("free", [], "name at least one free parameter")
     if m <= n:
         raise ConfigError("data", m, f"too few data: {m} residuals for {n} free parameters (need more than {n})")
-    static = problem.static()
-    cost, jac, _, _ = _compiled(static)
+    full = _compiled(problem.static())[0]
     tr = problem.transform()
-    data = problem.data()
+    tra, data = tr.arrays(), problem.data()
     opt = problem.optimizer
-    res = minimize(cost, tr.to_z(tr.x0), opt, args=(tr.arrays(), data))
-    x = np.asarray(_to_x(jnp.asarray(res["z"]), tr.arrays()))
-    J, r = jac(jnp.asarray(x), data)
-    J, r = np.asarray(J), np.asarray(r)
+    res = minimize(lambda z: full(jnp.asarray(z), tra, data)[:2], tr.to_z(tr.x0), opt)
+    _, _, r, J, x, preds = full(jnp.asarray(res["z"]), tra, data)
+    J, r, x = np.asarray(J), np.asarray(r), np.asarray(x)
+    if not np.all(np.isfinite(J)):
+        bad = [problem.names[j] for j in range(n) if not np.all(np.isfinite(J[:, j]))]
+        J = np.where(np.isfinite(J), J, 0.0)
+        res = {**res, "reason": "nonfinite", "nonfinite_jacobian": bad}
     rss = float(r @ r)
     dof = m - n
     s2 = rss / dof if problem.covariance == "estimated" else 1.0
@@ -697,20 +789,28 @@ def fit(problem: FitProblem) -> FitResult:
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
     tq = float(stats.t.ppf(0.975, dof))
-    # Gauss-Newton optimality: the decrease a full GN step predicts, relative to the cost.
-    g = Js.T @ r
-    pred = 0.5 * float(g @ inv @ g)
+    names = problem.names
+    # Parameters at a bound whose gradient pushes outwards are held by the bound (KKT): they are left out of the
+    # optimality check, which then tests the remaining (free) directions.
+    gx = J.T @ r
+    at_bound, held = [], np.zeros(n, bool)
+    for i, f in enumerate(problem.free):
+        for bnd, sign in ((f.lower, 1.0), (f.upper, -1.0)):
+            if bnd is not None and abs(x[i] - bnd) <= 1e-6 * max(f.scale, abs(bnd), 1e-12):
+                at_bound.append(f.name)
+                held[i] = sign * gx[i] >= 0
+    # Gauss-Newton optimality: the decrease a full GN step in the free directions predicts, relative to the cost.
+    keep = ~held
+    g = Js[:, keep].T @ r
+    sub = Js[:, keep].T @ Js[:, keep]
+    pred = 0.5 * float(g @ np.linalg.pinv(sub, rcond=1e-13, hermitian=True) @ g) if keep.any() else 0.0
     gn_ok = pred <= opt.gn_rtol * max(0.5 * rss, 1e-300) or pred <= 1e-24
     rank_ok = bool(np.linalg.matrix_rank(JtJ, tol=1e-12 * max(np.abs(JtJ).max(), 1e-300)) == n)
     finite = bool(np.isfinite(rss) and np.all(np.isfinite(x)) and not np.any(np.abs(r) >= _BIG))
     converged = finite and gn_ok and rank_ok and res["reason"] in ("gtol", "ftol", "linesearch")
-    names = problem.names
-    at_bound = []
-    for i, f in enumerate(problem.free):
-        for bnd in (f.lower, f.upper):
-            if bnd is not None and abs(x[i] - bnd) <= 1e-6 * max(f.scale, abs(bnd), 1e-12):
-                at_bound.append(f.name)
     msg = _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound)
+    if res["reason"] == "nonfinite" and problem.model == "twin" and problem.base.twin.cone == "elliptic":
+        msg += " -- MJX's derivatives through the elliptic friction cone are not finite: use twin.cone=pyramidal"
     hist = [
         {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res["history"].tolist())
     ]
@@ -733,10 +833,12 @@ def fit(problem: FitProblem) -> FitResult:
         message=msg,
         iterations=res["iterations"],
         history=hist,
-        residual_stats=_residual_stats(problem, x, r),
+        residual_stats=_residual_stats(problem, x, r, preds),
         at_bound=at_bound,
         covariance_mode=problem.covariance,
+        comparison=_comparison(problem, x),
         problem=problem,
+        predictions=preds,
         x=x,
     )
 
@@ -744,14 +846,15 @@ def fit(problem: FitProblem) -> FitResult:
 def _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound) -> str:
     if not finite:
         return "did not converge: the model gave non-finite values (check the initial values and bounds)"
-    if not rank_ok:
-        return "converged to a point where the parameters are not identifiable (J^T J is singular)"
+    if not rank_ok and res["reason"] != "nonfinite":
+        return "did not converge: the parameters are not identifiable from these data (J^T J is singular)"
     base = {
         "gtol": "converged (gradient tolerance)",
         "ftol": "converged (cost no longer changes)",
         "linesearch": "stopped: the line search found no lower cost",
         "max_iter": f"did not converge: stopped after the maximum of {res['iterations']} iterations",
-        "nonfinite": "did not converge: non-finite cost",
+        "nonfinite": "did not converge: non-finite cost or derivatives"
+        + (f" (d residuals / d {', '.join(res['nonfinite_jacobian'])})" if res.get("nonfinite_jacobian") else ""),
     }[res["reason"]]
     if res["reason"] in ("gtol", "ftol", "linesearch"):
         base = (
@@ -766,16 +869,59 @@ def _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound) -> str:
     return base
 
 
-def _residual_stats(problem: FitProblem, x, r) -> dict:
-    """Per dataset: raw residual statistics in SI (tracked: position [m] and heading [rad]; summary: per metric)."""
+def _comparison(problem: FitProblem, x) -> dict:
+    """How much of the misfit the calibration explains: every measured metric (fitted or not) of the fitted model
+    at the base config's values of the free parameters (``<model> (base)``) and at the fitted values, and of each
+    ``compare`` model at the base values: {case: {dataset: stats}}, plus ``explained`` = 1 - rms(fitted) / rms(case)
+    per case, dataset and quantity."""
+    if not problem.compare:
+        return {}
+    x_base = np.array(
+        [f.initial if f.name.startswith("time_offset") else float(get(problem.base, f.name)) for f in problem.free]
+    )
+    datasets = [
+        dataclasses.replace(
+            d,
+            metrics=tuple(m for m in MEASURABLE if m in d.data.measured),
+            sigma={m: np.ones(d.data.n) for m in d.data.measured},
+        )
+        if d.kind == "summary"
+        else d
+        for d in problem.datasets
+    ]
+    wide = dataclasses.replace(problem, datasets=datasets)
+    cases = {f"{problem.model} (base)": _residual_stats(wide, x_base)}
+    for m in problem.compare:
+        if m != problem.model:
+            cases[f"{m} (base)"] = _residual_stats(dataclasses.replace(wide, model=m), x_base)
+    fitted = _residual_stats(wide, x)
+    explained = {}
+    for case, st in cases.items():
+        for label, entry in st.items():
+            for k, v in entry.items():
+                if isinstance(v, dict) and "rms" in v and v["rms"] > 0:
+                    frac = 1.0 - fitted[label][k]["rms"] / v["rms"]
+                    explained.setdefault(case, {}).setdefault(label, {})[k] = frac
+                elif k == "position_rms" and v > 0:
+                    explained.setdefault(case, {}).setdefault(label, {})[k] = 1.0 - fitted[label][k] / v
+    cases[f"{problem.model} (fitted)"] = fitted
+    cases["explained"] = explained
+    return cases
+
+
+def _residual_stats(problem: FitProblem, x, r=None, preds=None) -> dict:
+    """Per dataset: raw residual statistics in SI (tracked: position [m] and heading [rad]; summary: per metric);
+    with the weighted residuals ``r``, also their rms in sigmas. ``preds``: the model at the data, if known."""
     out = {}
-    preds = problem.predict(x)
+    preds = problem.predict(x) if preds is None else preds
     k = 0
     for d, pred in zip(problem.datasets, preds):
         nr = d.n_residuals
-        rw = r[k : k + nr]
+        entry = {"n": nr}
+        if r is not None:
+            rw = r[k : k + nr]
+            entry["rms_sigma"] = float(np.sqrt(np.mean(rw**2))) if nr else None
         k += nr
-        entry = {"n": nr, "rms_sigma": float(np.sqrt(np.mean(rw**2))) if nr else None}
         if d.kind == "trajectory":
             run = d.data
             heading, xy = pred
@@ -808,7 +954,7 @@ def _residual_stats(problem: FitProblem, x, r) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------- spec parsing
-_SPEC_KEYS = ("base", "model", "set", "data", "free", "optimizer", "covariance", "report")
+_SPEC_KEYS = ("base", "model", "set", "data", "free", "optimizer", "covariance", "compare")
 _DATA_KEYS = ("file", "kind", "label", "set", "noise", "use_heading", "time_offset", "window", "metrics")
 
 
@@ -979,9 +1125,7 @@ def _parse_dataset(i: int, entry, base: Params, spec_dir, free: list[FreeParam],
         if k not in metrics:
             raise ConfigError(f"{field}.noise.{k}", noise[k], f"is not a fitted metric ({', '.join(metrics)})")
     # Overrides of a summary apply to all rows (columns win where a row gives a value).
-    return Dataset(
-        kind="summary", label=label, data=tab, overrides=overrides, sigma=sigma, metrics=tuple(metrics)
-    )
+    return Dataset(kind="summary", label=label, data=tab, overrides=overrides, sigma=sigma, metrics=tuple(metrics))
 
 
 def _duration_for(problem_free: list[FreeParam], d: Dataset, base: Params) -> float:
@@ -1003,6 +1147,7 @@ def build_problem(
     optimizer: Mapping | Optimizer | None = None,
     covariance: str = "estimated",
     spec_dir: Path | None = None,
+    compare: Sequence[str] = (),
 ) -> FitProblem:
     """A :class:`FitProblem` from spec-like pieces (see ``docs/fit_design.md``): ``data`` a list of file names or
     mappings (file, kind, label, set, noise, use_heading, time_offset, window, metrics); ``free`` {path: initial
@@ -1011,6 +1156,10 @@ def build_problem(
 
     if model not in MODELS:
         raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+    compare = (compare,) if isinstance(compare, str) else tuple(compare or ())
+    for c in compare:
+        if c not in ("paper", "rolling", "twin"):
+            raise ConfigError("compare", c, "must list models among paper, rolling, twin")
     if covariance not in ("estimated", "known"):
         raise ConfigError("covariance", covariance, "must be estimated or known")
     if not free:
@@ -1035,7 +1184,9 @@ def build_problem(
     opt = optimizer if isinstance(optimizer, Optimizer) else Optimizer.from_mapping(optimizer)
     if model == "twin":
         base = replace(base, {"twin.backend": "mjx"})
-    return FitProblem(base=base, model=model, free=frees, datasets=fixed, optimizer=opt, covariance=covariance)
+    return FitProblem(
+        base=base, model=model, free=frees, datasets=fixed, optimizer=opt, covariance=covariance, compare=compare
+    )
 
 
 def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
@@ -1048,6 +1199,8 @@ def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("spec", str(path), "file does not exist")
+    if path.suffix.lower() == ".csv":
+        raise ConfigError("spec", str(path), "is a data file: give it with --data (plus --base and --free)")
     try:
         doc = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError:
@@ -1071,6 +1224,7 @@ def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
         optimizer=_as_mapping(doc.get("optimizer"), "optimizer"),
         covariance=str(doc.get("covariance", "estimated")),
         spec_dir=path.parent,
+        compare=doc.get("compare") or (),
     )
 
 
@@ -1105,9 +1259,14 @@ def write_outputs(result: FitResult, out: str | Path) -> list[Path]:
 
 def report_markdown(result: FitResult, images: Sequence[str] = ()) -> str:
     """A short human report (markdown)."""
-    lines = [f"# Fit report ({result.model} model)", "", f"**{result.message}** after {result.iterations} L-BFGS "
-             f"iterations; cost 0.5 RSS = {result.cost:.6g} with {result.m} residuals and {result.n} free parameters "
-             f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).", ""]
+    lines = [
+        f"# Fit report ({result.model} model)",
+        "",
+        f"**{result.message}** after {result.iterations} L-BFGS "
+        f"iterations; cost 0.5 RSS = {result.cost:.6g} with {result.m} residuals and {result.n} free parameters "
+        f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).",
+        "",
+    ]
     lines += ["| parameter | initial | fitted | std. error | 95% interval |", "|---|---|---|---|---|"]
     for k, dim in zip(result.names, result.dims):
         lo, hi = result.ci95[k]
@@ -1115,8 +1274,13 @@ def report_markdown(result: FitResult, images: Sequence[str] = ()) -> str:
             f"| `{k}` | {_fmt(k, dim, result.initial[k])} | {_fmt(k, dim, result.values[k], 7)} | "
             f"{_fmt(k, dim, result.stderr[k], 3)} | [{_fmt(k, dim, lo)}, {_fmt(k, dim, hi)}] |"
         )
-    lines += ["", "Correlation matrix:", "", "| | " + " | ".join(f"`{n}`" for n in result.names) + " |",
-              "|---" * (result.n + 1) + "|"]
+    lines += [
+        "",
+        "Correlation matrix:",
+        "",
+        "| | " + " | ".join(f"`{n}`" for n in result.names) + " |",
+        "|---" * (result.n + 1) + "|",
+    ]
     for k, row in zip(result.names, result.correlation):
         lines.append(f"| `{k}` | " + " | ".join(f"{v:+.3f}" for v in row) + " |")
     lines += ["", "Residuals:", ""]
@@ -1128,11 +1292,45 @@ def report_markdown(result: FitResult, images: Sequence[str] = ()) -> str:
                 parts.append(f"heading rms {math.degrees(st['heading_rms']):.3g} deg")
         for mname in MEASURABLE:
             if mname in st:
-                parts.append(f"{mname}: rms {st[mname]['rms']:.4g} SI ({100 * st[mname]['rms_rel']:.3g}%)")
+                parts.append(f"{mname}: rms {_si_display(mname, st[mname]['rms'])} ({100 * st[mname]['rms_rel']:.3g}%)")
         lines.append(f"- **{label}**: " + "; ".join(parts))
+    if result.comparison:
+        lines += [
+            "",
+            "Comparison: rms misfit of every measured metric (fitted or not) for each model at the base config's "
+            "values and for the fitted model; 'explained' = the share of that misfit the fitted model removes "
+            "(negative: it is worse).",
+            "",
+        ]
+        lines += ["| dataset | quantity | " + " | ".join(k for k in result.comparison if k != "explained") + " |"]
+        cases = [k for k in result.comparison if k != "explained"]
+        lines += ["|---|---|" + "---|" * len(cases)]
+        fitted_case = cases[-1]
+        for label, entry in result.comparison[fitted_case].items():
+            for q, v in entry.items():
+                if not (isinstance(v, dict) and "rms" in v) and q != "position_rms":
+                    continue
+                cells = []
+                for c in cases:
+                    st = result.comparison[c][label][q]
+                    val = st["rms"] if isinstance(st, dict) else st
+                    rel = f" ({100 * st['rms_rel']:.2f}%)" if isinstance(st, dict) else ""
+                    ex = result.comparison["explained"].get(c, {}).get(label, {}).get(q)
+                    exs = f", explained {100 * ex:.0f}%" if ex is not None else ""
+                    cells.append(f"{_si_display(q, val)}{rel}{exs}")
+                lines.append(f"| {label} | {q} | " + " | ".join(cells) + " |")
     if images:
         lines += [""] + [f"![{im}]({im})" for im in images]
     return "\n".join(lines) + "\n"
+
+
+def _si_display(q: str, v: float) -> str:
+    dim = MEASURABLE.get(q, ("length" if q.startswith("position") else "dimensionless",))[0]
+    if dim == "length":
+        return f"{v * 1e3:.4g} mm"
+    if dim == "time":
+        return f"{v:.4g} s"
+    return f"{v:.4g}"
 
 
 def _plots(result: FitResult, out: Path) -> list[Path]:
@@ -1140,7 +1338,7 @@ def _plots(result: FitResult, out: Path) -> list[Path]:
 
     plt = _mpl()
     problem, x = result.problem, result.x
-    preds = problem.predict(x)
+    preds = result.predictions if result.predictions is not None else problem.predict(x)
     files = []
     for i, (d, pred) in enumerate(zip(problem.datasets, preds)):
         safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in d.label)

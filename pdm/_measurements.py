@@ -219,7 +219,7 @@ def read_trajectory(path: str | Path, min_points: int = 5) -> TrackedRun:
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0)) + 1
         raise ConfigError(
-            f"{fname} line {rows[i][0]}", rows[i][1][cols['t'][0]], "time must increase strictly from row to row"
+            f"{fname} line {rows[i][0]}", rows[i][1][cols["t"][0]], "time must increase strictly from row to row"
         )
     w = data.get("weight", np.ones_like(t))
     if np.any(w < 0):
@@ -282,9 +282,7 @@ def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
         else:
             settings_cols[name] = (j, _setting_column(name, unit, fname, cell))
     if not metric_cols:
-        raise ConfigError(
-            fname, ", ".join(header), f"has no measured metric column (one of {', '.join(MEASURABLE)})"
-        )
+        raise ConfigError(fname, ", ".join(header), f"has no measured metric column (one of {', '.join(MEASURABLE)})")
     n = len(rows)
     settings: dict[str, np.ndarray] = {}
     measured = {m: np.full(n, np.nan) for m in metric_cols}
