@@ -159,7 +159,14 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
             raise ConfigError("config", str(path), "must be a YAML mapping of sections")
         flat = _flatten(doc, str(path))
         config_dir = path.parent
-    flat.update(parse_overrides(overrides))
+    over = parse_overrides(overrides)
+    if "object.material" in over:
+        # a material named on the command line replaces what the file said about density and friction,
+        # unless the command line sets those too
+        for path in ("object.density", "contact.mu_static", "contact.mu_dynamic"):
+            if path not in over:
+                flat.pop(path, None)
+    flat.update(over)
     return resolve(flat, config_dir)
 
 

@@ -123,7 +123,8 @@ def make(*, R, R_max, t_quarter, a0, mu_required_max, mu_static, lifted=False, s
         | jnp.where(margin < 0, 128, 0)
         | jnp.where(slid, 512, 0)
     )
-    finite = jnp.isfinite(R_max) & jnp.isfinite(a0) & jnp.isfinite(mu_required_max) & ~jnp.isnan(t_quarter)
+    # a lifted wheel makes the required friction infinite: that is the reason "lifts off", not a failure
+    finite = jnp.isfinite(R_max) & jnp.isfinite(a0) & (jnp.isfinite(mu_required_max) | lifted) & ~jnp.isnan(t_quarter)
     flags = flags | jnp.where(finite | stalled, 0, 256)
     slips = (flags & SLIP_MASK) != 0
     return Metrics(

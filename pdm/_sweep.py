@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import hashlib
 import io
 import json
@@ -104,7 +105,11 @@ SENSITIVITY_KEYS = {
 }
 MATERIAL_PATH = "object.material"
 #: What a material supplies (materials.yaml key -> dotted path).
-MATERIAL_FIELDS = (("density", "object.density"), ("mu_static", "contact.mu_static"), ("mu_dynamic", "contact.mu_dynamic"))
+MATERIAL_FIELDS = (
+    ("density", "object.density"),
+    ("mu_static", "contact.mu_static"),
+    ("mu_dynamic", "contact.mu_dynamic"),
+)
 DEFAULT_CHUNK = 16384  # analytical models; the twin defaults to twin.chunk_size
 FORMAT = "pdm-sweep/1"
 OUTPUT_UNITS = {
@@ -258,7 +263,9 @@ def _parse_param(path: str, body, method: str, materials: Mapping) -> ParamSpec 
         if k not in PARAM_KEYS:
             raise ConfigError(f"{field}.{k}", body[k], f"is not a parameter key{_closest(k, PARAM_KEYS)}")
     static = path != MATERIAL_PATH and field_info(path)["static"]
-    kinds = [k for k in ("values", "value") if k in body] + (["range"] if {"min", "max", "mu", "sigma"} & set(body) else [])
+    kinds = [k for k in ("values", "value") if k in body] + (
+        ["range"] if {"min", "max", "mu", "sigma"} & set(body) else []
+    )
     if len(kinds) != 1:
         raise ConfigError(field, dict(body), "needs exactly one of values:, value:, or min:/max: (or mu:/sigma:)")
 
@@ -295,13 +302,17 @@ def _parse_param(path: str, body, method: str, materials: Mapping) -> ParamSpec 
         raise ConfigError(field, dict(body), "is categorical: give values: [names...] or value: name")
     dist = body.get("distribution", "uniform")
     if dist not in DISTRIBUTIONS:
-        raise ConfigError(f"{field}.distribution", dist, f"must be one of {', '.join(DISTRIBUTIONS)}{_closest(dist, DISTRIBUTIONS)}")
+        raise ConfigError(
+            f"{field}.distribution", dist, f"must be one of {', '.join(DISTRIBUTIONS)}{_closest(dist, DISTRIBUTIONS)}"
+        )
     lo = parse("min", body["min"]) if "min" in body else None
     hi = parse("max", body["max"]) if "max" in body else None
     mu = sigma = None
     if dist == "normal":
         if "mu" not in body or "sigma" not in body:
-            raise ConfigError(field, dict(body), "distribution normal needs mu: and sigma: (min:/max: optionally truncate)")
+            raise ConfigError(
+                field, dict(body), "distribution normal needs mu: and sigma: (min:/max: optionally truncate)"
+            )
         mu, sigma = parse("mu", body["mu"]), parse("sigma", body["sigma"])
         if not sigma > 0:
             raise ConfigError(f"{field}.sigma", body["sigma"], "must be positive")
@@ -347,7 +358,11 @@ def _apply_overrides(doc: dict, overrides) -> dict:
                 raise ConfigError(f"--set {key}", value, "is swept by the spec: edit the spec to fix it")
             params[key] = {"value": value}
         else:
-            raise ConfigError("--set", key, f"is neither a spec key nor a parameter path{_closest(key, [*SPEC_KEYS, *config_paths()])}")
+            raise ConfigError(
+                "--set",
+                key,
+                f"is neither a spec key nor a parameter path{_closest(key, [*SPEC_KEYS, *config_paths()])}",
+            )
     doc["parameters"] = params
     return doc
 
@@ -356,7 +371,9 @@ def _check_sensitivity(block, outputs) -> dict | None:
     if block is None:
         return None
     if not isinstance(block, Mapping):
-        raise ConfigError("sensitivity", block, "must be a mapping (e.g. {local: true} or {global: sobol, n_base: 4096})")
+        raise ConfigError(
+            "sensitivity", block, "must be a mapping (e.g. {local: true} or {global: sobol, n_base: 4096})"
+        )
     out = dict(block)
     for k, v in out.items():
         if k not in SENSITIVITY_KEYS:
@@ -376,7 +393,9 @@ def _check_sensitivity(block, outputs) -> dict | None:
         if p not in config_paths() or p == MATERIAL_PATH or field_info(p)["static"]:
             from ._params import leaf_paths
 
-            raise ConfigError("sensitivity.with_respect_to", p, f"is not a continuous parameter{_closest(p, leaf_paths())}")
+            raise ConfigError(
+                "sensitivity.with_respect_to", p, f"is not a continuous parameter{_closest(p, leaf_paths())}"
+            )
     for o in out.get("outputs", []):
         if o not in OUTPUT_CHOICES:
             raise ConfigError("sensitivity.outputs", o, f"is not an output{_closest(o, OUTPUT_CHOICES)}")
@@ -414,13 +433,17 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
             doc = yaml.safe_load(source.read_text())
         except yaml.YAMLError as e:
             line = getattr(getattr(e, "problem_mark", None), "line", None)
-            raise ConfigError("spec", str(spec), "is not valid YAML" + (f" (line {line + 1})" if line is not None else "")) from None
+            raise ConfigError(
+                "spec", str(spec), "is not valid YAML" + (f" (line {line + 1})" if line is not None else "")
+            ) from None
         root = source.resolve().parent
     else:
         doc = spec
         root = Path(base_dir or ".").resolve()
     if not isinstance(doc, Mapping):
-        raise ConfigError("spec", str(spec) if source else doc, "must be a YAML mapping (name, base, method, parameters, ...)")
+        raise ConfigError(
+            "spec", str(spec) if source else doc, "must be a YAML mapping (name, base, method, parameters, ...)"
+        )
     for k in doc:
         if k not in SPEC_KEYS:
             raise ConfigError(str(k), doc[k], f"is not a sweep spec key{_closest(k, SPEC_KEYS)}")
@@ -469,7 +492,9 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
 
     if method == "grid":
         if doc.get("n_samples") is not None:
-            raise ConfigError("n_samples", doc["n_samples"], "only for methods random, lhs, sobol (grid size follows from the values)")
+            raise ConfigError(
+                "n_samples", doc["n_samples"], "only for methods random, lhs, sobol (grid size follows from the values)"
+            )
         n_samples = None
     else:
         if doc.get("n_samples") is None:
@@ -488,7 +513,9 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
         raise ConfigError("outputs", outputs, "must be a non-empty list of metric names")
     for o in outputs:
         if o not in OUTPUT_CHOICES:
-            raise ConfigError("outputs", o, f"is not an output (one of {', '.join(OUTPUT_CHOICES)}){_closest(o, OUTPUT_CHOICES)}")
+            raise ConfigError(
+                "outputs", o, f"is not an output (one of {', '.join(OUTPUT_CHOICES)}){_closest(o, OUTPUT_CHOICES)}"
+            )
     if len(set(outputs)) != len(outputs):
         raise ConfigError("outputs", outputs, "must be distinct")
     sensitivity = _check_sensitivity(doc.get("sensitivity"), outputs)
@@ -674,9 +701,13 @@ class _ChunkJob:
     model: str
     base: Params
     columns: dict[str, np.ndarray]
+    extra: Any = None  # optional f(params, in_axes, model) -> {name: (size,) array}, see run_sweep(extra=...)
+    extra_names: tuple[str, ...] = ()
 
 
-def _make_job(spec: SweepSpec, numeric: Mapping[str, np.ndarray], index: int, size: int, n: int) -> _ChunkJob:
+def _make_job(
+    spec: SweepSpec, numeric: Mapping[str, np.ndarray], index: int, size: int, n: int, extra=None, extra_names=()
+) -> _ChunkJob:
     start, stop = index * size, min((index + 1) * size, n)
     cols = {}
     for c, a in numeric.items():
@@ -686,7 +717,7 @@ def _make_job(spec: SweepSpec, numeric: Mapping[str, np.ndarray], index: int, si
         cols[c] = part
     if not cols:
         cols = {"platform.slope": np.full(size, float(spec.base.platform.slope))}
-    return _ChunkJob(index, start, stop, size, spec.model, spec.base, cols)
+    return _ChunkJob(index, start, stop, size, spec.model, spec.base, cols, extra, tuple(extra_names))
 
 
 def _dispatch(job: _ChunkJob):
@@ -695,9 +726,9 @@ def _dispatch(job: _ChunkJob):
 
     try:
         b, ax = batch(job.base, job.columns)
-        return evaluate(b, ax, job.model), None
+        return evaluate(b, ax, job.model), None, (b, ax)
     except Exception as e:  # any failure becomes data (rows with status 'failed'), never a crash
-        return None, e
+        return None, e, None
 
 
 def _one_line(e: BaseException) -> str:
@@ -708,16 +739,27 @@ def _one_line(e: BaseException) -> str:
 def _collect(job: _ChunkJob, handle) -> dict[str, np.ndarray]:
     """Finish a chunk: numpy arrays (blocks until the computation is done) for the real rows; on an
     exception, the rows one at a time, so that only the rows that fail are marked failed."""
-    m, err = handle
+    m, err, batched = handle
     n = job.stop - job.start
     if err is None:
         try:
             res = {k: np.asarray(v)[:n] for k, v in m._asdict().items()}
             res["error"] = None
+            if job.extra is not None:
+                res["extra"] = _extra_columns(job, *batched, n)
             return res
         except Exception as e:
             err = e
     return _rows_one_by_one(job, err)
+
+
+def _extra_columns(job: _ChunkJob, b, ax, n: int) -> dict[str, np.ndarray]:
+    """The caller's extra columns for a chunk (NaN where the function fails: never a crash)."""
+    try:
+        d = job.extra(b, ax, job.model)
+        return {k: np.asarray(d[k], dtype=float).reshape(-1)[:n] for k in job.extra_names}
+    except Exception:
+        return {k: np.full(n, np.nan) for k in job.extra_names}
 
 
 def _rows_one_by_one(job: _ChunkJob, chunk_error) -> dict[str, np.ndarray]:
@@ -729,6 +771,7 @@ def _rows_one_by_one(job: _ChunkJob, chunk_error) -> dict[str, np.ndarray]:
     res["status"] = np.full(n, 3, np.int32)
     res["flags"] = np.full(n, 256, np.int32)
     errors = np.full(n, None, dtype=object)
+    extra = {k: np.full(n, np.nan) for k in job.extra_names}
     for i in range(n):
         try:
             b, ax = batch(job.base, {c: a[i : i + 1] for c, a in job.columns.items()})
@@ -737,7 +780,13 @@ def _rows_one_by_one(job: _ChunkJob, chunk_error) -> dict[str, np.ndarray]:
                 res[k][i] = np.asarray(v)[0]
         except Exception as e:
             errors[i] = f"evaluation failed: {_one_line(e)}"
+            continue
+        if job.extra is not None:
+            for k, v in _extra_columns(job, b, ax, 1).items():
+                extra[k][i] = v[0]
     res["error"] = errors
+    if job.extra is not None:
+        res["extra"] = extra
     return res
 
 
@@ -757,6 +806,17 @@ def _worker_evaluate(job: _ChunkJob) -> dict[str, np.ndarray]:
 
         setup_jax()
         _WORKER_READY = True
+    if job.model == "twin" and int(getattr(job.base.twin, "threads", 1)) == 0:
+        # The native twin would start one thread per core in every worker: use the worker's own thread count.
+        from ._params import replace
+
+        try:
+            from distributed import get_worker
+
+            n = int(get_worker().state.nthreads)
+        except Exception:
+            n = 1
+        job = dataclasses.replace(job, base=replace(job.base, {"twin.threads": max(1, n)}))
     return _evaluate_job(job)
 
 
@@ -773,7 +833,10 @@ def _chunk_arrow(spec: SweepSpec, cols: Mapping[str, np.ndarray], job: _ChunkJob
     data: dict[str, Any] = {"sample": pa.array(np.arange(job.start, job.stop, dtype=np.int64))}
     for c in spec.parameter_columns:
         v = cols[c][job.start : job.stop]
-        data[c] = pa.array(v.tolist() if c == MATERIAL_PATH else np.asarray(v, dtype=float), pa.string() if c == MATERIAL_PATH else pa.float64())
+        data[c] = pa.array(
+            v.tolist() if c == MATERIAL_PATH else np.asarray(v, dtype=float),
+            pa.string() if c == MATERIAL_PATH else pa.float64(),
+        )
     for o in spec.outputs:
         v = np.asarray(res[o])
         if o == "slips":
@@ -782,17 +845,25 @@ def _chunk_arrow(spec: SweepSpec, cols: Mapping[str, np.ndarray], job: _ChunkJob
             data[o] = pa.array(v.astype(np.int64))
         else:
             data[o] = pa.array(v.astype(np.float64))
+    for k, v in (res.get("extra") or {}).items():
+        data[k] = pa.array(np.asarray(v, dtype=np.float64))
     codes = np.asarray(res["status"]).astype(np.int64)
     flags = np.asarray(res["flags"]).astype(np.int64)
     uniq, inv = np.unique(flags, return_inverse=True)
-    reasons = np.array([describe_flags(int(f)) for f in uniq], dtype=object)[inv.reshape(-1)]
+    reasons = [describe_flags(int(f)) for f in uniq]
+    inv = inv.reshape(-1).astype(np.int32)
     errors = res.get("error")
-    if errors is not None:
-        failed = np.array([e is not None for e in errors], bool)
+    failed = None if errors is None else np.array([e is not None for e in errors], bool)
+    if failed is not None and failed.any():
         codes = np.where(failed, 3, codes)
-        reasons = np.where(failed, errors, reasons)
-    data["status"] = pa.array(np.array(STATUS, dtype=object)[codes].tolist(), pa.string())
-    data["reason"] = pa.array(list(reasons), pa.string())
+        for i in np.flatnonzero(failed):  # one dictionary entry per distinct failure message
+            if errors[i] not in reasons:
+                reasons.append(errors[i])
+            inv[i] = reasons.index(errors[i])
+    data["status"] = pa.DictionaryArray.from_arrays(pa.array(codes.astype(np.int32)), pa.array(list(STATUS))).cast(
+        pa.string()
+    )
+    data["reason"] = pa.DictionaryArray.from_arrays(pa.array(inv), pa.array(reasons, pa.string())).cast(pa.string())
     assert len(data["sample"]) == n
     return pa.table(data)
 
@@ -801,14 +872,27 @@ def _arrow_bytes(table) -> bytes:
     import pyarrow.parquet as pq
 
     buf = io.BytesIO()
-    pq.write_table(table, buf, compression="lz4", use_dictionary=["status", "reason", MATERIAL_PATH])
+    pq.write_table(table, buf, compression="none", use_dictionary=["status", "reason", MATERIAL_PATH])
     return buf.getvalue()
 
 
-def _write_chunk(out: Path, index: int, table):
-    from ._cli import atomic_write
+def _replace_into(path: Path, data: bytes | str, fsync: bool = False):
+    """Write ``data`` to a temporary name beside ``path`` and rename it into place: atomic against the process
+    being killed at any moment (``kill -9``). Without ``fsync`` a power loss can leave a truncated file behind;
+    ``--resume`` reads every chunk file back and recomputes one that does not read (:func:`_chunk_ok`)."""
+    if fsync:
+        from ._cli import atomic_write
 
-    atomic_write(_chunk_path(out, index), _arrow_bytes(table))
+        return atomic_write(path, data)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb" if isinstance(data, bytes) else "w") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+
+
+def _write_chunk(out: Path, index: int, table):
+    _replace_into(_chunk_path(out, index), _arrow_bytes(table))
 
 
 def _chunk_ok(path: Path, start: int, stop: int) -> bool:
@@ -823,15 +907,19 @@ def _chunk_ok(path: Path, start: int, stop: int) -> bool:
     return len(s) == stop - start and (len(s) == 0 or (s[0] == start and s[-1] == stop - 1))
 
 
+@functools.cache
 def _versions() -> dict[str, str]:
-    import importlib.metadata as md
+    """Versions of the packages that determine the results (module attributes: importlib.metadata is slow)."""
+    import importlib
     import platform
 
-    out = {"python": platform.python_version()}
-    for dist in ("pdm-sim", "jax", "jaxlib", "numpy", "scipy", "pandas", "pyarrow", "xarray", "mujoco", "mujoco-mjx", "dask", "distributed"):
+    from . import __version__
+
+    out = {"python": platform.python_version(), "pdm-sim": __version__}
+    for mod in ("jax", "jaxlib", "numpy", "scipy", "pandas", "pyarrow", "mujoco", "dask", "distributed"):
         try:
-            out[dist] = md.version(dist)
-        except md.PackageNotFoundError:
+            out[mod] = str(importlib.import_module(mod).__version__)
+        except Exception:  # not installed: not used
             pass
     return out
 
@@ -840,11 +928,9 @@ def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
-def _write_manifest(out: Path, manifest: dict):
-    from ._cli import atomic_write
-
+def _write_manifest(out: Path, manifest: dict, fsync: bool = False):
     manifest["updated"] = _now()
-    atomic_write(out / "manifest.json", json.dumps(_jsonable(manifest), indent=1, allow_nan=False) + "\n")
+    _replace_into(out / "manifest.json", json.dumps(_jsonable(manifest), indent=1, allow_nan=False) + "\n", fsync)
 
 
 def _spec_differences(old: Mapping, new: Mapping) -> list[str]:
@@ -870,7 +956,11 @@ def _table_hash(cols: Mapping[str, np.ndarray]) -> str:
     for c, v in cols.items():
         h.update(c.encode())
         a = np.asarray(v)
-        h.update(("\0".join(map(str, a.tolist()))).encode() if a.dtype == object else np.ascontiguousarray(a, dtype=float).tobytes())
+        h.update(
+            ("\0".join(map(str, a.tolist()))).encode()
+            if a.dtype == object
+            else np.ascontiguousarray(a, dtype=float).tobytes()
+        )
     return h.hexdigest()
 
 
@@ -917,7 +1007,7 @@ def _progress(total: int, initial: int, name: str, enabled):
         initial=initial,
         desc=name,
         unit="comb",
-        unit_scale=True,
+        unit_scale=total >= 10_000,
         smoothing=0.1,
         file=sys.stderr,
         disable=(not enabled) if enabled is not None else None,
@@ -928,6 +1018,8 @@ def _progress(total: int, initial: int, name: str, enabled):
 def _parse_scheduler(scheduler: str | None):
     if scheduler is None:
         return None
+    if hasattr(scheduler, "submit") and hasattr(scheduler, "scheduler_info"):  # a distributed.Client of the caller's
+        return ("client", scheduler)
     s = str(scheduler).strip()
     if s.startswith("local:"):
         n = s.split(":", 1)[1]
@@ -945,7 +1037,13 @@ def _worker_env() -> dict[str, str]:
     xla = os.environ.get("XLA_FLAGS", "")
     if "intra_op_parallelism_threads" not in xla:
         xla = f"{xla} --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1".strip()
-    env = {"PDM_JAX_CACHE": cache, "XLA_FLAGS": xla, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    env = {
+        "PDM_JAX_CACHE": cache,
+        "XLA_FLAGS": xla,
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+    }
     for k in ("JAX_PLATFORMS", "PYTHONPATH"):
         if k in os.environ:
             env[k] = os.environ[k]
@@ -960,6 +1058,8 @@ def _connect(scheduler):
     from distributed import Client, LocalCluster
 
     kind, arg = scheduler
+    if kind == "client":
+        return arg, "caller's"
     if kind == "local":
         # Spawned (never forked: JAX is imported here), one thread per worker process, shared compile cache.
         with dask.config.set({"distributed.worker.multiprocessing-method": "spawn"}):
@@ -978,38 +1078,42 @@ def _connect(scheduler):
         raise _usage_error(f"--scheduler: {arg!r}: cannot reach the Dask scheduler ({_one_line(e)})") from None
 
 
-def _run_dask(scheduler, jobs: Iterable[_ChunkJob], on_done):
+def _run_dask(client, jobs: Iterable[_ChunkJob], on_done):
     from distributed import as_completed
 
-    client, cluster = _connect(scheduler)
-    try:
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-        window = 2 * n_workers
-        it = iter(jobs)
-        pending: dict[str, _ChunkJob] = {}
-        ac = as_completed()
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    window = 2 * n_workers
+    it = iter(jobs)
+    pending: dict[str, _ChunkJob] = {}
+    ac = as_completed()
 
-        def submit(job):
-            f = client.submit(_worker_evaluate, job, key=f"pdm-chunk-{job.index}-{os.urandom(4).hex()}", retries=1, pure=False)
-            pending[f.key] = job
-            ac.add(f)
+    def submit(job):
+        f = client.submit(
+            _worker_evaluate, job, key=f"pdm-chunk-{job.index}-{os.urandom(4).hex()}", retries=1, pure=False
+        )
+        pending[f.key] = job
+        ac.add(f)
 
-        for job in it:
-            submit(job)
-            if len(pending) >= window:
-                break
-        for f in ac:
-            job = pending.pop(f.key)
-            try:
-                res = f.result()
-            except Exception as e:  # a worker died twice on this chunk: its rows become 'failed' rows
-                res = _rows_failed(job, f"worker failed: {_one_line(e)}")
-            f.release()
-            on_done(job, res)
-            nxt = next(it, None)
-            if nxt is not None:
-                submit(nxt)
-    finally:
+    for job in it:
+        submit(job)
+        if len(pending) >= window:
+            break
+    for f in ac:
+        job = pending.pop(f.key)
+        try:
+            res = f.result()
+        except Exception as e:  # a worker died twice on this chunk: its rows become 'failed' rows
+            res = _rows_failed(job, f"worker failed: {_one_line(e)}")
+        f.release()
+        on_done(job, res)
+        nxt = next(it, None)
+        if nxt is not None:
+            submit(nxt)
+
+
+def _close(conn):
+    if conn is not None and conn[1] != "caller's":
+        client, cluster = conn
         client.close()
         if cluster is not None:
             cluster.close()
@@ -1022,6 +1126,7 @@ def _rows_failed(job: _ChunkJob, message: str) -> dict:
     res["status"] = np.full(n, 3)
     res["flags"] = np.full(n, 256)
     res["error"] = np.full(n, message, dtype=object)
+    res["extra"] = {k: np.full(n, np.nan) for k in job.extra_names}
     return res
 
 
@@ -1040,15 +1145,26 @@ def run_sweep(
     overrides=None,
     progress: bool | None = None,
     table=None,
+    extra=None,
+    extra_names=None,
 ):
     """Run a sweep: ``spec`` a YAML path or a :class:`SweepSpec`; ``out`` the results folder (default
     ``results/<name>``); ``resume`` continues an interrupted run of the same spec (a changed spec is refused);
-    ``scheduler`` a Dask scheduler address or ``"local:N"``; ``overrides`` as ``--set``; ``table`` a custom
-    sample table (DataFrame with the spec's parameter columns, e.g. a SALib design; rows kept in order).
+    ``scheduler`` a Dask scheduler address, ``"local:N"`` or a ``distributed.Client`` (left open);
+    ``overrides`` as ``--set``; ``table`` a custom sample table (DataFrame with the spec's parameter columns,
+    e.g. a SALib design; rows kept in order).
+
+    ``extra``, ``extra_names``: more columns per combination, computed chunk by chunk beside the model (e.g. the
+    derivatives ``grad.<output>.<param>`` of a sensitivity stage): ``extra(params, in_axes, model)`` gets the
+    chunk's batch (padded to the chunk shape) and returns a mapping name -> array of shape (chunk,); the columns
+    ``extra_names`` follow the outputs in the summary (float64; NaN where the function fails). It must be a
+    module-level function (Dask pickles it by reference); its name and the column names are part of what
+    ``--resume`` checks.
 
     Returns the summary as a pandas DataFrame (the content of ``DIR/summary.parquet``)."""
     from ._cli import setup_jax
 
+    t_setup = time.perf_counter()
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec, overrides)
     elif overrides:
@@ -1060,6 +1176,17 @@ def run_sweep(
         if importlib.util.find_spec("pdm._twin") is None:
             raise _usage_error("model twin: the contact twin (pdm._twin) is not installed in this version")
     out = Path(out) if out is not None else Path("results") / spec.name
+    if (extra is None) != (extra_names is None):
+        raise ValueError("extra and extra_names go together")
+    extra_names = tuple(extra_names or ())
+    taken = {"sample", "status", "reason", *spec.parameter_columns, *spec.outputs}
+    if len(set(extra_names)) != len(extra_names) or taken & set(extra_names):
+        raise ValueError(f"extra_names must be distinct and new columns, got {extra_names}")
+    extra_id = (
+        None
+        if extra is None
+        else {"function": f"{extra.__module__}.{extra.__qualname__}", "columns": list(extra_names)}
+    )
     custom = table is not None
     if custom:
         missing = [c for c in spec.numeric_columns if c not in table]
@@ -1081,9 +1208,17 @@ def run_sweep(
         try:
             old = json.loads(man_path.read_text())
         except (OSError, ValueError):
-            raise _usage_error(f"{out}: manifest.json is unreadable; move the folder away or choose another --out") from None
+            raise _usage_error(
+                f"{out}: manifest.json is unreadable; move the folder away or choose another --out"
+            ) from None
         if not resume:
-            raise _usage_error(f"{out}: holds a sweep already (manifest.json): pass --resume to continue it, or choose another --out")
+            raise _usage_error(
+                f"{out}: holds a sweep already (manifest.json): pass --resume to continue it, or choose another --out"
+            )
+        if old.get("extra") != extra_id:
+            raise _usage_error(
+                f"--resume: {out} was started with extra columns {old.get('extra')}, not {extra_id}; start a new --out"
+            )
         if old.get("spec_hash") != spec.spec_hash or old.get("table_hash") != table_hash:
             diffs = _spec_differences(old, fresh)
             raise _usage_error(
@@ -1095,9 +1230,19 @@ def run_sweep(
     else:
         if (out / "chunks").is_dir() and any((out / "chunks").iterdir()):
             raise _usage_error(f"{out}: holds chunk files but no manifest.json; choose another --out")
-        manifest = fresh
-        out.mkdir(parents=True, exist_ok=True)
-        _write_manifest(out, manifest)
+        manifest = None
+    # Reach the cluster before anything is written: a scheduler that cannot be reached leaves no folder behind.
+    conn = _connect(sched) if sched is not None else None
+    try:
+        if manifest is None:
+            manifest = fresh
+            manifest["extra"] = extra_id
+            manifest["columns"]["extra"] = list(extra_names)
+            out.mkdir(parents=True, exist_ok=True)
+            _write_manifest(out, manifest, fsync=True)
+    except BaseException:
+        _close(conn)
+        raise
     _cleanup_tmp(out)
     (out / "chunks").mkdir(parents=True, exist_ok=True)
 
@@ -1122,8 +1267,10 @@ def run_sweep(
     last_manifest = [time.monotonic()]
     t_start = {}
 
+    sink = _Sink(out, spec, n_chunks, done, keep=n <= KEEP_IN_MEMORY_ROWS)
+
     def on_done(job: _ChunkJob, res):
-        _write_chunk(out, job.index, _chunk_arrow(spec, cols, job, res))
+        sink.put(job.index, _chunk_arrow(spec, cols, job, res))
         chunks[job.index] = {
             "status": "done",
             "rows": [job.start, job.stop],
@@ -1131,7 +1278,7 @@ def run_sweep(
         }
         bar.update(job.stop - job.start)
         now = time.monotonic()
-        if now - last_manifest[0] > 0.5:
+        if now - last_manifest[0] > 2.0:
             manifest["chunks"] = {str(k): chunks[k] for k in sorted(chunks)}
             _write_manifest(out, manifest)
             last_manifest[0] = now
@@ -1141,8 +1288,10 @@ def run_sweep(
     def jobs():
         for k in todo:
             t_start[k] = time.monotonic()
-            yield _make_job(spec, numeric, k, size, n)
+            yield _make_job(spec, numeric, k, size, n, extra, extra_names)
 
+    t_chunks = time.perf_counter()
+    complete = False
     try:
         if sched is None:
             # One chunk in flight while the previous one is stored: JAX dispatch is asynchronous.
@@ -1156,12 +1305,22 @@ def run_sweep(
                 j, h = inflight.popleft()
                 on_done(j, _collect(j, h))
         else:
-            _run_dask(sched, jobs(), on_done)
+            _run_dask(conn[0], jobs(), on_done)
+        complete = True
     finally:
+        _close(conn)
         bar.close()
+        t_end = time.perf_counter()
+        summary = sink.close(complete)
         manifest["chunks"] = {str(k): chunks[k] for k in sorted(chunks)}
-        _write_manifest(out, manifest)
-    return _finalize(out, spec, manifest, cols, grid=(spec.method == "grid" and not custom))
+        manifest["timing"] = {
+            "setup_s": round(t_chunks - t_setup, 4),
+            "chunks_s": round(t_end - t_chunks, 4),
+            "store_tail_s": round(time.perf_counter() - t_end, 4),
+        }
+        if not complete:
+            _write_manifest(out, manifest)
+    return _finalize(out, spec, manifest, summary, sink.counts, grid=(spec.method == "grid" and not custom))
 
 
 def _netcdf_engine() -> str | None:
@@ -1179,8 +1338,6 @@ def _write_grid(out: Path, spec: SweepSpec, summary):
     coordinates along its dimension), every output plus sample, status and reason as variables."""
     import xarray as xr
 
-    from ._cli import atomic_write
-
     engine = _netcdf_engine()
     if engine is None:
         return None
@@ -1196,7 +1353,7 @@ def _write_grid(out: Path, spec: SweepSpec, summary):
                 vals = [spec.materials[m][path] for m in spec.parameters[dims.index(MATERIAL_PATH)].values]
                 coords[path] = (MATERIAL_PATH, np.asarray(vals, dtype=float))
     data = {}
-    for name in ("sample", *spec.outputs, "status", "reason"):
+    for name in [c for c in summary.column_names if c not in spec.parameter_columns]:
         col = summary.column(name).to_numpy(zero_copy_only=False)
         if name in ("status", "reason"):
             col = np.asarray(col, dtype=str)
@@ -1212,38 +1369,127 @@ def _write_grid(out: Path, spec: SweepSpec, summary):
     ds.to_netcdf(tmp, engine=engine)
     data_bytes = tmp.read_bytes()
     tmp.unlink()
-    atomic_write(out / "grid.nc", data_bytes)
+    _replace_into(out / "grid.nc", data_bytes)
     return out / "grid.nc"
 
 
-def _finalize(out: Path, spec: SweepSpec, manifest: dict, cols, grid: bool):
-    """Assemble summary.parquet / summary.csv (/ grid.nc) from the chunk files, in sample order."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
+KEEP_IN_MEMORY_ROWS = 4_000_000  # above this the summary is read back from summary.parquet instead of kept
 
-    from ._cli import atomic_write
 
-    n_chunks = manifest["n_chunks"]
-    missing = [k for k in range(n_chunks) if not _chunk_path(out, k).is_file()]
-    if missing:
-        raise RuntimeError(f"{out}: chunks {missing[:5]} missing after the run")
-    summary = pa.concat_tables([pq.read_table(_chunk_path(out, k)) for k in range(n_chunks)])
-    sample = summary.column("sample").to_numpy()
-    if len(sample) != manifest["n_rows"] or not np.array_equal(sample, np.arange(len(sample))):
+def _fsync_replace(tmp: Path, dest: Path):
+    """Rename a finished summary file into place (atomic against kill -9, like the chunk files)."""
+    os.replace(tmp, dest)
+
+
+class _Sink:
+    """Stores finished chunks on a background thread, in the order they finish (chunk files, atomically), and
+    streams them in sample order into summary.parquet / summary.csv (temporary names until :meth:`close`).
+    Chunks finished by an earlier, interrupted run are read from their files when their turn comes, so an
+    interrupted-and-resumed run writes exactly the bytes of an uninterrupted one."""
+
+    def __init__(self, out: Path, spec: SweepSpec, n_chunks: int, on_disk: set[int], keep: bool):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.out, self.spec, self.n_chunks, self.on_disk, self.keep = out, spec, n_chunks, set(on_disk), keep
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pdm-sweep-store")
+        self.futures: deque = deque()
+        self.pending: dict[int, Any] = {}
+        self.tables: list = []
+        self.next = 0
+        self.rows = 0
+        self.counts = dict.fromkeys(STATUS, 0)
+        self.tmp_pq = out / f".summary.parquet.tmp-{os.getpid()}"
+        self.tmp_csv = out / f".summary.csv.tmp-{os.getpid()}"
+        self.pq_writer = self.csv_writer = None
+        self.schema = None
+
+    def put(self, index: int, table):
+        """Queue a newly computed chunk (returns at once; errors surface in a later call)."""
+        while self.futures and self.futures[0].done():
+            self.futures.popleft().result()
+        self.futures.append(self.pool.submit(self._store, index, table))
+
+    def _store(self, index: int, table):
+        _write_chunk(self.out, index, table)
+        self.pending[index] = table
+        self._drain()
+
+    def _drain(self):
+        import pyarrow.parquet as pq
+
+        while self.next < self.n_chunks:
+            if self.next in self.pending:
+                t = self.pending.pop(self.next)
+            elif self.next in self.on_disk:
+                t = pq.read_table(_chunk_path(self.out, self.next))
+            else:
+                return
+            self._append(t)
+            self.next += 1
+
+    def _append(self, t):
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+
+        if self.schema is None:
+            self.schema = t.schema.with_metadata({"pdm.spec_hash": self.spec.spec_hash, "pdm.name": self.spec.name})
+            self.pq_writer = pq.ParquetWriter(
+                self.tmp_pq, self.schema, compression="zstd", use_dictionary=["status", "reason", MATERIAL_PATH]
+            )
+            self.csv_writer = pacsv.CSVWriter(self.tmp_csv, self.schema)
+        t = t.replace_schema_metadata(self.schema.metadata)
+        sample = t.column("sample").to_numpy()
+        if len(sample) and sample[0] != self.rows:
+            raise RuntimeError(f"{self.out}: chunk {self.next} starts at sample {sample[0]}, expected {self.rows}")
+        self.rows += len(sample)
+        self.pq_writer.write_table(t)
+        self.csv_writer.write_table(t)
+        status = t.column("status").to_numpy(zero_copy_only=False)
+        for st in STATUS:
+            self.counts[st] += int(np.sum(status == st))
+        if self.keep:
+            self.tables.append(t)
+
+    def close(self, complete: bool):
+        """Wait for the store; with ``complete``, finish and rename the summary files and return the summary
+        as an Arrow table. Without (an interruption), drop the partial summary."""
+        try:
+            while self.futures:
+                self.futures.popleft().result()
+            if complete:
+                self.pool.submit(self._drain).result()
+        finally:
+            self.pool.shutdown(wait=True)
+            for w in (self.pq_writer, self.csv_writer):
+                if w is not None:
+                    w.close()
+        if not complete:
+            self.tmp_pq.unlink(missing_ok=True)
+            self.tmp_csv.unlink(missing_ok=True)
+            return None
+        if self.next != self.n_chunks:
+            raise RuntimeError(f"{self.out}: chunk {self.next} missing after the run")
+        _fsync_replace(self.tmp_pq, self.out / "summary.parquet")
+        _fsync_replace(self.tmp_csv, self.out / "summary.csv")
+        if self.keep:
+            import pyarrow as pa
+
+            return pa.concat_tables(self.tables) if self.tables else None
+        import pyarrow.parquet as pq
+
+        return pq.read_table(self.out / "summary.parquet")
+
+
+def _finalize(out: Path, spec: SweepSpec, manifest: dict, summary, counts: Mapping[str, int], grid: bool):
+    """After the sink closed: grid.nc for grid sweeps, the manifest marked complete; the summary as pandas."""
+    if len(summary) != manifest["n_rows"] or not np.array_equal(
+        summary.column("sample").to_numpy(), np.arange(len(summary))
+    ):
         raise RuntimeError(f"{out}: chunk files do not cover samples 0..{manifest['n_rows'] - 1} exactly once")
-    summary = summary.replace_schema_metadata({"pdm.spec_hash": spec.spec_hash, "pdm.name": spec.name})
-    buf = io.BytesIO()
-    pq.write_table(summary, buf, compression="zstd", use_dictionary=["status", "reason", MATERIAL_PATH])
-    atomic_write(out / "summary.parquet", buf.getvalue())
-    buf = io.BytesIO()
-    pacsv.write_csv(summary, buf)
-    atomic_write(out / "summary.csv", buf.getvalue())
     files = {"summary_parquet": "summary.parquet", "summary_csv": "summary.csv"}
     if grid and _write_grid(out, spec, summary) is not None:
         files["grid_netcdf"] = "grid.nc"
-    status = summary.column("status").to_numpy(zero_copy_only=False)
-    manifest["counts"] = {s: int(np.sum(status == s)) for s in STATUS}
+    manifest["counts"] = dict(counts)
     manifest["files"] = files
     manifest["status"] = "complete"
     _write_manifest(out, manifest)
@@ -1262,7 +1508,14 @@ def register_cli(sub):
     p.add_argument("--out", metavar="DIR", help="results folder (default results/<name>)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in DIR (same spec only)")
     p.add_argument("--scheduler", metavar="ADDRESS|local:N", help="Dask scheduler address, or local:N worker processes")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE", help="model=twin, seed=1, platform.slope='1.8 deg', ...")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="model=twin, seed=1, platform.slope='1.8 deg', ...",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--dry-run", action="store_true", help="validate the spec and print the plan, run nothing")
     p.set_defaults(func=cmd_sweep)
@@ -1278,17 +1531,27 @@ def cmd_sweep(args) -> int:
     n = spec.n_rows
     size = max(1, min(spec.chunk_size, n))
     if args.dry_run:
-        print(f"sweep {spec.name}: model {spec.model}, method {spec.method}, {n} combinations in {math.ceil(n / size)} chunks of {size}")
+        print(
+            f"sweep {spec.name}: model {spec.model}, method {spec.method}, {n} combinations in {math.ceil(n / size)} chunks of {size}"
+        )
         for p in spec.parameters:
             what = f"{len(p.values)} values" if p.values is not None else f"{p.distribution} [{p.low}, {p.high}]"
             print(f"  {p.path}: {what}")
         print(f"  outputs: {', '.join(spec.outputs)}; results -> {out}")
         return 0
     t0 = time.perf_counter()
-    df = run_sweep(spec, out=out, resume=args.resume, scheduler=args.scheduler, progress=False if args.no_progress else None)
+    df = run_sweep(
+        spec, out=out, resume=args.resume, scheduler=args.scheduler, progress=False if args.no_progress else None
+    )
     counts = df["status"].value_counts()
     parts = ", ".join(f"{int(counts[s])} {s}" for s in STATUS if s in counts)
     print(f"{spec.name}: {len(df)} combinations ({parts}) in {time.perf_counter() - t0:.1f} s")
-    files = ["summary.parquet", "summary.csv"] + (["grid.nc"] if (out / "grid.nc").is_file() and spec.method == "grid" else [])
+    files = ["summary.parquet", "summary.csv"] + (
+        ["grid.nc"] if (out / "grid.nc").is_file() and spec.method == "grid" else []
+    )
     print(f"wrote {', '.join(str(out / f) for f in files)}")
+    if spec.sensitivity and (spec.sensitivity.get("local") or spec.sensitivity.get("global")):
+        from ._report import add_sensitivity  # the spec asks for it: same products as pdm-sim sensitivity
+
+        add_sensitivity(out, spec, df, progress=not args.no_progress)
     return 0

@@ -117,3 +117,10 @@ def test_replace_and_batch(basic):
 def test_unknown_path_in_replace(basic):
     with pytest.raises(pdm.ConfigError, match=r"did you mean 'platform\.slope'"):
         pdm.replace(basic, {"platform.slop": 0.1})
+
+
+def test_material_on_the_command_line_replaces_the_files_density():
+    p = pdm.load_config(CONFIGS / "paper_basic.yaml", ["object.material=wood"])
+    assert float(p.object.density) == pytest.approx(438.7) and float(p.contact.mu_static) == 0.6
+    p = pdm.load_config(CONFIGS / "paper_basic.yaml", ["object.material=brass", "contact.mu_static=0.5"])
+    assert float(p.object.density) == pytest.approx(8601.6) and float(p.contact.mu_static) == 0.5

@@ -1,0 +1,107 @@
+"""Paper comparison: reference tables, our models beside them, consistency checks and fits."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdm._cli import main
+from pdm._compare import compare, read_reference, shipped_table_specs
+from pdm._sweep import run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEPS = ROOT / "sweeps"
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    return compare(models=("paper", "rolling"))
+
+
+def test_reference_csvs_parse_to_si():
+    t1 = read_reference(SWEEPS / "table1_slope.csv")
+    np.testing.assert_allclose(t1["platform.slope"], np.radians([0.9, 1.8, 2.7, 3.6, 4.5]))
+    assert t1["R_max"].iloc[2] == pytest.approx(0.8915) and t1["d_rel"].iloc[2] == pytest.approx(0.04636)
+    t2 = read_reference(SWEEPS / "table2_material.csv")
+    assert list(t2["object.material"]) == ["steel", "wood", "brass", "copper"]
+    assert t2["mass"].iloc[1] == pytest.approx(0.089)
+    t3 = read_reference(SWEEPS / "table3_small_radius.csv")
+    np.testing.assert_allclose(t3["R"], [0.560, 0.640, 0.852, 1.000, 1.200])
+    assert [p.name for p in shipped_table_specs()] == [
+        "table1_slope.yaml",
+        "table2_material.yaml",
+        "table3_small_radius.yaml",
+    ]
+
+
+def test_table1_rows_and_values(comparison):
+    t = comparison.tables["table1_slope"]
+    assert t.sources == ["paper model", "rolling"]
+    assert list(t.wide.index) == ["0.9 deg", "1.8 deg", "2.7 deg", "3.6 deg", "4.5 deg"]
+    # The paper's model follows its own circle exactly: R_max = R = 852 mm.
+    np.testing.assert_allclose(t.wide["R_max [mm] paper model"], 852.0, atol=1e-6)
+    # The rolling model reproduces the 1.8 deg row, and t_pi/2 of every row but 2.7 deg within 2 %.
+    assert t.verdicts.loc["1.8 deg", "rolling"] == "yes"
+    assert list(t.verdicts["rolling"]) == ["t only", "yes", "no", "t only", "t only"]
+    rel = t.wide["t_pi/2 rolling Δ%"].to_numpy()
+    assert np.all(np.abs(rel) < 3.5)
+    assert "consistent" in t.checks[0]
+
+
+def test_tables_2_and_3_point_to_1_8_deg(comparison):
+    for name, stated in (("table2_material", 2.8), ("table3_small_radius", 2.7)):
+        t = comparison.tables[name]
+        assert t.common_slope == pytest.approx(1.8)
+        slopes = np.degrees(t.fits["slope_for_t"].dropna().to_numpy()) if len(t.fits) else []
+        assert all(abs(s - 1.8) < 0.1 for s in slopes)
+        assert any("most likely computed at 1.8 deg" in f and f"stated {stated:g} deg" in f for f in t.findings)
+        assert "rolling [platform.slope=1.8 deg]" in t.sources
+        assert (t.verdicts["rolling"] != "yes").all()  # nothing reproduced at the stated slope
+    t3 = comparison.tables["table3_small_radius"]
+    assert list(t3.verdicts["rolling [platform.slope=1.8 deg]"]) == ["yes", "yes", "yes", "yes", "t only"]
+
+
+def test_the_papers_own_inconsistencies_are_found(comparison):
+    t2, t3 = comparison.tables["table2_material"].checks, comparison.tables["table3_small_radius"].checks
+    assert any("row steel: R_max - R = 29.546 mm but d_max is printed 29.461 mm" in c for c in t2)
+    assert any("row 31.847 mm: R_max - R = 39.987 mm but d_max is printed 29.987 mm" in c for c in t3)
+    assert any("row 31.847 mm: d_max / R = 2.499 % but d_rel is printed 2.332 %" in c for c in t3)
+    cross = " ".join(comparison.findings)
+    assert "table1_slope row 1.8 deg and table2_material row steel print the same d_max 29.461 mm" in cross
+    assert "(1.8 vs 2.8 deg)" in cross and "(1.8 vs 2.7 deg)" in cross
+
+
+def test_fits_reproduce_what_they_claim(comparison):
+    from pdm._compare import _row_base, _RowModel
+    from pdm._sweep import load_spec, sample_table
+
+    t = comparison.tables["table1_slope"]
+    row = t.fits.set_index("row").loc["2.7 deg"]
+    spec = load_spec(SWEEPS / "table1_slope.yaml")
+    rm = _RowModel(_row_base(spec, sample_table(spec).iloc[2]), "rolling")
+    assert math.degrees(rm.slope0) == pytest.approx(2.7)
+    assert rm(slope=float(row["slope_for_t"]))["t_quarter"] == pytest.approx(3.45, rel=1e-6)
+    assert rm(crr=float(row["crr_for_t"]))["t_quarter"] == pytest.approx(3.45, rel=1e-6)
+    # R_max 891.5 mm is beyond what rigid rolling can reach (2 u_s - R ~ 880 mm).
+    assert row["R_max_bound"] == pytest.approx(0.87998, abs=1e-4) and math.isnan(row["slope_for_R_max"])
+
+
+def test_markdown_and_results_dirs_as_sources(tmp_path, capsys):
+    out = tmp_path / "results" / "table1_slope-paper"
+    run_sweep(SWEEPS / "table1_slope.yaml", out=out, overrides=["model=paper"], progress=False)
+    c = compare([tmp_path / "results"], models=("rolling",), fit=False)
+    t = c.tables["table1_slope"]
+    assert t.sources == ["rolling", "paper model"]  # the paper model's numbers came from the results folder
+    text = c.to_markdown()
+    assert "| platform.slope | R_max [mm] ADAMS |" in text and "t_pi/2 [s] ADAMS" in text
+    json.dumps(c.to_dict(), default=str)
+    md = tmp_path / "cmp.md"
+    assert (
+        main(["compare", str(SWEEPS / "table3_small_radius.yaml"), "--models", "rolling", "--no-fit", "--out", str(md)])
+        == 0
+    )
+    assert md.read_text().startswith("## table3_small_radius")
+    assert main(["compare", str(tmp_path / "nothing-here")]) == 2
+    assert "does not exist" in capsys.readouterr().err
