@@ -98,6 +98,16 @@ _UG = np.linspace(0.0, 1.0, _NG)
 _VG = np.polynomial.chebyshev.chebvander(2 * _UG - 1, _NC)  # (NG, NC + 1): values of T_k on the samples
 
 
+def _clenshaw(coef, u):
+    """Chebyshev series on u in [0, 1] at one point by Clenshaw's recurrence, unrolled at trace time so that XLA
+    fuses it into one elementwise kernel over a vmapped batch (used for the derivative-free Newton iterations)."""
+    x = 2.0 * u - 1.0
+    b1 = b2 = jnp.zeros_like(x)
+    for j in range(coef.shape[0] - 1, 0, -1):
+        b1, b2 = coef[j] + 2 * x * b1 - b2, b1
+    return coef[0] + x * b1 - b2
+
+
 def _basis(u, n):
     """(T_0(x), ..., T_{n-1}(x)) at x = 2u - 1 by the three-term recurrence (unrolled)."""
     x = 2.0 * u - 1.0
@@ -162,14 +172,15 @@ class Swing(NamedTuple):
         k = jnp.clip(jnp.sum(t_grid < sg(Tc)) - 1, 0, _NG - 2)
         t0, t1 = t_grid[k], t_grid[k + 1]
         u0 = _UG[0] + (k + jnp.where(t1 > t0, (sg(Tc) - t0) / jnp.where(t1 > t0, t1 - t0, 1.0), 0.0)) / (_NG - 1)
-        frozen = Swing(sg(self.th_max), g)
+        t_coef = jnp.asarray(_T_COEF) @ g  # series of t(u) and dt/du, without derivatives, for the iterations
+        g_coef = jnp.asarray(_TO_COEF) @ g
 
         def newton(_, u):
-            fu = frozen.time_at_u(u) - sg(Tc)
-            return jnp.clip(u - fu / frozen.rate_at_u(u), 0.0, 1.0)
+            fu = _clenshaw(t_coef, u) - sg(Tc)
+            return jnp.clip(u - fu / _clenshaw(g_coef, u), 0.0, 1.0)
 
         u = sg(lax.fori_loop(0, n_newton, newton, u0))
-        u = u - (self.time_at_u(u) - Tc) / frozen.rate_at_u(u)  # IFT: du/dp = -(dt/dp) / (dt/du)
+        u = u - (self.time_at_u(u) - Tc) / _clenshaw(g_coef, u)  # IFT: du/dp = -(dt/dp) / (dt/du)
         theta = self.th_max * jnp.sin(0.5 * jnp.pi * u) ** 2
         return jnp.where(T >= t_turn, self.th_max, theta)
 
