@@ -201,7 +201,7 @@ def main():
     d = np_dynamics(v)
 
     print(f"\n== SciPy solve_ivp loop ({ns} combinations) ==")
-    for rtol in (1e-7, 1e-8, 1e-9):
+    for rtol in (1e-5, 1e-6, 1e-7, 1e-8):  # the loosest tolerance that meets rtol 1e-6 on t_quarter
         t0 = time.perf_counter()
         res = [scipy_one({k: (x[i] if np.ndim(x) else x) for k, x in d.items()}, T, rtol) for i in range(ns)]
         dt_scipy = time.perf_counter() - t0
@@ -216,7 +216,7 @@ def main():
     b, axes = pdm.batch(base, v)
     exact_t = np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter)
     print(f"\n== vectorised NumPy RK4 ({nn:,d} combinations) ==")
-    for dt in (0.02, 0.01, 0.005):
+    for dt in (0.05, 0.02, 0.01, 0.005):
         t0 = time.perf_counter()
         tq, _, _ = numpy_batch(v, T, dt)
         dt_np = time.perf_counter() - t0
