@@ -60,6 +60,9 @@ from ._sensitivity import global_indices as global_indices
 from ._sensitivity import local_sensitivity as local_sensitivity
 from ._sensitivity import morris_indices as morris_indices
 from ._sensitivity import sobol_indices as sobol_indices
+from ._twin import jacobian as twin_jacobian
+from ._twin import render_snapshots as render_snapshots
+from ._twin import simulate_batch as twin_simulate_batch
 from ._units import ConfigError as ConfigError
 from ._units import parse_quantity as parse_quantity
 

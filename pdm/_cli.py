@@ -169,9 +169,9 @@ def cmd_run(args) -> int:
 
             run_figure(params, args.model, traj, res, args.plot)
         if args.snapshots:
-            from ._plots import snapshots_figure
+            from ._twin import render_snapshots  # MuJoCo's offscreen renderer, matplotlib 3-D where none works
 
-            snapshots_figure(params, args.model, traj, args.snapshots)
+            render_snapshots(params, traj, args.snapshots)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:

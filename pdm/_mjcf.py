@@ -43,8 +43,9 @@ __all__ = [
     "build_mjcf",
     "compile_model",
     "initial_qpos",
+    "mean_sensor_forces",
     "model_fields",
-    "static_key",
+    "sensor_forces",
 ]
 
 BODY = 1  # the object's body id (0 is the world)
@@ -134,11 +135,14 @@ def model_fields(p: Params) -> dict:
             ]
         ),
         "geom_pos": jnp.stack(
-            [jnp.stack([zero] * 3), jnp.stack([xs, zero, zero]), jnp.stack([xb, zero, zero]), jnp.stack([ax_c, zero, zero])]
+            [
+                jnp.stack([zero] * 3),
+                jnp.stack([xs, zero, zero]),
+                jnp.stack([xb, zero, zero]),
+                jnp.stack([ax_c, zero, zero]),
+            ]
         ),
-        "geom_rbound": jnp.stack(
-            [zero, jnp.hypot(o.r_small, hb), jnp.hypot(o.r_big, hb), ax_half + o.axle_radius]
-        ),
+        "geom_rbound": jnp.stack([zero, jnp.hypot(o.r_small, hb), jnp.hypot(o.r_big, hb), ax_half + o.axle_radius]),
         "geom_aabb": jnp.stack(
             [
                 jnp.stack([zero, zero, -0.5 * big * one, big * one, big * one, 0.5 * big * one]),
@@ -165,17 +169,10 @@ def model_fields(p: Params) -> dict:
     }
 
 
-def static_key(p: Params, sensors: bool = True) -> tuple:
-    """Everything that changes the compiled model's structure or code: one template per key."""
-    t = p.twin
-    return (t.cone, int(t.condim), t.integrator, int(t.iterations), int(t.ls_iterations), int(t.noslip_iterations), sensors)
-
-
 def build_mjcf(p: Params, sensors: bool = True, timestep: float | None = None) -> str:
     """MJCF XML of the twin for ONE parameter set (concrete scalars).
 
-    ``sensors`` adds two ``contact`` sensors (net force of the floor on each wheel, world frame) for the native
-    backend; MJX computes those forces from its constraint forces instead (it has no ``netforce`` reduction).
+    ``sensors`` adds one ``contact`` sensor per wheel (its contacts with the floor), read by both backends.
     ``timestep`` overrides ``twin.timestep`` (the backends use a step that divides the frame interval).
     """
     fl = {k: np.asarray(v, dtype=float) for k, v in model_fields(p).items()}
@@ -194,12 +191,21 @@ def build_mjcf(p: Params, sensors: bool = True, timestep: float | None = None) -
     sz, pos = fl["geom_size"], fl["geom_pos"]
     sensor_xml = ""
     if sensors:
+        # The deepest contact of each wheel with the floor (a tilted sharp-edged wheel touches at one rim point;
+        # MJX's extra plane-cylinder points never touch): force in the contact frame plus that frame, see
+        # :func:`sensor_forces`.
+        data = 'num="1" data="force normal tangent" reduce="mindist"'
         sensor_xml = (
             "  <sensor>\n"
-            '    <contact name="force_small" geom1="floor" geom2="small" num="1" data="force" reduce="netforce"/>\n'
-            '    <contact name="force_big" geom1="floor" geom2="big" num="1" data="force" reduce="netforce"/>\n'
+            f'    <contact name="contact_small" geom1="floor" geom2="small" {data}/>\n'
+            f'    <contact name="contact_big" geom1="floor" geom2="big" {data}/>\n'
             "  </sensor>\n"
         )
+    custom = ""
+    if int(t.max_contacts) > 0:
+        # MJX only (native MuJoCo ignores it): keep the deepest contacts. Its plane-cylinder test makes 3 per wheel,
+        # of which at most one touches; native MuJoCo makes one per wheel. Fewer rows, same contact set.
+        custom = f'  <custom><numeric name="max_contact_points" data="{int(t.max_contacts)}"/></custom>\n'
     return f"""<mujoco model="pdm_twin">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(dt)}" gravity="{_v(*fl["opt.gravity"])}" cone="{t.cone}" impratio="{_f(fl["opt.impratio"])}"
@@ -213,7 +219,7 @@ def build_mjcf(p: Params, sensors: bool = True, timestep: float | None = None) -
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.74 0.74 0.72" width="512" height="512"/>
     <material name="grid" texture="grid" texrepeat="40 40" texuniform="true"/>
   </asset>
-  <worldbody>
+{custom}  <worldbody>
     <light pos="0 0.6 3" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="0 0 1" material="grid" {geom_attrs(GEOM_FLOOR)}/>
     <body name="object" pos="{_v(*q0[:3])}" quat="{_v(*q0[3:])}">
@@ -249,3 +255,44 @@ def frame_timestep(p: Params) -> tuple[float, int]:
     interval = float(p.simulation.duration) / (int(p.simulation.n_frames) - 1)
     n = max(1, math.ceil(interval / float(p.twin.timestep) - 1e-9))
     return interval / n, n
+
+
+SENSOR_SIZE = 2 * 9  # per wheel: force 3, normal 3, tangent 3
+
+
+def sensor_forces(sensordata, xp=jnp):
+    """Force of the floor on each wheel, world (= surface) frame, from the contact sensors' data (..., 18).
+
+    The force is (f_n, f_t1, f_t2) in the contact frame (n, t, n x t); all zero when the wheel does not touch.
+    Returns (f_small, f_big), each (..., 3), N. ``xp`` is ``jax.numpy`` or ``numpy``.
+    """
+    s = sensordata.reshape(*sensordata.shape[:-1], 2, 9)
+    f, n, t = s[..., 0:3], s[..., 3:6], s[..., 6:9]
+    b = xp.stack(
+        [
+            n[..., 1] * t[..., 2] - n[..., 2] * t[..., 1],
+            n[..., 2] * t[..., 0] - n[..., 0] * t[..., 2],
+            n[..., 0] * t[..., 1] - n[..., 1] * t[..., 0],
+        ],
+        axis=-1,
+    )
+    world = f[..., 0:1] * n + f[..., 1:2] * t + f[..., 2:3] * b
+    return world[..., 0, :], world[..., 1, :]
+
+
+def mean_sensor_forces(sensordata, steps: int):
+    """Frame averages of :func:`sensor_forces` from per-step data (N, frames * steps, 18), NumPy, cheaply.
+
+    The force is averaged over each frame's ``steps`` steps in the contact frame, then turned to the world frame
+    with the frame the contact had while present. Exact for contacts with a plane, whose frame is the plane's
+    whenever the contact exists (and whose force is zero when it does not). Returns (N, frames, 6): small wheel
+    xyz, big wheel xyz.
+    """
+    n_rows, n_steps = sensordata.shape[:2]
+    s = sensordata.reshape(n_rows, n_steps // steps, steps, 2, 9)
+    present = np.any(s[..., 3:6] != 0, axis=-1).mean(axis=2)[..., None]  # (N, F, 2, 1): share of steps in contact
+    mean = s.mean(axis=2)  # (N, F, 2, 9)
+    scale = np.where(present > 0, 1.0 / np.where(present > 0, present, 1.0), 0.0)
+    frame = np.concatenate([mean[..., 0:3], mean[..., 3:9] * scale], axis=-1)
+    fs, fb = sensor_forces(frame.reshape(n_rows, n_steps // steps, 18), xp=np)
+    return np.concatenate([fs, fb], axis=-1)

@@ -49,7 +49,7 @@ def violations(p: Params):
 
 
 def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
-    """Metrics of one parameter set under an analytical model (for the twin use :func:`pdm.twin_metrics`)."""
+    """Metrics of one parameter set under an analytical model (the twin runs batched: :func:`evaluate`)."""
     _check_model(model)
     if model == "twin":
         raise ValueError("the twin is a batched simulation: use pdm.evaluate(..., model='twin')")
@@ -99,6 +99,12 @@ def _pivot_radius(p: Params, model: str):
     return path_radius(p.object) if model == "paper" else tilted_geometry(p.object).u_s
 
 
+def stand_in(params: Params) -> Params:
+    """The default parameter set with the static settings of ``params`` (so that it has the same pytree
+    structure): the valid stand-in evaluated in place of invalid rows."""
+    return jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(params), jax.tree_util.tree_leaves(Params()))
+
+
 def _safe_metrics(p: Params, safe: Params, model: str):
     bad = violations(p)
     valid = bad == 0
@@ -143,7 +149,7 @@ def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | 
     flat_a = jax.tree_util.tree_flatten(in_axes, is_leaf=lambda x: x is None)[0]
     sizes = {np.shape(x)[0] for x, a in zip(flat_p, flat_a) if a == 0}
     n = sizes.pop() if sizes else 1
-    safe = Params()
+    safe = stand_in(params)
     if n <= chunk:
         return _evaluate_jit(shard_batch(params, in_axes), in_axes, model, safe)
     devices = jax.local_devices()

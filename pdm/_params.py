@@ -195,11 +195,16 @@ class SimulationParams:
 
 @_pytree
 class TwinParams:
-    """Settings of the MuJoCo contact twin (issue: contact twin). Continuous ones are leaves (batchable in MJX).
+    """Settings of the MuJoCo contact twin (``pdm._twin``; docs/twin.md). Continuous ones are leaves (batchable).
 
-    ``timestep`` s; ``solref_timeconst`` s and ``solref_dampratio`` (MuJoCo's solref); ``solimp_*`` MuJoCo's
-    solimp (dmin, dmax, width m); ``impratio``. Static: backend, cone, condim, iterations, ls_iterations,
-    noslip_iterations, integrator, chunk_size.
+    ``timestep`` s (the largest step; the one used divides the frame interval); ``solref_timeconst`` s and
+    ``solref_dampratio`` (MuJoCo's solref); ``solimp_*`` MuJoCo's solimp (dmin, dmax, width m); ``impratio``;
+    ``slip_ratio``: a contact slid when its slip speed exceeds this fraction of its wheel centre's speed.
+    Static: ``backend`` (mujoco | mjx), ``cone``, ``condim``, ``integrator``, ``iterations``, ``ls_iterations``,
+    ``noslip_iterations`` (native only), ``chunk_size`` (MJX rows per compiled call), ``threads`` (native, 0: one
+    per core), ``max_contacts`` (MJX keeps the deepest N contacts, 0: all). Defaults chosen by measurement
+    (benchmarks/twin.md): on the basic test they keep t_quarter within 0.05% and R_max within 0.6 mm of a
+    converged reference, and both backends integrate them identically.
     """
 
     timestep: Any = _leaf(0.0005, "time")
@@ -209,16 +214,17 @@ class TwinParams:
     solimp_dmax: Any = _leaf(0.99, "dimensionless")
     solimp_width: Any = _leaf(0.001, "length")
     impratio: Any = _leaf(1.0, "dimensionless")
-    slip_ratio: Any = _leaf(0.05, "dimensionless")
+    slip_ratio: Any = _leaf(0.01, "dimensionless")
     backend: str = _static("mujoco")
     cone: str = _static("elliptic")
     condim: int = _static(3)
-    integrator: str = _static("implicitfast")
-    iterations: int = _static(50)
-    ls_iterations: int = _static(20)
+    integrator: str = _static("euler")
+    iterations: int = _static(3)
+    ls_iterations: int = _static(4)
     noslip_iterations: int = _static(0)
-    chunk_size: int = _static(256)
+    chunk_size: int = _static(128)
     threads: int = _static(0)
+    max_contacts: int = _static(2)
 
     def __post_init__(self):
         v = _concrete_scalar(self.timestep)
@@ -238,6 +244,7 @@ class TwinParams:
             _check(f"twin.{name}", val, int(val) >= 1, "must be an integer >= 1")
         _check("twin.noslip_iterations", self.noslip_iterations, int(self.noslip_iterations) >= 0, "must be >= 0")
         _check("twin.threads", self.threads, int(self.threads) >= 0, "must be >= 0 (0: one per core)")
+        _check("twin.max_contacts", self.max_contacts, int(self.max_contacts) >= 0, "must be >= 0 (0: all)")
 
 
 @_pytree

@@ -90,7 +90,7 @@ def local_sensitivity(
     n = sizes.pop() if sizes else 1
     chunk = min(int(chunk_size), n)
     ys, js, xs = [], [], []
-    safe = Params()
+    safe = _models.stand_in(params)
     for start in range(0, n, chunk):
         idx = np.minimum(np.arange(start, start + chunk), n - 1)
         part = [np.asarray(x)[idx] if a == 0 else x for x, a in zip(flat_p, flat_a)]

@@ -8,8 +8,10 @@ Two backends run the one model of :mod:`pdm._mjcf` (same fields, same initial st
 * ``twin.backend = "mjx"`` -- MJX (:mod:`pdm._twin_mjx`), vmapped over a batched ``mjx.Model`` in fixed-size
   chunks with one compilation; differentiable in forward mode (:func:`jacobian`).
 
-Both record, every frame (``simulation.n_frames`` over ``simulation.duration``), the free joint's qpos/qvel and
-the net force of the surface on each wheel; :func:`analyse` turns that record into the shared
+Both record, every frame (``simulation.n_frames`` over ``simulation.duration``; the step is the largest one
+<= ``twin.timestep`` that divides the frame interval), the free joint's qpos/qvel at the frame and the force of
+the surface on each wheel averaged over the frame's steps (impulse / frame time: a lightly loaded wheel's soft
+contact can switch off for single steps, see ``docs/twin.md``); :func:`analyse` turns that record into the shared
 :class:`pdm._rolling.Trajectory`, slip velocities and :class:`pdm.Metrics` (through :mod:`pdm._metrics`).
 
 Measured quantities (all in the surface frame of the rolling model; positions in m, forces in N):
@@ -18,22 +20,24 @@ Measured quantities (all in the surface frame of the rolling model; positions in
 * the contact point of each wheel: the lowest point of the rim circle on the face towards the small wheel (small
   wheel: outer face, big wheel: inner face -- where the rolling model's contacts are); its material velocity
   v_G + omega x (p - G), projected on the surface, is the slip velocity;
-* N_i: the normal component of the net contact force on wheel i; mu_i = |friction| / N_i, the friction coefficient
-  the contact actually used;
+* N_i: the normal component of the contact force on wheel i; mu_i = |friction| / N_i, the friction coefficient
+  the contact actually used (the lateral split between two rigid contacts is settled by the contacts'
+  compliance, so this is an upper bound of the least friction the rolling model reports, and it saturates at
+  ``mu_static`` when friction is short);
 * energy: kinetic + gravitational (the contact springs' energy excluded), 0 at the release.
 
 Metrics (see :mod:`pdm._metrics` for the definitions shared with the analytical models): ``R_max`` and ``t_quarter``
-from the sampled path; ``a0`` = |v_G| / t at the first frame at or after 50 ms (the release transient of the soft
-contact has decayed by then while the acceleration has not changed measurably); ``mu_required_max`` = the largest
-measured mu_i before the heading first reaches pi/2 (the window of the paper's bound (49)); ``slips`` also when a
-contact slid in that window (flag 512: slip speed above ``twin.slip_ratio`` times the wheel centre's speed) or a
-wheel lost contact (flag 64: N_i <= 0); non-finite states give flag 256 (status "failed"), never an exception.
+from the sampled path; ``a0`` = |v_G| / t at the first frame at or after ``SETTLE_TIME`` = 50 ms (the soft
+contact's release transient has decayed; the acceleration has not changed measurably); ``mu_required_max`` = the
+largest measured mu_i from 50 ms until the heading first reaches pi/2 (the window of the paper's bound (49));
+``slips`` also when a contact slid in that window (flag 512: slip speed above ``twin.slip_ratio`` times the wheel
+centre's speed) or a wheel lost contact for a whole frame (flag 64: frame-averaged N_i <= 0); non-finite states
+give flag 256 (status "failed"), never an exception.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 from typing import NamedTuple
 
@@ -42,8 +46,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _metrics
-from ._geometry import G0, path_radius, tilted_geometry
-from ._mjcf import build_mjcf, compile_model, frame_timestep, initial_qpos, model_fields, object_layout
+from ._geometry import G0, path_radius
+from ._mjcf import (
+    build_mjcf,
+    compile_model,
+    frame_timestep,
+    initial_qpos,
+    mean_sensor_forces,
+    model_fields,
+    object_layout,
+    sensor_forces,
+)
 from ._params import Params
 from ._rolling import Trajectory, to_world
 
@@ -54,7 +67,9 @@ __all__ = [
     "build_mjcf",
     "evaluate",
     "jacobian",
+    "record_batch",
     "render_snapshots",
+    "simulate_batch",
     "simulate_one",
     "simulate_one_full",
 ]
@@ -116,7 +131,6 @@ def analyse(p: Params, rec: TwinRecord, t=None):
     """Record of one run -> (Trajectory, TwinSlip, Metrics). Pure JAX, one parameter set (vmap for batches)."""
     t = frame_times(p) if t is None else t
     lay = object_layout(p)
-    geo = tilted_geometry(p.object)
     hb = 0.5 * p.object.wheel_width
     beta = p.platform.slope
     qpos, qvel = jnp.asarray(rec.qpos), jnp.asarray(rec.qvel)
@@ -204,7 +218,6 @@ def analyse(p: Params, rec: TwinRecord, t=None):
         slid=slid,
         flags=flags,
     )
-    del geo
     return traj, slip, m
 
 
@@ -277,7 +290,10 @@ def masked(p: Params, safe: Params):
 def mask_metrics(m: _metrics.Metrics, bad) -> _metrics.Metrics:
     """Invalid rows: NaN values, the broken rules as flags, status 'invalid'."""
     valid = bad == 0
-    out = {k: (jnp.where(valid, v, jnp.nan) if k not in ("slips", "status", "flags") else v) for k, v in m._asdict().items()}
+    out = {
+        k: (jnp.where(valid, v, jnp.nan) if k not in ("slips", "status", "flags") else v)
+        for k, v in m._asdict().items()
+    }
     flags = jnp.where(valid, m.flags, bad)
     out["flags"] = flags
     out["status"] = _metrics.status_from_flags(flags)
@@ -321,7 +337,8 @@ def native_record(p0: Params, fields: dict, qpos0, nthread: int | None = None) -
 
     ``p0`` supplies the static settings, the step and the frame count; ``fields`` maps model field names to
     per-simulation arrays (N, ...) (from :func:`pdm._mjcf.model_fields`), ``qpos0`` is (N, 7). Returns a
-    :class:`TwinRecord` of arrays (N, n_frames, ...); a simulation MuJoCo stops with an error is NaN from there on.
+    :class:`TwinRecord` of arrays (N, n_frames, ...); a simulation MuJoCo stops (an error or a warning such as
+    a diverging acceleration) is NaN after the release, so its row is flagged "failed".
     """
     import mujoco
     import mujoco.batch
@@ -340,31 +357,51 @@ def native_record(p0: Params, fields: dict, qpos0, nthread: int | None = None) -
     qvel[...] = 0.0
     b.forward()  # contact forces at the release
     out = np.empty((n, n_frames, 19))
-    alive = np.ones(n, dtype=bool)
 
-    def record(k):
-        out[:, k, 0:7] = qpos
-        out[:, k, 7:13] = qvel
-        out[:, k, 13:19] = sens
-        out[~alive, k, :] = np.nan
+    def forces(sd):
+        fs, fb = sensor_forces(sd, xp=np)
+        return np.concatenate([fs, fb], axis=-1)
 
-    record(0)
-    for k in range(1, n_frames):
-        ids = None if alive.all() else np.flatnonzero(alive)
-        if ids is not None and ids.size == 0:
-            out[:, k:, :] = np.nan
+    out[:, 0, 0:7], out[:, 0, 7:13], out[:, 0, 13:19] = qpos, qvel, forces(sens)
+    # Several frames per call (long calls keep the thread pool busy; ~64 MB of per-step records at most). Every
+    # step is recorded: qpos/qvel are taken at the frame ends, the contact forces averaged over each frame's
+    # steps (impulse / frame time): a lightly loaded wheel's soft contact can switch off for single steps
+    # (micro-bouncing at zero penetration, docs/twin.md), so one step's force is not representative.
+    per_frame = n * spf * (7 + 6 + sens.shape[1]) * 8
+    block = int(max(1, min(n_frames - 1, (64 << 20) // max(per_frame, 1))))
+    warn0 = b.warning[:, :, 0].sum(axis=1).copy()
+    failed = np.zeros(n, dtype=bool)
+    k = 1
+    while k < n_frames:
+        nf = min(block, n_frames - k)
+        ids = np.flatnonzero(~failed)
+        if ids.size == 0:
             break
+        sel = None if ids.size == n else ids
+        bufs = {
+            "qpos": np.empty((ids.size, nf * spf, 7)),
+            "qvel": np.empty((ids.size, nf * spf, 6)),
+            "sensordata": np.empty((ids.size, nf * spf, sens.shape[1])),
+        }
         try:
-            b.step(ids=ids, nstep=spf)
-        except mujoco.batch.SimulationError as err:  # those simulations kept their state; the others ran
-            alive[np.asarray(err.ids)] = False
-        record(k)
+            b.rollout(nf * spf, record=tuple(bufs), ids=sel, out=bufs)
+        except mujoco.batch.SimulationError as err:  # those simulations stopped; the others ran to the end
+            failed[np.asarray(err.ids)] = True
+        ends = np.arange(1, nf + 1) * spf - 1
+        out[ids, k : k + nf, 0:7] = bufs["qpos"][:, ends]
+        out[ids, k : k + nf, 7:13] = bufs["qvel"][:, ends]
+        out[ids, k : k + nf, 13:19] = mean_sensor_forces(bufs["sensordata"], spf)
+        # A simulation whose warning counters rise stops stepping (its records repeat): mark it failed.
+        failed |= b.warning[:, :, 0].sum(axis=1) > warn0
+        k += nf
+    out[failed, 1:, :] = np.nan
     return TwinRecord(out[..., 0:7], out[..., 7:13], out[..., 13:16], out[..., 16:19])
 
 
 def _evaluate_native(params: Params, in_axes) -> _metrics.Metrics:
     n = _batch_size(params, in_axes)
-    size = max(1, min(int(params.twin.chunk_size), n))
+    # Rows per native call: at least 1024 (few calls, busy threads), at most what bounds the records' memory.
+    size = max(1, min(max(int(params.twin.chunk_size), 1024), n))
     safe = safe_params(_first_row(params, in_axes))
     parts = []
     for idx, real in _chunks(n, size):
@@ -405,6 +442,42 @@ def record_one(p: Params) -> TwinRecord:
     return TwinRecord(*(x[0] for x in rec))
 
 
+@functools.partial(jax.jit, static_argnames=("in_axes",))
+def _analyse_batch(params, in_axes, safe, rec):
+    def one(p, r):
+        q, bad = masked(p, safe)
+        traj, slip, m = analyse(q, r)
+        return traj, slip, mask_metrics(m, bad)
+
+    return jax.vmap(one, in_axes=(in_axes, 0))(params, rec)
+
+
+def record_batch(params: Params, in_axes) -> TwinRecord:
+    """Per-frame records of a batch, arrays (N, n_frames, ...), on ``twin.backend`` (invalid rows run on the
+    stand-in of :func:`safe_params`)."""
+    _check_uniform(in_axes)
+    if params.twin.backend == "mjx":
+        from . import _twin_mjx
+
+        return _twin_mjx.record_batch(params, in_axes)
+    n = _batch_size(params, in_axes)
+    safe = safe_params(_first_row(params, in_axes))
+    idx = np.arange(n)
+    fields, q0, _ = _row_inputs(_take_rows(params, in_axes, idx), in_axes, safe)
+    return native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
+
+
+def simulate_batch(params: Params, in_axes):
+    """(Trajectory, TwinSlip, Metrics) of a batch: every field with a leading axis N (trajectories (N, n_frames,
+    ...)). Invalid rows carry the stand-in's motion and masked metrics (status 'invalid')."""
+    rec = record_batch(params, in_axes)
+    safe = safe_params(_first_row(params, in_axes))
+    n = _batch_size(params, in_axes)
+    rows = _take_rows(params, in_axes, np.arange(n))
+    out = _analyse_batch(rows, in_axes, safe, rec)
+    return jax.tree_util.tree_map(np.asarray, out)
+
+
 def simulate_one_full(p: Params):
     """(Trajectory, TwinSlip, Metrics) of one parameter set (see :func:`analyse`)."""
     return jax.jit(analyse)(p, record_one(p))
@@ -413,3 +486,159 @@ def simulate_one_full(p: Params):
 def simulate_one(p: Params) -> Trajectory:
     """The twin's :class:`pdm._rolling.Trajectory` (``simulation.n_frames`` samples over the duration)."""
     return simulate_one_full(p)[0]
+
+
+def jacobian(p: Params, paths, outputs=("t_quarter", "R_max", "d_max", "a0", "mu_required_max"), mode="forward"):
+    """Derivatives of twin metrics (on MJX, whatever ``twin.backend`` says): see :func:`pdm._twin_mjx.jacobian`."""
+    from . import _twin_mjx
+
+    return _twin_mjx.jacobian(p, paths, outputs, mode)
+
+
+# -------------------------------------------------------------------------------------------------- snapshots
+_RENDER_SCRIPT = r"""
+import json, sys
+import numpy as np
+import mujoco
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+job = json.load(open(sys.argv[1]))
+m = mujoco.MjModel.from_xml_string(job["xml"])
+d = mujoco.MjData(m)
+w, h = job["size"]
+r = mujoco.Renderer(m, height=h, width=w)
+cam = mujoco.MjvCamera()
+cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+cam.lookat[:] = job["lookat"]
+cam.distance = job["distance"]
+cam.elevation = -62.0
+cam.azimuth = 90.0
+path = np.asarray(job["path"])
+circle = np.asarray(job["circle"])
+
+
+def line(scene, a, b, rgba, width):
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, np.asarray(a, float), np.asarray(b, float))
+    scene.ngeom += 1
+
+
+fig, axes = plt.subplots(2, 3, figsize=(3 * w / 100, 2 * h / 100), dpi=100)
+for ax, frame in zip(axes.ravel(), job["frames"]):
+    d.qpos[:] = frame["qpos"]
+    mujoco.mj_forward(m, d)
+    r.update_scene(d, camera=cam)
+    for a, b in zip(circle[:-1], circle[1:]):
+        line(r.scene, a, b, (0, 0, 0, 1), 0.003)
+    k = frame["k"]
+    for a, b in zip(path[: k][:-1], path[1: k]):
+        line(r.scene, a, b, (0.5, 0.5, 0.5, 1), 0.006)
+    line(r.scene, job["P"], np.asarray(job["P"]) + [0, 0, 0.03], (0.8, 0, 0, 1), 0.008)
+    ax.imshow(r.render())
+    ax.set_title(frame["title"], fontsize=9)
+    ax.axis("off")
+fig.suptitle(job["suptitle"], fontsize=10)
+fig.tight_layout()
+fig.savefig(job["out"])
+print("ok")
+"""
+
+
+def _poses_from_trajectory(p: Params, traj, idx):
+    """Free-joint qpos for the frames ``idx`` from the wheel centres (the spin about the axle is not recorded and
+    does not show on plain cylinders): x-axis along the axle, y-axis horizontal."""
+    import mujoco
+
+    x_s = float(object_layout(p)["x_small"])
+    sc, bc = np.asarray(traj.small_center), np.asarray(traj.big_center)
+    out = []
+    for i in idx:
+        e = bc[i] - sc[i]
+        e = e / np.linalg.norm(e)
+        y = np.cross([0.0, 0.0, 1.0], e)
+        y /= np.linalg.norm(y)
+        z = np.cross(e, y)
+        rot = np.stack([e, y, z], axis=1)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rot.ravel())
+        cog = sc[i] - x_s * e  # the CoG is the body origin; the small centre sits at x_small on the axle
+        out.append(np.concatenate([cog, quat]))
+    return out
+
+
+def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360), timeout: float = 120.0) -> str:
+    """Six snapshots of the object on the incline along its path (like the paper's Figs. 8 and 11), as a PNG.
+
+    Draws with MuJoCo's offscreen renderer when an OpenGL backend works (tried in a subprocess, so that a missing
+    or crashing GL cannot take this process down: ``MUJOCO_GL`` if set, else EGL, then OSMesa); otherwise with
+    the matplotlib 3-D drawing of :func:`pdm._plots.snapshots_figure`. Works for any model's
+    :class:`~pdm._rolling.Trajectory` (the pose is rebuilt from the wheel centres; the trajectory frame is the
+    twin's world frame). The view looks down on the surface; gray: the small wheel centre's path so far, black:
+    the circle of eq. (7) about P (red mark). Returns the method used: ``"mujoco-egl"``, ``"mujoco-osmesa"``,
+    ``"mujoco-glfw"`` or ``"matplotlib"``.
+    """
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    t = np.asarray(traj.t)
+    idx = np.linspace(0, len(t) - 1, n).round().astype(int)
+    poses = _poses_from_trajectory(p, traj, idx)
+    sc = np.asarray(traj.small_center)
+    R = float(path_radius(p.object))
+    phi = np.linspace(0.0, np.pi, 90)
+    circle = np.stack([-R + R * np.cos(phi), R * np.sin(phi), np.full_like(phi, 0.002)], axis=1)
+    pts = np.concatenate([sc[:, :2], np.asarray(traj.big_center)[:, :2], circle[:, :2]])
+    lo, hi = pts.min(0), pts.max(0)
+    lookat = [float((lo[0] + hi[0]) / 2), float((lo[1] + hi[1]) / 2), 0.0]
+    span = float(max(hi[0] - lo[0], (hi[1] - lo[1]) * size[0] / size[1]))
+    path = np.concatenate([sc[:, :2], np.full((len(sc), 1), 0.002)], axis=1)
+    job = {
+        "xml": build_mjcf(p, sensors=False),
+        "size": list(size),
+        "lookat": lookat,
+        "distance": 1.25 * span + 0.3,
+        "path": path.tolist(),
+        "circle": circle.tolist(),
+        "P": [-R, 0.0, 0.0],
+        "frames": [
+            {
+                "qpos": q.tolist(),
+                "k": int(i) + 1,
+                "title": f"t = {t[i]:.2f} s, heading {np.degrees(np.asarray(traj.theta)[i]):.0f} deg",
+            }
+            for q, i in zip(poses, idx)
+        ],
+        "suptitle": "Six snapshots (seen from above the surface; down the slope is up in the picture); "
+        "black: circle (7) about P (red), gray: small wheel's path",
+        "out": str(path_png),
+    }
+    backends = [os.environ["MUJOCO_GL"]] if os.environ.get("MUJOCO_GL") else ["egl", "osmesa"]
+    with tempfile.TemporaryDirectory() as tmp:
+        job_path = os.path.join(tmp, "job.json")
+        with open(job_path, "w") as fh:
+            json.dump(job, fh)
+        for gl in backends:
+            env = dict(os.environ, MUJOCO_GL=gl, PYOPENGL_PLATFORM=gl if gl != "glfw" else "")
+            try:
+                res = subprocess.run(
+                    [sys.executable, "-c", _RENDER_SCRIPT, job_path],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout,
+                )
+            except (OSError, subprocess.TimeoutExpired):
+                continue
+            if res.returncode == 0 and os.path.isfile(path_png):
+                return f"mujoco-{gl}"
+    from ._plots import snapshots_figure
+
+    snapshots_figure(p, "twin", traj, str(path_png), n=n)
+    return "matplotlib"

@@ -73,7 +73,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-__all__ = ["simulate_reference", "t_quarter_reference", "build_body"]
+__all__ = ["build_body", "simulate_reference", "t_quarter_reference"]
 
 _ZHAT = np.array([0.0, 0.0, 1.0])
 
@@ -126,15 +126,28 @@ def build_body(r_small, r_big, width, axle_length, density, *, axle_mass=0.0, ax
     xs, xb, xa = -s_cog, D - s_cog, D / 2 - s_cog
     I_ax = 0.5 * (m_s * r_small**2 + m_b * r_big**2 + m_a * axle_radius**2)
     I_tr = (
-        m_s * (3 * r_small**2 + b * b) / 12 + m_s * xs**2
-        + m_b * (3 * r_big**2 + b * b) / 12 + m_b * xb**2
-        + m_a * (3 * axle_radius**2 + la * la) / 12 + m_a * xa**2
+        m_s * (3 * r_small**2 + b * b) / 12
+        + m_s * xs**2
+        + m_b * (3 * r_big**2 + b * b) / 12
+        + m_b * xb**2
+        + m_a * (3 * axle_radius**2 + la * la) / 12
+        + m_a * xa**2
     )
     return dict(
-        m=m, m_small=m_s, m_big=m_b, m_axle=m_a, alpha=alpha, D=D, L0=L0, b=b,
-        r=(float(r_small), float(r_big)), s_cog=s_cog,
+        m=m,
+        m_small=m_s,
+        m_big=m_b,
+        m_axle=m_a,
+        alpha=alpha,
+        D=D,
+        L0=L0,
+        b=b,
+        r=(float(r_small), float(r_big)),
+        s_cog=s_cog,
         c_body=(np.array([xs, 0.0, 0.0]), np.array([xb, 0.0, 0.0])),
-        I_body=np.diag([I_ax, I_tr, I_tr]), I_ax=I_ax, I_tr=I_tr,
+        I_body=np.diag([I_ax, I_tr, I_tr]),
+        I_ax=I_ax,
+        I_tr=I_tr,
     )
 
 
@@ -193,11 +206,11 @@ class _Model:
         f = np.concatenate([m * self.gvec, -np.cross(om, Iw @ om)])
         J = np.zeros((6, 6))
         rhs = np.zeros(6)
-        for i, (c, p, rel, vmat, pdot) in enumerate(cont):
-            J[3 * i:3 * i + 3, :3] = np.eye(3)
-            J[3 * i:3 * i + 3, 3:] = -_skew(rel)
+        for i, (_c, p, rel, vmat, pdot) in enumerate(cont):
+            J[3 * i : 3 * i + 3, :3] = np.eye(3)
+            J[3 * i : 3 * i + 3, 3:] = -_skew(rel)
             stab = 2 * k * vmat + k * k * p[2] * _ZHAT
-            rhs[3 * i:3 * i + 3] = -np.cross(om, pdot - v) - stab
+            rhs[3 * i : 3 * i + 3] = -np.cross(om, pdot - v) - stab
         A = J @ Minv @ J.T
         bvec = rhs - J @ (Minv @ f)
         # null vector of J^T: equal and opposite forces along the contact line
@@ -210,14 +223,14 @@ class _Model:
         return acc, F[:3], F[3:], (x, q, v, om, R, e, cont)
 
     def rhs(self, t, y):
-        acc, _, _, (x, q, v, om, R, e, cont) = self.solve(y)
+        acc, _, _, (_x, q, v, om, _R, _e, _cont) = self.solve(y)
         qd = 0.5 * _quat_mul(np.concatenate([[0.0], om]), q)
         qd -= 10.0 * (q @ q - 1.0) * q  # keep |q| = 1
         return np.concatenate([v, qd, acc])
 
     # -------------------------------------------------------------- diagnostics
     def diagnostics(self, y):
-        acc, Fs, Fb, (x, q, v, om, R, e, cont) = self.solve(y)
+        _acc, Fs, Fb, (x, _q, v, om, R, e, cont) = self.solve(y)
         Iw = R @ self.Ib @ R.T
         energy = 0.5 * self.m * v @ v + 0.5 * om @ Iw @ om - self.m * self.gvec @ x
         ps, pb = cont[0][1], cont[1][1]
@@ -228,25 +241,46 @@ class _Model:
         cerr = max(abs(ps[2]), abs(pb[2]), np.max(np.abs(cont[0][3])), np.max(np.abs(cont[1][3])))
         return dict(
             heading=np.arctan2(e[1], e[0]),
-            small_center=cont[0][0], big_center=cont[1][0], cog=x.copy(),
-            small_contact=ps, big_contact=pb,
-            N_small=Fs[2], N_big=Fb[2],
-            f_roll_small=Fs @ roll_dir, f_roll_big=Fb @ roll_dir,
-            f_lat_small=Fs @ ls, f_lat_big=Fb @ ls,
+            small_center=cont[0][0],
+            big_center=cont[1][0],
+            cog=x.copy(),
+            small_contact=ps,
+            big_contact=pb,
+            N_small=Fs[2],
+            N_big=Fb[2],
+            f_roll_small=Fs @ roll_dir,
+            f_roll_big=Fb @ roll_dir,
+            f_lat_small=Fs @ ls,
+            f_lat_big=Fb @ ls,
             f_lateral_sum=(Fs + Fb) @ ls,
-            energy=energy, constraint_error=cerr,
+            energy=energy,
+            constraint_error=cerr,
         )
 
 
 def _make(r_small, r_big, width, axle_length, density, slope, axle_mass, axle_radius, g, k_baum):
-    body = build_body(r_small, r_big, width, axle_length, density,
-                      axle_mass=axle_mass, axle_radius=axle_radius)
+    body = build_body(r_small, r_big, width, axle_length, density, axle_mass=axle_mass, axle_radius=axle_radius)
     return _Model(body, slope, g, k_baum)
 
 
-def simulate_reference(r_small, r_big, width, axle_length, density, slope, t_end, *,
-                       axle_mass=0.0, axle_radius=0.0015, g=9.80665, n_out=400,
-                       rtol=1e-10, atol=1e-12, method="DOP853", k_baum=10.0) -> dict:
+def simulate_reference(
+    r_small,
+    r_big,
+    width,
+    axle_length,
+    density,
+    slope,
+    t_end,
+    *,
+    axle_mass=0.0,
+    axle_radius=0.0015,
+    g=9.80665,
+    n_out=400,
+    rtol=1e-10,
+    atol=1e-12,
+    method="DOP853",
+    k_baum=10.0,
+) -> dict:
     """Integrate the constrained 6-DOF rigid body from rest. ``slope`` in radians.
 
     Returns arrays on ``t = linspace(0, t_end, n_out)`` (see module docstring for
@@ -271,10 +305,23 @@ def simulate_reference(r_small, r_big, width, axle_length, density, slope, t_end
     return out
 
 
-def t_quarter_reference(r_small, r_big, width, axle_length, density, slope, *,
-                        axle_mass=0.0, axle_radius=0.0015, g=9.80665,
-                        rtol=1e-10, atol=1e-12, method="DOP853", k_baum=10.0,
-                        t_max=1000.0) -> float:
+def t_quarter_reference(
+    r_small,
+    r_big,
+    width,
+    axle_length,
+    density,
+    slope,
+    *,
+    axle_mass=0.0,
+    axle_radius=0.0015,
+    g=9.80665,
+    rtol=1e-10,
+    atol=1e-12,
+    method="DOP853",
+    k_baum=10.0,
+    t_max=1000.0,
+) -> float:
     """Time at which the heading first reaches pi/2 (terminal solve_ivp event)."""
     M = _make(r_small, r_big, width, axle_length, density, slope, axle_mass, axle_radius, g, k_baum)
 
@@ -284,8 +331,7 @@ def t_quarter_reference(r_small, r_big, width, axle_length, density, slope, *,
 
     ev.terminal = True
     ev.direction = 1.0
-    sol = solve_ivp(M.rhs, (0.0, t_max), M.initial_state(), method=method, events=ev,
-                    rtol=rtol, atol=atol)
+    sol = solve_ivp(M.rhs, (0.0, t_max), M.initial_state(), method=method, events=ev, rtol=rtol, atol=atol)
     if sol.status != 1 or len(sol.t_events[0]) == 0:
         raise RuntimeError("heading did not reach pi/2 before t_max")
     return float(sol.t_events[0][0])
