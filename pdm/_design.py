@@ -40,10 +40,10 @@ from ._fit import (
     _closest,
     _dx_dz,
     _param_quantity,
-    _resolve_file,
     _to_x,
     make_free,
     minimize,
+    read_spec,
 )
 from ._params import Params, field_info, get, replace
 from ._units import ConfigError, parse_quantity
@@ -661,27 +661,7 @@ def build_design(
 
 def load_design_spec(path: str | Path, overrides=None) -> DesignProblem:
     """Read a design spec YAML (``configs/design_*.yaml``)."""
-    import yaml
-
-    from ._config import load_config, parse_overrides
-
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("spec", str(path), "file does not exist")
-    if path.suffix.lower() == ".csv":
-        raise ConfigError("spec", str(path), "is a data file, not a design spec (YAML)")
-    try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError:
-        raise ConfigError("spec", str(path), "is not valid YAML") from None
-    if not isinstance(doc, Mapping):
-        raise ConfigError("spec", str(path), "must be a YAML mapping")
-    for k in doc:
-        if k not in _SPEC_KEYS:
-            raise ConfigError(str(k), doc[k], f"is not a design-spec key{_closest(k, _SPEC_KEYS)}")
-    base_path = _resolve_file(doc["base"], path.parent, "base") if doc.get("base") else None
-    sets = {**parse_overrides(_as_mapping(doc.get("set"), "set")), **parse_overrides(overrides)}
-    base = load_config(base_path, sets)
+    doc, path, base = read_spec(path, _SPEC_KEYS, "design-spec", "is a data file, not a design spec (YAML)", overrides)
     targets = doc.get("targets") or []
     if isinstance(targets, Mapping | str):
         targets = [targets]

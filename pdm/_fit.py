@@ -1189,9 +1189,9 @@ def build_problem(
     )
 
 
-def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
-    """Read a fit spec YAML (``configs/fit_*.yaml``) into a :class:`FitProblem`; ``overrides`` are ``--set`` items
-    applied to the base config."""
+def read_spec(path, keys, kind: str, csv_rule: str, overrides=None):
+    """Read a fit or design spec: (the YAML mapping, its path, the base config with the spec's ``set:`` and the
+    command line's ``--set`` applied). Unknown keys, data files given as specs and bad YAML are one-line errors."""
     import yaml
 
     from ._config import load_config, parse_overrides
@@ -1200,7 +1200,7 @@ def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
     if not path.is_file():
         raise ConfigError("spec", str(path), "file does not exist")
     if path.suffix.lower() == ".csv":
-        raise ConfigError("spec", str(path), "is a data file: give it with --data (plus --base and --free)")
+        raise ConfigError("spec", str(path), csv_rule)
     try:
         doc = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError:
@@ -1208,11 +1208,19 @@ def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
     if not isinstance(doc, Mapping):
         raise ConfigError("spec", str(path), "must be a YAML mapping")
     for k in doc:
-        if k not in _SPEC_KEYS:
-            raise ConfigError(str(k), doc[k], f"is not a fit-spec key{_closest(k, _SPEC_KEYS)}")
+        if k not in keys:
+            raise ConfigError(str(k), doc[k], f"is not a {kind} key{_closest(k, keys)}")
     base_path = _resolve_file(doc["base"], path.parent, "base") if doc.get("base") else None
     sets = {**parse_overrides(_as_mapping(doc.get("set"), "set")), **parse_overrides(overrides)}
-    base = load_config(base_path, sets)
+    return doc, path, load_config(base_path, sets)
+
+
+def load_fit_spec(path: str | Path, overrides=None) -> FitProblem:
+    """Read a fit spec YAML (``configs/fit_*.yaml``) into a :class:`FitProblem`; ``overrides`` are ``--set`` items
+    applied to the base config."""
+    doc, path, base = read_spec(
+        path, _SPEC_KEYS, "fit-spec", "is a data file: give it with --data (plus --base and --free)", overrides
+    )
     data = doc.get("data")
     if isinstance(data, str | Mapping):
         data = [data]
