@@ -41,6 +41,7 @@ from ._fit import (
     _dx_dz,
     _param_quantity,
     _to_x,
+    free_from_flags,
     make_free,
     minimize,
     read_spec,
@@ -802,18 +803,7 @@ def cmd_design(args) -> int:
         if not args.free:
             raise UsageError("design: name at least one --free PATH[=INITIAL]")
         base = load_config(args.base, args.overrides)
-        free: dict[str, Any] = {}
-        for item in args.free:
-            path, sep, init = item.partition("=")
-            free[path.strip()] = {"initial": init.strip()} if sep else {}
-        for item in args.bounds:
-            path, sep, rng = item.partition("=")
-            parts = [s.strip() for s in rng.split(",")]
-            if not sep or len(parts) != 2:
-                raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI")
-            if path.strip() not in free:
-                raise UsageError(f"--bounds: {path.strip()!r}: is not a --free parameter")
-            free[path.strip()]["bounds"] = parts
+        free = free_from_flags(args.free, args.bounds)
         cons: dict[str, Any] = {}
         if args.mu_safety is not None:
             cons["safety"] = args.mu_safety

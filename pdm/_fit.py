@@ -1450,6 +1450,25 @@ def register_cli(sub):
     p.set_defaults(func=cmd_fit)
 
 
+def free_from_flags(free_items, bounds_items) -> dict[str, Any]:
+    """``--free PATH[=INITIAL]`` and ``--bounds PATH=LO,HI`` flags -> the ``free:`` block of a fit or design spec."""
+    from ._cli import UsageError
+
+    free: dict[str, Any] = {}
+    for item in free_items:
+        path, sep, init = item.partition("=")
+        free[path.strip()] = {"initial": init.strip()} if sep else {}
+    for item in bounds_items:
+        path, sep, rng = item.partition("=")
+        parts = [s.strip() for s in rng.split(",")]
+        if not sep or len(parts) != 2:
+            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'")
+        if path.strip() not in free:
+            raise UsageError(f"--bounds: {path.strip()!r}: is not a --free parameter")
+        free[path.strip()]["bounds"] = parts
+    return free
+
+
 def _problem_from_flags(args) -> FitProblem:
     from ._cli import UsageError
     from ._config import load_config
@@ -1459,18 +1478,7 @@ def _problem_from_flags(args) -> FitProblem:
     if not args.free:
         raise UsageError("fit: name at least one --free PATH[=INITIAL]")
     base = load_config(args.base, args.overrides)
-    free: dict[str, Any] = {}
-    for item in args.free:
-        path, sep, init = item.partition("=")
-        free[path.strip()] = {"initial": init.strip()} if sep else {}
-    for item in args.bounds:
-        path, sep, rng = item.partition("=")
-        parts = [s.strip() for s in rng.split(",")]
-        if not sep or len(parts) != 2:
-            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'")
-        if path.strip() not in free:
-            raise UsageError(f"--bounds: {path.strip()!r}: is not a --free parameter")
-        free[path.strip()]["bounds"] = parts
+    free = free_from_flags(args.free, args.bounds)
     data = []
     from ._measurements import sniff_kind
 
