@@ -143,3 +143,20 @@ def test_low_friction_slips(basic):
     p = pdm.replace(basic, {"contact.mu_static": 0.05})
     m = pdm.metrics(p)
     assert bool(m.slips) and int(m.status) == 1 and float(m.slip_margin) < 0
+
+
+@pytest.mark.parametrize("crr", [0.0, 0.004])
+def test_chebyshev_times_match_an_independent_gauss_legendre_quadrature(basic, crr):
+    """The swing's Chebyshev time integral (20 nodes) against 48-node Gauss-Legendre on the same de-singularised
+    integrand (pdm._motion.time_to): both converge exponentially, so they must agree to ~1e-11."""
+    from pdm import _motion
+
+    p = pdm.replace(basic, {"contact.rolling_resistance": crr, "platform.slope": math.radians(4.5)})
+    d = _rolling.dynamics(p)
+    th_max = _motion.theta_max(d.w)
+    sw = _motion.swing(d.w, th_max)
+    for th in (0.3, math.pi / 2, 2.5):
+        assert float(sw.time_at_heading(th)) == pytest.approx(float(_motion.time_to(d.w, th)), rel=1e-11)
+    assert float(sw.t_turn) == pytest.approx(float(_motion.time_to(d.w, th_max)), rel=1e-10)
+    # and the heading at a time inverts the time at a heading
+    assert float(sw.heading_at_time(sw.time_at_heading(1.0))) == pytest.approx(1.0, abs=1e-12)
