@@ -138,6 +138,24 @@ def resolve(flat: Mapping[str, Any], config_dir: Path | None = None) -> Params:
         raise ConfigError(e.field, flat.get(e.field, e.value), e.rule) from None
 
 
+def read_yaml(path: str | Path, field: str, what: str = "a YAML mapping"):
+    """A YAML file's mapping (``{}`` when empty); missing file, bad YAML (with its line) or a non-mapping is a
+    one-line :class:`ConfigError` on ``field``. Shared by configs, sweep specs, fit and design specs."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(field, str(path), "file does not exist")
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        raise ConfigError(field, str(path), f"is not valid YAML{where}") from None
+    doc = {} if doc is None else doc
+    if not isinstance(doc, Mapping):
+        raise ConfigError(field, str(path), f"must be {what}")
+    return doc
+
+
 def load_config(path: str | Path | None = None, overrides=None) -> Params:
     """Read a YAML config (or start from the defaults when ``path`` is None) and apply ``overrides``
     (``["platform.slope=1.8 deg"]`` or ``{"platform.slope": "1.8 deg"}``)."""
@@ -145,18 +163,7 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
     config_dir = None
     if path is not None:
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError("config", str(path), "file does not exist")
-        try:
-            doc = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as e:
-            line = getattr(getattr(e, "problem_mark", None), "line", None)
-            where = f" (line {line + 1})" if line is not None else ""
-            raise ConfigError("config", str(path), f"is not valid YAML{where}") from None
-        if doc is None:
-            doc = {}
-        if not isinstance(doc, Mapping):
-            raise ConfigError("config", str(path), "must be a YAML mapping of sections")
+        doc = read_yaml(path, "config", "a YAML mapping of sections")
         flat = _flatten(doc, str(path))
         config_dir = path.parent
     over = parse_overrides(overrides)

@@ -1192,21 +1192,12 @@ def build_problem(
 def read_spec(path, keys, kind: str, csv_rule: str, overrides=None):
     """Read a fit or design spec: (the YAML mapping, its path, the base config with the spec's ``set:`` and the
     command line's ``--set`` applied). Unknown keys, data files given as specs and bad YAML are one-line errors."""
-    import yaml
-
-    from ._config import load_config, parse_overrides
+    from ._config import load_config, parse_overrides, read_yaml
 
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("spec", str(path), "file does not exist")
-    if path.suffix.lower() == ".csv":
+    if path.suffix.lower() == ".csv" and path.is_file():
         raise ConfigError("spec", str(path), csv_rule)
-    try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError:
-        raise ConfigError("spec", str(path), "is not valid YAML") from None
-    if not isinstance(doc, Mapping):
-        raise ConfigError("spec", str(path), "must be a YAML mapping")
+    doc = read_yaml(path, "spec")
     for k in doc:
         if k not in keys:
             raise ConfigError(str(k), doc[k], f"is not a {kind} key{_closest(k, keys)}")

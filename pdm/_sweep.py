@@ -47,9 +47,17 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-import yaml
 
-from ._config import _flatten, config_paths, load_materials, parse_overrides, parse_value, resolve, unknown_path_error
+from ._config import (
+    _flatten,
+    config_paths,
+    load_materials,
+    parse_overrides,
+    parse_value,
+    read_yaml,
+    resolve,
+    unknown_path_error,
+)
 from ._metrics import METRIC_NAMES, STATUS, describe_flags
 from ._models import MODELS
 from ._params import Params, batch, field_info
@@ -427,15 +435,7 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
     source = None
     if isinstance(spec, str | Path):
         source = Path(spec)
-        if not source.is_file():
-            raise ConfigError("spec", str(spec), "file does not exist")
-        try:
-            doc = yaml.safe_load(source.read_text())
-        except yaml.YAMLError as e:
-            line = getattr(getattr(e, "problem_mark", None), "line", None)
-            raise ConfigError(
-                "spec", str(spec), "is not valid YAML" + (f" (line {line + 1})" if line is not None else "")
-            ) from None
+        doc = read_yaml(source, "spec", "a YAML mapping (name, base, method, parameters, ...)")
         root = source.resolve().parent
     else:
         doc = spec
@@ -468,13 +468,7 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
         base_path = (root / doc["base"]).resolve()
         if not base_path.is_file():
             raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
-        try:
-            bdoc = yaml.safe_load(base_path.read_text()) or {}
-        except yaml.YAMLError:
-            raise ConfigError("base", doc["base"], "is not valid YAML") from None
-        if not isinstance(bdoc, Mapping):
-            raise ConfigError("base", doc["base"], "must be a YAML mapping of sections")
-        flat = _flatten(bdoc, str(base_path))
+        flat = _flatten(read_yaml(base_path, "base", "a YAML mapping of sections"), str(base_path))
     config_dir = base_path.parent if base_path else root
     materials_all = load_materials(config_dir)
 
