@@ -221,6 +221,8 @@ def add_sensitivity(out: Path, spec, df=None, progress=True):
 
 
 def _add_grid_vars(out: Path, spec, df, columns):
+    """Add derivative columns to ``grid.nc`` (dimensions = the swept parameters, in spec order, as the sweep
+    wrote them; ``df`` is in sample = C order), replacing the file atomically."""
     import xarray as xr
 
     from ._sweep import _netcdf_engine
@@ -228,14 +230,10 @@ def _add_grid_vars(out: Path, spec, df, columns):
     engine = _netcdf_engine()
     with xr.open_dataset(out / "grid.nc", engine=engine) as ds:
         ds = ds.load()
-    shape = spec.grid_shape()
-    dims = list(ds.dims) if len(ds.dims) == len(shape) else [p.path for p in spec.parameters]
-    dims = [d for d in ds[next(iter(ds.data_vars))].dims] if ds.data_vars else dims
+    dims, shape = list(spec.swept_paths), spec.grid_shape()
     for c in columns:
         ds[c] = (dims, np.asarray(df[c], dtype=float).reshape(shape))
-    buf_path = out / f".grid.nc.tmp-{id(ds)}"
-    ds.to_netcdf(buf_path, engine=engine)
-    buf_path.replace(out / "grid.nc")
+    _atomic_bytes(out / "grid.nc", bytes(ds.to_netcdf(engine=engine)))
 
 
 # ------------------------------------------------------------------------------------------------------ report

@@ -122,16 +122,9 @@ def _finite_or_mean(y: np.ndarray) -> tuple[np.ndarray, int]:
     return np.where(bad, np.mean(y[~bad]), y), int(bad.sum())
 
 
-def sobol_indices(func, problem: dict, n_base: int, seed: int = 0, outputs: Sequence[str] | None = None):
-    """First-order and total Sobol indices with 95% bootstrap intervals, SALib's Saltelli scheme.
-
-    ``func(X)`` maps the (N (D + 2), D) design (in ``problem``'s bounds) to a dict of output arrays (or one array).
-    Returns a list of rows {output, parameter, S1, S1_conf, ST, ST_conf, n_replaced}.
-    """
-    from SALib.analyze import sobol as sobol_analyze
-    from SALib.sample import sobol as sobol_sample
-
-    X = sobol_sample.sample(problem, n_base, calc_second_order=False, seed=seed)
+def _analyse(func, X, names, outputs, analyze, keys):
+    """Evaluate ``func`` on the design ``X`` and run one SALib ``analyze(y)`` per output; one row per
+    (output, parameter) with the result fields ``keys`` (samples stay in SALib's order)."""
     Y = func(X)
     Y = Y if isinstance(Y, dict) else {"y": Y}
     rows = []
@@ -139,21 +132,28 @@ def sobol_indices(func, problem: dict, n_base: int, seed: int = 0, outputs: Sequ
         if outputs is not None and o not in outputs:
             continue
         y, n_bad = _finite_or_mean(np.asarray(y, dtype=float))
-        res = sobol_analyze.analyze(problem, y, calc_second_order=False, print_to_console=False, seed=seed)
-        for j, name in enumerate(problem["names"]):
-            rows.append(
-                {
-                    "output": o,
-                    "parameter": name,
-                    "S1": float(res["S1"][j]),
-                    "S1_conf": float(res["S1_conf"][j]),
-                    "ST": float(res["ST"][j]),
-                    "ST_conf": float(res["ST_conf"][j]),
-                    "n_replaced": n_bad,
-                    "n_model_runs": len(X),
-                }
-            )
+        res = analyze(y)
+        for j, name in enumerate(names):
+            row = {"output": o, "parameter": name, **{k: float(res[k][j]) for k in keys}}
+            rows.append(row | {"n_replaced": n_bad, "n_model_runs": len(X)})
     return rows
+
+
+def sobol_indices(func, problem: dict, n_base: int, seed: int = 0, outputs: Sequence[str] | None = None):
+    """First-order and total Sobol indices with 95% bootstrap intervals, SALib's Saltelli scheme.
+
+    ``func(X)`` maps the (N (D + 2), D) design (in ``problem``'s bounds) to a dict of output arrays (or one array).
+    Returns a list of rows {output, parameter, S1, S1_conf, ST, ST_conf, n_replaced, n_model_runs}.
+    """
+    from SALib.analyze import sobol as sobol_analyze
+    from SALib.sample import sobol as sobol_sample
+
+    X = sobol_sample.sample(problem, n_base, calc_second_order=False, seed=seed)
+
+    def analyze(y):
+        return sobol_analyze.analyze(problem, y, calc_second_order=False, print_to_console=False, seed=seed)
+
+    return _analyse(func, X, problem["names"], outputs, analyze, ("S1", "S1_conf", "ST", "ST_conf"))
 
 
 def morris_indices(func, problem: dict, n_trajectories: int, num_levels: int = 4, seed: int = 0, outputs=None):
@@ -162,27 +162,11 @@ def morris_indices(func, problem: dict, n_trajectories: int, num_levels: int = 4
     from SALib.sample import morris as morris_sample
 
     X = morris_sample.sample(problem, n_trajectories, num_levels=num_levels, seed=seed)
-    Y = func(X)
-    Y = Y if isinstance(Y, dict) else {"y": Y}
-    rows = []
-    for o, y in Y.items():
-        if outputs is not None and o not in outputs:
-            continue
-        y, n_bad = _finite_or_mean(np.asarray(y, dtype=float))
-        res = morris_analyze.analyze(problem, X, y, num_levels=num_levels, print_to_console=False, seed=seed)
-        for j, name in enumerate(problem["names"]):
-            rows.append(
-                {
-                    "output": o,
-                    "parameter": name,
-                    "mu_star": float(res["mu_star"][j]),
-                    "mu_star_conf": float(res["mu_star_conf"][j]),
-                    "sigma": float(res["sigma"][j]),
-                    "n_replaced": n_bad,
-                    "n_model_runs": len(X),
-                }
-            )
-    return rows
+
+    def analyze(y):
+        return morris_analyze.analyze(problem, X, y, num_levels=num_levels, print_to_console=False, seed=seed)
+
+    return _analyse(func, X, problem["names"], outputs, analyze, ("mu_star", "mu_star_conf", "sigma"))
 
 
 def global_indices(spec, method: str | None = None, outputs: Sequence[str] | None = None):
