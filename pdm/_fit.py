@@ -448,12 +448,10 @@ def _twin_run(mx, p: Params, spf: int):
 def _twin_state(mx, p: Params, times, spf: int):
     """Twin heading [rad] and small-centre xy [m] at ``times`` [s]: Hermite in the heading (with its rate), linear
     in position, between the twin's frames (as :func:`pdm.state_at` does for the twin)."""
-    from ._motion import hermite_interp
+    from ._models import trajectory_state
 
-    tr = _twin_run(mx, p, spf)[0]
-    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
-    xy = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(2)], axis=-1)
-    return heading, xy
+    heading, xyz = trajectory_state(_twin_run(mx, p, spf)[0], times)
+    return heading, xyz[..., :2]
 
 
 def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):

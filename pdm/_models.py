@@ -72,12 +72,9 @@ def state_at(p: Params, times, model: str = "rolling"):
     Cubic Hermite interpolation of the simulated trajectory (RK4, error far below 1e-9 rad at the default
     sampling) for the analytical models; linear for the twin's sampled frames.
     """
-    from ._motion import hermite_interp
-
     tr = simulate(p, model)
     times = jnp.asarray(times, dtype=jnp.result_type(float))
-    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
-    xy = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(3)], axis=-1)
+    heading, xy = trajectory_state(tr, times)
     if model != "twin":
         # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
         xy0 = tr.small_center[0]
@@ -91,6 +88,16 @@ def state_at(p: Params, times, model: str = "rolling"):
             axis=-1,
         )
     return heading, xy
+
+
+def trajectory_state(tr, times):
+    """Heading (cubic Hermite with its rate) and small-wheel-centre xyz (linear) of a sampled trajectory at
+    ``times`` [s]."""
+    from ._motion import hermite_interp
+
+    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
+    xyz = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(3)], axis=-1)
+    return heading, xyz
 
 
 def _pivot_radius(p: Params, model: str):

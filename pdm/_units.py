@@ -37,7 +37,6 @@ DIMENSIONS = {
     "mass": ("[mass]", "kg", "1.6 kg"),
     "time": ("[time]", "s", "6 s"),
     "dimensionless": ("", "", "0.6"),
-    "stiffness_time": ("[time]", "s", "0.02 s"),
 }
 
 
