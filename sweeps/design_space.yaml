@@ -19,5 +19,6 @@ parameters:
   object.axle_length: {min: 100 mm, max: 300 mm}
   object.wheel_width: {min: 10 mm, max: 40 mm}
   contact.mu_static: {min: 0.05, max: 0.8}
+  contact.mu_dynamic: {value: 0.05}    # kinetic <= static over the whole range (a validity rule)
   contact.rolling_resistance: {min: 1e-5, max: 3e-2, distribution: log_uniform_values}
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]

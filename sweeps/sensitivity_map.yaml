@@ -12,7 +12,8 @@ parameters:
   platform.slope: {min: 0.5 deg, max: 12 deg, num: 60}
   object.r_small: {min: 24 mm, max: 35 mm, num: 60}
   contact.mu_static: {value: 0.2}      # a rubber-on-wood-like margin, so that the no-slip boundary shows
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+  contact.mu_dynamic: {value: 0.15}    # kinetic <= static (a validity rule; no model here uses it)
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]
 sensitivity:
   local: true
   global: sobol

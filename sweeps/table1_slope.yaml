@@ -12,4 +12,4 @@ method: grid
 parameters:
   platform.slope:
     values: [0.9 deg, 1.8 deg, 2.7 deg, 3.6 deg, 4.5 deg]
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]

@@ -18,4 +18,4 @@ parameters:
     values: [steel, wood, brass, copper]
   platform.slope:
     value: 2.8 deg
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]

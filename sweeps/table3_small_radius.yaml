@@ -13,4 +13,4 @@ method: grid
 parameters:
   object.r_small:
     values: [27.167 mm, 28.136 mm, 30 mm, 30.915 mm, 31.847 mm]
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]

@@ -14,5 +14,6 @@ parameters:
   object.r_small: {min: 27 mm, max: 32 mm}
   object.wheel_width: {min: 20 mm, max: 35 mm}
   contact.mu_static: {min: 0.02, max: 0.8}
+  contact.mu_dynamic: {value: 0.02}    # kinetic <= static over the whole range (a validity rule)
   simulation.duration: {value: 6 s}
-outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips]
+outputs: [R, R_max, d_max, d_rel, t_quarter, a0, mu_required_max, slip_margin, slips, d_max_half_turn, window_limited]

@@ -8,7 +8,7 @@ import pytest
 from conftest import tree_allclose
 
 import pdm
-from pdm import _models
+from pdm.models import batch as _models
 
 
 @pytest.mark.parametrize("model", ["rolling", "paper"])
@@ -30,6 +30,7 @@ def test_invalid_rows_are_flagged_not_raised(basic):
             "object.r_small": [0.030, 0.040, 0.030, 0.030, 0.030],
             "platform.slope": [math.radians(2.7), 0.047, -0.01, 0.047, 0.047],
             "contact.mu_static": [0.6, 0.6, 0.6, 0.01, 0.6],
+            "contact.mu_dynamic": [0.4, 0.4, 0.4, 0.01, 0.4],  # kinetic friction <= static (a validity rule)
             "contact.rolling_resistance": [0.0, 0.0, 0.0, 0.0, 0.2],
         },
     )
@@ -59,9 +60,9 @@ def test_second_call_does_not_recompile(basic):
     b1, axes = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(1, 4, 64))})
     b2, _ = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(0.5, 5, 64))})
     jax.block_until_ready(pdm.evaluate(b1, axes, "rolling"))
-    before = _models._evaluate_jit._cache_size()
+    before = _models._chunk_metrics._cache_size()
     jax.block_until_ready(pdm.evaluate(b2, axes, "rolling"))
-    assert _models._evaluate_jit._cache_size() == before
+    assert _models._chunk_metrics._cache_size() == before
 
 
 def test_state_at_heading_and_position(basic):

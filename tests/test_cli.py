@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from conftest import CONFIGS
 
-from pdm._cli import main
+from pdm.cli import main
 
 BASIC = str(CONFIGS / "paper_basic.yaml")
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "pdm._cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "pdm.cli", *args], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("model", ["rolling", "paper"])

@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pdm._cli import main
-from pdm._compare import compare, read_reference, shipped_table_specs
-from pdm._sweep import run_sweep
+from pdm.cli import main
+from pdm.io.examples import shipped_table_specs
+from pdm.io.tables import compare, read_reference
+from pdm.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "sweeps"
@@ -74,8 +75,9 @@ def test_the_papers_own_inconsistencies_are_found(comparison):
 
 
 def test_fits_reproduce_what_they_claim(comparison):
-    from pdm._compare import _row_base, _RowModel
-    from pdm._sweep import load_spec, sample_table
+    from pdm.analysis.compare import _row_base, _RowModel
+    from pdm.io.specs import load_spec
+    from pdm.sweep.expand import sample_table
 
     t = comparison.tables["table1_slope"]
     row = t.fits.set_index("row").loc["2.7 deg"]

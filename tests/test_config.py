@@ -27,7 +27,7 @@ def test_overrides_with_units():
     p = pdm.load_config(CONFIGS / "paper_basic.yaml", ["platform.slope=1.8 deg", "object.r_small=0.028136 m"])
     assert float(p.platform.slope) == pytest.approx(math.radians(1.8))
     assert float(p.object.r_small) == pytest.approx(0.028136)
-    p = pdm.load_config(CONFIGS / "paper_basic.yaml", {"contact.mu_static": 0.35})
+    p = pdm.load_config(CONFIGS / "paper_basic.yaml", {"contact.mu_static": 0.35, "contact.mu_dynamic": 0.2})
     assert float(p.contact.mu_static) == 0.35
 
 
@@ -55,7 +55,7 @@ def test_materials_match_table2_masses():
 
 
 def test_packaged_materials_are_the_configs_copy():
-    packaged = Path(pdm.__file__).parent / "_data" / "materials.yaml"
+    packaged = Path(pdm.__file__).parent / "data" / "materials.yaml"
     assert packaged.read_text() == (CONFIGS / "materials.yaml").read_text()
 
 

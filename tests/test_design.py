@@ -14,10 +14,11 @@ import pytest
 from conftest import CONFIGS
 
 import pdm
-from pdm import _design
-from pdm._cli import main
+from pdm.cli import main
+from pdm.inverse import design as _design
+from pdm.io import specs as _specs
 
-HAVE_TWIN = importlib.util.find_spec("pdm._twin") is not None
+HAVE_TWIN = importlib.util.find_spec("mujoco") is not None
 FREE = {"object.r_small": {"bounds": ["25 mm", "36 mm"]}, "platform.slope": {"bounds": ["0.5 deg", "10 deg"]}}
 _metrics = jax.jit(lambda p: pdm.metrics(p, "rolling"))
 _state = jax.jit(lambda p, t: pdm.state_at(p, t, "rolling"))
@@ -159,11 +160,11 @@ def test_design_spec_errors(tmp_path):
     spec = tmp_path / "d.yaml"
     spec.write_text("targets: [{name: R, value: 1 m}]\nfree: {object.r_small: null}\nconstraints: {mu: 0.5}\n")
     with pytest.raises(pdm.ConfigError, match="is not a constraint"):
-        _design.load_design_spec(spec)
+        _specs.load_design_spec(spec)
     spec.write_text("targets: [{name: R, value: 1 m}]\nfree: {twin.cone: null}\n")
     with pytest.raises(pdm.ConfigError, match="static setting"):
-        _design.load_design_spec(spec)
+        _specs.load_design_spec(spec)
     spec.write_text("targets: [{name: R, value: 1 m}]\nfree: {object.r_small: null}\nconstraints: {safety: 0.5}\n")
     with pytest.raises(pdm.ConfigError, match="must be >= 1"):
-        _design.load_design_spec(spec)
-    assert math.isfinite(_design.load_design_spec(CONFIGS / "design_point.yaml").mass_range[1])
+        _specs.load_design_spec(spec)
+    assert math.isfinite(_specs.load_design_spec(CONFIGS / "design_point.yaml").mass_range[1])

@@ -15,12 +15,14 @@ import pytest
 from conftest import CONFIGS
 
 import pdm
-from pdm import _fit
-from pdm._cli import main
+from pdm import runner as _runner
+from pdm.cli import main
+from pdm.inverse import fit as _fit
+from pdm.io import specs as _specs
 
 TIMES = np.arange(0.0, 3.3 + 1e-9, 1 / 30)  # the frames of configs/data/tracked_basic.csv
-HAVE_TWIN = importlib.util.find_spec("pdm._twin") is not None
-needs_twin = pytest.mark.skipif(not HAVE_TWIN, reason="pdm._twin cannot be imported")
+HAVE_TWIN = importlib.util.find_spec("mujoco") is not None
+needs_twin = pytest.mark.skipif(not HAVE_TWIN, reason="mujoco cannot be imported")
 
 FREE = {
     "platform.slope": {"initial": "2.5 deg", "bounds": ["1 deg", "5 deg"]},
@@ -73,7 +75,7 @@ def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
     xy = np.asarray(xyz)[:, :2] + rng.normal(0, 0.5e-3, (TIMES.size, 2))
     heading = np.asarray(h) + rng.normal(0, math.radians(0.5), TIMES.size)
     f = _track_file(tmp_path, "synthetic.csv", TIMES, xy, heading)
-    res = _fit.fit(_fit.build_problem(basic, [_entry(f)], FREE))
+    res = _fit.fit(_specs.build_fit_problem(basic, [_entry(f)], FREE))
     assert res.converged, res.message
     assert 0.7 < res.s2 < 1.3  # residuals consistent with the noise put in
     for k, v in truth.items():
@@ -93,14 +95,14 @@ def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
 def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
     """Data made by the twin (contact compliance, real wheel shape) recovers slope to 0.05 deg and r_small to
     0.1 mm with the rolling model despite the model mismatch."""
-    from pdm import _twin
+    from pdm.models import batch as _batch
 
     slope, rs, tau = math.radians(2.2), 0.0308, 0.024
     q = pdm.replace(
         basic,
         {"platform.slope": slope, "object.r_small": rs, "simulation.duration": 3.4, "simulation.n_frames": 681},
     )
-    tr = _twin.simulate_one(pdm.replace(q, {"twin.backend": "mujoco"}))
+    tr = _batch.simulate(pdm.replace(q, {"twin.backend": "mujoco"}), "twin")
     tt = np.asarray(tr.t)
     tm = np.clip(TIMES - tau, 0, None)
     xy = np.stack([np.interp(tm, tt, np.asarray(tr.small_center)[:, i]) for i in range(2)], -1)
@@ -109,7 +111,7 @@ def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
     xy += rng.normal(0, 0.5e-3, xy.shape)
     heading += rng.normal(0, math.radians(0.5), heading.shape)
     f = _track_file(tmp_path, "twin.csv", TIMES, xy, heading)
-    res = _fit.fit(_fit.build_problem(basic, [_entry(f)], FREE))
+    res = _fit.fit(_specs.build_fit_problem(basic, [_entry(f)], FREE))
     assert res.converged, res.message
     assert abs(math.degrees(res.values["platform.slope"] - slope)) < 0.05
     assert abs(res.values["object.r_small"] - rs) < 1e-4
@@ -119,7 +121,7 @@ def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
 @pytest.mark.slow
 def test_fit_with_the_twin_forward_mode():
     """A short run fitted with the twin itself: MJX forward-mode derivatives drive the fit and recover the slope."""
-    res = _fit.fit_spec(CONFIGS / "fit_tracked_twin.yaml")
+    res = _runner.fit_spec(CONFIGS / "fit_tracked_twin.yaml")
     assert res.converged, res.message
     assert res.model == "twin"
     assert abs(math.degrees(res.values["platform.slope"]) - 2.7) < 0.02
@@ -129,7 +131,7 @@ def test_fit_with_the_twin_forward_mode():
 def test_paper_table1_calibration():
     """configs/fit_paper_table1.yaml: c_rr of the rolling model against ADAMS' Table 1, with the comparison to the
     paper's model (how much of the gap each explains)."""
-    res = _fit.fit_spec(CONFIGS / "fit_paper_table1.yaml")
+    res = _runner.fit_spec(CONFIGS / "fit_paper_table1.yaml")
     assert res.converged, res.message
     c = res.values["contact.rolling_resistance"]
     assert 0 <= c < 0.005
@@ -142,7 +144,7 @@ def test_paper_table1_calibration():
 
 
 def test_bounds_are_respected_and_reported(basic):
-    problem = _fit.build_problem(
+    problem = _specs.build_fit_problem(
         basic,
         [{"file": str(CONFIGS / "data" / "paper_table1_adams.csv"), "metrics": ["t_quarter"], "label": "table1"}],
         {"contact.rolling_resistance": {"initial": 0.00005, "bounds": [0, 0.0001]}},
@@ -154,7 +156,7 @@ def test_bounds_are_respected_and_reported(basic):
 
 
 def test_non_convergence_is_reported(basic):
-    problem = _fit.build_problem(
+    problem = _specs.build_fit_problem(
         basic,
         [
             {
@@ -238,12 +240,12 @@ def test_spec_errors(tmp_path):
     spec = tmp_path / "s.yaml"
     spec.write_text("base: nope.yaml\n")
     with pytest.raises(pdm.ConfigError, match="file does not exist"):
-        _fit.load_fit_spec(spec)
+        _specs.load_fit_spec(spec)
     spec.write_text(f"data: {CONFIGS / 'data' / 'tracked_basic.csv'}\nfree: {{platform.slope: 2 deg}}\nfree_: 1\n")
     with pytest.raises(pdm.ConfigError, match="is not a fit-spec key"):
-        _fit.load_fit_spec(spec)
+        _specs.load_fit_spec(spec)
     spec.write_text(
         f"data: [{{file: {CONFIGS / 'data' / 'tracked_basic.csv'}, noise: {{xy: 1 s}}}}]\nfree: {{platform.slope: 2 deg}}\n"
     )
     with pytest.raises(pdm.ConfigError, match=r"noise.xy.*wrong dimension"):
-        _fit.load_fit_spec(spec)
+        _specs.load_fit_spec(spec)

@@ -7,7 +7,7 @@ import pytest
 from conftest import CONFIGS
 
 import pdm
-from pdm._measurements import read_data, read_summary, read_trajectory, sniff_kind
+from pdm.io.measurements import read_data, read_summary, read_trajectory, sniff_kind
 
 
 def _write(tmp_path, name, text):
@@ -41,11 +41,11 @@ def test_tracked_csv_other_units_defaults_and_extra_columns(tmp_path):
 
 
 def test_cli_trajectory_output_is_a_valid_input(tmp_path, basic):
-    from pdm._cli import write_trajectory_csv
+    from pdm.io.outputs import trajectory_csv
 
     p = pdm.replace(basic, {"simulation.duration": 1.0, "simulation.n_frames": 51})
     f = tmp_path / "traj.csv"
-    write_trajectory_csv(f, pdm.simulate(p, "rolling"))
+    f.write_text(trajectory_csv(pdm.simulate(p, "rolling")))
     run = read_trajectory(f)
     assert run.n == 51 and run.heading is not None
     assert sniff_kind(f) == "trajectory"

@@ -9,7 +9,7 @@ import pytest
 import scipy.special
 
 import pdm
-from pdm import _paper
+from pdm.models import paper as _paper
 
 
 def test_basic_mass_radius_and_inertia_matrix(basic):

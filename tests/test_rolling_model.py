@@ -15,7 +15,7 @@ from reference_rigid import simulate_reference, t_quarter_reference
 from scipy.optimize import minimize_scalar
 
 import pdm
-from pdm import _rolling
+from pdm.models import rolling as _rolling
 
 
 def _ref_args(p):
@@ -140,7 +140,7 @@ def test_stalls_when_resistance_exceeds_slope(basic):
 
 
 def test_low_friction_slips(basic):
-    p = pdm.replace(basic, {"contact.mu_static": 0.05})
+    p = pdm.replace(basic, {"contact.mu_static": 0.05, "contact.mu_dynamic": 0.05})
     m = pdm.metrics(p)
     assert bool(m.slips) and int(m.status) == 1 and float(m.slip_margin) < 0
 
@@ -148,8 +148,8 @@ def test_low_friction_slips(basic):
 @pytest.mark.parametrize("crr", [0.0, 0.004])
 def test_chebyshev_times_match_an_independent_gauss_legendre_quadrature(basic, crr):
     """The swing's Chebyshev time integral (20 nodes) against 48-node Gauss-Legendre on the same de-singularised
-    integrand (pdm._motion.time_to): both converge exponentially, so they must agree to ~1e-11."""
-    from pdm import _motion
+    integrand (pdm.core.motion.time_to): both converge exponentially, so they must agree to ~1e-11."""
+    from pdm.core import motion as _motion
 
     p = pdm.replace(basic, {"contact.rolling_resistance": crr, "platform.slope": math.radians(4.5)})
     d = _rolling.dynamics(p)

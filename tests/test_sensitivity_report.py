@@ -14,8 +14,8 @@ import yaml
 from conftest import CONFIGS
 
 import pdm
-from pdm import _sensitivity
-from pdm._cli import main
+from pdm.analysis import sensitivity as _sensitivity
+from pdm.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -142,6 +142,7 @@ def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
             "platform.slope": {"min": "1 deg", "max": "9 deg", "num": 5},
             "object.r_small": {"min": "26 mm", "max": "33 mm", "num": 4},
             "contact.mu_static": {"value": 0.2},
+            "contact.mu_dynamic": {"value": 0.2},  # kinetic <= static (a validity rule)
         },
         sensitivity={"local": True},
     )
@@ -154,7 +155,7 @@ def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
     assert "no-slip boundary" in text and "tornado" in text
     import xarray as xr
 
-    from pdm._sweep import _netcdf_engine
+    from pdm.io.store import _netcdf_engine
 
     with xr.open_dataset(out / "grid.nc", engine=_netcdf_engine()) as ds:
         assert ds["grad.t_quarter.platform.slope"].shape == (5, 4)

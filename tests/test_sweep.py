@@ -16,9 +16,11 @@ import pytest
 import yaml
 
 import pdm
-from pdm import _sweep
-from pdm._cli import main
-from pdm._sweep import expand_spec, from_unit, load_spec, run_sweep, sample_table
+from pdm.cli import main
+from pdm.io.specs import load_spec
+from pdm.runner import run_sweep
+from pdm.sweep import expand as _expand
+from pdm.sweep.expand import expand_spec, from_unit, sample_table
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "sweeps"
@@ -132,7 +134,10 @@ def test_cli_bad_spec_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_overrides_model_seed_and_fixed_values(tmp_path):
-    spec = load_spec(write_spec(tmp_path), ["model=rolling", "contact.mu_static=0.3", "simulation.duration=4 s"])
+    spec = load_spec(
+        write_spec(tmp_path),
+        ["model=rolling", "contact.mu_static=0.3", "contact.mu_dynamic=0.3", "simulation.duration=4 s"],
+    )
     assert spec.model == "rolling"
     assert spec.base.contact.mu_static == 0.3 and spec.base.simulation.duration == 4.0
     with pytest.raises(pdm.ConfigError, match="is swept by the spec"):
@@ -198,7 +203,7 @@ def test_sobol_is_the_scipy_design():
 
     params = {"platform.slope": {"min": "1 deg", "max": "3 deg"}, "object.r_small": {"min": "28 mm", "max": "31 mm"}}
     spec = load_spec(spec_doc(method="sobol", n_samples=16, seed=5, parameters=params), base_dir=ROOT)
-    u = _sweep._qmc("sobol", 2, 5).random_base2(4)
+    u = _expand._qmc("sobol", 2, 5).random_base2(4)
     cols = from_unit(spec, u)
     t = sample_table(spec)
     np.testing.assert_array_equal(t["platform.slope"], cols["platform.slope"])
@@ -214,12 +219,12 @@ def test_expand_spec_matches_bare_evaluate():
 
 # ------------------------------------------------------------------------------------------ runner and store
 def test_run_writes_store_and_equals_bare_evaluate(tmp_path):
-    import pdm._models as models
+    import pdm.models.batch as models
 
     spec = load_spec(spec_doc(chunk_size=5), base_dir=ROOT)  # 12 rows -> chunks of 5, 5, 2 (padded to 5)
-    before = models._evaluate_jit._cache_size()
+    before = models._chunk_metrics._cache_size()
     df = run_sweep(spec, out=tmp_path / "o", progress=False)
-    assert models._evaluate_jit._cache_size() - before <= 1  # one compiled shape serves every chunk
+    assert models._chunk_metrics._cache_size() - before <= 1  # one compiled shape serves every chunk
     assert list(df.columns) == [
         "sample",
         "platform.slope",
@@ -279,6 +284,7 @@ def test_invalid_and_failing_rows_are_data(tmp_path, monkeypatch):
         "object.r_small": {"values": ["30 mm", "40 mm"]},  # 40 mm > r_big: invalid
         "contact.rolling_resistance": {"values": [0.0, 0.5]},  # 0.5 holds it: does not start
         "contact.mu_static": {"values": [0.6, 0.01]},  # 0.01: slips
+        "contact.mu_dynamic": {"value": 0.01},  # kinetic friction <= static (a validity rule)
     }
     spec = load_spec(
         spec_doc(model="rolling", parameters=params, outputs=["t_quarter", "slip_margin", "flags"]), base_dir=ROOT
@@ -298,14 +304,14 @@ def test_invalid_and_failing_rows_are_data(tmp_path, monkeypatch):
     assert np.isnan(by.loc[(0.04, 0.0, 0.6), "t_quarter"])
 
     # A combination whose evaluation raises is a 'failed' row; the rest of its chunk still evaluates.
-    real = pdm._models.evaluate
+    real = pdm.models.batch.evaluate
 
     def flaky(params, in_axes, model="rolling"):
         if np.any(np.asarray(params.object.r_small) > 0.0305):
             raise FloatingPointError("boom\nsecond line")
         return real(params, in_axes, model)
 
-    monkeypatch.setattr(pdm._models, "evaluate", flaky)
+    monkeypatch.setattr(pdm.models.batch, "evaluate", flaky)
     params2 = {"object.r_small": {"values": ["29 mm", "30 mm", "31 mm"]}}
     df2 = run_sweep(load_spec(spec_doc(parameters=params2), base_dir=ROOT), out=tmp_path / "b", progress=False)
     assert list(df2["status"]) == ["ok", "ok", "failed"]
@@ -326,9 +332,11 @@ def test_same_seed_same_results_and_refusals(tmp_path):
     b = run_sweep(s1, out=tmp_path / "b", progress=False)
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert (tmp_path / "a" / "summary.csv").read_bytes() == (tmp_path / "b" / "summary.csv").read_bytes()
-    # Same folder without --resume: refused. Resume of a finished run: the same result again.
-    with pytest.raises(Exception, match="holds a sweep already"):
-        run_sweep(s1, out=tmp_path / "a", progress=False)
+    # Same folder without --resume: a finished run of the same spec is reported complete (every README command can
+    # be run twice), nothing recomputed. Resume of a finished run: the same result again.
+    again = run_sweep(s1, out=tmp_path / "a", progress=False)
+    assert again.attrs["pdm_state"] == "complete"
+    pd.testing.assert_frame_equal(again, a, check_exact=True)
     pd.testing.assert_frame_equal(run_sweep(s1, out=tmp_path / "a", resume=True, progress=False), a, check_exact=True)
     # A changed spec is refused on resume, naming what changed.
     with pytest.raises(Exception, match=r"--resume: the spec differs .*changed: seed"):
@@ -368,7 +376,7 @@ def _chunks(d):
 
 def _start(spec, out, throttle="0.05"):
     env = dict(os.environ, PDM_SWEEP_THROTTLE=throttle)
-    cmd = [sys.executable, "-m", "pdm._cli", "sweep", str(spec), "--out", str(out), "--no-progress", "--resume"]
+    cmd = [sys.executable, "-m", "pdm.cli", "sweep", str(spec), "--out", str(out), "--no-progress", "--resume"]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -460,13 +468,13 @@ def test_table_sweep_runs_with_another_model_from_the_cli(tmp_path, capsys):
         )
         == 0
     )
-    df = pdm._sweep.load_results(out)
+    df = pdm.load_results(out)
     assert list(df["object.material"]) == ["steel", "wood", "brass", "copper"]
     assert json.loads((out / "manifest.json").read_text())["model"] == "paper"
     assert "4 combinations (4 ok)" in capsys.readouterr().out
 
 
-@pytest.mark.skipif(importlib.util.find_spec("pdm._twin") is None, reason="pdm._twin not available")
+@pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="mujoco not available")
 def test_twin_sweep_tiny(tmp_path):
     doc = spec_doc(
         model="twin",

@@ -14,8 +14,11 @@ import numpy as np
 import pytest
 
 import pdm
-from pdm import _mjcf, _twin, _twin_mjx
-from pdm._geometry import path_radius, tilted_geometry
+from pdm.core.geometry import path_radius, tilted_geometry
+from pdm.models import batch as _batch
+from pdm.models.twin import mjcf as _mjcf
+from pdm.models.twin import mjx as _twin_mjx
+from pdm.report.snapshots import render_snapshots
 
 TABLE1_SLOPES_DEG = (0.9, 1.8, 2.7, 3.6, 4.5)
 TABLE3_R_SMALL_MM = (27.167, 28.136, 30.0, 30.915, 31.847)
@@ -62,7 +65,7 @@ def native(basic, scenarios):
     rows, names, _ = scenarios
     keys = list(rows[0])
     b, ax = pdm.batch(basic, _rows_to_values(rows, keys))
-    traj, slip, m = _twin.simulate_batch(b, ax)
+    traj, slip, m = _batch.twin_simulate_batch(b, ax)
     valid = [r for r in rows if r["object.r_small"] < float(basic.object.r_big)]
     rb, rax = pdm.batch(basic, _rows_to_values(valid, keys))
     rolling = jax.tree_util.tree_map(np.asarray, pdm.evaluate(rb, rax, model="rolling"))
@@ -192,7 +195,7 @@ def test_energy_is_not_created(basic, scenarios, native):
         assert traj.energy[i].max() <= 0.01 * work, name
     assert traj.energy[names["low_friction"]][-1] < -0.05  # J: sliding friction dissipates
     q = pdm.replace(basic, {"twin.integrator": "implicitfast", "simulation.duration": 2.0, "simulation.n_frames": 201})
-    e = np.asarray(_twin.simulate_one(q).energy)
+    e = np.asarray(_batch.simulate(q, "twin").energy)
     assert e.max() <= 1e-9 and e[-1] < 0
 
 
@@ -280,7 +283,7 @@ def mjx(mjx_setup):
     q, values, _ = mjx_setup
     b, ax = pdm.batch(pdm.replace(q, {"twin.backend": "mjx"}), values)
     before = _twin_mjx.TRACES["evaluate"]
-    m = _twin.evaluate(b, ax)
+    m = _batch.evaluate(b, ax, "twin")
     return m, _twin_mjx.TRACES["evaluate"] - before
 
 
@@ -294,7 +297,7 @@ def test_mjx_matches_native_mujoco(mjx_setup, mjx):
     MU_ATOL = 2e-3  # measured friction use: a max over frames of a ratio of frame-averaged forces
     q, values, n_cmp = mjx_setup
     b, ax = pdm.batch(pdm.replace(q, {"twin.backend": "mujoco"}), values)
-    mn = _twin.evaluate(b, ax)
+    mn = _batch.evaluate(b, ax, "twin")
     mm, _ = mjx
     np.testing.assert_allclose(mm.t_quarter[:n_cmp], mn.t_quarter[:n_cmp], rtol=T_QUARTER_RTOL)
     np.testing.assert_allclose(mm.R_max[:n_cmp], mn.R_max[:n_cmp], atol=R_MAX_ATOL)
@@ -311,7 +314,7 @@ def test_second_mjx_call_does_not_recompile(mjx_setup, mjx):
     rev = {k: v[::-1].copy() for k, v in values.items()}
     b, ax = pdm.batch(pdm.replace(q, {"twin.backend": "mjx"}), rev)
     before = _twin_mjx.TRACES["evaluate"]
-    m2 = _twin.evaluate(b, ax)
+    m2 = _batch.evaluate(b, ax, "twin")
     assert _twin_mjx.TRACES["evaluate"] == before
     np.testing.assert_allclose(m2.t_quarter[::-1], m1.t_quarter, rtol=1e-12)
 
@@ -321,7 +324,7 @@ def jac(mjx_setup):
     q = mjx_setup[0]
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # a non-finite derivative would fail here
-        return _twin.jacobian(q, FD_PATHS, ("t_quarter", "a0", "R_max"))
+        return _batch.jacobian_table(q, FD_PATHS, ("t_quarter", "a0", "R_max"), "twin")
 
 
 # Relative tolerance of forward mode vs central differences, per (output, parameter). Measured errors: t_quarter
@@ -352,14 +355,14 @@ def test_forward_mode_derivatives_match_central_differences(mjx_setup, mjx, jac)
 def test_reverse_mode_needs_one_solver_iteration(basic):
     """MJX's solver is a while_loop: reverse mode only passes it with twin.iterations = 1 (refused up front)."""
     with pytest.raises(ValueError, match="iterations = 1"):
-        _twin.jacobian(basic, ["platform.slope"], ["a0"], mode="reverse")
+        _batch.jacobian_table(basic, ["platform.slope"], ["a0"], "twin", mode="reverse")
 
 
 def test_nonfinite_derivatives_are_reported_not_dropped():
     value = np.array([1.0, 2.0])
     jac = np.array([[1.0, np.nan], [np.inf, 3.0]])
     with pytest.warns(RuntimeWarning, match="non-finite"):
-        out = _twin_mjx.report_jacobian(value, jac, ["a", "b"], ["x", "y"])
+        out = _batch.report_jacobian(value, jac, ["a", "b"], ["x", "y"])
     assert out["nonfinite"] == [("x", "b"), ("y", "a")]
     assert np.isnan(out["jacobian"]["x"]["b"]) and out["jacobian"]["y"]["b"] == 3.0
 
@@ -367,8 +370,8 @@ def test_nonfinite_derivatives_are_reported_not_dropped():
 # ------------------------------------------------------------------------------------------------- snapshots
 def test_render_snapshots(basic, tmp_path):
     q = pdm.replace(basic, {"simulation.duration": 0.5, "simulation.n_frames": 51})
-    traj = _twin.simulate_one(q)
+    traj = _batch.simulate(q, "twin")
     out = tmp_path / "snap.png"
-    how = _twin.render_snapshots(q, traj, str(out), size=(160, 120))
+    how = render_snapshots(q, traj, str(out), size=(160, 120))
     assert how in ("mujoco-egl", "mujoco-osmesa", "mujoco-glfw", "matplotlib")
     assert out.stat().st_size > 1000

@@ -1,0 +1,312 @@
+"""Which parameters matter: local derivatives at every combination (forward-mode AD) and global variance shares
+(Sobol indices and Morris screening through SALib).
+
+Local: ``grad.<output>.<param>`` = d output / d param in SI, and ``elasticity.<output>.<param>`` =
+(d y / d p) (p / y) = d ln y / d ln p -- dimensionless, comparable across parameters (undefined, NaN, where y or p
+is 0; the raw derivative is kept for those). Derivatives come from one batched ``jacfwd`` over the chosen
+parameters (k tangents in one pass), exact for the analytical models. For the twin they come from MJX's forward
+mode (see ``docs/twin.md`` for which are reliable).
+
+Global: SALib's Saltelli/Sobol design (N (D + 2) rows without second-order indices) or Morris trajectories
+(r (D + 1) rows) in the unit hypercube, mapped through each parameter's distribution by the sweep spec, evaluated
+in batch, analysed in sample order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..core.params import Params
+from ..models import batch as _batch
+from ..models.batch import DIFFERENTIABLE_OUTPUTS
+from ..sweep import expand as _expand
+
+__all__ = [
+    "DIFFERENTIABLE_OUTPUTS",
+    "base_point_sensitivity",
+    "choose_paths",
+    "derivative_columns",
+    "global_design_size",
+    "global_indices",
+    "local_sensitivity",
+    "morris_indices",
+    "path_table",
+    "sobol_indices",
+]
+
+
+def derivative_columns(res: dict) -> dict[str, np.ndarray]:
+    """``grad.<out>.<param>`` and ``elasticity.<out>.<param>`` columns (N,) from a :func:`pdm.models.batch.jacobian`
+    result. Elasticity = (dy/dp)(p/y), NaN where y or p is 0 (the raw derivative is kept for those)."""
+    y, jac, x = res["value"], res["jacobian"], res["x"]
+    out = {}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i, o in enumerate(res["outputs"]):
+            for k, w in enumerate(res["wrt"]):
+                g = jac[:, i, k]
+                out[f"grad.{o}.{w}"] = g
+                e = g * x[:, k] / y[:, i]
+                out[f"elasticity.{o}.{w}"] = np.where((y[:, i] != 0) & (x[:, k] != 0) & np.isfinite(e), e, np.nan)
+    return out
+
+
+def local_sensitivity(
+    params: Params,
+    in_axes,
+    model: str = "rolling",
+    outputs: Sequence[str] = DIFFERENTIABLE_OUTPUTS,
+    wrt: Sequence[str] | None = None,
+    chunk_size: int | None = None,
+    progress=None,
+) -> dict[str, np.ndarray]:
+    """Derivatives of ``outputs`` w.r.t. the parameters ``wrt`` (dotted paths; default: those varied in
+    ``in_axes``) at every row of a batch, through the batch engine (:func:`pdm.models.batch.jacobian`: exact
+    forward-mode AD for the analytical models, MJX forward mode for the twin). Returns columns
+    ``grad.<out>.<param>`` and ``elasticity.<out>.<param>``, each of shape (N,); invalid rows are NaN."""
+    if chunk_size is None and model != "twin":
+        chunk_size = 8192
+    res = _batch.jacobian(params, in_axes, model, outputs, wrt, chunk_size=chunk_size, progress=progress)
+    return derivative_columns(res)
+
+
+# ---------------------------------------------------------------------------------------------------- global
+def _finite_or_mean(y: np.ndarray) -> tuple[np.ndarray, int]:
+    """Sobol/Morris estimators need a value at every design point: non-finite outputs (invalid combinations,
+    t_quarter = inf when the object never turns by pi/2) are replaced by the mean of the finite ones and counted."""
+    bad = ~np.isfinite(y)
+    if bad.all():
+        return np.zeros_like(y), int(bad.sum())
+    return np.where(bad, np.mean(y[~bad]), y), int(bad.sum())
+
+
+def _analyse(func, X, names, outputs, analyze, keys):
+    """Evaluate ``func`` on the design ``X`` and run one SALib ``analyze(y)`` per output; one row per
+    (output, parameter) with the result fields ``keys`` (samples stay in SALib's order)."""
+    Y = func(X)
+    Y = Y if isinstance(Y, dict) else {"y": Y}
+    rows = []
+    for o, y in Y.items():
+        if outputs is not None and o not in outputs:
+            continue
+        y, n_bad = _finite_or_mean(np.asarray(y, dtype=float))
+        res = analyze(y)
+        for j, name in enumerate(names):
+            row = {"output": o, "parameter": name, **{k: float(res[k][j]) for k in keys}}
+            rows.append(row | {"n_replaced": n_bad, "n_model_runs": len(X)})
+    return rows
+
+
+def _bootstrap_seed(seed: int) -> int:
+    """SALib applies ``seed`` only when it is truthy (``if seed:``), so 0 would mean unseeded, irreproducible
+    bootstrap intervals: pass seed + 1, never 0."""
+    return int(seed) + 1
+
+
+def sobol_indices(func, problem: dict, n_base: int, seed: int = 0, outputs: Sequence[str] | None = None):
+    """First-order and total Sobol indices with 95% bootstrap intervals, SALib's Saltelli scheme.
+
+    ``func(X)`` maps the (N (D + 2), D) design (in ``problem``'s bounds) to a dict of output arrays (or one array).
+    Returns a list of rows {output, parameter, S1, S1_conf, ST, ST_conf, n_replaced, n_model_runs}.
+    """
+    from SALib.analyze import sobol as sobol_analyze
+    from SALib.sample import sobol as sobol_sample
+
+    X = sobol_sample.sample(problem, n_base, calc_second_order=False, seed=seed)
+
+    def analyze(y):
+        return sobol_analyze.analyze(
+            problem, y, calc_second_order=False, print_to_console=False, seed=_bootstrap_seed(seed)
+        )
+
+    return _analyse(func, X, problem["names"], outputs, analyze, ("S1", "S1_conf", "ST", "ST_conf"))
+
+
+def morris_indices(func, problem: dict, n_trajectories: int, num_levels: int = 4, seed: int = 0, outputs=None):
+    """Morris elementary effects (mu*, sigma, mu*_conf) -- the cheap screening alternative, r (D + 1) runs."""
+    from SALib.analyze import morris as morris_analyze
+    from SALib.sample import morris as morris_sample
+
+    X = morris_sample.sample(problem, n_trajectories, num_levels=num_levels, seed=_bootstrap_seed(seed))
+
+    def analyze(y):
+        return morris_analyze.analyze(
+            problem, X, y, num_levels=num_levels, print_to_console=False, seed=_bootstrap_seed(seed)
+        )
+
+    return _analyse(func, X, problem["names"], outputs, analyze, ("mu_star", "mu_star_conf", "sigma"))
+
+
+def global_design_size(spec, method: str) -> int:
+    """Model runs of the spec's global analysis: N (D + 2) for Sobol (no second order), r (D + 1) for Morris."""
+    sens, d = dict(spec.sensitivity or {}), len(spec.parameters)
+    if method == "sobol":
+        return int(sens.get("n_base", 1024)) * (d + 2)
+    return int(sens.get("n_trajectories", 64)) * (d + 1)
+
+
+def global_indices(spec, method: str | None = None, outputs: Sequence[str] | None = None, progress=None):
+    """Sobol (or Morris) indices of a sweep spec's outputs over its swept ranges, the model evaluated in batch.
+
+    The SALib design lives in the unit hypercube; ``pdm.sweep.expand.from_unit`` maps it through each parameter's
+    distribution (uniform, log-uniform, normal, categorical), so the indices are those of the spec's input law.
+    Returns (method, rows as a pandas DataFrame). ``progress(k)`` is called as model runs finish.
+    """
+    import pandas as pd
+
+    sens = dict(spec.sensitivity or {})
+    method = method or sens.get("global") or "sobol"
+    outputs = list(outputs or sens.get("outputs") or [o for o in spec.outputs if o in DIFFERENTIABLE_OUTPUTS])
+    problem = _expand.salib_problem(spec)
+    problem = {k: problem[k] for k in ("num_vars", "names", "bounds")}
+    seed = int(spec.seed or 0)
+
+    def func(X):
+        cols = _expand.from_unit(spec, X)
+        table = pd.DataFrame({"sample": np.arange(len(X)), **cols})
+        exp = _expand.expand_spec(spec, table)
+        m = _batch.evaluate(exp.params, exp.in_axes, spec.model, progress=progress)
+        return {o: np.asarray(getattr(m, o), dtype=float) for o in outputs}
+
+    if method == "sobol":
+        rows = sobol_indices(func, problem, int(sens.get("n_base", 1024)), seed=seed, outputs=outputs)
+    elif method == "morris":
+        rows = morris_indices(
+            func,
+            problem,
+            int(sens.get("n_trajectories", 64)),
+            num_levels=int(sens.get("num_levels", 4)),
+            seed=seed,
+            outputs=outputs,
+        )
+    else:
+        raise ValueError(f"unknown global method {method!r}")
+    return method, pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------------------------- base point
+#: Ranges for the range-normalised effect of a parameter whose base value is 0 (an elasticity is undefined there).
+TYPICAL_RANGES = {
+    "contact.rolling_resistance": (0.0, 0.005, "typical c_rr of hard wheels on a hard surface, 0-0.005"),
+    "object.axle_mass": (0.0, 0.05, "a light axle, 0-50 g"),
+}
+RELATIVE_RANGE = 0.1  # an unswept parameter with a non-zero base varies by +/- 10 %
+
+
+def sensitivity_range(spec, path: str, base_value: float) -> tuple[float, float, str]:
+    """(low, high, where from) of the range a parameter's effect is measured over: its swept range when the spec
+    sweeps it, a stated typical range where its base is 0 (:data:`TYPICAL_RANGES`), else +/- 10 % of its base."""
+    for p in spec.parameters:
+        if p.path == path and p.values is None:
+            lo, hi = p.bounds()
+            return float(lo), float(hi), "swept range"
+        if p.path == path and not p.categorical:
+            return float(min(p.values)), float(max(p.values)), "swept values"
+    if base_value == 0 and path in TYPICAL_RANGES:
+        lo, hi, why = TYPICAL_RANGES[path]
+        return lo, hi, why
+    if base_value == 0:
+        return 0.0, 0.0, "base value 0 and no typical range"
+    d = abs(base_value) * RELATIVE_RANGE
+    return base_value - d, base_value + d, "base +/- 10 %"
+
+
+def base_point_sensitivity(spec):
+    """Derivatives of every output w.r.t. every continuous physical parameter at the spec's base point.
+
+    Rows: output, parameter, value (SI), grad (SI per SI), elasticity (NaN where the value or the output is 0),
+    range_low/range_high/range_source (see :func:`sensitivity_range`) and ``range_effect`` = grad x (high - low),
+    the output's change over that range in its SI unit -- defined at a base value of 0, so no parameter drops out
+    of a ranking."""
+    import pandas as pd
+
+    from ..core.params import batch, get, leaf_paths
+
+    wrt = [p for p in leaf_paths() if not p.startswith(("twin.", "simulation."))]
+    if spec.model == "twin":
+        wrt = [p for p in wrt if p in ("platform.slope", "object.r_small", "object.r_big", "contact.mu_static")]
+    b, axes = batch(spec.base, {"platform.slope": [float(spec.base.platform.slope)]})
+    cols = local_sensitivity(b, axes, spec.model, DIFFERENTIABLE_OUTPUTS, wrt)
+    rows = []
+    for o in DIFFERENTIABLE_OUTPUTS:
+        for w in wrt:
+            if f"grad.{o}.{w}" not in cols:
+                continue
+            value = float(np.asarray(get(spec.base, w)))
+            grad = float(cols[f"grad.{o}.{w}"][0])
+            lo, hi, src = sensitivity_range(spec, w, value)
+            rows.append(
+                {
+                    "output": o,
+                    "parameter": w,
+                    "value": value,
+                    "grad": grad,
+                    "elasticity": float(cols[f"elasticity.{o}.{w}"][0]),
+                    "range_low": lo,
+                    "range_high": hi,
+                    "range_source": src,
+                    "range_effect": grad * (hi - lo),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+# -------------------------------------------------------------------------------------------------- paths
+N_PATHS = 4
+
+
+def choose_paths(df, k: int = N_PATHS) -> list[int]:
+    """A few combinations to draw: the extremes of t_quarter and of R_max among the rows that roll ('ok';
+    slipping rows only when none rolls)."""
+    if "status" not in df:
+        return []
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        ok = df[df["status"] == "slips"]
+    if ok.empty:
+        return []
+    picks = []
+    for col in ("t_quarter", "R_max"):
+        if col in ok:
+            v = ok[col].replace([np.inf, -np.inf], np.nan).dropna()
+            if len(v):
+                picks += [int(ok.loc[v.idxmin(), "sample"]), int(ok.loc[v.idxmax(), "sample"])]
+    picks += [int(ok["sample"].iloc[len(ok) // 2])]
+    seen = []
+    for s in picks:
+        if s not in seen:
+            seen.append(s)
+    return seen[:k]
+
+
+def path_table(spec, table, samples):
+    """Trajectories (small wheel centre, mm) of the chosen samples (the twin's are drawn with the rolling model),
+    with their parameter values and status."""
+    import pandas as pd
+
+    from ..core.config import MATERIAL_PATH
+    from ..core.params import replace
+
+    frames = []
+    for s in samples:
+        row = table[table["sample"] == s].iloc[0]
+        upd = {c: float(row[c]) for c in spec.numeric_columns if c != MATERIAL_PATH}
+        p = replace(spec.base, upd)
+        model = spec.model if spec.model != "twin" else "rolling"
+        tr = _batch.simulate(p, model)
+        xy = np.asarray(tr.small_center)
+        frame = {
+            "sample": s,
+            "model": model,
+            "status": str(row.get("status", "")),
+            "t": np.asarray(tr.t),
+            "x_mm": xy[:, 0] * 1e3,
+            "y_mm": xy[:, 1] * 1e3,
+            "heading_deg": np.degrees(np.asarray(tr.theta)),
+            "R_mm": float(row["R"]) * 1e3 if "R" in row else np.nan,
+        }
+        for c in spec.numeric_columns:
+            frame[f"param.{c}"] = float(row[c])
+        frames.append(pd.DataFrame(frame))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()

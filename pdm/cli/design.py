@@ -1,0 +1,135 @@
+"""``pdm-sim design``: object and platform parameters whose motion meets targets (checked in the twin)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import UsageError
+from ..core.params import field_info
+from ..inverse.design import build_design, design
+from ..io.config import load_config
+from ..io.files import atomic_write
+from ..io.outputs import claim_folder
+from ..io.specs import load_design_spec
+from ..report.figures import design_figure
+from ..report.fit import fmt
+from .common import check_output_path, free_from_flags, start_jax
+
+__all__ = ["register"]
+
+
+def print_human(d):
+    print(f"model        {d.model}")
+    print(f"status       {d.message}")
+    for n, v in d.values.items():
+        dim = field_info(n).get("dim", "dimensionless")
+        print(f"{n:32s} {fmt(n, dim, v, 7):>14s}")
+    for t in d.targets:
+        print(f"target       {t['target']}: error {100 * t['error']:.3g}% ({'met' if t['met'] else 'MISSED'})")
+    for c in d.constraints:
+        print(
+            f"constraint   {c['name']}: {c['value']:.5g} ({c['kind']} {c['limit']:.5g}) "
+            f"{'ok' if c['ok'] else 'VIOLATED'}"
+        )
+    tc = d.twin_check
+    if tc.get("available"):
+        for t in tc["targets"]:
+            print(f"twin check   {t['target']}: error {100 * t['error']:.3g}% ({'ok' if t['met'] else 'OFF'})")
+    else:
+        print(f"twin check   skipped ({tc.get('reason')})")
+
+
+def register(sub):
+    p = sub.add_parser("design", help="inverse design: parameters whose motion meets targets")
+    p.add_argument("spec", nargs="?", help="design spec YAML (configs/design_*.yaml); or use --base/--target/--free")
+    p.add_argument("--base", metavar="CONFIG", help="base config with the fixed parameters")
+    p.add_argument("--model", default=None, help="rolling | paper (default rolling)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
+    p.add_argument(
+        "--target",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="R=VALUE, t_quarter=VALUE, R_max=VALUE, heading@T=VALUE, point@T=X,Y",
+    )
+    p.add_argument("--free", action="append", default=[], metavar="PATH[=INITIAL]")
+    p.add_argument("--bounds", action="append", default=[], metavar="PATH=LO,HI")
+    p.add_argument("--tolerance", default=None, help="relative target tolerance (default 0.1%%)")
+    p.add_argument("--mu-safety", type=float, default=None, help="require mu_required_max <= mu_static / SAFETY")
+    p.add_argument("--mass", default=None, metavar="MIN,MAX", help="mass range, e.g. '1 kg,2 kg'")
+    p.add_argument("--no-twin", action="store_true", help="skip the twin check")
+    p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
+    p.add_argument("--plot", metavar="FILE.png", help="the designed path and heading")
+    p.add_argument("--out", metavar="DIR", help="write design.json and design.png here")
+    p.add_argument("--overwrite", action="store_true", help="replace outputs pdm-sim did not write")
+    p.set_defaults(func=cmd_design)
+
+
+def cmd_design(args) -> int:
+    check_output_path(args.plot, (".png",), "--plot", args.overwrite)
+    if args.spec:
+        # The spec states targets, free parameters, tolerance and constraints: flags that would silently lose
+        # against it are refused (--set, --model and --no-twin do apply on top of a spec).
+        given = [
+            f
+            for f, v in (
+                ("--target", args.target),
+                ("--free", args.free),
+                ("--base", args.base),
+                ("--bounds", args.bounds),
+                ("--tolerance", args.tolerance),
+                ("--mu-safety", args.mu_safety),
+                ("--mass", args.mass),
+            )
+            if v
+        ]
+        if given:
+            raise UsageError(f"design: {', '.join(given)}: not allowed with SPEC.yaml (edit the spec instead)")
+        problem = load_design_spec(args.spec, args.overrides)
+        if args.model:
+            problem.model = args.model
+        if args.no_twin:
+            problem.twin_check = False
+    else:
+        if not args.target:
+            raise UsageError("design: give a SPEC.yaml or at least one --target NAME=VALUE")
+        if not args.free:
+            raise UsageError("design: name at least one --free PATH[=INITIAL]")
+        base = load_config(args.base, args.overrides)
+        free = free_from_flags(args.free, args.bounds)
+        cons: dict[str, Any] = {}
+        if args.mu_safety is not None:
+            cons["safety"] = args.mu_safety
+        if args.mass:
+            parts = [s.strip() or None for s in args.mass.split(",")]
+            if len(parts) != 2:
+                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX")
+            cons["mass"] = parts
+        problem = build_design(
+            base,
+            args.target,
+            free,
+            model=args.model or "rolling",
+            constraints=cons,
+            tolerance=args.tolerance or "0.1%",
+            twin_check=not args.no_twin,
+        )
+    if args.out:
+        claim_folder(args.out, "design", args.overwrite)
+    start_jax()
+    d = design(problem)
+    if args.out:
+        atomic_write(
+            Path(args.out) / "design.json",
+            json.dumps({"producer": "pdm-sim", **d.to_json()}, indent=2, allow_nan=False) + "\n",
+        )
+        atomic_write(Path(args.out) / "design.png", design_figure(d))
+    if args.plot:
+        atomic_write(args.plot, design_figure(d))
+    if args.json:
+        print(json.dumps(d.to_json(), indent=2, allow_nan=False))
+    else:
+        print_human(d)
+    return 0 if d.feasible else 1

@@ -1,0 +1,97 @@
+"""``pdm-sim fit``: calibrate model parameters to tracked trajectories or summary tables (optax)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import ConfigError, UsageError
+from ..inverse.fit import fit
+from ..io.config import load_config
+from ..io.files import atomic_write
+from ..io.measurements import read_data, sniff_kind
+from ..io.outputs import claim_folder
+from ..io.specs import build_fit_problem, load_fit_spec
+from ..report.fit import print_human, render
+from .common import free_from_flags, start_jax
+
+__all__ = ["register"]
+
+
+def register(sub):
+    p = sub.add_parser("fit", help="fit model parameters to tracked trajectories or summary tables")
+    p.add_argument("spec", nargs="?", help="fit spec YAML (configs/fit_*.yaml); or use --data/--base/--free")
+    p.add_argument("--data", action="append", default=[], metavar="FILE.csv", help="tracked run or summary CSV")
+    p.add_argument("--base", metavar="CONFIG", help="base config with the fixed parameters")
+    p.add_argument("--model", default=None, help="rolling | twin | paper (default rolling)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
+    p.add_argument("--free", action="append", default=[], metavar="PATH[=INITIAL]", help="a free parameter")
+    p.add_argument("--bounds", action="append", default=[], metavar="PATH=LO,HI", help="bounds of a free parameter")
+    p.add_argument("--noise", metavar="VALUE", help="tracked runs: position noise (e.g. '0.5 mm'); summaries: '1%%'")
+    p.add_argument("--no-time-offset", action="store_true", help="do not fit the release time of tracked runs")
+    p.add_argument("--max-iter", type=int, default=None, help="L-BFGS iteration limit")
+    p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
+    p.add_argument("--out", metavar="DIR", help="write result.json, report.md and plots here")
+    p.add_argument("--overwrite", action="store_true", help="write --out into a non-empty folder not pdm-sim's")
+    p.set_defaults(func=cmd_fit)
+
+
+def _problem_from_flags(args):
+    if not args.data:
+        raise UsageError("fit: give a SPEC.yaml or --data FILE.csv (with --base and --free)")
+    if not args.free:
+        raise UsageError("fit: name at least one --free PATH[=INITIAL]")
+    base = load_config(args.base, args.overrides)
+    free = free_from_flags(args.free, args.bounds)
+    data = []
+    for f in args.data:
+        entry: dict[str, Any] = {"file": f}
+        if not Path(f).is_file():
+            raise ConfigError("--data", f, "file does not exist")
+        kind = sniff_kind(f)
+        if args.noise:
+            if kind == "trajectory":
+                entry["noise"] = {"xy": args.noise}
+            else:
+                tab = read_data(f, "summary")
+                entry["noise"] = {m: args.noise for m in tab.measured}
+        if args.no_time_offset and kind == "trajectory":
+            entry["time_offset"] = False
+        data.append(entry)
+    opt = {"max_iter": args.max_iter} if args.max_iter else None
+    return build_fit_problem(base, data, free, model=args.model or "rolling", optimizer=opt)
+
+
+def cmd_fit(args) -> int:
+    if args.max_iter is not None and not 1 <= args.max_iter <= 100_000:
+        raise UsageError(f"--max-iter: {args.max_iter}: must be from 1 to 100000")
+    start_jax()
+    if args.spec:
+        if args.data or args.free or args.base or args.bounds or args.noise or args.no_time_offset:
+            raise UsageError("fit: give either SPEC.yaml or --data/--base/--free/--bounds/--noise, not both")
+        problem = load_fit_spec(args.spec, args.overrides)
+        if args.model:
+            problem = dataclasses.replace(problem, model=args.model)
+        if args.max_iter:
+            problem.optimizer = dataclasses.replace(problem.optimizer, max_iter=args.max_iter)
+    else:
+        problem = _problem_from_flags(args)
+    if args.out:
+        claim_folder(args.out, "fit", args.overwrite)  # before the work: a folder that is not ours is refused now
+    result = fit(problem)
+    if args.out:
+        for name, data in render(result).items():
+            atomic_write(Path(args.out) / name, data)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2, allow_nan=False))
+    else:
+        print_human(result)
+        if args.out:
+            print(f"wrote {args.out}/report.md, result.json and plots")
+    if not result.converged:
+        print(f"pdm-sim fit: warning: {result.message}", file=sys.stderr)
+        return 1
+    return 0

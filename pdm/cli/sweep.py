@@ -1,0 +1,86 @@
+"""``pdm-sim sweep``: a YAML sweep, chunked and resumable, in-process or on Dask (and its sensitivity stage when
+the spec has a ``sensitivity:`` block)."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from ..core.metrics import STATUS
+from ..io.specs import load_spec
+from ..io.store import ResultsStore
+from ..runner import _parse_scheduler, run_sensitivity_stage, run_sweep
+from .common import start_jax
+
+__all__ = ["add_run_flags", "register"]
+
+
+def add_run_flags(p):
+    """Flags shared by ``sweep`` and ``sensitivity``."""
+    p.add_argument("spec", help="sweep spec (e.g. sweeps/table1_slope.yaml)")
+    p.add_argument("--out", metavar="DIR", help="results folder (default results/<name>)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run in DIR (same spec only)")
+    p.add_argument("--overwrite", action="store_true", help="write into a non-empty folder that is not pdm-sim's")
+    p.add_argument("--scheduler", metavar="ADDRESS|local:N", help="Dask scheduler address, or local:N worker processes")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="model=twin, seed=1, platform.slope='1.8 deg', ...",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress output")
+
+
+def register(sub):
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep from a YAML spec (chunked, resumable, Dask-ready)",
+        description="Expand SPEC.yaml into combinations, evaluate them in fixed-size chunks and write "
+        "DIR/summary.parquet, DIR/summary.csv (and DIR/grid.nc for grids). See docs/sweeps.md.",
+    )
+    add_run_flags(p)
+    p.add_argument("--dry-run", action="store_true", help="validate the spec and print the plan, run nothing")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args) -> int:
+    spec = load_spec(args.spec, args.overrides)
+    _parse_scheduler(args.scheduler)
+    out = Path(args.out) if args.out else Path("results") / spec.name
+    n = spec.n_rows
+    size = max(1, min(spec.chunk_size, n))
+    if args.dry_run:
+        print(
+            f"sweep {spec.name}: model {spec.model}, method {spec.method}, {n} combinations in "
+            f"{math.ceil(n / size)} chunks of {size}"
+        )
+        for p in spec.parameters:
+            what = f"{len(p.values)} values" if p.values is not None else f"{p.distribution} [{p.low}, {p.high}]"
+            print(f"  {p.path}: {what}")
+        print(f"  outputs: {', '.join(spec.outputs)}; results -> {out}")
+        return 0
+    start_jax()
+    progress = False if args.no_progress else None
+    t0 = time.perf_counter()
+    df = run_sweep(
+        spec, out=out, resume=args.resume, scheduler=args.scheduler, progress=progress, overwrite=args.overwrite
+    )
+    if spec.sensitivity and (spec.sensitivity.get("local") or spec.sensitivity.get("global")):
+        with ResultsStore.open(out, _manifest(out), resume=True)[0] as store:
+            run_sensitivity_stage(store, spec, df, progress)
+    counts = df["status"].value_counts()
+    parts = ", ".join(f"{int(counts[s])} {s}" for s in STATUS if s in counts)
+    done = " (already complete: nothing recomputed)" if df.attrs.get("pdm_state") == "complete" else ""
+    print(f"{spec.name}: {len(df)} combinations ({parts}) in {time.perf_counter() - t0:.1f} s{done}")
+    files = ["summary.parquet", "summary.csv"] + (["grid.nc"] if (out / "grid.nc").is_file() else [])
+    print(f"wrote {', '.join(str(out / f) for f in files)}")
+    return 0
+
+
+def _manifest(out: Path) -> dict:
+    import json
+
+    return json.loads((out / "manifest.json").read_text())

@@ -1,0 +1,242 @@
+"""Fit specs as mappings -> :class:`~pdm.inverse.fit.FitProblem` (pure; :mod:`pdm.io.specs` reads the files)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.config import config_paths, parse_value, unknown_path_error
+from ..core.data import MEASURABLE, SummaryTable, TrackedRun
+from ..core.errors import ConfigError
+from ..core.names import did_you_mean
+from ..core.params import Params, field_info, get, replace
+from ..core.units import parse_quantity
+from ..models.batch import MODELS
+from .fit import Dataset, FitProblem, frames_for
+from .free import FreeParam, make_free
+from .optimize import Optimizer
+
+__all__ = ["DATA_KEYS", "SPEC_KEYS", "as_mapping", "build_problem", "check_data_entry", "param_quantity"]
+
+# ---------------------------------------------------------------------------------------------- spec parsing
+SPEC_KEYS = ("base", "model", "set", "data", "free", "optimizer", "covariance", "compare")
+
+
+DATA_KEYS = ("file", "kind", "label", "set", "noise", "use_heading", "time_offset", "window", "metrics")
+
+
+def _quantity(raw, dim, field):
+    if dim == "dimensionless" and isinstance(raw, str) and raw.strip().endswith("%"):
+        return parse_quantity(raw, "dimensionless", field)
+    return parse_quantity(raw, dim, field)
+
+
+def param_quantity(path: str, raw, field: str) -> float:
+    try:
+        v = parse_value(path, raw)
+    except ConfigError as e:
+        raise ConfigError(field, raw, e.rule) from None
+    if isinstance(v, str) or field_info(path)["static"]:
+        raise ConfigError(field, raw, f"{path} is a static setting and cannot be fitted")
+    return float(v)
+
+
+def _parse_free(path: str, spec, base: Params, field: str) -> FreeParam:
+    if path not in config_paths() or path == "object.material":
+        raise unknown_path_error(path, spec)
+    if field_info(path)["static"]:
+        raise ConfigError(field, spec, f"{path} is a static setting and cannot be fitted")
+    lower = upper = None
+    if isinstance(spec, Mapping):
+        unknown = set(spec) - {"initial", "bounds", "lower", "upper"}
+        if unknown:
+            k = sorted(unknown)[0]
+            raise ConfigError(f"{field}.{k}", spec[k], "is not a free-parameter key (initial, bounds, lower, upper)")
+        init_raw = spec.get("initial")
+        b = spec.get("bounds")
+        if b is not None:
+            if not isinstance(b, Sequence) or isinstance(b, str) or len(b) != 2:
+                raise ConfigError(f"{field}.bounds", b, "must be [lower, upper]")
+            lower, upper = b
+        lower = spec.get("lower", lower)
+        upper = spec.get("upper", upper)
+    else:
+        init_raw = spec
+    initial = float(get(base, path)) if init_raw is None else param_quantity(path, init_raw, f"{field}.initial")
+    lo = None if lower is None else param_quantity(path, lower, f"{field}.bounds")
+    hi = None if upper is None else param_quantity(path, upper, f"{field}.bounds")
+    return make_free(path, initial, lo, hi)
+
+
+def as_mapping(v, field) -> dict:
+    if v is None:
+        return {}
+    if not isinstance(v, Mapping):
+        raise ConfigError(field, v, "must be a mapping")
+    return dict(v)
+
+
+def check_data_entry(entry, field: str) -> dict:
+    """One ``data:`` entry (a file name or a mapping) checked and normalised to a mapping with ``file``."""
+    if isinstance(entry, str | Path):
+        entry = {"file": str(entry)}
+    if not isinstance(entry, Mapping):
+        raise ConfigError(field, entry, "must be a file name or a mapping with 'file'")
+    for k in entry:
+        if k not in DATA_KEYS:
+            raise ConfigError(f"{field}.{k}", entry[k], f"is not a data key{did_you_mean(k, DATA_KEYS)}")
+    if "file" not in entry:
+        raise ConfigError(field, dict(entry), "needs a 'file'")
+    kind = entry.get("kind")
+    if kind not in (None, "trajectory", "summary"):
+        raise ConfigError(f"{field}.kind", kind, "must be trajectory or summary")
+    return dict(entry)
+
+
+def _parse_dataset(entry: Mapping, data, path: Path, base: Params, free: list[FreeParam], field: str) -> Dataset:
+    """A :class:`Dataset` from a checked entry (:func:`check_data_entry`) and its file's content ``data`` (a
+    :class:`TrackedRun` or :class:`SummaryTable`, read from ``path`` by :mod:`pdm.io.specs`)."""
+    kind = "trajectory" if isinstance(data, TrackedRun) else "summary"
+    label = str(entry.get("label") or path.stem)
+    overrides = {}
+    for k, v in as_mapping(entry.get("set"), f"{field}.set").items():
+        overrides[k] = parse_value(k, v)
+        if any(f.name == k for f in free):
+            raise ConfigError(f"{field}.set.{k}", v, "is also a free parameter")
+    noise = as_mapping(entry.get("noise"), f"{field}.noise")
+    if kind == "trajectory":
+        for k in noise:
+            if k not in ("xy", "heading"):
+                raise ConfigError(f"{field}.noise.{k}", noise[k], "tracked-run noise keys are xy and heading")
+        sxy = _quantity(noise.get("xy", "1 mm"), "length", f"{field}.noise.xy")
+        sh = _quantity(noise.get("heading", "1 deg"), "angle", f"{field}.noise.heading")
+        if not (sxy > 0 and sh > 0):
+            raise ConfigError(f"{field}.noise", noise, "noise levels must be positive")
+        win = entry.get("window")
+        if win is not None:
+            if not isinstance(win, Sequence) or isinstance(win, str) or len(win) != 2:
+                raise ConfigError(f"{field}.window", win, "must be [start, end] times, e.g. ['0 s', '3 s']")
+            a, b = (None if w is None else _quantity(w, "time", f"{field}.window") for w in win)
+            data = data.window(a, b)
+            if data.n < 5:
+                raise ConfigError(f"{field}.window", win, f"leaves {data.n} frames (need at least 5)")
+        to = entry.get("time_offset", True)
+        offset_name, offset_value = None, 0.0
+        if to is not False:
+            to = {} if to is True or to is None else to
+            if not isinstance(to, Mapping):
+                to = {"initial": to}
+            if to.get("fixed"):
+                offset_value = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
+            else:
+                init = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
+                b = to.get("bounds", ["-0.2 s", "0.2 s"])
+                lo, hi = (_quantity(v, "time", f"{field}.time_offset.bounds") for v in b)
+                offset_name = f"time_offset[{label}]"
+                free.append(make_free(offset_name, init, lo, hi, "time"))
+        return Dataset(
+            kind="trajectory",
+            label=label,
+            data=data,
+            overrides=overrides,
+            sigma_xy=sxy,
+            sigma_heading=sh,
+            use_heading=bool(entry.get("use_heading", True)),
+            offset=offset_name,
+            offset_value=offset_value,
+        )
+    tab: SummaryTable = data
+    metrics = entry.get("metrics")
+    if metrics is None:
+        metrics = [m for m in MEASURABLE if m in tab.measured]
+    if isinstance(metrics, str):
+        metrics = [metrics]
+    for m in metrics:
+        if m not in tab.measured:
+            raise ConfigError(f"{field}.metrics", m, f"is not a measured column of {path.name}")
+    for k in tab.settings:
+        if any(f.name == k for f in free):
+            raise ConfigError(f"{path.name} column {k}", "", "is also a free parameter")
+    sigma = {}
+    for m in metrics:
+        meas = tab.measured[m]
+        s = tab.sigma[m].copy()
+        raw = noise.get(m, "1%")
+        if isinstance(raw, str) and raw.strip().endswith("%"):
+            default = abs(meas) * _quantity(raw, "dimensionless", f"{field}.noise.{m}")
+        else:
+            dim = MEASURABLE[m][0]
+            val = _quantity(raw, dim if dim != "acceleration" else "dimensionless", f"{field}.noise.{m}")
+            default = np.full_like(meas, val)
+        s = np.where(np.isfinite(s), s, default)
+        if np.any(np.isfinite(meas) & ~(s > 0)):
+            raise ConfigError(f"{field}.noise.{m}", raw, "noise levels must be positive")
+        sigma[m] = s
+    for k in noise:
+        if k not in metrics:
+            raise ConfigError(f"{field}.noise.{k}", noise[k], f"is not a fitted metric ({', '.join(metrics)})")
+    # Overrides of a summary apply to all rows (columns win where a row gives a value).
+    return Dataset(kind="summary", label=label, data=tab, overrides=overrides, sigma=sigma, metrics=tuple(metrics))
+
+
+def _duration_for(problem_free: list[FreeParam], d: Dataset, base: Params) -> float:
+    t_max = float(d.data.t[-1])
+    lo = 0.0
+    if d.offset is not None:
+        f = next(f for f in problem_free if f.name == d.offset)
+        lo = f.lower if f.lower is not None else f.initial - 1.0
+    else:
+        lo = d.offset_value
+    return max(t_max - lo + 0.05, 0.2)
+
+
+def build_problem(
+    base: Params,
+    data: Sequence[tuple[Mapping, Any, Path]],
+    free: Mapping[str, Any],
+    model: str = "rolling",
+    optimizer: Mapping | Optimizer | None = None,
+    covariance: str = "estimated",
+    compare: Sequence[str] = (),
+) -> FitProblem:
+    """A :class:`FitProblem` from spec-like pieces (see ``docs/fit_design.md``): ``data`` a list of (entry, file
+    content, file path) with entries as checked by :func:`check_data_entry` (file, kind, label, set, noise,
+    use_heading, time_offset, window, metrics); ``free`` {path: initial | {initial, bounds}}. Reading the files
+    is :func:`pdm.io.specs.build_fit_problem`'s job."""
+    if model not in MODELS:
+        raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+    compare = (compare,) if isinstance(compare, str) else tuple(compare or ())
+    for c in compare:
+        if c not in ("paper", "rolling", "twin"):
+            raise ConfigError("compare", c, "must list models among paper, rolling, twin")
+    if covariance not in ("estimated", "known"):
+        raise ConfigError("covariance", covariance, "must be estimated or known")
+    if not free:
+        raise ConfigError("free", free, "name at least one free parameter")
+    if not data:
+        raise ConfigError("data", data, "give at least one data file")
+    frees = [_parse_free(k, v, base, f"free.{k}") for k, v in free.items()]
+    datasets = [_parse_dataset(e, d, p, base, frees, f"data[{i}]") for i, (e, d, p) in enumerate(data)]
+    labels = [d.label for d in datasets]
+    if len(set(labels)) != len(labels):
+        raise ConfigError("data", labels, "labels must be unique (set 'label' for each data file)")
+    # Tracked runs: simulate long enough to cover every frame at the earliest release, on a 10 ms frame grid.
+    fixed = []
+    for d in datasets:
+        if d.kind == "trajectory":
+            dur = _duration_for(frees, d, base)
+            ov = dict(d.overrides)
+            ov.setdefault("simulation.duration", dur)
+            ov.setdefault("simulation.n_frames", frames_for(ov["simulation.duration"]))
+            d = dataclasses.replace(d, overrides=ov)
+        fixed.append(d)
+    opt = optimizer if isinstance(optimizer, Optimizer) else Optimizer.from_mapping(optimizer)
+    if model == "twin":
+        base = replace(base, {"twin.backend": "mjx"})
+    return FitProblem(
+        base=base, model=model, free=frees, datasets=fixed, optimizer=opt, covariance=covariance, compare=compare
+    )

@@ -1,0 +1,99 @@
+"""YAML config files -> :class:`~pdm.Params`: the file side of :mod:`pdm.core.config`.
+
+``load_config(path, overrides)`` reads a config (strict YAML, :mod:`pdm.io.files`), the ``materials.yaml`` that
+``object.material`` names (next to the config or in a ``configs/`` folder above it, else the copy shipped with
+the package) and ``--set`` overrides, and resolves them into validated SI parameters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, resolve
+from ..core.errors import ConfigError
+from ..core.params import Params
+from .files import load_yaml, read_yaml
+
+__all__ = ["load_config", "load_materials", "materials_file", "parse_overrides"]
+
+MAX_OVERRIDE_CHARS = 1000
+
+
+def packaged(*parts: str) -> Path:
+    """A file shipped inside the package (``pdm/data/...``)."""
+    return Path(str(resources.files("pdm").joinpath("data", *parts)))
+
+
+def materials_file(config_dir: Path | None = None) -> Path | None:
+    """materials.yaml next to the config (or in a ``configs/`` folder above it), else the packaged copy."""
+    candidates = []
+    if config_dir is not None:
+        d = Path(config_dir).resolve()
+        candidates = [d / "materials.yaml", *(p / "configs" / "materials.yaml" for p in (d, *d.parents))]
+    for c in [*candidates, packaged("materials.yaml")]:
+        if c.is_file():
+            return c
+    return None
+
+
+def load_materials(config_dir: Path | None = None) -> dict[str, dict]:
+    """The materials table (name -> {density, mu_static, mu_dynamic}) for configs in ``config_dir``."""
+    path = materials_file(config_dir)
+    if path is None:
+        return {}
+    data = read_yaml(path, "materials.yaml", "a mapping name -> properties")
+    for name, props in data.items():
+        if not isinstance(props, Mapping):
+            raise ConfigError(f"materials.yaml: {name}", props, "must be a mapping of properties")
+    return data
+
+
+def parse_overrides(items: Iterable[str] | Mapping[str, Any] | None) -> dict[str, Any]:
+    """``["platform.slope=1.8 deg", ...]`` -> ``{"platform.slope": "1.8 deg"}``; values are read as YAML scalars
+    (so numbers stay numbers) and kept raw: units are parsed with the config."""
+    if items is None:
+        return {}
+    if isinstance(items, Mapping):
+        return dict(items)
+    out = {}
+    for item in items:
+        path, sep, value = str(item).partition("=")
+        if not sep or not path.strip():
+            raise ConfigError("--set", item, "must be PATH=VALUE, e.g. platform.slope='1.8 deg'")
+        if len(value) > MAX_OVERRIDE_CHARS:
+            raise ConfigError(f"--set {path.strip()}", value, f"is longer than {MAX_OVERRIDE_CHARS} characters")
+        try:
+            v = load_yaml(value, f"--set {path.strip()}")
+        except ConfigError:
+            v = value
+        if isinstance(v, Mapping | list):
+            raise ConfigError(f"--set {path.strip()}", value, "must be a single value")
+        out[path.strip()] = value.strip() if v is None else v
+    return out
+
+
+def load_config(path: str | Path | None = None, overrides=None) -> Params:
+    """Read a YAML config (or start from the defaults when ``path`` is None) and apply ``overrides``
+    (``["platform.slope=1.8 deg"]`` or ``{"platform.slope": "1.8 deg"}``)."""
+    flat: dict[str, Any] = {}
+    config_dir = None
+    if path is not None:
+        path = Path(path)
+        doc = read_yaml(path, "config", "a YAML mapping of sections")
+        if not doc:
+            raise ConfigError("config", str(path), "is empty: give at least one section (e.g. object:)")
+        flat = flatten(doc)
+        config_dir = path.parent
+    over = parse_overrides(overrides)
+    if MATERIAL_PATH in over:
+        # a material named on the command line replaces what the file said about density and friction,
+        # unless the command line sets those too
+        for p in (q for _, q in MATERIAL_FIELDS):
+            if p not in over:
+                flat.pop(p, None)
+    flat.update(over)
+    materials = load_materials(config_dir) if MATERIAL_PATH in flat else None
+    return resolve(flat, materials)

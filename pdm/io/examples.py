@@ -1,0 +1,76 @@
+"""The example configs, sweep specs and paper tables shipped with pdm (``pdm-sim examples``).
+
+In a wheel they are package data (``pdm/examples/configs``, ``pdm/examples/sweeps``, mapped from the repository's
+top-level ``configs/`` and ``sweeps/`` in ``pyproject.toml``); in a source checkout or an editable install they
+are those folders themselves. Specs refer to configs as ``../configs/...``, so a copy keeps both folders side by
+side.
+"""
+
+from __future__ import annotations
+
+import shutil
+from importlib import resources
+from pathlib import Path
+
+from ..core.errors import UsageError
+
+__all__ = ["FOLDERS", "copy_examples", "examples_root", "list_examples"]
+
+FOLDERS = ("configs", "sweeps")
+
+
+def examples_root() -> Path:
+    """The folder holding ``configs/`` and ``sweeps/`` (package data of a wheel, else the source checkout)."""
+    try:
+        p = Path(str(resources.files("pdm.examples.sweeps"))).parent
+        if (p / "sweeps").is_dir():
+            return p
+    except (ModuleNotFoundError, TypeError):
+        pass
+    repo = Path(__file__).resolve().parents[2]
+    if all((repo / f).is_dir() for f in FOLDERS):
+        return repo
+    raise UsageError("the shipped examples are missing from this installation")
+
+
+def list_examples() -> list[str]:
+    """Relative paths (``configs/paper_basic.yaml``, ``sweeps/table1_slope.yaml``, ...) of every shipped file."""
+    root = examples_root()
+    out = []
+    for f in FOLDERS:
+        for p in sorted((root / f).rglob("*")):
+            if p.is_file() and p.suffix in (".yaml", ".yml", ".csv") and "__pycache__" not in p.parts:
+                out.append(str(p.relative_to(root)))
+    return out
+
+
+def copy_examples(dest: str | Path, overwrite: bool = False) -> list[Path]:
+    """Copy the shipped examples into ``dest`` (created if needed), keeping ``configs/`` and ``sweeps/`` side by
+    side. A file that exists with other content is refused (one line) unless ``overwrite``; identical files are
+    left as they are, so a second copy is a no-op."""
+    dest, root = Path(dest), examples_root()
+    if dest.exists() and not dest.is_dir():
+        raise UsageError(f"examples: {str(dest)!r}: exists and is not a folder")
+    plan = []
+    for rel in list_examples():
+        src, dst = root / rel, dest / rel
+        if dst.exists():
+            if dst.is_file() and dst.read_bytes() == src.read_bytes():
+                continue
+            if not overwrite:
+                raise UsageError(f"examples: {str(dst)!r}: exists with other content; pass --overwrite to replace it")
+        plan.append((src, dst))
+    written = []
+    for src, dst in plan:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, dst)
+        written.append(dst)
+    return written
+
+
+def shipped_table_specs() -> list[Path]:
+    """The paper-table specs shipped in ``sweeps/`` (Tables 1-3)."""
+    d = examples_root() / "sweeps"
+    return [
+        d / n for n in ("table1_slope.yaml", "table2_material.yaml", "table3_small_radius.yaml") if (d / n).is_file()
+    ]

@@ -1,0 +1,188 @@
+"""Reading user files safely and writing ours atomically: the only low-level file code of pdm.
+
+* :func:`read_text` -- a text file, bounded in size before it is read, binary input named as such;
+* :func:`load_yaml` / :func:`read_yaml` -- YAML through a strict loader: duplicate keys, too many or too deep
+  aliases (a "billion laughs" bomb expands a few hundred bytes to gigabytes), deep nesting and unknown tags are
+  one-line :class:`~pdm.ConfigError` s, raised while composing, before anything is expanded;
+* :func:`atomic_write` -- write to a temporary file in the same folder, fsync it, rename it into place and fsync
+  the folder: readers never see half a file, a ``kill -9`` or a power loss leaves the old file or the new one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import yaml
+
+from ..core.errors import ConfigError
+
+__all__ = ["MAX_TEXT_BYTES", "atomic_write", "load_yaml", "read_text", "read_yaml", "temp_name"]
+
+MAX_TEXT_BYTES = 4 << 20  # configs and specs: 4 MiB is far beyond any real one
+MAX_YAML_NODES = 200_000  # nodes after alias expansion
+MAX_YAML_ALIASES = 1_000
+MAX_YAML_DEPTH = 64
+
+
+def read_text(path: str | Path, field: str, limit: int = MAX_TEXT_BYTES) -> str:
+    """The UTF-8 text of a file; a missing file, a folder, one larger than ``limit`` bytes or a binary file is a
+    one-line :class:`ConfigError` on ``field``."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(field, str(path), "is a folder, not a file")
+    if not path.is_file():
+        raise ConfigError(field, str(path), "file does not exist")
+    size = path.stat().st_size
+    if size > limit:
+        raise ConfigError(field, str(path), f"is {size:,d} bytes: larger than the {limit:,d}-byte limit for this file")
+    data = path.read_bytes()
+    if b"\0" in data:
+        raise ConfigError(field, str(path), "is a binary file, not text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise ConfigError(field, str(path), "is not UTF-8 text (a binary file?)") from None
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's SafeLoader that refuses duplicate keys and bounds aliases, nesting and the expanded size."""
+
+    def __init__(self, stream, field: str):
+        super().__init__(stream)
+        self.field = field
+        self.n_aliases = 0
+        self.depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self.n_aliases += 1
+            if self.n_aliases > MAX_YAML_ALIASES:
+                raise ConfigError(
+                    self.field, f"{self.n_aliases} aliases", f"too many YAML aliases (> {MAX_YAML_ALIASES})"
+                )
+        self.depth += 1
+        try:
+            if self.depth > MAX_YAML_DEPTH:
+                raise ConfigError(self.field, f"depth {self.depth}", f"YAML nested deeper than {MAX_YAML_DEPTH} levels")
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+    def compose_document(self):
+        node = super().compose_document()
+        _check_expanded_size(node, self.field)
+        return node
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if isinstance(key_node, yaml.ScalarNode):
+                    key = key_node.value
+                    if key in seen:
+                        line = key_node.start_mark.line + 1
+                        raise ConfigError(self.field, key, f"duplicate key (line {line}): each key may appear once")
+                    seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_expanded_size(root, field: str):
+    """Count the nodes the document expands to (aliases counted at every use, shared sub-trees memoised):
+    an alias bomb is refused here, before the constructor builds anything."""
+    sizes: dict[int, int] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if key in sizes and not done:
+            continue
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [c for kv in node.value for c in kv]
+        if done:
+            total = 1 + sum(sizes.get(id(c), 1) for c in children)
+            sizes[key] = total
+            if total > MAX_YAML_NODES:
+                raise ConfigError(field, f"{total:,d}+ nodes", f"YAML expands to more than {MAX_YAML_NODES:,d} nodes")
+        else:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in sizes)
+
+
+def load_yaml(text: str, field: str):
+    """Parse YAML text with the strict loader; every problem is a one-line :class:`ConfigError` on ``field``."""
+    loader = _StrictLoader(text, field)
+    try:
+        return loader.get_single_data()
+    except ConfigError:
+        raise
+    except yaml.constructor.ConstructorError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        raise ConfigError(
+            field, str(e.problem or "a value")[:80], f"is not plain YAML data{where} (tags are not allowed)"
+        ) from None
+    except yaml.YAMLError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        raise ConfigError(field, "...", f"is not valid YAML{where}") from None
+    except RecursionError:
+        raise ConfigError(field, "...", f"YAML nested deeper than {MAX_YAML_DEPTH} levels") from None
+    finally:
+        loader.dispose()
+
+
+def read_yaml(path: str | Path, field: str, what: str = "a YAML mapping") -> dict:
+    """A YAML file's mapping (``{}`` when empty); any problem -- missing, binary, too large, bad YAML (with its
+    line), duplicate keys, alias bombs, a non-mapping -- is a one-line :class:`ConfigError` on ``field``. Shared by
+    configs, materials, sweep specs, fit and design specs."""
+    text = read_text(path, field)
+    try:
+        doc = load_yaml(text, field)
+    except ConfigError as e:
+        raise ConfigError(field, str(path), e.rule if e.field == field else str(e)) from None
+    doc = {} if doc is None else doc
+    if not isinstance(doc, Mapping):
+        raise ConfigError(field, str(path), f"must be {what}")
+    return dict(doc)
+
+
+def temp_name(path: Path) -> Path:
+    """The temporary name :func:`atomic_write` uses beside ``path`` (``.NAME.tmp-PID``): the only files the tool
+    may remove as leftovers of its own interrupted writes."""
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+
+
+def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: bool = True):
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename, fsync of the
+    folder). ``fsync=False`` skips both fsyncs for files that are cheap to recompute (still atomic against a
+    killed process). The parent folder must exist. ``mark`` tags the file as the tool's own (extended attribute
+    ``user.pdm-sim``, where the filesystem has them: see :mod:`pdm.io.outputs`)."""
+    path = Path(path)
+    tmp = temp_name(path)
+    try:
+        with open(tmp, "wb" if isinstance(data, bytes) else "w") as fh:
+            fh.write(data)
+            if fsync:
+                fh.flush()
+                os.fsync(fh.fileno())
+        if mark:
+            with contextlib.suppress(OSError, AttributeError):
+                os.setxattr(tmp, "user.pdm-sim", b"1")
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    if fsync:
+        with contextlib.suppress(OSError):
+            fd = os.open(path.parent, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)

@@ -1,0 +1,221 @@
+"""Spec files -> validated specs: the file side of :mod:`pdm.sweep.spec` (and of fit/design specs).
+
+:func:`load_spec` reads a sweep spec (strict YAML), its base config, the materials table and checks the files it
+names, then validates it with :func:`pdm.sweep.spec.build_spec` and bounds its size against the memory budget
+(:func:`memory_budget`) before anything is allocated.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..core.errors import ConfigError
+from ..sweep.spec import SweepSpec, build_spec, check_size
+from .config import load_materials, parse_overrides
+from .files import read_yaml
+
+__all__ = ["load_spec", "memory_budget", "resolve_file"]
+
+
+def memory_budget() -> int:
+    """Bytes a sweep may plan to use: ``$PDM_MAX_MEMORY_GB`` if set, else half of this machine's memory."""
+    env = os.environ.get("PDM_MAX_MEMORY_GB")
+    if env:
+        try:
+            return int(float(env) * 2**30)
+        except ValueError:
+            raise ConfigError("PDM_MAX_MEMORY_GB", env, "must be a number of GiB") from None
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 * 2**30
+
+
+def resolve_file(raw, spec_dir: Path | None, field: str) -> Path:
+    """A file named in a spec: relative to the spec's folder (or the current folder); must exist."""
+    if not isinstance(raw, str | Path) or not str(raw).strip():
+        raise ConfigError(field, raw, "must be a file path")
+    p = Path(raw)
+    if not p.is_absolute():
+        cands = ([spec_dir / p] if spec_dir is not None else []) + [Path.cwd() / p]
+        for c in cands:
+            if c.exists():
+                return c
+        p = cands[0]
+    if not p.is_file():
+        raise ConfigError(field, str(raw), "file does not exist")
+    return p
+
+
+def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> SweepSpec:
+    """Read and validate a sweep spec (a YAML path, or a mapping whose relative paths are taken from
+    ``base_dir``). ``overrides``: ``["model=twin", "platform.slope=1.8 deg"]`` or a mapping (see ``--set``).
+    Every error is a one-line :class:`~pdm.ConfigError`."""
+    source = None
+    if isinstance(spec, str | Path):
+        source = Path(spec)
+        doc = read_yaml(source, "spec", "a YAML mapping (name, base, method, parameters, ...)")
+        root = source.resolve().parent
+    else:
+        doc = spec
+        root = Path(base_dir or ".").resolve()
+    if not isinstance(doc, Mapping):
+        raise ConfigError("spec", doc, "must be a YAML mapping (name, base, method, parameters, ...)")
+    base_path, base_doc = None, None
+    if doc.get("base") is not None:
+        if not isinstance(doc["base"], str):
+            raise ConfigError("base", doc["base"], "must be a config path (relative to the spec)")
+        base_path = (root / doc["base"]).resolve()
+        if not base_path.is_file():
+            raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
+        base_doc = read_yaml(base_path, "base", "a YAML mapping of sections")
+    materials = load_materials(base_path.parent if base_path else root)
+    out = build_spec(
+        doc,
+        parse_overrides(overrides),
+        root=root,
+        base_doc=base_doc,
+        base_path=base_path,
+        materials=materials,
+        source=source,
+    )
+    if out.reference is not None and not out.reference.is_file():
+        raise ConfigError("reference", doc.get("reference"), f"file does not exist ({out.reference})")
+    check_size(out, memory_budget())
+    return out
+
+
+# ------------------------------------------------------------------------------------------------- fit, design
+def read_spec(path, keys, kind: str, csv_rule: str, overrides=None):
+    """Read a fit or design spec: (the YAML mapping, its path, the base config with the spec's ``set:`` and the
+    command line's ``--set`` applied). Unknown keys, data files given as specs and bad YAML are one-line errors."""
+    from ..core.names import did_you_mean
+    from ..inverse.spec import as_mapping
+    from .config import load_config
+
+    path = Path(path)
+    if path.suffix.lower() == ".csv" and path.is_file():
+        raise ConfigError("spec", str(path), csv_rule)
+    doc = read_yaml(path, "spec")
+    if not doc:
+        raise ConfigError("spec", str(path), f"is empty: a {kind} needs base:, free: and more (docs/fit_design.md)")
+    for k in doc:
+        if k not in keys:
+            raise ConfigError(str(k), doc[k], f"is not a {kind} key{did_you_mean(k, keys)}")
+    base_path = resolve_file(doc["base"], path.parent, "base") if doc.get("base") else None
+    sets = {**parse_overrides(as_mapping(doc.get("set"), "set")), **parse_overrides(overrides)}
+    return doc, path, load_config(base_path, sets)
+
+
+def read_fit_data(entries, spec_dir: Path | None):
+    """The ``data:`` entries of a fit, checked and read: a list of (entry, TrackedRun | SummaryTable, path)."""
+    from ..inverse.spec import check_data_entry
+    from .measurements import read_data
+
+    out = []
+    for i, e in enumerate(entries):
+        entry = check_data_entry(e, f"data[{i}]")
+        path = resolve_file(entry["file"], spec_dir, f"data[{i}].file")
+        out.append((entry, read_data(path, entry.get("kind")), path))
+    return out
+
+
+def build_fit_problem(
+    base, data, free, model="rolling", optimizer=None, covariance="estimated", spec_dir=None, compare=()
+):
+    """A :class:`~pdm.inverse.fit.FitProblem` from spec-like pieces, reading the data files (see
+    :func:`pdm.inverse.spec.build_problem`): ``data`` a list of file names or mappings with ``file``."""
+    from ..inverse.spec import build_problem
+
+    if isinstance(data, str | Path | Mapping):
+        data = [data]
+    return build_problem(
+        base,
+        read_fit_data(list(data or []), spec_dir),
+        free,
+        model=model,
+        optimizer=optimizer,
+        covariance=covariance,
+        compare=compare,
+    )
+
+
+def load_fit_spec(path: str | Path, overrides=None):
+    """Read a fit spec YAML (``configs/fit_*.yaml``) into a :class:`~pdm.inverse.fit.FitProblem`; ``overrides``
+    are ``--set`` items applied to the base config."""
+    from ..inverse.spec import SPEC_KEYS, as_mapping
+
+    doc, path, base = read_spec(
+        path, SPEC_KEYS, "fit-spec", "is a data file: give it with --data (plus --base and --free)", overrides
+    )
+    return build_fit_problem(
+        base,
+        doc.get("data") or [],
+        as_mapping(doc.get("free"), "free"),
+        model=str(doc.get("model", "rolling")),
+        optimizer=as_mapping(doc.get("optimizer"), "optimizer"),
+        covariance=str(doc.get("covariance", "estimated")),
+        spec_dir=path.parent,
+        compare=doc.get("compare") or (),
+    )
+
+
+def load_design_spec(path: str | Path, overrides=None):
+    """Read a design spec YAML (``configs/design_*.yaml``) into a :class:`~pdm.inverse.design.DesignProblem`."""
+    from ..inverse.design import SPEC_KEYS, build_design
+    from ..inverse.spec import as_mapping
+
+    doc, path, base = read_spec(path, SPEC_KEYS, "design-spec", "is a data file, not a design spec (YAML)", overrides)
+    targets = doc.get("targets") or []
+    if isinstance(targets, Mapping | str):
+        targets = [targets]
+    outer = doc.get("outer_iterations", 12)
+    if isinstance(outer, bool) or not isinstance(outer, int) or not 1 <= outer <= 1000:
+        raise ConfigError("outer_iterations", outer, "must be an integer from 1 to 1000")
+    return build_design(
+        base,
+        targets,
+        as_mapping(doc.get("free"), "free"),
+        model=str(doc.get("model", "rolling")),
+        constraints=as_mapping(doc.get("constraints"), "constraints"),
+        tolerance=doc.get("tolerance", "0.1%"),
+        optimizer=as_mapping(doc.get("optimizer"), "optimizer"),
+        twin_check=bool(doc.get("twin_check", True)),
+        outer_iterations=outer,
+    )
+
+
+def spec_from_manifest(man: Mapping, results: str | Path) -> SweepSpec:
+    """The spec of a results folder rebuilt from its manifest alone (the spec as run, the base config's mapping,
+    the materials table): editing or deleting the spec file afterwards changes nothing."""
+    if "base_doc" not in man:  # a folder written before the manifest kept them: fall back to the files
+        src = man.get("spec_file")
+        if src and Path(src).is_file():
+            return load_spec(src)
+        return load_spec(man.get("spec") or {}, base_dir=results)
+    return build_spec(
+        man.get("spec") or {},
+        None,
+        root=Path(man.get("spec_dir") or results),
+        base_doc=man.get("base_doc") or None,
+        base_path=Path(man["base_file"]) if man.get("base_file") else None,
+        materials=man.get("materials_table") or {},
+        source=Path(man["spec_file"]) if man.get("spec_file") else None,
+    )
+
+
+def respec_from_manifest(man: Mapping, results: str | Path):
+    """``respec(overrides)``: the folder's spec with ``--set`` overrides applied, from the manifest alone."""
+
+    def respec(overrides):
+        return build_spec(
+            man.get("spec") or {},
+            parse_overrides(overrides),
+            root=Path(man.get("spec_dir") or results),
+            base_doc=man.get("base_doc") or None,
+            materials=man.get("materials_table") or {},
+        )
+
+    return respec

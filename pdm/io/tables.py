@@ -1,0 +1,161 @@
+"""The paper's Tables 1-3 from files: the reference CSVs, the shipped table specs and finished results folders,
+handed to :mod:`pdm.analysis.compare` for the numbers (``pdm-sim compare``, :func:`compare`)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
+from ..core.config import config_paths
+from ..core.errors import ConfigError
+from ..core.params import field_info
+from ..core.units import parse_quantity, ureg
+from .examples import shipped_table_specs
+from .files import read_text
+from .specs import load_spec
+from .store import read_folder
+
+__all__ = ["compare", "read_reference"]
+
+_HEADER = re.compile(r"^\s*(?P<name>[^\[]+?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
+_SI = {"R": "m", "R_max": "m", "d_max": "m", "t_quarter": "s", "mass": "kg", "a0": "m/s^2"}
+
+
+def read_reference(path: str | Path):
+    """A reference CSV (the paper's values as printed, units in the header: ``R_max [mm]``, ``d_rel [%]``,
+    ``platform.slope [deg]``) -> DataFrame in SI with plain column names (``R_max``, ``platform.slope``)."""
+    import io
+
+    import pandas as pd
+
+    raw = pd.read_csv(io.StringIO(read_text(path, "reference")), dtype=str, keep_default_na=False)
+    out = {}
+    for col in raw.columns:
+        m = _HEADER.match(col)
+        if m is None:
+            raise ConfigError(f"{path}: {col}", col, "is not a column header like 'R_max [mm]'")
+        name, unit = m.group("name").strip(), (m.group("unit") or "").strip()
+        vals = raw[col].str.strip()
+        try:
+            if name == "object.material":
+                out[name] = vals.to_numpy(dtype=object)
+            elif name in config_paths():
+                dim = field_info(name)["dim"]
+                out[name] = np.array(
+                    [parse_quantity(f"{v} {unit}".strip() if unit else float(v), dim, name) for v in vals]
+                )
+            elif unit == "%":
+                out[name] = vals.astype(float).to_numpy() / 100.0
+            elif unit:
+                si = _SI.get(name)
+                if si is None:
+                    raise ConfigError(f"{path}: {col}", unit, "unknown reference quantity")
+                out[name] = np.array([ureg().Quantity(float(v), unit).to(si).magnitude for v in vals])
+            else:
+                out[name] = vals.astype(float).to_numpy()
+        except ValueError as e:
+            if isinstance(e, ConfigError):
+                raise
+            raise ConfigError(f"{path}: {col}", "...", "must hold numbers") from None
+    return pd.DataFrame(out)
+
+
+def _result_dirs(paths: Iterable[Path]) -> list[Path]:
+    out = []
+    for p in paths:
+        p = Path(p)
+        if (p / "manifest.json").is_file():
+            out.append(p)
+        elif p.is_dir():
+            out += sorted(d for d in p.iterdir() if (d / "manifest.json").is_file())
+    return out
+
+
+def default_models() -> list[str]:
+    """The models a comparison evaluates when none are named: paper, rolling and the twin."""
+    return ["paper", "rolling", "twin"]
+
+
+def _table(spec_path: Path, results, models, fit, tol_t, tol_R, extra=()):
+    spec = load_spec(spec_path)
+    if spec.reference is None:
+        raise ConfigError("spec", str(spec_path), "has no reference: (the paper's values) to compare with")
+    ref = read_reference(spec.reference)
+    return compare_table(
+        spec,
+        ref,
+        lambda overrides: load_spec(spec_path, overrides),
+        results,
+        models,
+        fit,
+        tol_t,
+        tol_R,
+        extra,
+    )
+
+
+def compare(
+    paths: Iterable[str | Path] | None = None,
+    models: Iterable[str] | None = None,
+    fit: bool = True,
+    tol_t: float = 0.02,
+    tol_R: float = 0.005,
+) -> Comparison:
+    """Compare the paper's tables with our models. ``paths``: results folders (a sweep's DIR, or a folder of
+    them), sweep specs with a ``reference:``, or nothing (the shipped Tables 1-3). ``models`` are evaluated
+    in-process on each table's rows at the stated settings; results folders add their model (and settings) as
+    further sources. ``tol_t`` relative, ``tol_R`` in m."""
+    paths = [Path(p) for p in (paths or [])]
+    specs: list[Path] = [p for p in paths if p.suffix in (".yaml", ".yml")]
+    for p in paths:
+        if not p.exists():
+            raise ConfigError("compare", str(p), "does not exist")
+    dirs = _result_dirs([p for p in paths if p not in specs])
+    results = []
+    for d in dirs:
+        try:
+            folder = read_folder(d)
+        except ConfigError:
+            continue  # unfinished runs are not sources
+        man = folder["manifest"]
+        results.append((man, folder["summary"]))
+        if man.get("reference"):
+            sp = Path(man.get("spec_file") or "")
+            if not sp.is_file():
+                cand = [s for s in shipped_table_specs() if s.stem == man["name"]]
+                sp = cand[0] if cand else None
+            if sp is not None and sp.resolve() not in [s.resolve() for s in specs]:
+                specs.append(sp)
+    if not paths:
+        specs = shipped_table_specs()
+    if not specs:
+        raise ConfigError("compare", ", ".join(map(str, paths)), "holds no paper-table sweep (a spec with reference:)")
+    models = list(models) if models is not None else default_models()
+    tables = {}
+    for sp in specs:
+        t = _table(Path(sp), results, models, fit, tol_t, tol_R)
+        if t.common_slope is not None and "rolling" in models and "platform.slope" not in t.spec.swept_paths:
+            # Re-run the table at the slope its rows point to, beside the stated one.
+            first, slope = t.findings, t.common_slope
+            over = (f"platform.slope={slope:g} deg",)
+            again = tuple((m, over) for m in ("rolling", "twin") if m in models)
+            t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
+            label = f"rolling [{over[0]}]"
+            n_yes = int((t.verdicts[label] == "yes").sum())
+            n_t = int(t.verdicts[label].isin(["yes", "t only"]).sum())
+            stated = deg_list([float(t.spec.base.platform.slope)])
+            t.findings = (
+                [f for f in first if f.startswith("all ")]
+                + [
+                    f"at {slope:g} deg instead of the stated {stated} the rolling model reproduces "
+                    f"{n_yes}/{len(t.verdicts)} rows (t_pi/2 of {n_t}/{len(t.verdicts)})"
+                ]
+                + [f for f in t.findings if not f.startswith("all ")]
+            )
+            t.common_slope = slope
+        tables[t.name] = t
+    return Comparison(tables, cross_table(tables))

@@ -1,0 +1,395 @@
+"""The fidelity levels behind one interface, and the one batch engine that evaluates and differentiates them.
+
+``paper`` -- the published model (:mod:`pdm.models.paper`); ``rolling`` -- exact rigid rolling
+(:mod:`pdm.models.rolling`); ``twin`` -- the MuJoCo contact twin (:mod:`pdm.models.twin`), native MuJoCo or MJX;
+``penalty`` -- ADAMS-style penalty contact with regularised friction in JAX (:mod:`pdm.models.penalty`).
+
+* :func:`metrics` / :func:`simulate` / :func:`state_at` take ONE parameter set;
+* :func:`evaluate` (metrics) and :func:`jacobian` (forward-mode derivatives of metrics w.r.t. parameters) take a
+  batch: ``params`` with leaves batched along axis 0 where ``in_axes`` says 0. Both run the same machinery for
+  every model (:mod:`pdm.models.rows`): fixed-size chunks (the last padded), invalid rows evaluated on a valid
+  stand-in and masked (status 'invalid', the broken rules in ``flags``), each chunk sharded over the local devices
+  and dispatched asynchronously with one chunk in flight while the previous one is collected.
+
+What differs per model is only the *kernel*, the function of one row: the analytical models' ``metrics(p)``; the
+twin on MJX ``analyse(record_row(template, p))``; the twin on native MuJoCo a host pipeline (its model fields, a
+``mujoco.batch`` rollout, the same analysis). The twin's derivatives are always MJX forward mode at the twin's
+settings, whichever backend runs its forward pass (native MuJoCo has no derivatives); see ``docs/twin.md`` for
+which of them are reliable.
+
+Adding a model: a module with ``metrics(p) -> Metrics`` and ``trajectory(p) -> Trajectory`` (pure JAX, one
+parameter set), listed in :data:`ANALYTIC_MODELS`; ``docs/architecture.md`` says the rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import warnings
+from collections import deque
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..core import metrics as _metrics
+from ..core.errors import ConfigError
+from ..core.geometry import path_radius, tilted_geometry
+from ..core.motion import hermite_interp
+from ..core.params import Params, get, leaf_paths, replace
+from . import paper, penalty, rolling, rows
+from .twin import analysis as twin_analysis
+from .twin import mjx as twin_mjx
+from .twin import native as twin_native
+from .twin.mjcf import frame_timestep, initial_qpos, model_fields
+
+__all__ = [
+    "ANALYTIC_MODELS",
+    "DIFFERENTIABLE_OUTPUTS",
+    "MODELS",
+    "evaluate",
+    "jacobian",
+    "jacobian_table",
+    "metrics",
+    "simulate",
+    "state_at",
+    "trajectory_state",
+]
+
+#: Models that are pure JAX functions of one parameter set (the engine vmaps and jits them).
+ANALYTIC_MODELS = {"paper": paper, "rolling": rolling, "penalty": penalty}
+MODELS = ("paper", "rolling", "twin", "penalty")
+#: Outputs with derivatives (the others are flags).
+DIFFERENTIABLE_OUTPUTS = (
+    "R",
+    "R_max",
+    "d_max",
+    "d_rel",
+    "t_quarter",
+    "a0",
+    "mu_required_max",
+    "slip_margin",
+    "d_max_half_turn",
+)
+DEFAULT_CHUNK = 32768  # analytical models: rows per compiled call
+NATIVE_MIN_CHUNK = 1024  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
+
+
+def check_model(model: str):
+    if model not in MODELS:
+        raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+
+
+# ----------------------------------------------------------------------------------------------- one parameter set
+def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
+    """Metrics of one parameter set under an analytical model (jittable; the twin runs batched: :func:`evaluate`)."""
+    check_model(model)
+    if model == "twin":
+        raise ValueError("the twin is a batched simulation: use pdm.evaluate(..., model='twin')")
+    return ANALYTIC_MODELS[model].metrics(p)
+
+
+def simulate(p: Params, model: str = "rolling"):
+    """Time-sampled :class:`~pdm.Trajectory` of one parameter set (``simulation.n_frames`` samples)."""
+    check_model(model)
+    if model == "twin":
+        return twin_simulate_one(p)[0]
+    return ANALYTIC_MODELS[model].trajectory(p)
+
+
+def trajectory_state(tr, times):
+    """Heading (cubic Hermite with its rate) and small-wheel-centre xyz (linear) of a sampled trajectory at
+    ``times`` [s]."""
+    heading = hermite_interp(tr.t, tr.theta, tr.theta_dot, times)
+    xyz = jnp.stack([jnp.interp(times, tr.t, tr.small_center[:, i]) for i in range(3)], axis=-1)
+    return heading, xyz
+
+
+def state_at(p: Params, times, model: str = "rolling"):
+    """Heading [rad] and small-wheel-centre position [m] (trajectory frame, shape (..., 3)) at ``times`` [s].
+
+    Cubic Hermite interpolation of the simulated trajectory (RK4, error far below 1e-9 rad at the default
+    sampling) for the analytical models; linear for the twin's sampled frames.
+    """
+    tr = simulate(p, model)
+    times = jnp.asarray(times, dtype=jnp.result_type(float))
+    heading, xy = trajectory_state(tr, times)
+    if model in ("paper", "rolling"):
+        # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
+        xy0 = tr.small_center[0]
+        pivot_r = path_radius(p.object) if model == "paper" else tilted_geometry(p.object).u_s
+        xy = jnp.stack(
+            [
+                xy0[0] - pivot_r + pivot_r * jnp.cos(heading),
+                pivot_r * jnp.sin(heading),
+                jnp.broadcast_to(xy0[2], heading.shape),
+            ],
+            axis=-1,
+        )
+    return heading, xy
+
+
+# --------------------------------------------------------------------------------------------------------- kernels
+@dataclasses.dataclass(frozen=True)
+class _Kernel:
+    """The traced metrics of one row (hashable: a static argument of the compiled chunk functions). ``model`` an
+    analytical model, or 'twin' on MJX with its static step layout (``spf`` steps per frame, ``n_frames``)."""
+
+    model: str
+    spf: int = 0
+    n_frames: int = 0
+
+    def __call__(self, p: Params, ctx):
+        if self.model == "twin":
+            return twin_mjx.run_row(ctx, p, self.spf, self.n_frames)[2]
+        return ANALYTIC_MODELS[self.model].metrics(p)
+
+
+def _masked_metrics(p, safe, kernel: _Kernel, ctx):
+    q, bad = rows.masked(p, safe)
+    return rows.mask_metrics(kernel(q, ctx), bad)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes", "kernel"))
+def _chunk_metrics(chunk, in_axes, safe, ctx, kernel: _Kernel):
+    if kernel.model == "twin":
+        twin_mjx.TRACES["evaluate"] += 1
+    return jax.vmap(lambda p: _masked_metrics(p, safe, kernel, ctx), in_axes=(in_axes,))(chunk)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "outputs", "wrt", "mode"))
+def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel: _Kernel, outputs, wrt, mode):
+    if kernel.model == "twin":
+        twin_mjx.TRACES["jacobian"] += 1
+
+    def one(p):
+        x0 = jnp.stack([jnp.asarray(get(p, w), dtype=float) for w in wrt])
+
+        def f(x):
+            m = _masked_metrics(replace(p, dict(zip(wrt, x))), safe, kernel, ctx)
+            y = jnp.stack([jnp.asarray(getattr(m, o), dtype=float) for o in outputs])
+            return y, y
+
+        jac, y = (jax.jacfwd if mode == "forward" else jax.jacrev)(f, has_aux=True)(x0)
+        invalid = rows.masked(p, safe)[1] != 0
+        return y, jnp.where(invalid, jnp.nan, jac), x0
+
+    return jax.vmap(one, in_axes=(in_axes,))(chunk)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes",))
+def _native_inputs(chunk, in_axes, safe):
+    """Per-row model fields (dict of (C, ...)), initial qpos (C, 7) of the rows actually simulated."""
+
+    def one(p):
+        q, _ = rows.masked(p, safe)
+        return model_fields(q), initial_qpos(q)
+
+    return jax.vmap(one, in_axes=(in_axes,))(chunk)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes",))
+def _native_analyse(chunk, in_axes, safe, rec):
+    def one(p, r):
+        q, bad = rows.masked(p, safe)
+        return rows.mask_metrics(twin_analysis.analyse(q, r)[2], bad)
+
+    return jax.vmap(one, in_axes=(in_axes, 0))(chunk, rec)
+
+
+def _native_chunk(chunk, in_axes, safe):
+    fields, q0 = _native_inputs(chunk, in_axes, safe)
+    rec = twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
+    return _native_analyse(chunk, in_axes, safe, rec)
+
+
+def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: bool = False):
+    """(n, chunk size, stand-in, kernel, context) of a batch: the chunking policy of each model."""
+    check_model(model)
+    n = rows.batch_size(params, in_axes)
+    p0 = rows.first_row(params, in_axes)
+    safe = rows.stand_in(p0)
+    if model != "twin":
+        size = int(chunk_size) if chunk_size else min(DEFAULT_CHUNK, n)
+        return n, size, safe, _Kernel(model), None
+    rows.check_uniform(in_axes)
+    _, spf = frame_timestep(p0)
+    kernel = _Kernel("twin", spf, int(p0.simulation.n_frames))
+    if p0.twin.backend == "mjx" or derivatives:
+        size = int(chunk_size) if chunk_size else twin_mjx.chunk_rows(p0, n)
+        return n, size, safe, kernel, twin_mjx.template(p0)
+    size = int(chunk_size) if chunk_size else max(1, min(max(int(p0.twin.chunk_size), NATIVE_MIN_CHUNK), n))
+    return n, size, safe, None, None
+
+
+def _traced(tree) -> bool:
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
+
+
+def _map_chunks(params, in_axes, n: int, size: int, run: Callable, ctx=None, progress=None):
+    """Run ``run(chunk, ctx)`` over fixed-size chunks with one chunk in flight (JAX dispatch is asynchronous) and
+    concatenate the real rows of every output leaf (NumPy). ``progress(k)`` after each chunk's k rows are done."""
+    outs, inflight = [], deque()
+    ctx = rows.replicate(ctx, size) if ctx is not None else None
+
+    def collect():
+        out, real = inflight.popleft()
+        out = jax.tree_util.tree_map(lambda x: np.asarray(x)[:real], out)
+        outs.append(out)
+        if progress is not None:
+            progress(real)
+
+    for idx, real in rows.chunks(n, size):
+        chunk = rows.shard(rows.take_rows(params, in_axes, idx), in_axes, size)
+        inflight.append((run(chunk, ctx), real))
+        if len(inflight) > 1:
+            collect()
+    while inflight:
+        collect()
+    return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *outs)
+
+
+def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | None = None, progress=None):
+    """Metrics for a batch: :class:`~pdm.Metrics` of NumPy arrays of shape (N,).
+
+    Invalid rows carry NaN values, status 'invalid' and the broken rules in ``flags``; a twin simulation that
+    blows up is status 'failed' (flag 256). ``chunk_size`` rows per compiled call (default: 32,768 for the
+    analytical models, ``twin.chunk_size`` for MJX, >= 1,024 for native MuJoCo); the last chunk is padded so that
+    one compiled function serves every chunk. For the twin, ``simulation.duration`` and ``twin.timestep`` must not
+    vary within the batch (they set the step count). ``progress(k)`` is called as chunks of k rows finish.
+    """
+    n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size)
+    if kernel is not None and _traced(params):
+        # Under a JAX transformation (jax.grad of a loss over a batch): one traced call, no chunks, no host copy.
+        return _chunk_metrics(params, in_axes, safe, ctx, kernel)
+    if kernel is None:  # native MuJoCo: a host pipeline per chunk
+        run = lambda chunk, _ctx: _native_chunk(chunk, in_axes, safe)  # noqa: E731
+    else:
+        run = lambda chunk, c: _chunk_metrics(chunk, in_axes, safe, c, kernel)  # noqa: E731
+    return _metrics.Metrics(*_map_chunks(params, in_axes, n, size, run, ctx, progress))
+
+
+def jacobian(
+    params: Params,
+    in_axes,
+    model: str = "rolling",
+    outputs: Sequence[str] = DIFFERENTIABLE_OUTPUTS,
+    wrt: Sequence[str] | None = None,
+    chunk_size: int | None = None,
+    mode: str = "forward",
+    progress=None,
+) -> dict[str, np.ndarray]:
+    """Derivatives of ``outputs`` w.r.t. the parameters ``wrt`` (dotted paths; default: those batched in
+    ``in_axes``) at every row of a batch, SI units.
+
+    Returns ``{"value": (N, n_out), "jacobian": (N, n_out, n_wrt), "x": (N, n_wrt), "outputs", "wrt"}``; invalid
+    rows are NaN. ``mode`` 'forward' (``jax.jacfwd``: k tangents in one pass) or 'reverse' (``jax.jacrev``; the
+    twin only with ``twin.iterations = 1``: MJX's constraint solver is a ``while_loop``). The twin is
+    differentiated on MJX whatever ``twin.backend`` says; its chunks default to ``twin.chunk_size`` rows.
+    """
+    if mode not in ("forward", "reverse"):
+        raise ValueError(f"mode must be 'forward' or 'reverse', got {mode!r}")
+    outputs = tuple(o for o in outputs if o in DIFFERENTIABLE_OUTPUTS)
+    if wrt is None:
+        wrt = [q for q in leaf_paths() if get(in_axes, q) == 0]
+    wrt = tuple(wrt)
+    valid = set(leaf_paths())
+    for w in wrt:
+        if w not in valid:
+            from ..core.names import did_you_mean
+
+            raise ConfigError(w, w, f"is not a continuous parameter{did_you_mean(w, valid)}")
+    n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size, derivatives=True)
+    if model == "twin" and mode == "reverse" and int(rows.first_row(params, in_axes).twin.iterations) != 1:
+        raise ValueError("reverse mode needs twin.iterations = 1 (MJX's constraint solver is a while_loop)")
+
+    def run(chunk, c):
+        if model == "twin":
+            with twin_mjx.finite_cone_derivatives():  # affects tracing only
+                return _chunk_jacobian(chunk, in_axes, safe, c, kernel, outputs, wrt, mode)
+        return _chunk_jacobian(chunk, in_axes, safe, c, kernel, outputs, wrt, mode)
+
+    y, jac, x = _map_chunks(params, in_axes, n, size, run, ctx, progress)
+    return {"value": y, "jacobian": jac, "x": x, "outputs": outputs, "wrt": wrt}
+
+
+def jacobian_table(p: Params, wrt, outputs=DIFFERENTIABLE_OUTPUTS, model: str = "rolling", mode: str = "forward"):
+    """:func:`jacobian` of ONE parameter set as a table: ``{"value": {output: float}, "jacobian": {output: {path:
+    d output / d path}}, "nonfinite": [(output, path), ...]}`` (SI). A non-finite derivative stays NaN/inf in the
+    table, is listed under ``"nonfinite"`` and raises a :class:`RuntimeWarning` -- it is never silently dropped."""
+    from ..core.params import batch as make_batch
+
+    b, ax = make_batch(p, {"platform.slope": [float(p.platform.slope)]})
+    res = jacobian(b, ax, model, outputs, wrt, mode=mode)
+    return report_jacobian(res["value"][0], res["jacobian"][0], list(res["wrt"]), list(res["outputs"]))
+
+
+def report_jacobian(value, jac, paths, outputs) -> dict:
+    """The table of :func:`jacobian_table` from arrays ``value`` (n_out,) and ``jac`` (n_out, n_paths)."""
+    value, jac = np.asarray(value), np.asarray(jac)
+    table = {o: {k: float(jac[i, j]) for j, k in enumerate(paths)} for i, o in enumerate(outputs)}
+    bad = [(o, k) for i, o in enumerate(outputs) for j, k in enumerate(paths) if not np.isfinite(jac[i, j])]
+    if bad:
+        warnings.warn(f"non-finite derivatives (d output / d parameter): {bad}", RuntimeWarning, stacklevel=3)
+    return {"value": {o: float(value[i]) for i, o in enumerate(outputs)}, "jacobian": table, "nonfinite": bad}
+
+
+# ------------------------------------------------------------------------------------------------ twin trajectories
+@functools.partial(jax.jit, static_argnames=("in_axes",))
+def _twin_analyse_batch(chunk, in_axes, safe, rec):
+    def one(p, r):
+        q, bad = rows.masked(p, safe)
+        traj, slip, m = twin_analysis.analyse(q, r)
+        return traj, slip, rows.mask_metrics(m, bad)
+
+    return jax.vmap(one, in_axes=(in_axes, 0))(chunk, rec)
+
+
+@functools.partial(jax.jit, static_argnames=("in_axes", "spf", "n_frames"))
+def _mjx_record_chunk(mx, chunk, in_axes, safe, spf, n_frames):
+    twin_mjx.TRACES["record"] += 1
+    return jax.vmap(lambda p: twin_mjx.record_row(mx, rows.masked(p, safe)[0], spf, n_frames), in_axes=(in_axes,))(
+        chunk
+    )
+
+
+def twin_record_batch(params: Params, in_axes):
+    """Per-frame twin records (:class:`~pdm.models.twin.analysis.TwinRecord`, arrays (N, n_frames, ...)) of a batch
+    on ``twin.backend``, in the engine's chunks (invalid rows run on the stand-in)."""
+    n, size, safe, kernel, ctx = _setup(params, in_axes, "twin", None)
+    if kernel is None:
+
+        def run(chunk, _c):
+            fields, q0 = _native_inputs(chunk, in_axes, safe)
+            return twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
+    else:
+
+        def run(chunk, c):
+            return _mjx_record_chunk(c, chunk, in_axes, safe, kernel.spf, kernel.n_frames)
+
+    return twin_analysis.TwinRecord(*_map_chunks(params, in_axes, n, size, run, ctx))
+
+
+def twin_simulate_batch(params: Params, in_axes):
+    """(Trajectory, TwinSlip, Metrics) of a twin batch: every field with a leading axis N (trajectories (N,
+    n_frames, ...)). Invalid rows carry the stand-in's motion and masked metrics (status 'invalid')."""
+    rec = twin_record_batch(params, in_axes)
+    safe = rows.stand_in(rows.first_row(params, in_axes))
+    n = rows.batch_size(params, in_axes)
+    out = _twin_analyse_batch(rows.take_rows(params, in_axes, np.arange(n)), in_axes, safe, rec)
+    return jax.tree_util.tree_map(np.asarray, out)
+
+
+def twin_record_one(p: Params):
+    """The per-frame twin record of one parameter set on ``p.twin.backend``."""
+    if p.twin.backend == "mjx":
+        return twin_mjx.record_one(p)
+    fields = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], model_fields(p))
+    rec = twin_native.native_record(p, fields, np.asarray(initial_qpos(p))[None])
+    return twin_analysis.TwinRecord(*(x[0] for x in rec))
+
+
+def twin_simulate_one(p: Params):
+    """(Trajectory, TwinSlip, Metrics) of one parameter set on the twin (see :func:`pdm.models.twin.analysis.analyse`)."""
+    return jax.jit(twin_analysis.analyse)(p, twin_record_one(p))

@@ -1,0 +1,318 @@
+"""The exact rigid-rolling model (``--model rolling``).
+
+Assumptions (all of them):
+
+* rigid object: two solid, sharp-edged cylinders of width b, coaxial, joined by an axle that is massless unless
+  ``object.axle_mass`` > 0 (then a solid rod between the wheels' inner face centres); rigid flat surface;
+* both wheels roll without slipping and never lose contact (checked: the required friction coefficients and
+  the normal forces are reported, and a combination that needs more than ``mu_static`` or lifts a wheel is flagged);
+* each wheel touches the surface at the lowest point of one rim circle (small wheel: outer edge, big wheel: inner
+  edge, because the axle is tilted by alpha, see :mod:`pdm.core.geometry`);
+* optional rolling resistance: each normal force acts ahead of its contact point by c_rr * r_i (the classic
+  F_rr = c_rr N). Its moment opposes the rolling; 0 by default (the paper's neglect);
+* the lateral (along the contact line) friction split between the two wheels is statically indeterminate for a
+  rigid body with two point contacts; we report the split that minimises the larger of the two wheels' required
+  friction coefficients, i.e. the least friction with which rolling without slip is possible.
+
+Kinematics. Both contact points have zero velocity, so the instantaneous axis is the line through them. It lies on
+the surface and contains the point A where the axle's line meets the surface; A is on the axle (body-fixed) and on
+the surface, hence fixed: the object turns about the normal through A with one degree of freedom, its heading
+theta, and angular velocity omega = -theta' cot(alpha) e1 (e1 along the axle's projection).
+
+Dynamics. Kinetic energy T = J theta'^2 / 2 with J = cos^2(alpha) (I_a cot^2(alpha) + I_t) (I_a axial, I_t
+transverse about A); potential V = -M g sin(beta) d_G sin(theta). Equation of motion (theta' >= 0):
+
+    J theta'' = G cos(theta) - C (H0 + H1 sin(theta) + H2 theta'^2),
+
+G = M g sin(beta) d_G, C = c_rr cos(alpha), and sum_i rho_i N_i = H0 + H1 sin(theta) + H2 theta'^2 from the moment
+balance. With w = theta'^2 this is linear, dw/dtheta = P(theta) - q w, and integrates in closed form; without
+rolling resistance it is the energy integral w = 2 G sin(theta) / J (the exact counterpart of the paper's (54)).
+Contact forces follow from Newton-Euler in the heading frame (e1, e2, n) given theta, theta', theta''.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ..core import metrics as _metrics
+from ..core import motion as _motion
+from ..core.geometry import G0, TiltedGeometry, path_radius, tilted_geometry
+from ..core.params import Params
+from ..core.trajectory import Trajectory, to_world
+
+__all__ = ["RollingDynamics", "contact_forces", "dynamics", "metrics", "trajectory", "window_reference"]
+
+_N_MU = 13  # heading samples on [0, pi/2] for the maximum required friction coefficient
+
+
+class RollingDynamics(NamedTuple):
+    geo: TiltedGeometry
+    beta: object
+    J: object  # effective moment of inertia for theta, kg m^2
+    G: object  # gravity moment amplitude, N m
+    C: object  # c_rr cos(alpha)
+    H0: object
+    H1: object
+    H2: object
+    I11: object
+    I31: object
+    cot_a: object
+
+    def accel(self, theta, theta_dot, w=None):
+        """theta'' [rad/s^2] for theta' >= 0 (pass w = theta'^2). For the time-stepped trajectory see
+        :func:`trajectory`, which also handles the return swing."""
+        w = theta_dot**2 if w is None else w
+        return (self.G * jnp.cos(theta) - self.C * (self.H0 + self.H1 * jnp.sin(theta) + self.H2 * w)) / self.J
+
+    def w(self, theta):
+        """theta'^2 [1/s^2] as a function of heading during the first swing (closed form)."""
+        q = 2 * self.C * self.H2 / self.J
+        e = jnp.exp(-q * theta)
+        den = 1 + q**2
+        i_c = (q * jnp.cos(theta) + jnp.sin(theta) - q * e) / den
+        i_s = (q * jnp.sin(theta) - jnp.cos(theta) + e) / den
+        x = q * theta
+        # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
+        small = jnp.abs(x) < 1e-6
+        xs = jnp.where(small, 1.0, x)
+        h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
+        i_1 = theta * h
+        return (2 / self.J) * (self.G * i_c - self.C * self.H1 * i_s - self.C * self.H0 * i_1)
+
+    def starts(self):
+        """True when gravity overcomes rolling resistance at the release (G > C H0)."""
+        return self.G > self.C * self.H0
+
+
+def dynamics(p: Params) -> RollingDynamics:
+    """Coefficients of the equation of motion for one parameter set."""
+    geo = tilted_geometry(p.object)
+    beta = p.platform.slope
+    ca, sa = jnp.cos(geo.alpha), jnp.sin(geo.alpha)
+    cot_a = ca / sa
+    I11 = geo.I_a * ca**2 + geo.I_t * sa**2  # about e1, through A
+    I31 = (geo.I_a - geo.I_t) * ca * sa
+    J = ca**2 * (geo.I_a * cot_a**2 + geo.I_t)
+    Mg = geo.M * G0
+    G = Mg * jnp.sin(beta) * geo.d_G
+    C = p.contact.rolling_resistance * ca
+    H0 = Mg * geo.d_G * jnp.cos(beta)
+    H1 = Mg * geo.z_G * jnp.sin(beta)
+    H2 = geo.I_t * cot_a + I31 * cot_a**2
+    return RollingDynamics(geo, beta, J, G, C, H0, H1, H2, I11, I31, cot_a)
+
+
+class ContactForces(NamedTuple):
+    N_s: object  # normal forces, N
+    N_b: object
+    f2_s: object  # friction along the direction of travel e2, N
+    f2_b: object
+    F1: object  # sum of the lateral friction components (along the contact line e1), N
+    mu_s: object  # required friction coefficient |f|/N of each wheel with the least-friction lateral split
+    mu_b: object
+
+    @property
+    def mu(self):
+        return jnp.maximum(self.mu_s, self.mu_b)
+
+
+def _safe_sqrt(x):
+    """sqrt with a finite (zero) derivative at 0, so that unselected branches never inject NaN gradients."""
+    pos = x > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
+
+
+def contact_forces(d: RollingDynamics, theta, theta_dot, theta_ddot, w=None) -> ContactForces:
+    """Newton-Euler in the heading frame for the prescribed rolling motion (forces of the surface on the body).
+
+    Force: N_s + N_b = M g cos(beta); f2_s + f2_b = M d_G theta'' - M g sin(beta) cos(theta);
+    F1 = -M g sin(beta) sin(theta) - M d_G theta'^2. Moments about A: e2 gives sum rho_i N_i, n gives
+    sum rho_i f2_i = -I31 cot(alpha) theta'' - M g d_G sin(beta) cos(theta).
+    """
+    geo, beta = d.geo, d.beta
+    Mg = geo.M * G0
+    w = theta_dot**2 if w is None else w
+    rho_s, rho_b = geo.rho_s, geo.rho_b
+    n_sum = Mg * jnp.cos(beta)
+    rn_sum = d.H0 + d.H1 * jnp.sin(theta) + d.H2 * w
+    N_b = (rn_sum - rho_s * n_sum) / (rho_b - rho_s)
+    N_s = n_sum - N_b
+    f_sum = geo.M * geo.d_G * theta_ddot - Mg * jnp.sin(beta) * jnp.cos(theta)
+    rf_sum = -d.I31 * d.cot_a * theta_ddot - Mg * geo.d_G * jnp.sin(beta) * jnp.cos(theta)
+    f2_b = (rf_sum - rho_s * f_sum) / (rho_b - rho_s)
+    f2_s = f_sum - f2_b
+    F1 = -Mg * jnp.sin(beta) * jnp.sin(theta) - geo.M * geo.d_G * w
+    mu_s, mu_b = _least_friction_split(f2_s, f2_b, F1, N_s, N_b)
+    return ContactForces(N_s, N_b, f2_s, f2_b, F1, mu_s, mu_b)
+
+
+def _least_friction_split(a, c, F1, N_s, N_b):
+    """min over x of max(|(x, a)| / N_s, |(F1 - x, c)| / N_b): the lateral force x on the small wheel that needs the
+    least friction. Returns each wheel's ratio at that split (inf where a wheel has lifted off)."""
+    lifted = (N_s <= 0) | (N_b <= 0)
+    Ns = jnp.where(lifted, 1.0, N_s)
+    Nb = jnp.where(lifted, 1.0, N_b)
+
+    def g1(x):
+        return _safe_sqrt(x**2 + a**2) / Ns
+
+    def g2(x):
+        return _safe_sqrt((F1 - x) ** 2 + c**2) / Nb
+
+    # Crossing g1 = g2: (Nb^2 - Ns^2) x^2 + 2 Ns^2 F1 x + Nb^2 a^2 - Ns^2 (F1^2 + c^2) = 0.
+    A2 = Nb**2 - Ns**2
+    B = 2 * Ns**2 * F1
+    C0 = Nb**2 * a**2 - Ns**2 * (F1**2 + c**2)
+    disc = _safe_sqrt(B**2 - 4 * A2 * C0)
+    # Stable root choice (no cancellation), then pick the one inside [min(0,F1), max(0,F1)].
+    sgnB = jnp.where(B >= 0, 1.0, -1.0)
+    qq = -0.5 * (B + sgnB * disc)
+    qq_safe = jnp.where(qq == 0, 1.0, qq)
+    A2_safe = jnp.where(A2 == 0, 1.0, A2)
+    r1 = jnp.where(A2 == 0, -C0 / jnp.where(B == 0, 1.0, B), qq / A2_safe)
+    r2 = C0 / qq_safe
+    lo, hi = jnp.minimum(0.0, F1), jnp.maximum(0.0, F1)
+    inside1 = (r1 >= lo - 1e-15) & (r1 <= hi + 1e-15)
+    x_cross = jnp.clip(jnp.where(inside1, r1, r2), lo, hi)
+    case_a = g1(0.0) >= g2(0.0)
+    case_b = g2(F1) >= g1(F1)
+    x = jnp.where(case_a, 0.0, jnp.where(case_b, F1, x_cross))
+    mu_s = jnp.where(lifted, jnp.inf, g1(x))
+    mu_b = jnp.where(lifted, jnp.inf, g2(x))
+    return mu_s, mu_b
+
+
+_N_REFINE = 3  # successive-parabola steps refining the heading of the largest required friction
+
+
+def _max_over_heading(f, hi):
+    """max of f(theta) on [0, hi] (``f`` returns (value, aux)): a grid, then parabolic refinement around the best
+    node, all under stop_gradient; only the final evaluation at the maximiser carries derivatives, which are exact
+    by the envelope theorem (d/dp max_theta f = df/dp at the maximiser; at an end point of [0, hi] likewise).
+    Returns the maximum and ``aux`` on the grid (no derivatives)."""
+    sg = jax.lax.stop_gradient
+    hi_sg = sg(hi)
+    h = hi_sg / (_N_MU - 1)
+    thetas = jnp.linspace(0.0, 1.0, _N_MU) * hi_sg
+    vals, aux = sg(jax.vmap(f)(thetas))
+    i = jnp.argmax(vals)
+    th, f0 = thetas[i], vals[i]
+    th_best, f_best = th, f0
+    for _ in range(_N_REFINE):
+        fm, fp = sg(f(jnp.maximum(th - h, 0.0))[0]), sg(f(jnp.minimum(th + h, hi_sg))[0])
+        curv = fm - 2 * f0 + fp
+        step = jnp.where(curv < 0, 0.5 * h * (fm - fp) / jnp.where(curv < 0, curv, -1.0), 0.0)
+        th = jnp.clip(th + jnp.clip(step, -h, h), 0.0, hi_sg)
+        f0 = sg(f(th)[0])
+        better = f0 > f_best
+        th_best, f_best = jnp.where(better, th, th_best), jnp.where(better, f0, f_best)
+        h = 0.5 * h
+    # keep the end point exact (theta = hi moves with the parameters when hi = theta_max < pi/2)
+    th_best = jnp.where(th_best >= hi_sg, hi, th_best)
+    return f(th_best)[0], aux
+
+
+def metrics(p: Params) -> _metrics.Metrics:
+    """All metrics for one parameter set, exactly (closed forms, Chebyshev quadrature and IFT roots)."""
+    d = dynamics(p)
+    geo = d.geo
+    R = path_radius(p.object)
+    starts = d.starts()
+    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
+    sw = _motion.swing(d.w, th_max)
+    th_peak = sw.heading_at_time(p.simulation.duration)
+    quarter = jnp.minimum(0.5 * jnp.pi, th_max)
+    t_q = jnp.where(th_max > 0.5 * jnp.pi, sw.time_at_heading(quarter), jnp.inf)
+    R_max = _metrics.circle_distance_from_P(R, geo.u_s, th_peak)
+    a0 = geo.d_G * d.accel(0.0, 0.0)
+
+    def cf_at(th):
+        w = d.w(th)
+        return contact_forces(d, th, None, d.accel(th, 0.0, w), w=w)
+
+    def mu_and_load(th):
+        cf = cf_at(th)
+        return cf.mu, jnp.minimum(cf.N_s, cf.N_b)
+
+    mu_max, n_grid = _max_over_heading(mu_and_load, quarter)
+    n_min = jnp.min(n_grid)
+    R_half = _metrics.circle_distance_from_P(R, geo.u_s, jnp.minimum(th_max, jnp.pi))
+    return _metrics.make(
+        R=R,
+        R_max=jnp.where(starts, R_max, R),
+        t_quarter=jnp.where(starts, t_q, jnp.inf),
+        a0=jnp.where(starts, a0, 0.0),
+        mu_required_max=mu_max,
+        mu_static=p.contact.mu_static,
+        lifted=n_min <= 0,
+        stalled=~starts,
+        window=(jnp.where(starts, R_max, R), jnp.where(starts, R_half, R)),
+    )
+
+
+def window_reference(p: Params):
+    """(R_max over ``simulation.duration``, R_max over the first half turn) [m] of the rigid rolling model: the
+    reference by which every model's ``window_limited`` flag is judged (:func:`pdm.core.metrics.make`)."""
+    d = dynamics(p)
+    R = path_radius(p.object)
+    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
+    sw = _motion.swing(d.w, th_max)
+    th_peak = sw.heading_at_time(p.simulation.duration)
+    u = d.geo.u_s
+    starts = d.starts()
+    r_win = _metrics.circle_distance_from_P(R, u, th_peak)
+    r_half = _metrics.circle_distance_from_P(R, u, jnp.minimum(th_max, jnp.pi))
+    return jnp.where(starts, r_win, R), jnp.where(starts, r_half, R)
+
+
+def _accel_both_ways(d: RollingDynamics, eps=1e-3):
+    """theta'' for either rolling direction: the resistance moment follows -sign(theta'), smoothed over
+    |theta'| < eps rad/s so that RK4 stays accurate through the turning points."""
+
+    def f(theta, theta_dot):
+        drive = d.G * jnp.cos(theta)
+        resist = d.C * (d.H0 + d.H1 * jnp.sin(theta) + d.H2 * theta_dot**2)
+        acc = (drive - resist * jnp.tanh(theta_dot / eps)) / d.J
+        return jnp.where(d.starts(), acc, 0.0)
+
+    return f
+
+
+def points_on_surface(d: RollingDynamics, theta, radius, height):
+    """Position of a body point at projected distance ``radius`` from A and ``height`` above the surface."""
+    geo = d.geo
+    x = -geo.u_s + radius * jnp.cos(theta)
+    y = radius * jnp.sin(theta)
+    return jnp.stack([x, y, jnp.broadcast_to(height, jnp.shape(theta))], axis=-1)
+
+
+def trajectory(p: Params) -> Trajectory:
+    """theta(t) by RK4 (both swing directions, rolling resistance included) and every tracked point."""
+    d = dynamics(p)
+    geo = d.geo
+    sim = p.simulation
+    accel = _accel_both_ways(d)
+    t, th, thd = _motion.integrate(accel, sim.duration, sim.n_frames, sim.substeps)
+    thdd = jax.vmap(accel)(th, thd)
+    cf = jax.vmap(lambda a, b, c: contact_forces(d, a, b, c))(th, thd, thdd)
+    cog = points_on_surface(d, th, geo.d_G, geo.z_G)
+    energy = 0.5 * d.J * thd**2 - geo.M * G0 * jnp.sin(d.beta) * geo.d_G * jnp.sin(th)
+    return Trajectory(
+        t=t,
+        theta=th,
+        theta_dot=thd,
+        small_center=points_on_surface(d, th, geo.u_s, geo.h_s),
+        big_center=points_on_surface(d, th, geo.u_b, geo.h_b),
+        small_contact=points_on_surface(d, th, geo.rho_s, 0.0),
+        big_contact=points_on_surface(d, th, geo.rho_b, 0.0),
+        cog=cog,
+        cog_world=to_world(cog, d.beta),
+        N_small=cf.N_s,
+        N_big=cf.N_b,
+        mu_small=cf.mu_s,
+        mu_big=cf.mu_b,
+        energy=energy,
+    )

@@ -1,0 +1,195 @@
+"""A fit's report: the markdown summary, its figures (data vs model, residuals against time, convergence) and the
+terminal summary; everything returned as text or bytes (the CLI writes the files)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..core.data import MEASURABLE
+from ..core.params import field_info
+from ..core.units import format_quantity
+from .figures import mpl, png_bytes
+
+__all__ = ["figures", "fmt", "print_human", "render", "report_markdown"]
+
+
+# ------------------------------------------------------------------------------------------- report & plots
+def fmt(name: str, dim: str, v: float, digits: int = 6) -> str:
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    if dim == "time" and abs(v) < 1:
+        return f"{v * 1e3:.{digits}g} ms"
+    return format_quantity(v, dim, digits)
+
+
+def render(result) -> dict[str, bytes | str]:
+    """Every file of a fit's output folder by name: result.json, report.md, fit_<label>.png (data vs fitted),
+    residuals_<label>.png and convergence.png (the caller writes them: :func:`pdm.io.outputs.write_folder`)."""
+    files: dict[str, bytes | str] = {"result.json": json.dumps(result.to_json(), indent=2, allow_nan=False) + "\n"}
+    figs = figures(result)
+    files.update(figs)
+    files["report.md"] = report_markdown(result, list(figs))
+    return files
+
+
+def report_markdown(result, images: Sequence[str] = ()) -> str:
+    """A short human report (markdown)."""
+    lines = [
+        f"# Fit report ({result.model} model)",
+        "",
+        f"**{result.message}** after {result.iterations} L-BFGS "
+        f"iterations; cost 0.5 RSS = {result.cost:.6g} with {result.m} residuals and {result.n} free parameters "
+        f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).",
+        "",
+    ]
+    lines += ["| parameter | initial | fitted | std. error | 95% interval |", "|---|---|---|---|---|"]
+    for k, dim in zip(result.names, result.dims):
+        lo, hi = result.ci95[k]
+        lines.append(
+            f"| `{k}` | {fmt(k, dim, result.initial[k])} | {fmt(k, dim, result.values[k], 7)} | "
+            f"{fmt(k, dim, result.stderr[k], 3)} | [{fmt(k, dim, lo)}, {fmt(k, dim, hi)}] |"
+        )
+    lines += [
+        "",
+        "Correlation matrix:",
+        "",
+        "| | " + " | ".join(f"`{n}`" for n in result.names) + " |",
+        "|---" * (result.n + 1) + "|",
+    ]
+    for k, row in zip(result.names, result.correlation):
+        lines.append(f"| `{k}` | " + " | ".join(f"{v:+.3f}" for v in row) + " |")
+    lines += ["", "Residuals:", ""]
+    for label, st in result.residual_stats.items():
+        parts = [f"{st['n']} residuals, rms {st['rms_sigma']:.3g} sigma"]
+        if "position_rms" in st:
+            parts.append(f"position rms {st['position_rms'] * 1e3:.3g} mm (max {st['position_max'] * 1e3:.3g} mm)")
+            if "heading_rms" in st:
+                parts.append(f"heading rms {math.degrees(st['heading_rms']):.3g} deg")
+        for mname in MEASURABLE:
+            if mname in st:
+                parts.append(f"{mname}: rms {_si_display(mname, st[mname]['rms'])} ({100 * st[mname]['rms_rel']:.3g}%)")
+        lines.append(f"- **{label}**: " + "; ".join(parts))
+    if result.comparison:
+        lines += [
+            "",
+            "Comparison: rms misfit of every measured metric (fitted or not) for each model at the base config's "
+            "values and for the fitted model; 'explained' = the share of that misfit the fitted model removes "
+            "(negative: it is worse).",
+            "",
+        ]
+        lines += ["| dataset | quantity | " + " | ".join(k for k in result.comparison if k != "explained") + " |"]
+        cases = [k for k in result.comparison if k != "explained"]
+        lines += ["|---|---|" + "---|" * len(cases)]
+        fitted_case = cases[-1]
+        for label, entry in result.comparison[fitted_case].items():
+            for q, v in entry.items():
+                if not (isinstance(v, dict) and "rms" in v) and q != "position_rms":
+                    continue
+                cells = []
+                for c in cases:
+                    st = result.comparison[c][label][q]
+                    val = st["rms"] if isinstance(st, dict) else st
+                    rel = f" ({100 * st['rms_rel']:.2f}%)" if isinstance(st, dict) else ""
+                    ex = result.comparison["explained"].get(c, {}).get(label, {}).get(q)
+                    exs = f", explained {100 * ex:.0f}%" if ex is not None else ""
+                    cells.append(f"{_si_display(q, val)}{rel}{exs}")
+                lines.append(f"| {label} | {q} | " + " | ".join(cells) + " |")
+    if images:
+        lines += [""] + [f"![{im}]({im})" for im in images]
+    return "\n".join(lines) + "\n"
+
+
+def _si_display(q: str, v: float) -> str:
+    dim = MEASURABLE.get(q, ("length" if q.startswith("position") else "dimensionless",))[0]
+    if dim == "length":
+        return f"{v * 1e3:.4g} mm"
+    if dim == "time":
+        return f"{v:.4g} s"
+    return f"{v:.4g}"
+
+
+def figures(result) -> dict[str, bytes]:
+    """The fit's figures as PNG bytes by file name."""
+    plt = mpl()
+    out = {}
+    problem, x = result.problem, result.x
+    preds = result.predictions if result.predictions is not None else problem.predict(x)
+    for i, (d, pred) in enumerate(zip(problem.datasets, preds)):
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in d.label)
+        if d.kind == "trajectory":
+            run = d.data
+            tt = np.linspace(run.t[0], run.t[-1], 400)
+            _, xy_fit = problem.track_prediction(x, i, tt)
+            _, xy_at = pred
+            xy_fit, xy_at = np.asarray(xy_fit) * 1e3, np.asarray(xy_at) * 1e3
+            fig, ax = plt.subplots(figsize=(6, 5))
+            ax.plot(run.xy[:, 0] * 1e3, run.xy[:, 1] * 1e3, ".", ms=3, label="data")
+            ax.plot(xy_fit[:, 0], xy_fit[:, 1], "-", label=f"fitted ({result.model})")
+            ax.set_xlabel("x [mm]")
+            ax.set_ylabel("y [mm] (down the slope)")
+            ax.invert_yaxis()
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.legend()
+            ax.set_title(f"{d.label}: small wheel centre")
+            out[f"fit_{safe}.png"] = png_bytes(fig)
+            fig, ax = plt.subplots(figsize=(7, 3.5))
+            e = xy_at - run.xy * 1e3
+            ax.plot(run.t, e[:, 0], ".", ms=3, label="x")
+            ax.plot(run.t, e[:, 1], ".", ms=3, label="y")
+            ax.axhline(0, color="k", lw=0.5)
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel("model - data [mm]")
+            ax.legend()
+            ax.set_title(f"{d.label}: residuals")
+            out[f"residuals_{safe}.png"] = png_bytes(fig)
+        else:
+            tab = d.data
+            xs_name = next(iter(sorted(tab.settings)), None)
+            xs = tab.settings[xs_name] if xs_name else np.arange(tab.n)
+            xlab = xs_name or "run"
+            if xs_name and field_info(xs_name).get("dim") == "angle":
+                xs, xlab = np.degrees(xs), f"{xs_name} [deg]"
+            elif xs_name and field_info(xs_name).get("dim") == "length":
+                xs, xlab = xs * 1e3, f"{xs_name} [mm]"
+            fig, axes = plt.subplots(1, len(d.metrics), figsize=(4.5 * len(d.metrics), 3.8), squeeze=False)
+            for ax, name in zip(axes[0], d.metrics):
+                sc = 1e3 if MEASURABLE[name][0] == "length" else 1.0
+                unit = {"length": "mm", "time": "s"}.get(MEASURABLE[name][0], "")
+                ax.errorbar(xs, tab.measured[name] * sc, yerr=d.sigma[name] * sc, fmt="o", label="data")
+                ax.plot(xs, np.asarray(pred[name]) * sc, "s-", label=f"fitted ({result.model})")
+                ax.set_xlabel(xlab)
+                ax.set_ylabel(f"{name} [{unit}]" if unit else name)
+                ax.legend()
+            fig.suptitle(d.label)
+            out[f"fit_{safe}.png"] = png_bytes(fig)
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    h = np.array([[r["cost"], r["grad_inf"]] for r in result.history])
+    if len(h):
+        ax.semilogy(np.arange(len(h)), np.maximum(h[:, 0], 1e-300), label="cost / m")
+        ax.semilogy(np.arange(len(h)), np.maximum(h[:, 1], 1e-300), label="|grad|_inf")
+    ax.set_xlabel("L-BFGS iteration")
+    ax.legend()
+    ax.set_title("convergence")
+    out["convergence.png"] = png_bytes(fig)
+    return out
+
+
+def print_human(result):
+    print(f"model        {result.model}")
+    print(f"status       {result.message}")
+    print(f"iterations   {result.iterations}; cost {result.cost:.6g}; m {result.m}, n {result.n}; s^2 {result.s2:.4g}")
+    for k, dim in zip(result.names, result.dims):
+        lo, hi = result.ci95[k]
+        print(
+            f"{k:32s} {fmt(k, dim, result.values[k], 7):>14s} +/- {fmt(k, dim, result.stderr[k], 3):>10s}"
+            f"   95% [{fmt(k, dim, lo)}, {fmt(k, dim, hi)}]"
+        )
+    for label, st in result.residual_stats.items():
+        s = f"residuals    {label}: rms {st['rms_sigma']:.3g} sigma"
+        if "position_rms" in st:
+            s += f", position rms {st['position_rms'] * 1e3:.3g} mm"
+        print(s)

@@ -1,0 +1,630 @@
+"""Chunked, resumable execution of a sweep (in-process or on Dask), its sensitivity stage, and progress.
+
+``run_sweep(spec, out)``: the spec is expanded into its sample table (:mod:`pdm.sweep.expand`), cut into
+fixed-size chunks, each evaluated by the batch engine (:func:`pdm.models.batch.evaluate`, plus derivative columns
+when the spec asks for local sensitivity: :func:`pdm.models.batch.jacobian`) and handed to the results store
+(:mod:`pdm.io.store`), which writes it atomically and streams the summary. A chunk that raises is evaluated row by
+row, so only the rows that fail become 'failed' rows: nothing in a sweep is an exception.
+
+``run_sensitivity_stage(store, spec)``: after the sweep, the global indices (SALib), the base-point derivatives
+and a few chosen paths, written by the store. Progress goes to stderr: a tqdm bar on a terminal, one line per
+phase in a log.
+
+Dask: ``scheduler`` a scheduler address, ``"local:N"`` (a LocalCluster of N spawned single-threaded workers:
+never forked, JAX is imported here) or a ``distributed.Client``. Each worker makes the JAX settings once
+(:func:`pdm.setup_jax`, with the driver's compilation cache).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .analysis import sensitivity as _sens
+from .core.config import MATERIAL_PATH
+from .core.errors import ConfigError, UsageError
+from .core.jaxsetup import default_cache_dir, setup_jax
+from .core.metrics import METRIC_NAMES
+from .core.params import Params, batch, replace
+from .io import specs as _specs
+from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, new_manifest
+from .models import batch as _batch
+from .sweep.expand import columns, table_hash
+from .sweep.spec import SweepSpec
+
+__all__ = [
+    "LocalSensitivity",
+    "Progress",
+    "fit_spec",
+    "run_one",
+    "run_sensitivity",
+    "run_sensitivity_stage",
+    "run_sweep",
+]
+
+
+class Progress:
+    """Progress of one phase on stderr: a tqdm bar on a terminal; in a log (not a TTY) one line when the phase
+    starts and one when it ends, never carriage-return bars. ``enabled=False`` silences it."""
+
+    def __init__(self, total: int, desc: str, initial: int = 0, enabled: bool | None = None, unit: str = "comb"):
+        from tqdm.auto import tqdm
+
+        self.desc, self.total, self.t0 = desc, total, time.perf_counter()
+        self.enabled = enabled is not False
+        self.tty = self.enabled and sys.stderr.isatty()
+        self.bar = None
+        if self.tty:
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                desc=desc,
+                unit=unit,
+                unit_scale=total >= 10_000,
+                file=sys.stderr,
+                dynamic_ncols=True,
+                smoothing=0.1,
+            )
+        elif self.enabled:
+            print(f"{desc}: {total:,d} {unit} ...", file=sys.stderr, flush=True)
+
+    def update(self, k: int):
+        if self.bar is not None:
+            self.bar.update(k)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+        elif self.enabled:
+            print(f"{self.desc}: done in {time.perf_counter() - self.t0:.1f} s", file=sys.stderr, flush=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class LocalSensitivity:
+    """Derivative columns of a sweep, computed chunk by chunk beside the model (picklable for Dask):
+    ``grad.<output>.<param>`` and ``elasticity.<output>.<param>`` by the batch engine's forward mode."""
+
+    outputs: tuple[str, ...]
+    wrt: tuple[str, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(f"{k}.{o}.{w}" for k in ("grad", "elasticity") for o in self.outputs for w in self.wrt)
+
+    def __call__(self, params, in_axes, model: str) -> dict[str, np.ndarray]:
+        res = _batch.jacobian(params, in_axes, model, self.outputs, self.wrt)
+        return _sens.derivative_columns(res)
+
+
+def local_sensitivity_for(spec: SweepSpec) -> LocalSensitivity | None:
+    """What the spec's ``sensitivity: {local: true}`` asks for (None when it does not)."""
+    sens = dict(spec.sensitivity or {})
+    if not sens.get("local"):
+        return None
+    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in _batch.DIFFERENTIABLE_OUTPUTS])
+    wrt = tuple(sens.get("with_respect_to") or [c for c in spec.numeric_columns if c in spec.swept_paths])
+    if not outputs or not wrt:
+        return None
+    return LocalSensitivity(outputs, wrt)
+
+
+# ----------------------------------------------------------------------------------------------- chunk evaluation
+@dataclasses.dataclass
+class _ChunkJob:
+    """One chunk: rows [start, stop) of the sample table, padded to ``size`` rows. Picklable (Dask)."""
+
+    index: int
+    start: int
+    stop: int
+    size: int
+    model: str
+    base: Params
+    columns: dict[str, np.ndarray]
+    extra: Any = None  # f(params, in_axes, model) -> {name: (size,) array}, see run_sweep(extra=...)
+    extra_names: tuple[str, ...] = ()
+
+
+def _make_job(spec: SweepSpec, numeric: Mapping[str, np.ndarray], index: int, size: int, n: int, extra, names):
+    """Rows [start, stop) of the sample table, padded to ``size`` by repeating the last row: every chunk has one
+    shape, so one compiled function serves them all."""
+    start, stop = index * size, min((index + 1) * size, n)
+    cols = {}
+    for c, a in numeric.items():
+        part = a[start:stop]
+        if stop - start < size:
+            part = np.concatenate([part, np.full(size - (stop - start), part[-1])])
+        cols[c] = part
+    if not cols:
+        cols = {"platform.slope": np.full(size, float(spec.base.platform.slope))}
+    return _ChunkJob(index, start, stop, size, spec.model, spec.base, cols, extra, tuple(names))
+
+
+def _evaluate(job: _ChunkJob):
+    n = job.stop - job.start
+    b, ax = batch(job.base, job.columns)
+    res = {k: np.asarray(v)[:n] for k, v in _batch.evaluate(b, ax, job.model)._asdict().items()}
+    res["error"] = None
+    if job.extra is not None:
+        res["extra"] = _extra_columns(job, b, ax)
+    return res
+
+
+def _extra_columns(job: _ChunkJob, b, ax) -> dict[str, np.ndarray]:
+    """The caller's extra columns for a chunk (NaN where the function fails: never a crash)."""
+    n = job.stop - job.start
+    try:
+        d = job.extra(b, ax, job.model)
+        return {k: np.asarray(d[k], dtype=float).reshape(-1)[:n] for k in job.extra_names}
+    except Exception:
+        return {k: np.full(n, np.nan) for k in job.extra_names}
+
+
+def _rows_failed(job: _ChunkJob, messages) -> dict:
+    n = job.stop - job.start
+    res = {k: np.full(n, np.nan) for k in METRIC_NAMES}
+    res["slips"] = np.zeros(n, bool)
+    res["window_limited"] = np.zeros(n, bool)
+    res["status"] = np.full(n, 3, np.int32)
+    res["flags"] = np.full(n, 256, np.int32)
+    res["error"] = np.broadcast_to(np.asarray(messages, dtype=object), (n,)).copy()
+    res["extra"] = {k: np.full(n, np.nan) for k in job.extra_names}
+    return res
+
+
+def _evaluate_job(job: _ChunkJob) -> dict[str, np.ndarray]:
+    """Evaluate one chunk; on an exception, the rows one at a time, so that only the rows that fail are marked
+    failed (what a Dask worker runs, too)."""
+    try:
+        return _evaluate(job)
+    except Exception:
+        pass
+    res = _rows_failed(job, None)
+    for i in range(job.stop - job.start):
+        one = dataclasses.replace(
+            job,
+            start=job.start + i,
+            stop=job.start + i + 1,
+            size=1,
+            columns={c: a[i : i + 1] for c, a in job.columns.items()},
+        )
+        try:
+            r = _evaluate(one)
+        except Exception as e:
+            res["error"][i] = f"evaluation failed: {_one_line(e)}"
+            continue
+        for k in METRIC_NAMES:
+            res[k][i] = r[k][0]
+        res["error"][i] = None
+        for k, v in (r.get("extra") or {}).items():
+            res["extra"][k][i] = v[0]
+    if not job.extra_names:
+        res.pop("extra")
+    return res
+
+
+_WORKER_READY = False
+
+
+def _worker_evaluate(job: _ChunkJob) -> dict[str, np.ndarray]:
+    """Dask task: the JAX settings once per worker process (float64, the shared compilation cache), then the chunk."""
+    global _WORKER_READY
+    if not _WORKER_READY:
+        setup_jax()
+        _WORKER_READY = True
+    if job.model == "twin" and int(getattr(job.base.twin, "threads", 1)) == 0:
+        # The native twin would start one thread per core in every worker: use the worker's own thread count.
+        try:
+            from distributed import get_worker
+
+            n = int(get_worker().state.nthreads)
+        except Exception:
+            n = 1
+        job = dataclasses.replace(job, base=replace(job.base, {"twin.threads": max(1, n)}))
+    return _evaluate_job(job)
+
+
+def _worker_env() -> dict[str, str]:
+    """Environment of LocalCluster workers: the driver's JAX cache (shared), one thread each."""
+    xla = os.environ.get("XLA_FLAGS", "")
+    if "intra_op_parallelism_threads" not in xla:
+        xla = f"{xla} --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1".strip()
+    env = {
+        "PDM_JAX_CACHE": default_cache_dir(),
+        "XLA_FLAGS": xla,
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+    }
+    for k in ("JAX_PLATFORMS", "PYTHONPATH"):
+        if k in os.environ:
+            env[k] = os.environ[k]
+    return env
+
+
+def _one_line(e: BaseException) -> str:
+    msg = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {msg[0] if msg else ''}".strip().rstrip(":")[:300]
+
+
+# ---------------------------------------------------------------------------------------------------------- runner
+def _progress(total: int, initial: int, name: str, enabled):
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=name,
+        unit="comb",
+        unit_scale=total >= 10_000,
+        smoothing=0.1,
+        file=sys.stderr,
+        disable=(not enabled) if enabled is not None else None,
+        dynamic_ncols=True,
+    )
+
+
+def _parse_scheduler(scheduler: str | None):
+    if scheduler is None:
+        return None
+    if hasattr(scheduler, "submit") and hasattr(scheduler, "scheduler_info"):  # a distributed.Client of the caller's
+        return ("client", scheduler)
+    s = str(scheduler).strip()
+    if s.startswith("local:"):
+        n = s.split(":", 1)[1]
+        if not n.isdigit() or int(n) < 1:
+            raise UsageError(f"--scheduler: {scheduler!r}: local:N needs a worker count N >= 1 (e.g. local:2)")
+        return ("local", int(n))
+    if not s or " " in s:
+        raise UsageError(f"--scheduler: {scheduler!r}: must be a scheduler address (tcp://host:8786) or local:N")
+    return ("address", s if "://" in s else f"tcp://{s}")
+
+
+def _connect(scheduler):
+    """(client, cluster or None) for ``("local", N)`` or ``("address", ADDRESS)``."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    kind, arg = scheduler
+    if kind == "client":
+        return arg, "caller's"
+    if kind == "local":
+        # Spawned (never forked: JAX is imported here), one thread per worker process, shared compile cache.
+        with dask.config.set({"distributed.worker.multiprocessing-method": "spawn"}):
+            cluster = LocalCluster(
+                n_workers=arg,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                env=_worker_env(),
+                silence_logs=logging.ERROR,
+            )
+        return Client(cluster), cluster
+    try:
+        return Client(arg, timeout="20s"), None
+    except OSError as e:
+        raise UsageError(f"--scheduler: {arg!r}: cannot reach the Dask scheduler ({_one_line(e)})") from None
+
+
+def _run_dask(client, jobs: Iterable[_ChunkJob], on_done):
+    from distributed import as_completed
+
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    window = 2 * n_workers
+    it = iter(jobs)
+    pending: dict[str, _ChunkJob] = {}
+    ac = as_completed()
+
+    def submit(job):
+        f = client.submit(
+            _worker_evaluate, job, key=f"pdm-chunk-{job.index}-{os.urandom(4).hex()}", retries=1, pure=False
+        )
+        pending[f.key] = job
+        ac.add(f)
+
+    for job in it:
+        submit(job)
+        if len(pending) >= window:
+            break
+    for f in ac:
+        job = pending.pop(f.key)
+        try:
+            res = f.result()
+        except Exception as e:  # a worker died twice on this chunk: its rows become 'failed' rows
+            res = _rows_failed(job, f"worker failed: {_one_line(e)}")
+        f.release()
+        on_done(job, res)
+        nxt = next(it, None)
+        if nxt is not None:
+            submit(nxt)
+
+
+def _close(conn):
+    if conn is not None and conn[1] != "caller's":
+        client, cluster = conn
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(
+    spec,
+    out: str | Path | None = None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    overrides=None,
+    progress: bool | None = None,
+    table=None,
+    extra=None,
+    extra_names=None,
+    overwrite: bool = False,
+):
+    """Run a sweep: ``spec`` a YAML path or a :class:`~pdm.sweep.spec.SweepSpec`; ``out`` the results folder
+    (default ``results/<name>``); ``resume`` continues an interrupted run of the same spec (a changed spec is
+    refused; a finished one is reported complete and returned as it is); ``scheduler`` a Dask scheduler address,
+    ``"local:N"`` or a ``distributed.Client`` (left open); ``overrides`` as ``--set``; ``table`` a custom sample
+    table (DataFrame with the spec's parameter columns, e.g. a SALib design; rows kept in order); ``overwrite``
+    writes into a non-empty folder that is not a results folder (replacing files of the same names only).
+
+    Derivative columns: when the spec asks for ``sensitivity: {local: true}`` they are computed chunk by chunk
+    (:class:`LocalSensitivity`). ``extra``, ``extra_names``: other columns computed the same way:
+    ``extra(params, in_axes, model)`` gets a chunk's batch (padded) and returns name -> (size,) array; it must be
+    picklable (Dask), and its identity and column names are part of what ``--resume`` checks.
+
+    Returns the summary as a pandas DataFrame (the content of ``DIR/summary.parquet``); the run's state
+    ('new', 'resume', 'complete') is in its ``attrs["pdm_state"]``."""
+    t_setup = time.perf_counter()
+    if not isinstance(spec, SweepSpec):
+        spec = _specs.load_spec(spec, overrides)
+    elif overrides:
+        raise ValueError("overrides apply to a spec path; pass load_spec(path, overrides) instead")
+    sched = _parse_scheduler(scheduler)
+    out = Path(out) if out is not None else Path("results") / spec.name
+    if extra is None:
+        extra = local_sensitivity_for(spec)
+        extra_names = extra.names if extra is not None else ()
+    elif extra_names is None:
+        raise ValueError("extra and extra_names go together")
+    extra_names = tuple(extra_names or ())
+    taken = {"sample", "status", "reason", *spec.parameter_columns, *spec.outputs}
+    if len(set(extra_names)) != len(extra_names) or taken & set(extra_names):
+        raise ValueError(f"extra_names must be distinct and new columns, got {extra_names}")
+    extra_id = (
+        None
+        if extra is None
+        else {
+            "function": repr(extra) if dataclasses.is_dataclass(extra) else f"{extra.__module__}.{extra.__qualname__}",
+            "columns": list(extra_names),
+        }
+    )
+    custom = table is not None
+    if custom:
+        missing = [c for c in spec.numeric_columns if c not in table]
+        if missing:
+            raise ConfigError("table", missing[0], "is a parameter column of the spec missing from the table")
+        cols = {c: np.asarray(table[c], dtype=object if c == MATERIAL_PATH else float) for c in spec.parameter_columns}
+        n = len(table)
+    else:
+        cols = columns(spec)
+        n = spec.n_rows
+    numeric = {c: np.asarray(v, dtype=float) for c, v in cols.items() if c != MATERIAL_PATH}
+    size = max(1, min(spec.chunk_size, n))
+    n_chunks = math.ceil(n / size)
+    fresh = new_manifest(
+        spec, n, size, n_chunks, table_hash(cols), custom, extra_id, _base_doc(spec), _materials_table(spec)
+    )
+    # Reach the cluster before anything is written: a scheduler that cannot be reached leaves no folder behind.
+    conn = _connect(sched) if sched is not None else None
+    try:
+        store, state = ResultsStore.open(out, fresh, resume=resume, overwrite=overwrite)
+    except BaseException:
+        _close(conn)
+        raise
+    with store:
+        if state == "complete":
+            _close(conn)
+            df = store.summary()
+            df.attrs["pdm_state"] = state
+            return df
+        store.remove_leftovers()
+        _write_copies(store, spec)
+        setup_jax()
+        done = store.verified_chunks(spec, cols, extra_names) if state == "resume" else set()
+        todo = [k for k in range(n_chunks) if k not in done]
+        throttle = float(os.environ.get("PDM_SWEEP_THROTTLE", "0") or 0)  # testing aid: seconds of sleep per chunk
+        done_rows = sum(min((k + 1) * size, n) - k * size for k in done)
+        bar = Progress(n, spec.name, done_rows, progress)
+        t_start: dict[int, float] = {}
+
+        def stored(index: int, sha: str):
+            start, stop = index * size, min((index + 1) * size, n)
+            entry = {"status": "done", "rows": [start, stop], "sha256": sha}
+            entry["seconds"] = round(time.monotonic() - t_start.get(index, time.monotonic()), 4)
+            store.record_chunk(index, entry)
+
+        sink = Sink(store, spec, n_chunks, done, keep=n <= KEEP_IN_MEMORY_ROWS, on_stored=stored)
+
+        def on_done(job: _ChunkJob, res):
+            sink.put(job.index, chunk_table(spec, cols, job.start, job.stop, res))
+            bar.update(job.stop - job.start)
+            if throttle:
+                time.sleep(throttle)
+
+        def jobs():
+            for k in todo:
+                t_start[k] = time.monotonic()
+                yield _make_job(spec, numeric, k, size, n, extra, extra_names)
+
+        t_chunks = time.perf_counter()
+        complete = False
+        try:
+            if sched is None:
+                # One chunk in flight while the previous one is stored (the engine dispatches asynchronously).
+                for job in jobs():
+                    on_done(job, _evaluate_job(job))
+            else:
+                _run_dask(conn[0], jobs(), on_done)
+            complete = True
+        finally:
+            _close(conn)
+            bar.close()
+            t_end = time.perf_counter()
+            summary = sink.close(complete)
+            store.manifest["timing"] = {
+                "setup_s": round(t_chunks - t_setup, 4),
+                "chunks_s": round(t_end - t_chunks, 4),
+                "store_tail_s": round(time.perf_counter() - t_end, 4),
+            }
+            if not complete:
+                store.write_manifest()
+        store.finish(spec, summary, sink.counts, grid=(spec.method == "grid" and not custom))
+        df = summary.to_pandas()
+        df.attrs["pdm_state"] = state
+        return df
+
+
+def _base_doc(spec: SweepSpec) -> dict:
+    """The base config's mapping as read (kept in the manifest: the report needs no file)."""
+    if spec.base_path is None:
+        return {}
+    from .io.files import read_yaml
+
+    return read_yaml(spec.base_path, "base")
+
+
+def _materials_table(spec: SweepSpec) -> dict:
+    from .io.config import load_materials
+
+    return load_materials(spec.base_path.parent if spec.base_path else (spec.source.parent if spec.source else None))
+
+
+def _write_copies(store: ResultsStore, spec: SweepSpec):
+    """The spec as run and the paper's reference table, copied into the results (the report reads these)."""
+    import yaml
+
+    store.write_text(
+        "spec.yaml",
+        "# the spec as run (with --set applied), written by pdm-sim\n" + yaml.safe_dump(spec.doc, sort_keys=False),
+    )
+    if spec.reference is not None and spec.reference.is_file():
+        store.write_text("reference.csv", spec.reference.read_text())
+
+
+# ------------------------------------------------------------------------------------------ sensitivity stage
+def run_sensitivity_stage(store: ResultsStore, spec: SweepSpec, df, progress: bool | None = None):
+    """The sensitivity products of a finished sweep (see :mod:`pdm.analysis.sensitivity`), written by the store:
+    ``base_sensitivity.csv`` (every output's derivative, elasticity and range-normalised effect w.r.t. every
+    continuous parameter at the base point), ``sobol.csv``/``morris.csv`` when asked for, ``paths.parquet`` (the
+    path of a few chosen combinations). Skipped when the manifest says they are complete."""
+    info = store.manifest.get("sensitivity_results") or {}
+    if info.get("complete"):
+        return info
+    sens = dict(spec.sensitivity or {"local": True})
+    t0 = time.perf_counter()
+    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in _batch.DIFFERENTIABLE_OUTPUTS])
+    local = local_sensitivity_for(spec)
+    info = {"local": local is not None, "global": None, "outputs": list(outputs)}
+    if local is not None:
+        info["with_respect_to"] = list(local.wrt)
+    bar = Progress(1, "base-point sensitivity", enabled=progress, unit="point")
+    store.write_csv("base_sensitivity.csv", _sens.base_point_sensitivity(spec))
+    bar.update(1)
+    bar.close()
+    method = sens.get("global")
+    if method:
+        n_runs = _sens.global_design_size(spec, method)
+        bar = Progress(n_runs, f"global sensitivity ({method})", enabled=progress, unit="run")
+        method, rows = _sens.global_indices(spec, method=method, outputs=outputs, progress=bar.update)
+        bar.close()
+        store.write_csv(f"{method}.csv", rows)
+        info["global"] = method
+    samples = _sens.choose_paths(df)
+    if samples:
+        store.write_parquet("paths.parquet", _sens.path_table(spec, df, samples))
+    info["seconds"] = round(time.perf_counter() - t0, 3)
+    info["complete"] = True
+    store.manifest["sensitivity_results"] = info
+    store.write_manifest(fsync=True)
+    return info
+
+
+def run_sensitivity(
+    spec_path,
+    out=None,
+    overrides=None,
+    resume: bool = False,
+    scheduler=None,
+    progress: bool | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Run (or resume, or find complete) the sweep of ``spec_path`` with its derivative columns, then its
+    sensitivity stage; returns the results folder."""
+    spec = spec_path if isinstance(spec_path, SweepSpec) else _specs.load_spec(spec_path, overrides)
+    if not spec.sensitivity:
+        spec = dataclasses.replace(spec, sensitivity={"local": True})
+    out = Path(out) if out else Path("results") / spec.name
+    df = run_sweep(spec, out=out, resume=resume, scheduler=scheduler, progress=progress, overwrite=overwrite)
+    with ResultsStore.open(out, _reopen_manifest(out), resume=True)[0] as store:
+        run_sensitivity_stage(store, spec, df, progress)
+    return out
+
+
+def _reopen_manifest(out: Path) -> dict:
+    """The folder's own manifest (to reopen a complete folder for its sensitivity stage under the lock)."""
+    import json
+
+    return json.loads((Path(out) / "manifest.json").read_text())
+
+
+# ------------------------------------------------------------------------------------------------- one run
+def run_one(params: Params, model: str) -> dict:
+    """Everything ``pdm-sim run --json`` prints, for one parameter set (SI units; non-finite values as None)."""
+    from .core.config import resolved_inputs
+    from .core.geometry import paper_geometry, tilted_geometry
+    from .core.metrics import STATUS, describe_flags
+
+    _batch.check_model(model)
+    b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
+    m = _batch.evaluate(b, axes, model=model)
+    m = type(m)(*(np.asarray(x)[0] for x in m))
+    if model == "paper":
+        g = paper_geometry(params.object)
+        mass, inertia = float(g.M), np.asarray(g.inertia_matrix())
+    else:
+        g = tilted_geometry(params.object)
+        mass, inertia = float(g.M), np.asarray(g.inertia_about_cog())
+
+    def num(x):
+        x = float(x)
+        return x if math.isfinite(x) else None
+
+    out = {"model": model}
+    for k in ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin"):
+        out[k] = num(getattr(m, k))
+    out["d_max_half_turn"] = num(m.d_max_half_turn)
+    out["window_limited"] = bool(m.window_limited)
+    for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):  # 0 for the rigid models
+        out[k] = num(getattr(m, k))
+    out["slips"] = bool(m.slips)
+    out["status"] = STATUS[int(m.status)]
+    out["reason"] = describe_flags(int(m.flags))
+    out["mass"] = num(mass)
+    out["inertia"] = [[num(v) for v in row] for row in inertia.tolist()]
+    out["params"] = resolved_inputs(params)
+    return out
+
+
+def fit_spec(path, overrides=None):
+    """Load a fit spec (``configs/fit_*.yaml``) and run it: a :class:`~pdm.inverse.fit.FitResult`."""
+    from .inverse.fit import fit
+
+    return fit(_specs.load_fit_spec(path, overrides))
