@@ -58,12 +58,13 @@ def overhead(repeats: int):
     import numpy as np
 
     import pdm
-    from pdm import _sweep
-    from pdm._cli import setup_jax
+    from pdm import runner as _runner
+    from pdm.io import store as _store
+    from pdm.sweep.expand import expand_spec
 
-    setup_jax()
-    spec = _sweep.load_spec(SWEEPS / "design_space.yaml")
-    exp = _sweep.expand_spec(spec)
+    pdm.setup_jax()
+    spec = pdm.load_spec(SWEEPS / "design_space.yaml")
+    exp = expand_spec(spec)
     tmp = Path(tempfile.mkdtemp(prefix="pdm-bench-"))
 
     def bare():
@@ -72,28 +73,37 @@ def overhead(repeats: int):
         jax.block_until_ready(m)
         return time.perf_counter() - t, cpu_s() - c, m
 
-    real_append = _sweep._Sink._append
+    real_append, real_close = _store.Sink._append, _store.Sink.close
 
     def no_export(self, t):  # count rows only: no summary.parquet / summary.csv
         self.rows += len(t)
+        self.next_rows = self.rows
         if self.keep:
             self.tables.append(t)
 
+    def close_no_export(self, complete):  # the store's wait, without the summary files
+        while self.futures:
+            self.futures.popleft().result()
+        self.pool.submit(self._drain).result()
+        self.pool.shutdown(wait=True)
+        import pyarrow as pa
+
+        return pa.concat_tables(self.tables)
+
     def sweep(export: bool, k: int):
         out = tmp / f"run-{export}-{k}"
-        _sweep._Sink._append = real_append if export else no_export
-        _sweep._fsync_replace = _fsync_replace if export else (lambda a, b: None)
+        _store.Sink._append = real_append if export else no_export
+        _store.Sink.close = real_close if export else close_no_export
         try:
             t, c = time.perf_counter(), cpu_s()
-            df = _sweep.run_sweep(spec, out=out, progress=False)
+            df = _runner.run_sweep(spec, out=out, progress=False)
             wall, cpu = time.perf_counter() - t, cpu_s() - c
         finally:
-            _sweep._Sink._append = real_append
-            _sweep._fsync_replace = _fsync_replace
+            _store.Sink._append = real_append
+            _store.Sink.close = real_close
         shutil.rmtree(out)
         return wall, cpu, df
 
-    _fsync_replace = _sweep._fsync_replace
     _, _, m = bare()  # compile the 131,072-row shape
     _, _, df = sweep(True, -1)  # compile the 16,384-row chunk shape
     for k in ("R_max", "t_quarter"):
@@ -127,7 +137,7 @@ def overhead(repeats: int):
 
 def run_cli(spec: Path, out: Path, cache: Path, extra=(), timeout=3600):
     env = dict(os.environ, PDM_JAX_CACHE=str(cache))
-    cmd = [sys.executable, "-m", "pdm._cli", "sweep", str(spec), "--out", str(out), "--no-progress", *extra]
+    cmd = [sys.executable, "-m", "pdm.cli", "sweep", str(spec), "--out", str(out), "--no-progress", *extra]
     t = time.perf_counter()
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t
@@ -173,7 +183,7 @@ def dask_compare(tmp: Path, quick: bool):
     )
     print("|---|---|---|---|---|---|---|")
     twin_extra = ["--set", "n_samples=256"] if quick else []
-    twin = ROOT / "pdm" / "_twin.py"
+    twin = ROOT / "pdm" / "models" / "twin" / "native.py"
     for name, extra in (("design_space", []), ("twin_design", twin_extra)):
         cache = tmp / f"cache-{name}"
         if not cache.exists():  # run alone (--only dask): warm the driver's entries of the cache first
@@ -191,7 +201,7 @@ def dask_compare(tmp: Path, quick: bool):
             diff = np.nanmax(np.abs(a[num].to_numpy(float) - b[num].to_numpy(float)))
             same += f" (max abs diff {diff:.3g})"
         if stamp is not None and twin.stat().st_mtime != stamp:
-            same += " (pdm/_twin.py changed during the runs)"
+            same += " (pdm/models/twin/native.py changed during the runs)"
         print(
             f"| {name} | {man['n_rows']} | {w_local:.1f} | {w_first:.1f} | {w_dask:.1f} | {w_dask / w_local:.2f} | {same} |"
         )
@@ -202,16 +212,22 @@ def main():
     ap.add_argument("--quick", action="store_true", help="twin sweeps of 256 combinations, 3 repeats")
     ap.add_argument("--only", choices=("overhead", "e2e", "dask"))
     ap.add_argument("--repeats", type=int, default=None)
+    ap.add_argument("--json", action="store_true", help="print one JSON object (the results) as the last line")
     args = ap.parse_args()
     print(f"machine: {machine()}", flush=True)
+    out = {"machine": machine()}
     if args.only in (None, "overhead"):
-        overhead(args.repeats or (3 if args.quick else 5))
+        out["overhead"] = overhead(args.repeats or (3 if args.quick else 5))
     tmp = Path(tempfile.mkdtemp(prefix="pdm-bench-"))
     if args.only in (None, "e2e"):
-        tmp, _ = e2e(args.quick)
+        tmp, out["e2e"] = e2e(args.quick)
     if args.only in (None, "dask"):
-        dask_compare(tmp, args.quick)
+        out["dask"] = dask_compare(tmp, args.quick)
     shutil.rmtree(tmp, ignore_errors=True)
+    if args.json:
+        import json
+
+        print(json.dumps(out, default=str))
 
 
 if __name__ == "__main__":

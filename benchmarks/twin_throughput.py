@@ -39,7 +39,13 @@ def parse_args(argv=None):
     ap.add_argument("--quick", action="store_true", help="batches 64,256, native batch 256, 400 steps, 3 repeats")
     ap.add_argument("--study", action="store_true", help="run the settings/accuracy study instead")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
-    ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    ap.add_argument(
+        "--json",
+        nargs="?",
+        const="-",
+        metavar="FILE",
+        help="print the results as one JSON object on the last line (and write them to FILE if given)",
+    )
     args = ap.parse_args(argv)
     if args.quick:
         args.batches, args.native_batch, args.steps, args.repeats = "64,256", 256, 400, 3
@@ -62,7 +68,9 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import pdm  # noqa: E402
-from pdm import _mjcf, _twin  # noqa: E402
+from pdm.models import batch as _batch  # noqa: E402
+from pdm.models import rows as _rows  # noqa: E402
+from pdm.models.twin import mjcf as _mjcf  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -156,7 +164,7 @@ def timed(fn, repeats):
 def bench_mjx(p, n, repeats, chunk=0):
     q = pdm.replace(p, {"twin.chunk_size": chunk}) if chunk else p
     b, ax = batch_of(q, n)
-    first, best = timed(lambda: _twin.evaluate(b, ax), repeats)
+    first, best = timed(lambda: _batch.evaluate(b, ax, "twin"), repeats)
     return {
         "backend": "mjx",
         "batch": n,
@@ -171,7 +179,7 @@ def native_case(p, n, threads):
     """The native backend's evaluate on n rows: a closure for interleaved timing."""
     q = pdm.replace(p, {"twin.threads": threads})
     b, ax = batch_of(q, n)
-    return lambda: _twin.evaluate(b, ax)
+    return lambda: _batch.evaluate(b, ax, "twin")
 
 
 def bare_rollout_case(p, n, threads):
@@ -186,7 +194,7 @@ def bare_rollout_case(p, n, threads):
     nstep = steps_of(p)
     template = _mjcf.compile_model(p, sensors=True, timestep=dt)
     b, ax = batch_of(p, n)
-    fields, q0, _ = _twin._row_inputs(b, ax, _twin.safe_params(_twin._first_row(b, ax)))
+    fields, q0 = _batch._native_inputs(b, ax, _rows.stand_in(_rows.first_row(b, ax)))
     fields = {k: np.asarray(v) for k, v in fields.items()}
     models = []
     for i in range(n):
@@ -296,7 +304,7 @@ REFERENCE = {
 def _run_native(p, settings):
     q = pdm.replace(p, {f"twin.{k}": v for k, v in settings.items()})
     b, ax = pdm.batch(q, {"platform.slope": [float(q.platform.slope)]})
-    m = _twin.evaluate(b, ax)
+    m = _batch.evaluate(b, ax, "twin")
     return {k: float(getattr(m, k)[0]) for k in ("t_quarter", "R_max", "mu_required_max")}
 
 
@@ -340,7 +348,7 @@ def study(args):
     for be in ("mujoco", "mjx"):
         q = pdm.replace(p, {"twin.backend": be, "twin.chunk_size": 4})
         b, ax = pdm.batch(q, {"platform.slope": np.radians([2.7, 0.9, 4.5, 1.8])})
-        m = _twin.evaluate(b, ax)
+        m = _batch.evaluate(b, ax, "twin")
         backends[be] = {k: np.asarray(getattr(m, k)).tolist() for k in ("t_quarter", "R_max", "a0", "mu_required_max")}
         print(be, backends[be], flush=True)
     return {"reference": REFERENCE, "refs": {str(k): v for k, v in refs.items()}, "grid": rows, "backends": backends}
@@ -358,7 +366,9 @@ def main(args=ARGS):
             print(f"{k:40s} {v:6.2f}")
         res = {"machine": info, "steps": args.steps, "rows": rows, "ratios": rat}
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1, default=float))
+        if args.json != "-":
+            Path(args.json).write_text(json.dumps(res, indent=1, default=float))
+        print(json.dumps(res, default=float))
     return res
 
 

@@ -82,7 +82,9 @@ def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
         assert abs(res.values[k] - v) < 2 * res.stderr[k], (k, res.values[k], v, res.stderr[k])
         lo, hi = res.ci95[k]
         assert lo < v < hi
-    assert res.stderr["object.r_small"] < 5e-6 and res.stderr["platform.slope"] < math.radians(0.005)
+    # the noise-limited (statistical) precision; the reported stderr also holds the model-form term (pdm.inverse.stats)
+    se_stat = dict(zip(res.names, res.uncertainty["stderr_statistical"]))
+    assert se_stat["object.r_small"] < 5e-6 and se_stat["platform.slope"] < math.radians(0.005)
     corr = res.correlation
     assert corr.shape == (3, 3) and np.allclose(np.diag(corr), 1) and np.allclose(corr, corr.T)
     out = res.to_json()
@@ -121,7 +123,9 @@ def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
 @pytest.mark.slow
 def test_fit_with_the_twin_forward_mode():
     """A short run fitted with the twin itself: MJX forward-mode derivatives drive the fit and recover the slope."""
-    res = _runner.fit_spec(CONFIGS / "fit_tracked_twin.yaml")
+    problem = _specs.load_fit_spec(CONFIGS / "fit_tracked_twin.yaml")
+    problem.derivatives = "forward"  # MJX jacfwd (the default for tracked runs is native central differences)
+    res = _fit.fit(problem)
     assert res.converged, res.message
     assert res.model == "twin"
     assert abs(math.degrees(res.values["platform.slope"]) - 2.7) < 0.02

@@ -8,6 +8,9 @@
 * ``tracked_short_twin.csv`` -- a short (0.8 s, 60 fps) track made by the twin with ``twin.cone: pyramidal`` and
   0.2 mm noise, for fitting with the twin itself (``configs/fit_tracked_twin.yaml``; MJX's forward-mode derivatives
   are finite with the pyramidal cone).
+* ``tracked_twin_4s.csv`` -- a 4 s track at 30 fps made by the twin (``twin.cone: pyramidal``, slope 2.7 deg,
+  default contact: solref 4 ms), released 15 ms after t = 0, 0.5 mm / 0.5 deg noise (seed 8), for the twin fit of
+  ``configs/fit_tracked_twin_4s.yaml`` (slope and contact time constant free).
 * ``paper_table1_adams.csv`` -- the paper's Table 1 (MSC.ADAMS, five slopes), transcribed, not generated.
 
 The "truth" of each synthetic file is printed in its ``#`` header, so a fit can be checked against it.
@@ -103,8 +106,19 @@ def main(argv=None) -> int:
     short = pdm.replace(base, {"twin.cone": "pyramidal", "simulation.duration": 1.0, "simulation.n_frames": 201})
     t = np.arange(0.0, 0.8 + 1e-9, 1 / 60)
     (HERE / "tracked_short_twin.csv").write_text(tracked_csv(short, t, 0.0, 0.2e-3, 0.0, seed=7, with_heading=False))
+    long = pdm.replace(
+        base,
+        {
+            "platform.slope": math.radians(2.7),
+            "twin.cone": "pyramidal",
+            "simulation.duration": 4.2,
+            "simulation.n_frames": 2101,
+        },
+    )
+    t = np.arange(0.0, 4.0 + 1e-9, 1 / 30)
+    (HERE / "tracked_twin_4s.csv").write_text(tracked_csv(long, t, 0.015, 0.5e-3, math.radians(0.5), seed=8))
     (HERE / "paper_table1_adams.csv").write_text(TABLE1)
-    for name in ("tracked_basic.csv", "tracked_short_twin.csv", "paper_table1_adams.csv"):
+    for name in ("tracked_basic.csv", "tracked_short_twin.csv", "tracked_twin_4s.csv", "paper_table1_adams.csv"):
         print(f"wrote {HERE / name}")
     return 0
 

@@ -23,6 +23,9 @@ from ..models import batch as _batch
 from ..models.batch import DIFFERENTIABLE_OUTPUTS
 from ..sweep import expand as _expand
 
+#: Maxima over the run: meaningless where the run's window ends before a half turn (``window_limited``).
+WINDOW_OUTPUTS = ("R_max", "d_max", "d_rel")
+
 __all__ = [
     "DIFFERENTIABLE_OUTPUTS",
     "base_point_sensitivity",
@@ -167,7 +170,16 @@ def global_indices(spec, method: str | None = None, outputs: Sequence[str] | Non
         table = pd.DataFrame({"sample": np.arange(len(X)), **cols})
         exp = _expand.expand_spec(spec, table)
         m = _batch.evaluate(exp.params, exp.in_axes, spec.model, progress=progress)
-        return {o: np.asarray(getattr(m, o), dtype=float) for o in outputs}
+        limited = np.asarray(m.window_limited, dtype=bool)
+        # Maxima over the run of runs whose window ends before a half turn describe the window, not the path:
+        # they are left out (NaN: replaced by the mean of the others and counted in n_replaced, as SALib needs a
+        # value at every design point).
+        return {
+            o: np.where(limited, np.nan, np.asarray(getattr(m, o), dtype=float))
+            if o in WINDOW_OUTPUTS
+            else np.asarray(getattr(m, o), dtype=float)
+            for o in outputs
+        }
 
     if method == "sobol":
         rows = sobol_indices(func, problem, int(sens.get("n_base", 1024)), seed=seed, outputs=outputs)
@@ -223,7 +235,13 @@ def base_point_sensitivity(spec):
 
     from ..core.params import batch, get, leaf_paths
 
-    wrt = [p for p in leaf_paths() if not p.startswith(("twin.", "simulation."))]
+    own = {"twin": "twin.", "penalty": "penalty."}
+    wrt = [
+        p
+        for p in leaf_paths()
+        if not p.startswith(("twin.", "simulation.", "penalty."))
+        or (own.get(spec.model) and p.startswith(own[spec.model]))
+    ]
     if spec.model == "twin":
         wrt = [p for p in wrt if p in ("platform.slope", "object.r_small", "object.r_big", "contact.mu_static")]
     b, axes = batch(spec.base, {"platform.slope": [float(spec.base.platform.slope)]})

@@ -33,6 +33,12 @@ def register(sub):
     p.add_argument("--noise", metavar="VALUE", help="tracked runs: position noise (e.g. '0.5 mm'); summaries: '1%%'")
     p.add_argument("--no-time-offset", action="store_true", help="do not fit the release time of tracked runs")
     p.add_argument("--max-iter", type=int, default=None, help="L-BFGS iteration limit")
+    p.add_argument(
+        "--derivatives",
+        choices=("auto", "forward", "central"),
+        default=None,
+        help="twin fits: central = native MuJoCo + central differences (auto, tracked runs), forward = MJX jacfwd",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     p.add_argument("--out", metavar="DIR", help="write result.json, report.md and plots here")
     p.add_argument("--overwrite", action="store_true", help="write --out into a non-empty folder not pdm-sim's")
@@ -62,7 +68,9 @@ def _problem_from_flags(args):
             entry["time_offset"] = False
         data.append(entry)
     opt = {"max_iter": args.max_iter} if args.max_iter else None
-    return build_fit_problem(base, data, free, model=args.model or "rolling", optimizer=opt)
+    return build_fit_problem(
+        base, data, free, model=args.model or "rolling", optimizer=opt, derivatives=args.derivatives or "auto"
+    )
 
 
 def cmd_fit(args) -> int:
@@ -77,6 +85,8 @@ def cmd_fit(args) -> int:
             problem = dataclasses.replace(problem, model=args.model)
         if args.max_iter:
             problem.optimizer = dataclasses.replace(problem.optimizer, max_iter=args.max_iter)
+        if args.derivatives:
+            problem = dataclasses.replace(problem, derivatives=args.derivatives)
     else:
         problem = _problem_from_flags(args)
     if args.out:

@@ -12,7 +12,9 @@ forward mode through its constraint solver.
 
 Uncertainty: the Gauss-Newton covariance at the optimum, cov = s^2 (J^T J)^-1 with J = dr/dx in SI and
 s^2 = RSS / (m - n) (``covariance: estimated``, the default) or s^2 = 1 (``covariance: known``: trust the stated
-noise levels). Standard errors, Student-t 95% intervals and the correlation matrix follow from it. A fit
+noise levels). Standard errors, Student-t 95% intervals and the correlation matrix follow from it
+-- but the reported intervals add what that covariance leaves out (time-correlated residuals, model error) and
+respect the bounds: see :mod:`pdm.inverse.stats` (block bootstrap + model-form term by default). A fit
 ``converged`` when L-BFGS met its gradient tolerance (or stalled at the optimum, which the Gauss-Newton check
 confirms) and a Gauss-Newton step from the solution would lower the cost by less than ``optimizer.gn_rtol``
 relative; otherwise the result says so.
@@ -39,12 +41,12 @@ from ..core.params import Params, field_info, get, replace
 from ..models.batch import ANALYTIC_MODELS, state_at, trajectory_state
 from ..models.twin import mjx as twin_mjx
 from ..models.twin.mjcf import frame_timestep
-from .free import FreeParam, Transform, dx_dz, to_x
-from .optimize import Optimizer, minimize
+from . import native as _native
+from . import stats as _stats
+from .free import BIG_RESIDUAL, FreeParam, Transform, dx_dz, to_x
+from .optimize import Optimizer, minimize, minimize_host
 
 __all__ = ["Dataset", "FitProblem", "FitResult", "fit", "frames_for"]
-
-_BIG = 1e6  # residual (in sigmas) given to a non-finite model output, so that line searches back off
 
 
 # -------------------------------------------------------------------------------------------------- datasets
@@ -150,7 +152,7 @@ def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):
 
 
 def _residuals_and_predictions(static: _Static, x, base: Params, arrays):
-    """Weighted residuals r (m,) [sigmas] (non-finite model values become _BIG, so line searches back off) and the
+    """Weighted residuals r (m,) [sigmas] (non-finite model values become BIG_RESIDUAL, so line searches back off) and the
     model's predictions per dataset (tracked: (heading, xy) at the data times; summary: {metric: (n_runs,)})."""
     parts, preds = [], []
     for ds, a in zip(static.sets, arrays):
@@ -167,7 +169,7 @@ def _residuals_and_predictions(static: _Static, x, base: Params, arrays):
                 parts.append((pred[name][idx] - a["measured"][name][idx]) / a["sigma"][name][idx])
             preds.append(pred)
     r = jnp.concatenate(parts)
-    return jnp.where(jnp.isfinite(r), r, _BIG), preds
+    return jnp.where(jnp.isfinite(r), r, BIG_RESIDUAL), preds
 
 
 def _residuals(static: _Static, x, base: Params, arrays):
@@ -233,6 +235,8 @@ class FitProblem:
     optimizer: Optimizer = dataclasses.field(default_factory=Optimizer)
     covariance: str = "estimated"
     compare: tuple = ()
+    intervals: dict = dataclasses.field(default_factory=dict)  # the spec's intervals: block (pdm.inverse.stats)
+    derivatives: str = "auto"  # twin: auto/central = native MuJoCo + central differences; forward = MJX jacfwd
 
     @property
     def names(self) -> list[str]:
@@ -377,9 +381,12 @@ class FitResult:
     at_bound: list[str]
     covariance_mode: str
     comparison: dict = dataclasses.field(default_factory=dict)
+    uncertainty: dict = dataclasses.field(default_factory=dict)  # pdm.inverse.stats.uncertainty (method, diagnostics)
     problem: FitProblem | None = dataclasses.field(default=None, repr=False)
     predictions: list | None = dataclasses.field(default=None, repr=False)
     x: np.ndarray | None = dataclasses.field(default=None, repr=False)
+    jacobian: np.ndarray | None = dataclasses.field(default=None, repr=False)  # (m, n) dr/dx at the optimum
+    residuals: np.ndarray | None = dataclasses.field(default=None, repr=False)  # (m,) weighted
 
     def to_json(self) -> dict:
         """The ``--json`` object: {"params", "stderr", "ci95", "cost", "converged", ...} (SI; NaN -> null)."""
@@ -408,6 +415,7 @@ class FitResult:
             "at_bound": self.at_bound,
             "residuals": self.residual_stats,
             "comparison": self.comparison,
+            "uncertainty": _stats.to_json(self.uncertainty, self.names),
             "history": [{k: (num(v) if isinstance(v, float) else v) for k, v in h.items()} for h in self.history],
         }
 
@@ -421,11 +429,17 @@ def fit(problem: FitProblem) -> FitResult:
         raise ConfigError("free", [], "name at least one free parameter")
     if m <= n:
         raise ConfigError("data", m, f"too few data: {m} residuals for {n} free parameters (need more than {n})")
-    full, _, _, value_and_grad = _compiled(problem.static())
     tr = problem.transform()
-    tra, data = tr.arrays(), problem.data()
-    opt = problem.optimizer
-    res = minimize(value_and_grad, tr.to_z(tr.x0), opt, (tra, data))
+    tra, opt = tr.arrays(), problem.optimizer
+    # The twin on tracked runs: native MuJoCo + central differences (pdm.inverse.native) unless forward mode is
+    # asked for; that objective is not traceable, so optax runs in a Python loop.
+    if _native.supported(problem) and problem.derivatives != "forward":
+        full, data = _native.native_full(problem), None
+        res = minimize_host(lambda z: full(z, tra, None)[:2], tr.to_z(tr.x0), opt)
+    else:
+        full, _, _, value_and_grad = _compiled(problem.static())
+        data = problem.data()
+        res = minimize(value_and_grad, tr.to_z(tr.x0), opt, (tra, data))
     _, _, r, J, x, preds = full(jnp.asarray(res["z"]), tra, data)
     J, r, x = np.asarray(J), np.asarray(r), np.asarray(x)
     if not np.all(np.isfinite(J)):
@@ -463,7 +477,7 @@ def fit(problem: FitProblem) -> FitResult:
     pred = 0.5 * float(g @ np.linalg.pinv(sub, rcond=1e-13, hermitian=True) @ g) if keep.any() else 0.0
     gn_ok = pred <= opt.gn_rtol * max(0.5 * rss, 1e-300) or pred <= 1e-24
     rank_ok = bool(np.linalg.matrix_rank(JtJ, tol=1e-12 * max(np.abs(JtJ).max(), 1e-300)) == n)
-    finite = bool(np.isfinite(rss) and np.all(np.isfinite(x)) and not np.any(np.abs(r) >= _BIG))
+    finite = bool(np.isfinite(rss) and np.all(np.isfinite(x)) and not np.any(np.abs(r) >= BIG_RESIDUAL))
     converged = finite and gn_ok and rank_ok and res["reason"] in ("gtol", "ftol", "linesearch")
     msg = _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound)
     if res["reason"] == "nonfinite" and problem.model == "twin" and problem.base.twin.cone == "elliptic":
@@ -471,6 +485,11 @@ def fit(problem: FitProblem) -> FitResult:
     hist = [
         {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res["history"].tolist())
     ]
+    # Intervals robust to model error (pdm.inverse.stats): HAC / block bootstrap, the model-form term, bounded.
+    unc = _stats.uncertainty(problem, x, r, J, cov, tq, _refit_plain if finite else None, problem.intervals)
+    cov, se = unc["covariance"], unc["stderr"]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
     return FitResult(
         model=problem.model,
         names=names,
@@ -478,7 +497,7 @@ def fit(problem: FitProblem) -> FitResult:
         initial={f.name: f.initial for f in problem.free},
         values={k: float(v) for k, v in zip(names, x)},
         stderr={k: float(v) for k, v in zip(names, se)},
-        ci95={k: (float(v - tq * s), float(v + tq * s)) for k, v, s in zip(names, x, se)},
+        ci95={k: (float(a), float(b)) for k, (a, b) in zip(names, unc["ci95"])},
         correlation=corr,
         covariance=cov,
         cost=0.5 * rss,
@@ -494,10 +513,18 @@ def fit(problem: FitProblem) -> FitResult:
         at_bound=at_bound,
         covariance_mode=problem.covariance,
         comparison=_comparison(problem, x),
+        uncertainty=unc,
         problem=problem,
         predictions=preds,
         x=x,
+        jacobian=J,
+        residuals=r,
     )
+
+
+def _refit_plain(problem: FitProblem) -> FitResult:
+    """The fit used by the model-form term: the same problem, Gauss-Newton intervals, no model-form term."""
+    return fit(dataclasses.replace(problem, intervals={"method": "gauss-newton", "model_form": "none", "n_boot": 2}))
 
 
 def _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound) -> str:

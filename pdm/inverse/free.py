@@ -15,7 +15,9 @@ import numpy as np
 from ..core.errors import ConfigError
 from ..core.params import field_info
 
-__all__ = ["FreeParam", "Transform", "default_bounds", "dx_dz", "make_free", "to_x"]
+__all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "default_bounds", "dx_dz", "make_free", "to_x"]
+
+BIG_RESIDUAL = 1e6  # residual (in sigmas) given to a non-finite model output, so that line searches back off
 
 
 # ------------------------------------------------------------------------------------------- free parameters

@@ -20,7 +20,7 @@ import numpy as np
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
 
-__all__ = ["Optimizer", "minimize"]
+__all__ = ["Optimizer", "minimize", "minimize_host"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,3 +221,63 @@ def _program(fun: Callable, opt: Optimizer):
         }
 
     return jax.jit(run)
+
+
+def minimize_host(value_and_grad: Callable, z0, opt: Optimizer) -> dict:
+    """:func:`minimize` for an objective that is not traceable (native MuJoCo with finite differences):
+    ``value_and_grad(z) -> (f, df/dz)`` on NumPy vectors, run from a plain Python loop. The L-BFGS direction is
+    optax's (``optax.scale_by_lbfgs``); the step is an Armijo backtracking line search on the host (a zoom line
+    search needs a traceable objective). Same stopping rules and result keys as :func:`minimize` (no Adam)."""
+    import optax
+
+    z = np.asarray(z0, dtype=float)
+    f, g = (np.asarray(a, dtype=float) for a in value_and_grad(z))
+    f = float(f)
+    lbfgs = optax.scale_by_lbfgs(memory_size=opt.memory_size)
+    state = lbfgs.init(jnp.asarray(z))
+    history = [(f, float(np.max(np.abs(g))))]
+    reason, small, k = "running", 0, 0
+    if history[0][1] <= opt.gtol * (1 + abs(f)):
+        reason = "gtol"
+    while reason == "running":
+        upd, state = lbfgs.update(jnp.asarray(g), state, jnp.asarray(z))
+        d = -np.asarray(upd)
+        slope = float(g @ d)
+        if not slope < 0:  # not a descent direction (a stale curvature pair): steepest descent instead
+            d, slope = -g, -float(g @ g)
+        step, accepted = 1.0, False
+        for _ in range(opt.max_linesearch_steps):
+            zn = z + step * d
+            fn, gn = (np.asarray(a, dtype=float) for a in value_and_grad(zn))
+            fn = float(fn)
+            if np.isfinite(fn) and fn <= f + 1e-4 * step * slope:
+                accepted = True
+                break
+            step *= 0.5
+        k += 1
+        if not accepted:
+            reason = "linesearch"
+            history.append((f, float(np.max(np.abs(g)))))
+            break
+        rel = abs(f - fn) / max(abs(fn), 1e-300)
+        small = small + 1 if rel <= opt.ftol else 0
+        z, f, g = zn, fn, gn
+        ginf = float(np.max(np.abs(g)))
+        history.append((f, ginf))
+        if not (np.isfinite(f) and np.all(np.isfinite(z))):
+            reason = "nonfinite"
+        elif ginf <= opt.gtol * (1 + abs(f)):
+            reason = "gtol"
+        elif small >= 3:
+            reason = "ftol"
+        elif k >= opt.max_iter:
+            reason = "max_iter"
+    return {
+        "z": z,
+        "cost": f,
+        "grad_inf": float(np.max(np.abs(g))),
+        "iterations": k,
+        "reason": reason,
+        "history": np.asarray(history, dtype=float),
+        "adam_history": np.zeros(0),
+    }

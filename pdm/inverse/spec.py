@@ -19,11 +19,12 @@ from ..models.batch import MODELS
 from .fit import Dataset, FitProblem, frames_for
 from .free import FreeParam, make_free
 from .optimize import Optimizer
+from .stats import parse_settings as parse_interval_settings
 
 __all__ = ["DATA_KEYS", "SPEC_KEYS", "as_mapping", "build_problem", "check_data_entry", "param_quantity"]
 
 # ---------------------------------------------------------------------------------------------- spec parsing
-SPEC_KEYS = ("base", "model", "set", "data", "free", "optimizer", "covariance", "compare")
+SPEC_KEYS = ("base", "model", "set", "data", "free", "optimizer", "covariance", "compare", "intervals", "derivatives")
 
 
 DATA_KEYS = ("file", "kind", "label", "set", "noise", "use_heading", "time_offset", "window", "metrics")
@@ -202,6 +203,8 @@ def build_problem(
     optimizer: Mapping | Optimizer | None = None,
     covariance: str = "estimated",
     compare: Sequence[str] = (),
+    intervals: Mapping | None = None,
+    derivatives: str = "auto",
 ) -> FitProblem:
     """A :class:`FitProblem` from spec-like pieces (see ``docs/fit_design.md``): ``data`` a list of (entry, file
     content, file path) with entries as checked by :func:`check_data_entry` (file, kind, label, set, noise,
@@ -211,10 +214,16 @@ def build_problem(
         raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
     compare = (compare,) if isinstance(compare, str) else tuple(compare or ())
     for c in compare:
-        if c not in ("paper", "rolling", "twin"):
-            raise ConfigError("compare", c, "must list models among paper, rolling, twin")
+        if c not in MODELS:
+            raise ConfigError("compare", c, "must list models among " + ", ".join(MODELS))
     if covariance not in ("estimated", "known"):
         raise ConfigError("covariance", covariance, "must be estimated or known")
+    if derivatives not in ("auto", "forward", "central"):
+        raise ConfigError("derivatives", derivatives, "must be auto, forward or central")
+    try:
+        parse_interval_settings(intervals)
+    except ValueError as e:
+        raise ConfigError("intervals", dict(intervals or {}), str(e)) from None
     if not free:
         raise ConfigError("free", free, "name at least one free parameter")
     if not data:
@@ -238,5 +247,13 @@ def build_problem(
     if model == "twin":
         base = replace(base, {"twin.backend": "mjx"})
     return FitProblem(
-        base=base, model=model, free=frees, datasets=fixed, optimizer=opt, covariance=covariance, compare=compare
+        base=base,
+        model=model,
+        free=frees,
+        datasets=fixed,
+        optimizer=opt,
+        covariance=covariance,
+        compare=compare,
+        intervals=dict(intervals or {}),
+        derivatives=derivatives,
     )

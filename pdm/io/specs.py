@@ -159,6 +159,8 @@ def load_fit_spec(path: str | Path, overrides=None):
         covariance=str(doc.get("covariance", "estimated")),
         spec_dir=path.parent,
         compare=doc.get("compare") or (),
+        intervals=as_mapping(doc.get("intervals"), "intervals"),
+        derivatives=str(doc.get("derivatives", "auto")),
     )
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from ..core.data import MEASURABLE
 from ..core.params import field_info
 from ..core.units import format_quantity
+from ..inverse import stats as _stats
 from .figures import mpl, png_bytes
 
 __all__ = ["figures", "fmt", "print_human", "render", "report_markdown"]
@@ -46,6 +47,7 @@ def report_markdown(result, images: Sequence[str] = ()) -> str:
         f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).",
         "",
     ]
+    lines += _stats.report_lines(result.uncertainty, result.names, result.dims, fmt)
     lines += ["| parameter | initial | fitted | std. error | 95% interval |", "|---|---|---|---|---|"]
     for k, dim in zip(result.names, result.dims):
         lo, hi = result.ci95[k]
@@ -138,13 +140,21 @@ def figures(result) -> dict[str, bytes]:
             out[f"fit_{safe}.png"] = png_bytes(fig)
             fig, ax = plt.subplots(figsize=(7, 3.5))
             e = xy_at - run.xy * 1e3
-            ax.plot(run.t, e[:, 0], ".", ms=3, label="x")
-            ax.plot(run.t, e[:, 1], ".", ms=3, label="y")
+            ax.plot(run.t, e[:, 0], ".-", ms=3, lw=0.5, label="x")
+            ax.plot(run.t, e[:, 1], ".-", ms=3, lw=0.5, label="y")
             ax.axhline(0, color="k", lw=0.5)
             ax.set_xlabel("t [s]")
             ax.set_ylabel("model - data [mm]")
-            ax.legend()
-            ax.set_title(f"{d.label}: residuals")
+            if run.heading is not None:  # heading residual [deg] on its own axis
+                ax2 = ax.twinx()
+                ax2.plot(run.t, np.degrees(np.asarray(pred[0]) - run.heading), ".", ms=2, color="C2", label="heading")
+                ax2.set_ylabel("heading: model - data [deg]", color="C2")
+            ax.legend(loc="upper left")
+            diag = result.uncertainty.get("diagnostics", {}).get(d.label, {})
+            lag = ", ".join(f"{c} {diag[c]['lag1']:.2f}" for c in ("x", "y", "heading") if c in diag)
+            ax.set_title(
+                f"{d.label}: residuals vs time" + (f" (lag-1 autocorrelation {lag})" if lag else ""), fontsize=9
+            )
             out[f"residuals_{safe}.png"] = png_bytes(fig)
         else:
             tab = d.data
@@ -193,3 +203,5 @@ def print_human(result):
         if "position_rms" in st:
             s += f", position rms {st['position_rms'] * 1e3:.3g} mm"
         print(s)
+    for line in _stats.human_lines(result.uncertainty, result.names, result.dims, fmt):
+        print(line)

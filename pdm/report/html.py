@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.compare import compare_table, display_table
+from ..analysis.sensitivity import WINDOW_OUTPUTS
 from ..core.errors import ConfigError
 from ..core.metrics import WINDOW_TOL
 from ..core.params import field_info
@@ -50,7 +51,6 @@ SHOW = {
     "a0": ("acceleration", "a0 (initial acceleration)"),
     "d_max_half_turn": ("length", "d_max over the first half turn"),
 }
-WINDOW_OUTPUTS = ("R_max", "d_max", "d_rel")  # maxima over the run: limited by the window
 PAGE_PX = 1200  # the report's width: figures are made for it (12 in at 100 dpi)
 GENERATOR = "pdm-sim report"
 

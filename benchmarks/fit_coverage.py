@@ -1,0 +1,269 @@
+"""Coverage of the fit's 95% intervals when the data are not made by the fitted model (issue 12; recorded in
+benchmarks/fit_coverage.md, not run in CI).
+
+Each run: hidden "true" values drawn at random -- 1 or 2 free parameters among platform.slope, object.r_small and
+object.axle_length, plus the release time (time offset) -- a 4 s run of the MuJoCo twin (native backend) in one
+of the WORLDS below (contact settings that all differ from the base config's, which the model-form term uses), the
+small wheel's centre and heading sampled at 30 Hz with 0.5-1 mm Gaussian noise (heading noise sqrt(2) sigma / L0,
+what two tracked points L0 apart give), then ``pdm._fit.fit`` with the rolling model. Every candidate interval
+(Gauss-Newton, HAC, moving-block bootstrap, each without and with the model-form term) is computed on the same
+fit, so the methods are compared on the same runs.
+
+    nice -n 5 python benchmarks/fit_coverage.py --n 100 [--seed 0] [--json] [--runs out.json]
+
+Prints a table: per method and parameter the fraction of intervals that cover the truth and the median
+half-width relative to the true value (time offset: in ms); ``--json`` prints one JSON object as the last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+# Contact / integration settings of the data-making twin: none equals the base config's (solref 4 ms, impratio 1,
+# Euler, 0.5 ms), which is what the model-form term simulates.
+WORLDS = [
+    {"twin.solref_timeconst": 0.002},
+    {"twin.solref_timeconst": 0.008},
+    {"twin.impratio": 10.0},
+    {"twin.integrator": "implicitfast", "twin.timestep": 0.00025},
+    {"twin.integrator": "rk4", "twin.timestep": 0.001},
+]
+PARAMS = {  # name: (low, high) of the hidden value [SI], fit bounds, display scale and unit
+    "platform.slope": ((math.radians(2.0), math.radians(3.5)), ("1 deg", "5 deg"), 180 / math.pi, "deg"),
+    "object.r_small": ((0.028, 0.032), ("25 mm", "35 mm"), 1e3, "mm"),
+    "object.axle_length": ((0.19, 0.24), ("150 mm", "300 mm"), 1e3, "mm"),
+}
+DURATION, FPS = 4.0, 30.0
+
+
+def make_run(rng, i: int, tmp: Path, base):
+    import pdm
+
+    world = WORLDS[i % len(WORLDS)]
+    names = list(PARAMS)
+    k = int(rng.integers(1, 3))
+    free_names = sorted(rng.choice(names, size=k, replace=False).tolist(), key=names.index)
+    truth = {n: float(rng.uniform(*PARAMS[n][0])) for n in free_names}
+    tau = float(rng.uniform(0.0, 1 / FPS))
+    sigma = float(rng.uniform(0.5e-3, 1.0e-3))
+    p = pdm.replace(base, {**truth, **world, "twin.backend": "mujoco"})
+    L0 = float(p.object.axle_length)
+    sigma_h = math.sqrt(2) * sigma / L0
+    dur = DURATION + 0.1
+    p = pdm.replace(p, {"simulation.duration": dur, "simulation.n_frames": round(dur / 0.002) + 1})
+    t = np.arange(0.0, DURATION + 1e-9, 1 / FPS)
+    h, xyz = pdm.state_at(p, np.clip(t - tau, 0.0, None), "twin")
+    xy = np.asarray(xyz)[:, :2] + rng.normal(0.0, sigma, (t.size, 2))
+    heading = np.asarray(h) + rng.normal(0.0, sigma_h, t.size)
+    f = tmp / f"run{i}.csv"
+    rows = [f"{a:.6f},{b * 1e3:.5f},{c * 1e3:.5f},{math.degrees(d):.6f}" for a, b, c, d in zip(t, *xy.T, heading)]
+    f.write_text("t [s],x [mm],y [mm],heading [deg]\n" + "\n".join(rows) + "\n")
+    free = {}
+    for n in free_names:
+        sc, unit = PARAMS[n][2], PARAMS[n][3]
+        init = truth[n] * (1 + rng.uniform(-0.03, 0.03))
+        free[n] = {"initial": f"{init * sc:.9g} {unit}", "bounds": list(PARAMS[n][1])}
+    entry = {
+        "file": str(f),
+        "label": "run",
+        "noise": {"xy": f"{sigma * 1e3} mm", "heading": f"{math.degrees(sigma_h)} deg"},
+        "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]},
+    }
+    truth["time_offset[run]"] = tau
+    return {"world": world, "free": free_names, "truth": truth, "sigma_xy": sigma, "entry": entry, "free_spec": free}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=100, help="number of runs (default 100)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
+    ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
+    ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
+    args = ap.parse_args(argv)
+    if args.summarise:
+        records = json.loads(Path(args.summarise).read_text())
+        summary = summarise(records)
+        summary.update(n_runs=len(records), seconds=sum(r["seconds"] for r in records))
+        print_table(summary)
+        if args.json:
+            print(json.dumps(summary, default=float))
+        return 0
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import pdm
+    from pdm import _fit
+
+    base = pdm.load_config(ROOT / "configs" / "paper_basic.yaml")
+    rng = np.random.default_rng(args.seed)
+    records = []
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmpd:
+        for i in range(args.n):
+            run = make_run(rng, i, Path(tmpd), base)
+            ts = time.perf_counter()
+            prob = _fit.build_problem(base, [run["entry"]], run["free_spec"], intervals={"method": "bootstrap"})
+            res = _fit.fit(prob)
+            unc = res.uncertainty
+            rec = {
+                "i": i,
+                "world": run["world"],
+                "free": run["free"],
+                "truth": run["truth"],
+                "sigma_xy": run["sigma_xy"],
+                "values": res.values,
+                "converged": res.converged,
+                "message": res.message,
+                "seconds": time.perf_counter() - ts,
+                "lag1_max": max(
+                    e["lag1"] for k, e in unc["diagnostics"]["run"].items() if isinstance(e, dict) and "lag1" in e
+                ),
+                "warning": unc["warning"] is not None,
+                "bandwidth": unc["bandwidth"],
+                "model_form": None
+                if unc["model_form"] is None
+                else {
+                    k: dict(zip(res.names, np.asarray(v).tolist()))
+                    for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"]["shifts"]}.items()
+                },
+                "ci95": {c: dict(zip(res.names, v["ci95"])) for c, v in unc["candidates"].items()},
+            }
+            records.append(rec)
+            err = {k: res.values[k] - v for k, v in run["truth"].items()}
+            print(
+                f"[{i + 1}/{args.n}] {time.perf_counter() - t0:6.0f} s  {rec['seconds']:4.1f} s/fit  "
+                + " ".join(f"{k.split('.')[-1]}:{e / abs(run['truth'][k]) * 100:+.2f}%" for k, e in err.items())
+                + f"  lag1 {rec['lag1_max']:.2f}",
+                file=sys.stderr,
+                flush=True,
+            )
+    summary = summarise(records)
+    summary["n_runs"] = len(records)
+    summary["seconds"] = time.perf_counter() - t0
+    print_table(summary)
+    if args.runs:
+        Path(args.runs).write_text(json.dumps(records, indent=1, default=float) + "\n")
+    if args.json:
+        print(json.dumps(summary, default=float))
+    return 0
+
+
+def summarise(records) -> dict:
+    """Per method and parameter: n, coverage (fraction of 95% intervals containing the truth), median relative
+    half-width (time offset: median half-width in s), over all runs (``methods``) and over the runs whose fit gave
+    no residual-structure warning (``methods_unwarned``); plus per-world coverage of every method (all
+    parameters) and the number of warned runs."""
+    out = {"methods": _per_method(records), "methods_unwarned": _per_method([r for r in records if not r["warning"]])}
+    out.update(_worlds(records))
+    out["converged"] = sum(r["converged"] for r in records)
+    out["warned"] = sum(r["warning"] for r in records)
+    return out
+
+
+def _per_method(records) -> dict:
+    methods = sorted({c for r in records for c in r["ci95"]})
+    params = [*PARAMS, "time_offset[run]"]
+    res = {}
+    for m in methods:
+        per = {}
+        for p in params:
+            cov, width = [], []
+            for r in records:
+                if p not in r["truth"] or m not in r["ci95"]:
+                    continue
+                lo, hi = r["ci95"][m][p]
+                v = r["truth"][p]
+                cov.append(lo <= v <= hi)
+                hw = 0.5 * (hi - lo)
+                width.append(hw if p.startswith("time_offset") else hw / abs(v))
+            if cov:
+                per[p] = {"n": len(cov), "coverage": float(np.mean(cov)), "median_half_width": float(np.median(width))}
+        res[m] = per
+    return res
+
+
+def _worlds(records) -> dict:
+    methods = sorted({c for r in records for c in r["ci95"]})
+    out = {"worlds": {}}
+    for w in WORLDS:
+        key = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in w.items())
+        rs = [r for r in records if r["world"] == w]
+        out["worlds"][key] = {
+            m: float(
+                np.mean([r["ci95"][m][p][0] <= r["truth"][p] <= r["ci95"][m][p][1] for r in rs for p in r["truth"]])
+            )
+            for m in methods
+            if rs and all(m in r["ci95"] for r in rs)
+        }
+        out["worlds"][key]["max_abs_rel_error"] = float(
+            max(
+                (
+                    abs(r["values"][p] - r["truth"][p]) / abs(r["truth"][p])
+                    for r in rs
+                    for p in r["truth"]
+                    if "[" not in p
+                ),
+                default=0.0,
+            )
+        )
+        out["worlds"][key]["warned"] = f"{sum(r['warning'] for r in rs)}/{len(rs)}"
+    return out
+
+
+def print_table(summary):
+    print(
+        f"{summary['n_runs']} runs, {summary['converged']} converged, {summary['warned']} with a residual-structure"
+        f" warning, {summary['seconds']:.0f} s"
+    )
+    for key, title in (("methods", "all runs"), ("methods_unwarned", "runs without a warning")):
+        print(f"{title}: coverage of the 95% intervals (n) and median half-width")
+        _table(summary[key])
+    print("coverage per world (all parameters):")
+    for w, d in summary["worlds"].items():
+        print(
+            f"  {w}: "
+            + ", ".join(
+                f"max |err| {100 * v:.2f}%"
+                if m == "max_abs_rel_error"
+                else f"warned {v}"
+                if m == "warned"
+                else f"{m} {100 * v:.0f}%"
+                for m, v in d.items()
+            )
+        )
+
+
+def _table(methods):
+    params = [*PARAMS, "time_offset[run]"]
+    print("method".ljust(30) + "".join(p.split(".")[-1].ljust(26) for p in params))
+    for m, per in methods.items():
+        cells = []
+        for p in params:
+            if p not in per:
+                cells.append("-".ljust(26))
+                continue
+            e = per[p]
+            w = (
+                f"{e['median_half_width'] * 1e3:.3g} ms"
+                if p.startswith("time")
+                else f"{100 * e['median_half_width']:.3g}%"
+            )
+            cells.append(f"{100 * e['coverage']:.0f}% (n {e['n']}) hw {w}".ljust(26))
+        print(m.ljust(30) + "".join(cells))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,581 @@
+"""Uncertainty of a least-squares fit when the model is not the world (``pdm-sim fit``; docs/fit_design.md).
+
+The Gauss-Newton covariance s^2 (J^T J)^-1 assumes independent residuals and a correct model. A rigid rolling model
+fitted to a compliant, creeping object (or to the MuJoCo twin) leaves smooth, time-correlated residuals; the
+parameters absorb the model error and that covariance reports the noise alone. This module has the pieces that
+make the intervals honest, as pure NumPy/SciPy functions of the fit's residuals r (m,), Jacobian J (m, n) (w.r.t.
+the SI parameters) and the layout of the residuals in time:
+
+* :func:`residual_layout` -- which trajectory, frame and component each residual belongs to;
+* :func:`hac_covariance` -- the Newey-West (Bartlett-kernel HAC) sandwich covariance, per trajectory, with the
+  bandwidth rule of :func:`bandwidth` (Andrews' AR(1) plug-in, or Newey-West's fixed rule);
+* :func:`block_bootstrap_covariance` -- a moving-block bootstrap over time of the residuals, linearised (one
+  Gauss-Newton step per resample, so it costs no refits);
+* :func:`diagnostics` -- lag-1 autocorrelation and Durbin-Watson per trajectory and component, with a plain warning
+  rule (:func:`structure_warning`);
+* :func:`model_form_shift` -- the systematic (model-form) term: refit the fitted model to data made by the other
+  fidelity level (the MuJoCo twin) at the fitted values; the parameter shift is reported separately and added in
+  quadrature (:func:`combine`);
+* :func:`bounded_interval` -- intervals computed in a transform space (log above a lower bound, logit between two
+  bounds) and mapped back, so that they never cross a bound.
+
+No statsmodels dependency: the HAC estimator is 20 lines and is checked against a hand computation (and against
+statsmodels' ``cov_hac`` when that package is installed) in ``tests/test_fit_stats.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..core.data import TrackedRun
+from ..core.params import replace
+from ..models.batch import state_at
+
+__all__ = [
+    "Layout",
+    "bandwidth",
+    "block_bootstrap_covariance",
+    "bounded_interval",
+    "combine",
+    "diagnostics",
+    "durbin_watson",
+    "hac_covariance",
+    "intervals",
+    "lag1_autocorrelation",
+    "model_form_shift",
+    "residual_layout",
+    "structure_warning",
+    "to_json",
+    "uncertainty",
+]
+
+# Warning rule of :func:`structure_warning`: residuals are called "structured" when a trajectory component's lag-1
+# autocorrelation exceeds both this value and WARN_SIGMAS / sqrt(T) (T frames; independent residuals give a lag-1
+# autocorrelation of about N(0, 1/T), so 3 / sqrt(T) is a 3-sigma excess).
+WARN_RHO = 0.2
+WARN_SIGMAS = 3.0
+
+
+class Layout:
+    """Where each of a fit's m residuals sits: ``block`` (m,) the trajectory (or -1 for an independent datum such
+    as a summary-table row), ``frame`` (m,) its frame index within the block, ``component`` (m,) 0 = x, 1 = y,
+    2 = heading (-1 for summaries); ``labels`` one per block; ``n_frames`` per block."""
+
+    def __init__(self, block, frame, component, labels, n_frames):
+        self.block = np.asarray(block, dtype=int)
+        self.frame = np.asarray(frame, dtype=int)
+        self.component = np.asarray(component, dtype=int)
+        self.labels = list(labels)
+        self.n_frames = list(n_frames)
+
+    @property
+    def m(self) -> int:
+        return int(self.block.size)
+
+
+def residual_layout(datasets) -> Layout:
+    """The :class:`Layout` of a fit's residual vector, from its datasets in order (duck-typed
+    ``pdm.inverse.fit.Dataset``: a tracked run contributes x0, y0, x1, y1, ... then heading_0.. heading_{n-1} when its
+    heading is used; a summary table one independent residual per fitted value)."""
+    block, frame, comp, labels, nf = [], [], [], [], []
+    for d in datasets:
+        nr = d.n_residuals
+        if d.kind == "trajectory":
+            b = len(labels)
+            n = d.data.n
+            block += [b] * nr
+            frame += np.repeat(np.arange(n), 2).tolist()
+            comp += [0, 1] * n
+            if nr > 2 * n:
+                frame += list(range(n))
+                comp += [2] * n
+            labels.append(d.label)
+            nf.append(n)
+        else:
+            block += [-1] * nr
+            frame += [0] * nr
+            comp += [-1] * nr
+    return Layout(block, frame, comp, labels, nf)
+
+
+# ------------------------------------------------------------------------------------------------ diagnostics
+def lag1_autocorrelation(e) -> float:
+    """Lag-1 autocorrelation sum(e_t e_{t-1}) / sum(e_t^2) of a series e (T,) after removing its mean; 0 for
+    independent residuals (standard error about 1/sqrt(T)), near 1 for a smooth misfit."""
+    e = np.asarray(e, dtype=float)
+    e = e - e.mean()
+    den = float(e @ e)
+    return float(e[1:] @ e[:-1] / den) if den > 0 and e.size > 1 else 0.0
+
+
+def durbin_watson(e) -> float:
+    """Durbin-Watson statistic sum((e_t - e_{t-1})^2) / sum(e_t^2) of a series e (T,): about 2 for independent
+    residuals, about 2 (1 - rho_1), so near 0 for a smooth misfit."""
+    e = np.asarray(e, dtype=float)
+    den = float(e @ e)
+    return float(np.sum(np.diff(e) ** 2) / den) if den > 0 else 2.0
+
+
+def diagnostics(r, layout: Layout) -> dict:
+    """Residual structure per trajectory: {label: {component: {"lag1": rho_1, "durbin_watson": DW}, "frames": T,
+    "structured": bool}} for components x, y (and heading), in frame order. ``r`` (m,) weighted residuals."""
+    r = np.asarray(r, dtype=float)
+    names = {0: "x", 1: "y", 2: "heading"}
+    out = {}
+    for b, label in enumerate(layout.labels):
+        entry: dict = {"frames": layout.n_frames[b]}
+        flag = False
+        for c, cname in names.items():
+            sel = (layout.block == b) & (layout.component == c)
+            if not sel.any():
+                continue
+            e = r[sel][np.argsort(layout.frame[sel], kind="stable")]
+            rho, dw = lag1_autocorrelation(e), durbin_watson(e)
+            entry[cname] = {"lag1": rho, "durbin_watson": dw}
+            flag |= rho > max(WARN_RHO, WARN_SIGMAS / math.sqrt(max(e.size, 1)))
+        entry["structured"] = bool(flag)
+        out[label] = entry
+    return out
+
+
+def structure_warning(diag: dict) -> str | None:
+    """A plain-language warning when any trajectory's residuals are correlated in time, else None."""
+    bad = []
+    for label, entry in diag.items():
+        if entry.get("structured"):
+            rhos = [entry[c]["lag1"] for c in ("x", "y", "heading") if c in entry]
+            dws = [entry[c]["durbin_watson"] for c in ("x", "y", "heading") if c in entry]
+            bad.append(f"{label} (lag-1 autocorrelation up to {max(rhos):.2f}, Durbin-Watson down to {min(dws):.2f})")
+    if not bad:
+        return None
+    return (
+        "residuals show structure in time: "
+        + "; ".join(bad)
+        + ". Independent noise gives a lag-1 autocorrelation near 0 and Durbin-Watson near 2: the model does not"
+        " describe these data to within their noise (model error), so the plain Gauss-Newton intervals are too"
+        " narrow, and even the model-error-aware intervals reported here may not cover the truth (in"
+        " benchmarks/fit_coverage.md such fits were off by up to 15%). Check the residual plots and the model's"
+        " assumptions (no slip, rigid contact) before using these values."
+    )
+
+
+# -------------------------------------------------------------------------------------------------------- HAC
+def _scores(J, r, layout: Layout):
+    """Per-frame score vectors g_t = sum over the frame's components of J_tc r_tc: a list per trajectory of (T, n)
+    arrays, plus the (k, n) scores of independent residuals."""
+    J, r = np.asarray(J, dtype=float), np.asarray(r, dtype=float)
+    s = J * r[:, None]
+    per_block = []
+    for b, T in enumerate(layout.n_frames):
+        sel = layout.block == b
+        g = np.zeros((T, J.shape[1]))
+        np.add.at(g, layout.frame[sel], s[sel])
+        per_block.append(g)
+    return per_block, s[layout.block < 0]
+
+
+def bandwidth(scores, rule: str = "andrews") -> int:
+    """Bartlett-kernel bandwidth L (number of lags with weight 1 - l/(L+1)) for scores (T, n).
+
+    ``andrews``: Andrews (1991, Econometrica 59:817) AR(1) plug-in: rho_a, sigma_a^2 from an AR(1) fit of each
+    score component a, alpha = sum 4 rho^2 sigma^4 / ((1-rho)^6 (1+rho)^2) / sum sigma^4 / (1-rho)^4, L =
+    floor(1.1447 (alpha T)^(1/3)), at most T - 1 (a smooth model error gives rho near 1 and so a long bandwidth).
+    ``newey-west``: the fixed rule floor(4 (T/100)^(2/9)) (Newey & West 1994)."""
+    g = np.asarray(scores, dtype=float)
+    T = g.shape[0]
+    if rule == "newey-west":
+        return int(min(math.floor(4 * (T / 100) ** (2 / 9)), T - 1))
+    if rule != "andrews":
+        raise ValueError(f"unknown bandwidth rule {rule!r}")
+    num = den = 0.0
+    for a in range(g.shape[1]):
+        y = g[:, a] - g[:, a].mean()
+        yy = float(y[:-1] @ y[:-1])
+        if yy <= 0:
+            continue
+        rho = float(np.clip(y[1:] @ y[:-1] / yy, -0.97, 0.97))  # keep alpha finite (rho = 1: a pure trend)
+        sig2 = float(np.mean((y[1:] - rho * y[:-1]) ** 2))
+        num += 4 * rho**2 * sig2**2 / ((1 - rho) ** 6 * (1 + rho) ** 2)
+        den += sig2**2 / (1 - rho) ** 4
+    if den <= 0:
+        return 0
+    return int(min(math.floor(1.1447 * (num / den * T) ** (1 / 3)), T - 1))
+
+
+def _long_run(g, L: int):
+    """Bartlett-weighted long-run sum Gamma_0 + sum_{l=1..L} (1 - l/(L+1)) (Gamma_l + Gamma_l^T) of scores (T, n)
+    (not centred: at a least-squares optimum the scores sum to ~0)."""
+    S = g.T @ g
+    for lag in range(1, L + 1):
+        G = g[lag:].T @ g[:-lag]
+        S += (1 - lag / (L + 1)) * (G + G.T)
+    return S
+
+
+def _bread(J):
+    J = np.asarray(J, dtype=float)
+    cs = np.linalg.norm(J, axis=0)
+    cs = np.where(cs > 0, cs, 1.0)
+    Js = J / cs
+    return np.linalg.pinv(Js.T @ Js, rcond=1e-13, hermitian=True) / np.outer(cs, cs)
+
+
+def hac_covariance(J, r, layout: Layout, rule: str = "andrews", lags: int | None = None):
+    """Newey-West HAC covariance of least-squares estimates, (cov (n, n), bandwidths per trajectory).
+
+    cov = m/(m-n) B (sum_trajectories S_b + sum_independent g g^T) B with B = (J^T J)^-1, S_b the Bartlett long-run
+    sum of the trajectory's per-frame scores (:func:`_long_run`) at bandwidth ``lags`` or the ``rule``'s
+    (:func:`bandwidth`), trajectories independent of each other. Units: those of J's columns (SI)."""
+    J, r = np.asarray(J, dtype=float), np.asarray(r, dtype=float)
+    m, n = J.shape
+    blocks, indep = _scores(J, r, layout)
+    S = indep.T @ indep
+    used = []
+    for g in blocks:
+        L = bandwidth(g, rule) if lags is None else min(int(lags), g.shape[0] - 1)
+        used.append(L)
+        S = S + _long_run(g, L)
+    B = _bread(J)
+    return m / max(m - n, 1) * B @ S @ B, used
+
+
+def block_bootstrap_covariance(J, r, layout: Layout, block_length: int | None = None, n_boot: int = 400, seed=0):
+    """Moving-block bootstrap over time, linearised: (cov (n, n), block lengths).
+
+    Each resample rebuilds every trajectory's residual series from blocks of ``block_length`` consecutive frames
+    (all components of a frame move together; default: the Andrews bandwidth + 1, at least 2) drawn with
+    replacement from the fitted residuals; the fit's response is one Gauss-Newton step
+    dx* = -(J^T J)^-1 J^T r* (no refit: the fits are near-linear at these noise levels). Independent residuals are
+    resampled one by one. The covariance of dx* over ``n_boot`` resamples times m/(m-n)."""
+    J, r = np.asarray(J, dtype=float), np.asarray(r, dtype=float)
+    m, n = J.shape
+    rng = np.random.default_rng(seed)
+    B = _bread(J)
+    blocks, _ = _scores(J, r, layout)
+    lengths = []
+    plans = []
+    for b, T in enumerate(layout.n_frames):
+        ell = block_length or max(2, bandwidth(blocks[b], "andrews") + 1)
+        ell = int(min(ell, T))
+        lengths.append(ell)
+        sel = np.flatnonzero(layout.block == b)
+        # index of each residual by (frame, component) so that a resampled frame brings all of its components
+        table = -np.ones((T, 3), dtype=int)
+        table[layout.frame[sel], layout.component[sel]] = sel
+        plans.append((T, ell, table))
+    indep = np.flatnonzero(layout.block < 0)
+    draws = np.empty((n_boot, n))
+    for k in range(n_boot):
+        rs = np.zeros(m)
+        for T, ell, table in plans:
+            starts = rng.integers(0, T - ell + 1, size=math.ceil(T / ell))
+            src = (starts[:, None] + np.arange(ell)[None, :]).ravel()[:T]
+            for c in range(3):
+                dst = table[:, c]
+                ok = dst >= 0
+                rs[dst[ok]] = r[table[src, c][ok]]
+        if indep.size:
+            rs[indep] = r[rng.choice(indep, indep.size)]
+        draws[k] = -B @ (J.T @ rs)
+    return np.cov(draws, rowvar=False).reshape(n, n) * m / max(m - n, 1), lengths
+
+
+# -------------------------------------------------------------------------------------------- model form term
+def model_form_shift(problem, x, refit: Callable, other: str = "twin", frame_dt: float = 0.002, twin_set=None):
+    """The model-form (systematic) term: the shift of the fitted values when the data are replaced by the other
+    fidelity level's prediction at the fitted values -- dx = x_refit - x, (n,) SI, or None when it cannot be made.
+
+    Every tracked run is re-made, noise-free, by ``other`` (the MuJoCo twin, native backend, with the base
+    config's contact settings) at the fitted values and time offset, sampled at the data times; the same problem
+    (the fitted model, same structure, so nothing recompiles) is refitted to it from x by ``refit(problem) ->
+    FitResult``. |dx| is how much the fitted model's missing physics moves the estimates on an object like this;
+    it is reported separately and added in quadrature (:func:`combine`). ``twin_set``: overrides of the twin's
+    settings for the re-made data (e.g. a softer contact). Only tracked runs fitted with an analytical model are
+    supported (a summary table or a twin fit returns None)."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    if problem.model == other or any(d.kind != "trajectory" for d in problem.datasets):
+        return None
+    x = np.asarray(x, dtype=float)
+    names = problem.names
+    sets = []
+    for d in problem.datasets:
+        p = problem.params_at(x, d.overrides)
+        dur = float(p.simulation.duration)
+        p = replace(p, {**(twin_set or {}), "twin.backend": "mujoco", "simulation.n_frames": round(dur / frame_dt) + 1})
+        tau = x[names.index(d.offset)] if d.offset is not None else d.offset_value
+        run = d.data
+        h, xyz = state_at(p, jnp.asarray(np.clip(run.t - tau, 0.0, None)), other)
+        heading = np.asarray(h) if run.heading is not None else None
+        sets.append(dataclasses.replace(d, data=TrackedRun(run.t, np.asarray(xyz)[:, :2], heading, run.weight)))
+    free = []
+    for f, v in zip(problem.free, x):
+        lo = f.lower if f.lower is not None else -math.inf
+        hi = f.upper if f.upper is not None else math.inf
+        v = min(max(v, lo + 1e-9 * (hi - lo if math.isfinite(hi - lo) else 1.0)), hi - 1e-9 * (hi - lo))
+        free.append(dataclasses.replace(f, initial=float(v)))
+    sub = dataclasses.replace(problem, datasets=sets, free=free, compare=())
+    res = refit(sub)
+    if not np.all(np.isfinite(res.x)):
+        return None
+    return np.asarray(res.x, dtype=float) - x
+
+
+def combine(cov_stat, shift=None):
+    """Total covariance: the statistical one plus diag(shift^2) (the model-form term as a standard uncertainty,
+    added in quadrature per parameter)."""
+    cov = np.array(cov_stat, dtype=float)
+    if shift is not None:
+        cov = cov + np.diag(np.asarray(shift, dtype=float) ** 2)
+    return cov
+
+
+# ------------------------------------------------------------------------------------------ bounded intervals
+def _to_u(x, lo, hi):
+    if lo is not None and hi is not None:
+        return math.log((x - lo) / (hi - x)), (hi - lo) / ((x - lo) * (hi - x))
+    if lo is not None:
+        return math.log(x - lo), 1.0 / (x - lo)
+    if hi is not None:
+        return -math.log(hi - x), 1.0 / (hi - x)
+    return x, 1.0
+
+
+def _from_u(u, lo, hi):
+    if lo is not None and hi is not None:
+        return lo + (hi - lo) / (1.0 + math.exp(-u)) if u > -700 else lo
+    if lo is not None:
+        return lo + math.exp(min(u, 700.0))
+    if hi is not None:
+        return hi - math.exp(min(-u, 700.0))
+    return u
+
+
+def bounded_interval(x: float, se: float, lower: float | None, upper: float | None, q: float = 1.96):
+    """A (lo, hi) interval of level set by the quantile ``q`` for a value x with standard error se [SI] that never
+    crosses the bounds: the Wald interval u +- q se_u in u = log(x - lower) (lower bound only), logit((x - lower) /
+    (upper - lower)) (both) or -log(upper - x), with se_u = se du/dx (delta method), mapped back. Unbounded: x +- q
+    se. Far from a bound it equals x +- q se to first order; near one it is asymmetric, shorter on the bound's side.
+    A value on (or numerically at) a bound gives the one-sided interval from the bound."""
+    if not (math.isfinite(x) and math.isfinite(se)):
+        return (math.nan, math.nan)
+    span = (upper - lower) if lower is not None and upper is not None else max(abs(x), 1.0)
+    eps = 1e-12 * span
+    at_lo = lower is not None and x - lower <= eps
+    at_hi = upper is not None and upper - x <= eps
+    if at_lo or at_hi:
+        a = lower if at_lo else max(lower if lower is not None else -math.inf, x - q * se)
+        b = upper if at_hi else min(upper if upper is not None else math.inf, x + q * se)
+        return (float(a), float(b))
+    u, du = _to_u(x, lower, upper)
+    su = se * du
+    return (float(_from_u(u - q * su, lower, upper)), float(_from_u(u + q * su, lower, upper)))
+
+
+def intervals(values: Sequence[float], cov, bounds: Sequence[tuple], q: float):
+    """Per parameter the :func:`bounded_interval` from the diagonal of ``cov`` (n, n)."""
+    se = np.sqrt(np.clip(np.diag(np.asarray(cov, dtype=float)), 0, None))
+    return [bounded_interval(float(v), float(s), lo, hi, q) for v, s, (lo, hi) in zip(values, se, bounds)], se
+
+
+# ------------------------------------------------------------------------------------------------ orchestration
+METHODS = ("hac", "bootstrap", "gauss-newton")
+DESCRIPTION = {
+    "gauss-newton": "Gauss-Newton covariance s^2 (J^T J)^-1 (independent residuals, correct model assumed)",
+    "hac": "Newey-West HAC covariance per trajectory (Bartlett kernel, bandwidth by {bw}: {lags} frames), robust to "
+    "time-correlated residuals",
+    "bootstrap": "moving-block bootstrap over time (linearised, {nb} resamples, blocks of {lags} frames)",
+}
+
+
+def parse_settings(d) -> dict:
+    """The ``intervals:`` block of a fit spec -> settings (method, model_form, bandwidth, n_boot) with defaults.
+    Raises ValueError naming the bad key (the caller turns it into a ConfigError)."""
+    d = dict(d or {})
+    out = {"method": "bootstrap", "model_form": "auto", "contact_factor": 3.0, "bandwidth": "andrews", "n_boot": 400}
+    for k, v in d.items():
+        if k not in out:
+            raise ValueError(f"intervals.{k}: is not an intervals setting ({', '.join(out)})")
+        out[k] = v
+    if out["method"] not in METHODS:
+        raise ValueError(f"intervals.method: {out['method']!r} must be one of {', '.join(METHODS)}")
+    if out["model_form"] not in ("auto", "twin", "none", False, None):
+        raise ValueError(f"intervals.model_form: {out['model_form']!r} must be auto, twin or none")
+    bw = out["bandwidth"]
+    if not (bw in ("andrews", "newey-west") or (isinstance(bw, int) and not isinstance(bw, bool) and bw >= 0)):
+        raise ValueError(f"intervals.bandwidth: {bw!r} must be andrews, newey-west or a number of frames >= 0")
+    out["n_boot"] = int(out["n_boot"])
+    try:
+        out["contact_factor"] = float(out["contact_factor"])
+    except (TypeError, ValueError):
+        raise ValueError(f"intervals.contact_factor: {out['contact_factor']!r} must be a number >= 1") from None
+    if not out["contact_factor"] >= 1:
+        raise ValueError(f"intervals.contact_factor: {out['contact_factor']!r} must be a number >= 1")
+    return out
+
+
+def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, settings=None) -> dict:
+    """Everything the fit reports about its uncertainty, for free values x (n,) SI at the optimum with weighted
+    residuals r (m,), Jacobian J (m, n) [1/SI] and Gauss-Newton covariance cov_gn (n, n); ``q`` the two-sided 95%
+    quantile; ``refit(problem) -> FitResult`` for the model-form term (None: none).
+
+    Returns {"method", "description", "covariance" (total, n x n), "stderr" (n,), "ci95" [(lo, hi)] bounded,
+    "stderr_statistical" (n,), "model_form": {"other", "shift" (n,)} or None, "diagnostics", "warning",
+    "candidates": {name: {"stderr", "ci95"}} for gauss-newton, hac, bootstrap (each without and with the
+    model-form term)}."""
+    st = parse_settings(settings)
+    layout = residual_layout(problem.datasets)
+    bounds = [(f.lower, f.upper) for f in problem.free]
+    bw = st["bandwidth"]
+    lags = bw if isinstance(bw, int) else None
+    rule = bw if isinstance(bw, str) else "andrews"
+    cov_hac, used = hac_covariance(J, r, layout, rule=rule, lags=lags)
+    cov_bs, lengths = block_bootstrap_covariance(
+        J, r, layout, block_length=None if lags is None else lags + 1, n_boot=st["n_boot"]
+    )
+    stat = {"gauss-newton": np.asarray(cov_gn, dtype=float), "hac": cov_hac, "bootstrap": cov_bs}
+    shift = shift_base = None
+    shifts = {}
+    mf = st["model_form"]
+    if mf in ("auto", "twin") and refit is not None:
+        # The twin at the base contact settings, and (contact_factor > 1) with its contact time constant
+        # multiplied and divided by that factor: a real object's contact compliance is not known, so the term is
+        # the largest shift over that bracket, per parameter.
+        shift_base = model_form_shift(problem, x, refit)
+        if shift_base is not None:
+            shifts["base"] = shift_base
+            k = st["contact_factor"]
+            if k > 1:
+                tc = float(problem.base.twin.solref_timeconst)
+                for tag, v in (("softer", tc * k), ("stiffer", tc / k)):
+                    sh = model_form_shift(problem, x, refit, twin_set={"twin.solref_timeconst": v})
+                    if sh is not None:
+                        shifts[tag] = sh
+            shift = np.max(np.abs(np.stack(list(shifts.values()))), axis=0)
+        if shift is None and mf == "twin":
+            raise ValueError(
+                "intervals.model_form: twin: the model-form term needs tracked runs, an analytical "
+                "fitted model and MuJoCo (pdm._twin)"
+            )
+    cands = {}
+    for name, c in stat.items():
+        for suffix, sh in (("", None), ("+model-form-base", shift_base), ("+model-form", shift)):
+            if suffix and sh is None:
+                continue
+            ci, se = intervals(x, combine(c, sh), bounds, q)
+            cands[name + suffix] = {"stderr": se.tolist(), "ci95": ci}
+    method = st["method"]
+    total = combine(stat[method], shift)
+    ci, se = intervals(x, total, bounds, q)
+    desc = DESCRIPTION[method].format(
+        bw=rule if lags is None else "fixed", lags="/".join(map(str, used)) or "-", nb=st["n_boot"]
+    )
+    if method == "bootstrap":
+        desc = DESCRIPTION[method].format(nb=st["n_boot"], lags="/".join(map(str, lengths)) or "1")
+    if shift is not None:
+        desc += (
+            "; plus a model-form term (the largest shift of the estimates when the data are re-made by the MuJoCo"
+            " twin at the fitted values -- base contact"
+            + (f" and its contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else "")
+            + " -- and refitted), added in quadrature"
+        )
+    if not layout.labels:
+        desc += " (no tracked runs: each residual is its own block, i.e. independent)"
+    desc += "; 95% intervals in log/logit space of bounded parameters (never cross a bound)"
+    diag = diagnostics(r, layout)
+    return {
+        "method": method + ("+model-form" if shift is not None else ""),
+        "description": desc,
+        "covariance": total,
+        "stderr": se,
+        "ci95": ci,
+        "stderr_statistical": np.sqrt(np.clip(np.diag(stat[method]), 0, None)),
+        "model_form": None
+        if shift is None
+        else {
+            "other": "MuJoCo twin"
+            + (f", contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else ", base contact"),
+            "shift": shift,
+            "shifts": shifts,
+        },
+        "diagnostics": diag,
+        "warning": structure_warning(diag),
+        "bandwidth": used,
+        "candidates": cands,
+    }
+
+
+def to_json(unc: dict, names: Sequence[str]) -> dict:
+    """The JSON form (SI, by parameter name) of :func:`uncertainty`'s result: method, description, statistical
+    standard errors, the model-form shift, the candidates' intervals, diagnostics and the warning."""
+    if not unc:
+        return {}
+
+    def num(v):
+        v = float(v)
+        return v if math.isfinite(v) else None
+
+    def by_name(arr):
+        return {k: num(v) for k, v in zip(names, arr)}
+
+    mf = unc["model_form"]
+    return {
+        "method": unc["method"],
+        "description": unc["description"],
+        "stderr_statistical": by_name(unc["stderr_statistical"]),
+        "model_form": None
+        if mf is None
+        else {
+            "other": mf["other"],
+            "shift": by_name(mf["shift"]),
+            "shifts": {k: by_name(v) for k, v in mf.get("shifts", {}).items()},
+        },
+        "bandwidth_frames": list(unc["bandwidth"]),
+        "candidates": {
+            c: {"stderr": by_name(v["stderr"]), "ci95": {k: [num(a), num(b)] for k, (a, b) in zip(names, v["ci95"])}}
+            for c, v in unc["candidates"].items()
+        },
+        "diagnostics": unc["diagnostics"],
+        "warning": unc["warning"],
+    }
+
+
+def _lines(unc: dict, names, dims, fmt, md: bool) -> list[str]:
+    if not unc:
+        return []
+    b = "**" if md else ""
+    out = [f"{b}Intervals{b}: {unc['description']}."]
+    mf = unc["model_form"]
+    if mf is not None:
+        parts = [
+            f"{k} {fmt(k, d, abs(float(s)), 3)} (statistical {fmt(k, d, float(ss), 3)})"
+            for k, d, s, ss in zip(names, dims, mf["shift"], unc["stderr_statistical"])
+        ]
+        out.append(f"{b}Model-form term{b} ({mf['other']}, systematic, added in quadrature): " + "; ".join(parts) + ".")
+    for label, e in unc["diagnostics"].items():
+        cs = [
+            f"{c}: lag-1 {e[c]['lag1']:+.2f}, DW {e[c]['durbin_watson']:.2f}" for c in ("x", "y", "heading") if c in e
+        ]
+        out.append(f"{b}Residual autocorrelation{b} {label} ({e['frames']} frames): " + "; ".join(cs) + ".")
+    if unc["warning"]:
+        out.append(f"{b}Warning{b}: {unc['warning']}")
+    return out
+
+
+def report_lines(unc: dict, names, dims, fmt) -> list[str]:
+    """Markdown paragraphs for the fit report: the interval method, the model-form term, the residual
+    autocorrelation per trajectory and the warning (``fmt(name, dim, value, digits)`` formats a value)."""
+    out = []
+    for line in _lines(unc, names, dims, fmt, md=True):
+        out += [line, ""]
+    return out
+
+
+def human_lines(unc: dict, names, dims, fmt) -> list[str]:
+    """The same as :func:`report_lines`, as plain lines for the terminal."""
+    return _lines(unc, names, dims, fmt, md=False)

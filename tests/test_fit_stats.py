@@ -1,0 +1,236 @@
+"""Fit uncertainty when the model is not the world (pdm.inverse.stats): HAC against a hand computation (and statsmodels
+when installed), bandwidth rule, block bootstrap, residual diagnostics and warning, bound-respecting intervals,
+a fixed-seed coverage check, and the example fits' intervals (configs/fit_tracked_basic.yaml contains its stated
+truth; the Table 1 c_rr interval stays above 0)."""
+
+import importlib.util
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import CONFIGS
+
+import pdm as _fit
+from pdm.inverse import stats as _fit_stats
+from pdm.cli import main
+
+HAVE_TWIN = importlib.util.find_spec("mujoco") is not None
+
+
+def _one_series_layout(T):
+    return _fit_stats.Layout([0] * T, range(T), [0] * T, ["a"], [T])
+
+
+def test_hac_matches_hand_computation():
+    """One trajectory, one component, 1 parameter, bandwidth 1: cov = m/(m-n) (sum g^2 + 2 * 1/2 * sum g_t g_{t-1})
+    / (sum J^2)^2 with g_t = J_t r_t, worked out by hand."""
+    J = np.array([[1.0], [2.0], [1.0], [-1.0], [3.0]])
+    r = np.array([0.5, -0.25, 1.0, 2.0, 0.0])
+    # g = [0.5, -0.5, 1.0, -2.0, 0.0]; sum g^2 = 0.25 + 0.25 + 1 + 4 + 0 = 5.5
+    # sum g_t g_{t-1} = 0.5*-0.5 + -0.5*1 + 1*-2 + -2*0 = -0.25 - 0.5 - 2 = -2.75; weight 1 - 1/2 = 0.5
+    # S = 5.5 + 2 * 0.5 * -2.75 = 2.75; sum J^2 = 1 + 4 + 1 + 1 + 9 = 16; m/(m-n) = 5/4
+    expected = 5 / 4 * 2.75 / 16**2
+    cov, lags = _fit_stats.hac_covariance(J, r, _one_series_layout(5), lags=1)
+    assert lags == [1]
+    assert cov[0, 0] == pytest.approx(expected, rel=1e-12)
+    # bandwidth 0 is White's heteroscedasticity-robust sandwich: 5/4 * 5.5 / 16^2
+    cov0, _ = _fit_stats.hac_covariance(J, r, _one_series_layout(5), lags=0)
+    assert cov0[0, 0] == pytest.approx(5 / 4 * 5.5 / 256, rel=1e-12)
+
+
+def test_hac_two_trajectories_are_independent_and_components_share_a_frame():
+    """Scores of a frame's components add before the lag sums; two trajectories add their long-run sums."""
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(12, 2))
+    r = rng.normal(size=12)
+    # trajectory 0: 3 frames x (x, y); trajectory 1: 6 frames x (x)
+    lay = _fit_stats.Layout([0] * 6 + [1] * 6, [0, 0, 1, 1, 2, 2, *range(6)], [0, 1] * 3 + [0] * 6, ["a", "b"], [3, 6])
+    cov, _ = _fit_stats.hac_covariance(J, r, lay, lags=1)
+    s = J * r[:, None]
+    g0 = s[0:6:2] + s[1:6:2]
+    g1 = s[6:]
+    S = np.zeros((2, 2))
+    for g in (g0, g1):
+        S += g.T @ g + 0.5 * (g[1:].T @ g[:-1] + g[:-1].T @ g[1:])
+    B = np.linalg.inv(J.T @ J)
+    np.testing.assert_allclose(cov, 12 / 10 * B @ S @ B, rtol=1e-10)
+
+
+def test_hac_matches_statsmodels():
+    sm = pytest.importorskip("statsmodels.api")
+    from statsmodels.stats.sandwich_covariance import cov_hac
+
+    rng = np.random.default_rng(11)
+    T = 80
+    X = np.column_stack([np.ones(T), np.linspace(0, 1, T)])
+    e = np.zeros(T)
+    for t in range(1, T):
+        e[t] = 0.7 * e[t - 1] + rng.normal()
+    y = X @ [1.0, 2.0] + e
+    ols = sm.OLS(y, X).fit()
+    ref = cov_hac(ols, nlags=4, use_correction=True)
+    cov, _ = _fit_stats.hac_covariance(X, ols.resid, _one_series_layout(T), lags=4)
+    np.testing.assert_allclose(cov, ref, rtol=1e-10)
+
+
+def test_bandwidth_rule_grows_with_correlation():
+    rng = np.random.default_rng(0)
+    T = 120
+    white = rng.normal(size=(T, 2))
+    ar = np.zeros((T, 2))
+    for t in range(1, T):
+        ar[t] = 0.9 * ar[t - 1] + rng.normal(size=2)
+    assert _fit_stats.bandwidth(white) <= 3
+    assert _fit_stats.bandwidth(ar) >= 8
+    assert _fit_stats.bandwidth(white, "newey-west") == math.floor(4 * 1.2 ** (2 / 9))
+
+
+def test_block_bootstrap_close_to_sandwich_for_independent_residuals():
+    rng = np.random.default_rng(5)
+    T = 200
+    J = np.column_stack([np.ones(T), np.linspace(-1, 1, T)])
+    r = rng.normal(size=T)
+    r -= J @ np.linalg.lstsq(J, r, rcond=None)[0]  # residuals of a least-squares fit: J^T r = 0
+    lay = _one_series_layout(T)
+    cov_bs, lengths = _fit_stats.block_bootstrap_covariance(J, r, lay, block_length=1, n_boot=2000, seed=1)
+    cov_hc, _ = _fit_stats.hac_covariance(J, r, lay, lags=0)
+    assert lengths == [1]
+    np.testing.assert_allclose(np.sqrt(np.diag(cov_bs)), np.sqrt(np.diag(cov_hc)), rtol=0.06)
+
+
+def test_hac_coverage_with_correlated_noise_fixed_seed():
+    """A small coverage check: a straight line fitted to AR(1) noise (rho 0.8, 120 points), 400 replications. The
+    Gauss-Newton 95% interval of the slope covers about half the time; the HAC interval (Andrews bandwidth) about
+    80% -- much better, still short of 95% at this strong a correlation (HAC's known small-sample bias), which is
+    why the fit adds the model-form term."""
+    rng = np.random.default_rng(12)
+    T, n_rep = 120, 400
+    X = np.column_stack([np.ones(T), np.linspace(0, 1, T)])
+    lay = _one_series_layout(T)
+    hit_gn = hit_hac = 0
+    for _ in range(n_rep):
+        e = np.zeros(T)
+        e[0] = rng.normal() / math.sqrt(1 - 0.64)
+        for t in range(1, T):
+            e[t] = 0.8 * e[t - 1] + rng.normal()
+        beta, *_ = np.linalg.lstsq(X, e, rcond=None)  # truth: 0
+        r = e - X @ beta
+        se_gn = math.sqrt((r @ r) / (T - 2) * np.linalg.inv(X.T @ X)[1, 1])
+        cov, _ = _fit_stats.hac_covariance(X, r, lay)
+        hit_gn += abs(beta[1]) < 1.98 * se_gn
+        hit_hac += abs(beta[1]) < 1.98 * math.sqrt(cov[1, 1])
+    assert hit_gn / n_rep < 0.55  # measured 0.46
+    assert 0.72 < hit_hac / n_rep < 0.95  # measured 0.785
+    assert hit_hac - hit_gn > 0.2 * n_rep
+
+
+def test_diagnostics_and_warning():
+    rng = np.random.default_rng(2)
+    T = 100
+    lay = _fit_stats.Layout([0] * 2 * T, np.repeat(np.arange(T), 2), [0, 1] * T, ["run"], [T])
+    white = rng.normal(size=2 * T)
+    d = _fit_stats.diagnostics(white, lay)
+    assert not d["run"]["structured"] and _fit_stats.structure_warning(d) is None
+    for c in ("x", "y"):
+        assert abs(d["run"][c]["lag1"]) < 0.3
+        assert d["run"][c]["durbin_watson"] == pytest.approx(2 * (1 - d["run"][c]["lag1"]), abs=0.1)
+    smooth = white + 3 * np.repeat(np.sin(np.linspace(0, 6, T)), 2)
+    d = _fit_stats.diagnostics(smooth, lay)
+    assert d["run"]["structured"] and d["run"]["x"]["lag1"] > 0.7 and d["run"]["x"]["durbin_watson"] < 0.6
+    w = _fit_stats.structure_warning(d)
+    assert w and "run" in w and "model error" in w
+
+
+def test_bounded_intervals_never_cross_bounds():
+    # far from the bounds: the plain Wald interval to first order
+    lo, hi = _fit_stats.bounded_interval(0.5, 0.001, 0.0, 1.0, 1.96)
+    assert lo == pytest.approx(0.5 - 1.96e-3, rel=1e-5) and hi == pytest.approx(0.5 + 1.96e-3, rel=1e-5)
+    # a value one standard error above a lower bound (Table 1's c_rr): stays above it, asymmetric
+    lo, hi = _fit_stats.bounded_interval(0.0004, 0.0004, 0.0, 0.05, 1.96)
+    assert 0 < lo < 0.0004 < hi and hi - 0.0004 > 0.0004 - lo
+    lo, hi = _fit_stats.bounded_interval(0.0004, 0.0004, 0.0, None, 1.96)
+    assert lo > 0
+    lo, hi = _fit_stats.bounded_interval(-0.0004, 0.01, None, 0.0, 1.96)
+    assert hi < 0
+    lo, hi = _fit_stats.bounded_interval(0.99, 0.01, 0.0, 1.0, 1.96)
+    assert 0.9 < lo < 0.99 < hi < 1
+    lo, hi = _fit_stats.bounded_interval(0.999, 0.5, 0.0, 1.0, 1.96)  # se >> room: the whole range, no further
+    assert 0 <= lo < 1e-100 and 0.999 < hi <= 1
+    assert _fit_stats.bounded_interval(0.0, 0.1, 0.0, 1.0) == (0.0, pytest.approx(0.196))
+    assert _fit_stats.bounded_interval(3.0, 0.5, None, None) == (pytest.approx(2.02), pytest.approx(3.98))
+
+
+def test_intervals_settings_are_checked():
+    assert _fit_stats.parse_settings(None)["method"] == "bootstrap"
+    with pytest.raises(ValueError, match="must be one of"):
+        _fit_stats.parse_settings({"method": "jackknife"})
+    with pytest.raises(ValueError, match="is not an intervals setting"):
+        _fit_stats.parse_settings({"metod": "hac"})
+    with pytest.raises(ValueError, match=">= 1"):
+        _fit_stats.parse_settings({"contact_factor": 0.5})
+
+
+def test_table1_crr_interval_stays_above_zero():
+    res = _fit.fit_spec(CONFIGS / "fit_paper_table1.yaml")
+    lo, hi = res.ci95["contact.rolling_resistance"]
+    assert 0 < lo < res.values["contact.rolling_resistance"] < hi <= 0.05
+    assert "never cross a bound" in res.uncertainty["description"]
+    assert res.uncertainty["model_form"] is None  # a summary table: no model-form term
+
+
+@pytest.mark.skipif(not HAVE_TWIN, reason="the model-form term needs MuJoCo")
+def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
+    """configs/fit_tracked_basic.yaml (twin-made data, rolling model): every 95% interval contains the truth stated
+    in the file (2.7 deg, 30 mm, 21 ms); the output names the method and the residual diagnostics."""
+    out = tmp_path / "fit"
+    assert main(["fit", str(CONFIGS / "fit_tracked_basic.yaml"), "--json", "--out", str(out)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    truth = {"platform.slope": math.radians(2.7), "object.r_small": 0.030, "time_offset[basic]": 0.021}
+    for k, v in truth.items():
+        lo, hi = res["ci95"][k]
+        assert lo < v < hi, (k, lo, v, hi)
+    unc = res["uncertainty"]
+    assert unc["method"] == "bootstrap+model-form" and "block bootstrap" in unc["description"]
+    assert set(unc["model_form"]["shift"]) == set(truth)
+    assert set(unc["diagnostics"]["basic"]) >= {"x", "y", "heading", "frames", "structured"}
+    report = (out / "report.md").read_text()
+    assert "Intervals" in report and "Residual autocorrelation" in report
+    assert (out / "residuals_basic.png").is_file()
+
+
+@pytest.mark.skipif(not HAVE_TWIN, reason="needs MuJoCo")
+@pytest.mark.slow
+def test_twin_fit_native_central_differences():
+    """configs/fit_tracked_twin.yaml on native MuJoCo with central differences (the default for twin fits on
+    tracked runs): recovers the slope (truth 2.7 deg) as MJX's forward mode does (2.7006 +- 0.0017 deg,
+    docs/fit_design.md), and its derivative agrees with a central difference of 10x the step."""
+    from pdm.inverse import native as _fit_native
+
+    problem = _fit.load_fit_spec(CONFIGS / "fit_tracked_twin.yaml")
+    assert _fit_native.supported(problem) and problem.derivatives == "auto"
+    res = _fit.fit(problem)
+    assert res.converged, res.message
+    assert abs(math.degrees(res.values["platform.slope"]) - 2.7) < 0.01
+    assert 0.0005 < math.degrees(res.stderr["platform.slope"]) < 0.005
+    full = _fit_native.native_full(problem)
+    tr = problem.transform()
+    z = tr.to_z(res.x)
+    J = full(z, tr.arrays())[3]
+    h = 10 * _fit_native.FD_REL_STEP * problem.free[0].scale
+    rp = full(tr.to_z(res.x + h), tr.arrays())[2]
+    rm = full(tr.to_z(res.x - h), tr.arrays())[2]
+    J10 = (rp - rm) / (2 * h)
+    # The twin's lateral position has sub-micrometre jitter (contact switching) that single entries of a finite
+    # difference amplify; what the fit uses -- J^T J (the standard error) and J^T r -- agrees to 1%.
+    err = np.linalg.norm(J[:, 0] - J10) / np.linalg.norm(J10)
+    assert err < 0.05, err
+    assert float(J[:, 0] @ J[:, 0]) == pytest.approx(float(J10 @ J10), rel=0.01)
+    with pytest.raises(_fit.ConfigError, match="must be auto, forward or central"):
+        _fit.build_fit_problem(
+            problem.base,
+            [str(CONFIGS / "data" / "tracked_short_twin.csv")],
+            {"platform.slope": {}},
+            model="twin",
+            derivatives="backward",
+        )

@@ -1,0 +1,85 @@
+"""The main job's report (README command 1) in a real browser: Debian's chromium, driven headless by playwright.
+
+Checks what a reader would notice: every image decodes at its natural size, no element is wider than the page,
+the page fetches nothing from the network, and the report says what the issue asked for (the window-limited rows
+counted, the slip region hatched on every map, rolling resistance in the ranking). The screenshot is kept in the
+test's tmp dir. In CI (``CI`` set) a missing chromium is a failure, never a skip: ``.ci/run`` installs it."""
+
+import os
+import shutil
+
+import pandas as pd
+import pytest
+from conftest import CONFIGS
+
+from pdm.cli import main
+
+SPEC = CONFIGS.parent / "sweeps" / "sensitivity_map.yaml"
+
+
+def _chromium():
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is missing in CI (.ci/run installs it with apt-get)")
+        pytest.skip("no chromium on this machine (apt-get install chromium)")
+    return exe
+
+
+@pytest.fixture(scope="module")
+def main_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("main") / "sensitivity_map"
+    assert main(["sensitivity", str(SPEC), "--out", str(out), "--no-progress"]) == 0
+    assert main(["report", str(out)]) == 0
+    return out
+
+
+@pytest.mark.slow
+def test_main_report_content(main_report):
+    df = pd.read_parquet(main_report / "summary.parquet")
+    text = (main_report / "report.html").read_text()
+    n_limited = int(df["window_limited"].sum())
+    assert 0 < n_limited < len(df)  # the 0.5 deg corner does not cover a half turn in 6 s
+    assert f"{n_limited:,d} of {len(df):,d} rows do not cover a half turn" in text
+    base = pd.read_csv(main_report / "base_sensitivity.csv")
+    crr = base[(base["parameter"] == "contact.rolling_resistance") & (base["output"] == "t_quarter")]
+    assert len(crr) == 1 and crr["range_effect"].iloc[0] > 0  # ranked although its base value is 0
+    assert "rolling_resistance" in text
+    for o in ("t_quarter", "R_max", "slip_margin"):
+        assert (main_report / f"report_map_{o}.png").is_file()
+    assert "Hatched ////: the object slips there" in text
+
+
+@pytest.mark.slow
+def test_main_report_in_headless_chromium(main_report, tmp_path):
+    exe = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    requests = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1200, "height": 900})
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto((main_report / "report.html").as_uri())
+        page.wait_for_load_state("load")
+        images = page.evaluate("Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight])")
+        page_width = page.evaluate("document.documentElement.clientWidth")
+        too_wide = page.evaluate(
+            """w => Array.from(document.querySelectorAll('body *')).filter(e => {
+                   const r = e.getBoundingClientRect(); return r.right > w + 1 && getComputedStyle(e).overflowX !== 'auto';
+               }).filter(e => !e.closest('.scroll')).map(e => e.tagName)""",
+            page_width,
+        )
+        scroll_width = page.evaluate("document.documentElement.scrollWidth")
+        shot = tmp_path / "report.png"
+        page.screenshot(path=str(shot), full_page=True)
+        browser.close()
+    assert images and all(done and w > 0 and h > 0 for done, w, h in images), images
+    assert scroll_width <= page_width, (scroll_width, page_width)
+    assert too_wide == [], too_wide
+    external = [u for u in requests if not u.startswith(("file:", "data:"))]
+    assert external == [], external
+    from PIL import Image
+
+    img = Image.open(shot)
+    assert img.size[0] == 1200 and img.size[1] > 2000
