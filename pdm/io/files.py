@@ -54,6 +54,7 @@ class _StrictLoader(yaml.SafeLoader):
         super().__init__(stream)
         self.field = field
         self.n_aliases = 0
+        self.n_nodes = 0
         self.depth = 0
 
     def compose_node(self, parent, index):
@@ -62,6 +63,14 @@ class _StrictLoader(yaml.SafeLoader):
             if self.n_aliases > MAX_YAML_ALIASES:
                 raise ConfigError(
                     self.field, f"{self.n_aliases} aliases", f"too many YAML aliases (> {MAX_YAML_ALIASES})"
+                )
+        else:
+            # counted while parsing: a huge flat list is refused after MAX_YAML_NODES nodes, not after all of them
+            # (the pure-Python parser takes ~40 us a node)
+            self.n_nodes += 1
+            if self.n_nodes > MAX_YAML_NODES:
+                raise ConfigError(
+                    self.field, f"{self.n_nodes:,d}+ nodes", f"YAML expands to more than {MAX_YAML_NODES:,d} nodes"
                 )
         self.depth += 1
         try:
