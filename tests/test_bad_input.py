@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -21,7 +20,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -274,6 +272,18 @@ CASES = [
         lambda d: ["design", DESIGN_POINT, "--bounds", "platform.slope=1 deg,2 deg"],
         "--bounds",
     ),
+    Case(
+        "newline_in_a_config_key",
+        lambda d: ["run", _write(d / "c.yaml", 'object:\n  "r_\\nsmall": 30 mm\n')],
+        "object.r_\\nsmall",
+    ),
+    Case("newline_in_a_set_path", lambda d: ["run", BASIC, "--set", "object.r_small\nx=3 mm"], "object.r_small"),
+    Case("newline_in_an_unknown_flag", lambda d: ["run", BASIC, "--colour\n=red"], "--colour"),
+    Case(
+        "newline_in_a_results_folder_name",
+        lambda d: ["report", str(Path(_write(d / "a\nb" / "manifest.json", "{")).parent)],
+        "manifest.json",
+    ),
     # "What to build": single output files are never replaced unless the tool wrote them
     Case("run_plot_over_user_file", lambda d: ["run", BASIC, "--plot", _user_file(d, "mine.png")], "mine.png"),
     Case(
@@ -313,7 +323,7 @@ CASES = [
 
 def test_case_names_are_unique_and_counted():
     names = [c.name for c in CASES]
-    assert len(names) == len(set(names)) == 68
+    assert len(names) == len(set(names)) == 72
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
@@ -324,7 +334,10 @@ def test_bad_input_one_line_exit_2(case, tmp_path, monkeypatch, capsys):
     argv = case.argv(tmp_path)
     capsys.readouterr()
     before = _listing(tmp_path)
-    rc = main(argv)
+    try:
+        rc = main(argv)
+    except SystemExit as e:  # argparse's own errors leave main() this way (the console script exits with it)
+        rc = e.code
     out, err = capsys.readouterr()
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2, (rc, err[-2000:])
@@ -353,3 +366,257 @@ def test_alias_bomb_refused_before_it_expands(tmp_path, monkeypatch, capsys):
     assert peak < 200e6, f"peak {peak / 1e6:.1f} MB"
     with pytest.raises(ConfigError, match="expands to more than"):  # the reader's own error, not a catch-all
         load_config(path)
+
+
+# ----------------------------------------------------------------------------------------------- data safety
+def _sweep(spec, out, *flags, capsys=None) -> tuple[int, str]:
+    rc = main(["sweep", str(spec), "--out", str(out), "--no-progress", *flags])
+    err = capsys.readouterr().err if capsys is not None else ""
+    return rc, err
+
+
+def _small_spec(d: Path, name="small.yaml", seed=1) -> str:
+    # 12 random rows of the paper model in 3 chunks of 4: fast, seeded, several chunks to corrupt
+    return _spec(
+        d,
+        name,
+        method="random",
+        n_samples=12,
+        seed=seed,
+        chunk_size=4,
+        parameters={
+            "platform.slope": {"min": "1 deg", "max": "4 deg"},
+            "object.r_small": {"min": "28 mm", "max": "31 mm"},
+        },
+        outputs=["R", "R_max", "t_quarter", "slips"],
+    )
+
+
+def _interrupt(out: Path):
+    """Turn a finished folder into the state a ``kill -9`` after its last chunk leaves: manifest 'running', no
+    summary files."""
+    man = json.loads((out / "manifest.json").read_text())
+    man["status"] = "running"
+    for k in ("counts", "files"):
+        man.pop(k, None)
+    (out / "manifest.json").write_text(json.dumps(man))
+    for f in ("summary.parquet", "summary.csv", "grid.nc"):
+        (out / f).unlink(missing_ok=True)
+    return man
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """Uninterrupted runs of the small spec (seed 1 and seed 2) and a finished Table 1 folder (paper model)."""
+    d = tmp_path_factory.mktemp("ref")
+    spec = _small_spec(d)
+    assert main(["sweep", spec, "--out", str(d / "ref"), "--no-progress"]) == 0
+    assert main(["sweep", _small_spec(d, "seed2.yaml", seed=2), "--out", str(d / "seed2"), "--no-progress"]) == 0
+    doc = yaml.safe_load(Path(TABLE1).read_text())
+    doc.update(base=BASIC, model="paper", reference=str(SWEEPS / "table1_slope.csv"))
+    t1 = _write(d / "table1.yaml", yaml.safe_dump(doc))
+    assert main(["sweep", t1, "--out", str(d / "t1"), "--no-progress"]) == 0
+    return {"dir": d, "spec": spec, "ref": d / "ref", "seed2": d / "seed2", "t1_spec": t1, "t1": d / "t1"}
+
+
+def test_foreign_out_folder_refused_then_overwrite_deletes_nothing_of_the_user(reference, tmp_path, capsys):
+    mine = tmp_path / "mine"
+    _write(mine / "summary.csv", "data\n")
+    _write(mine / "notes.txt", "my notes\n")
+    _write(mine / ".foo.tmp-123", "user temp\n")
+    before = _listing(tmp_path)
+    rc, err = _sweep(reference["spec"], mine, capsys=capsys)
+    assert rc == 2 and err.count("\n") == 1 and "not a pdm-sim results folder" in err
+    assert all(n in err for n in (".foo.tmp-123", "notes.txt", "summary.csv"))
+    assert _listing(tmp_path) == before and (mine / "summary.csv").read_text() == "data\n"
+    rc, err = _sweep(reference["spec"], mine, "--overwrite", capsys=capsys)
+    assert rc == 0, err
+    assert (mine / "notes.txt").read_text() == "my notes\n" and (mine / ".foo.tmp-123").read_text() == "user temp\n"
+    assert pq.read_table(mine / "summary.parquet").equals(pq.read_table(reference["ref"] / "summary.parquet"))
+
+
+def test_second_writer_refused_at_once_while_the_first_holds_the_lock(reference, tmp_path, capsys):
+    from filelock import FileLock
+
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    _interrupt(out)
+    own_tmp = _write(out / ".summary.parquet.tmp-99999", b"the first writer's half-written summary")
+    before = _listing(tmp_path)
+    lock = FileLock(str(out / ".pdm-sim.lock"))
+    with lock:
+        for flags in ((), ("--resume",), ("--overwrite",)):
+            rc, err = _sweep(reference["spec"], out, *flags, capsys=capsys)
+            assert rc == 2 and err.count("\n") == 1 and "another pdm-sim process is writing" in err, err
+    assert _listing(tmp_path) == before and Path(own_tmp).exists()  # the first writer's temp files are untouched
+    rc, err = _sweep(reference["spec"], out, "--resume", capsys=capsys)  # once it is gone, --resume completes
+    assert rc == 0, err
+
+
+def _corrupt_bytes(path: Path, ref):
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 64] = b"\xa5" * 64
+    path.write_bytes(bytes(data))
+
+
+def _copy_other_seed(path: Path, ref):
+    shutil.copy(ref["seed2"] / "chunks" / path.name, path)
+
+
+def _edit_value(column):
+    def edit(path: Path, ref):
+        t = pq.read_table(path)
+        i = t.column_names.index(column)
+        v = t.column(column).to_pylist()
+        v[1] = v[1] * 1.001
+        pq.write_table(t.set_column(i, column, __import__("pyarrow").array(v)), path)
+
+    return edit
+
+
+def _other_schema(path: Path, ref):
+    t = pq.read_table(path)
+    pq.write_table(t.rename_columns([("R_new" if c == "R" else c) for c in t.column_names]), path)
+
+
+CORRUPTIONS = {
+    "64_bytes_overwritten": _corrupt_bytes,
+    "chunk_from_another_seed": _copy_other_seed,
+    "one_output_value_edited": _edit_value("t_quarter"),
+    "one_parameter_value_edited": _edit_value("platform.slope"),
+    "another_schema": _other_schema,
+}
+
+
+@pytest.mark.parametrize(
+    "corruption, manifest_has_checksum",
+    # Without a recorded checksum (the manifest lags the chunk files by a few seconds) an edited output value
+    # cannot be told from a computed one: only the checked columns are tried there.
+    [(c, True) for c in CORRUPTIONS] + [(c, False) for c in CORRUPTIONS if c != "one_output_value_edited"],
+    ids=lambda v: v if isinstance(v, str) else ("sha_recorded" if v else "manifest_lagging"),
+)
+def test_resume_recomputes_every_bad_chunk(reference, tmp_path, capsys, corruption, manifest_has_checksum):
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    man = _interrupt(out)
+    if not manifest_has_checksum:  # the manifest lags the chunk files by a few seconds: chunk 1 not yet recorded
+        man["chunks"].pop("1")
+        (out / "manifest.json").write_text(json.dumps(man))
+    CORRUPTIONS[corruption](out / "chunks" / "chunk-000001.parquet", reference)
+    rc, err = _sweep(reference["spec"], out, "--resume", capsys=capsys)
+    assert rc == 0, err
+    assert "recomputing chunk 1" in err and "chunk-000001.parquet" in err and "Traceback" not in err
+    assert "recomputing chunk 0" not in err and "recomputing chunk 2" not in err
+    ref = reference["ref"]
+    assert pq.read_table(out / "summary.parquet").equals(pq.read_table(ref / "summary.parquet"))
+    assert (out / "summary.csv").read_bytes() == (ref / "summary.csv").read_bytes()
+    assert (out / "chunks" / "chunk-000001.parquet").read_bytes() == (
+        ref / "chunks" / "chunk-000001.parquet"
+    ).read_bytes()
+
+
+def _report_bytes(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix in (".html", ".png")}
+
+
+def test_report_reads_the_spec_copy_and_can_run_twice(reference, tmp_path, capsys):
+    d = tmp_path
+    spec = Path(shutil.copy(reference["t1_spec"], d / "table1.yaml"))
+    out = d / "t1"
+    shutil.copytree(reference["t1"], out)
+    assert main(["report", str(out)]) == 0
+    first = _report_bytes(out)
+    assert "report.html" in first
+    assert main(["report", str(out)]) == 0  # twice: its own report.html is replaced
+    assert _report_bytes(out) == first
+    doc = yaml.safe_load(spec.read_text())
+    doc["parameters"]["platform.slope"]["values"] = ["10 deg"]
+    doc["description"] = "edited after the run"
+    spec.write_text(yaml.safe_dump(doc))
+    assert main(["report", str(out)]) == 0
+    assert _report_bytes(out) == first
+    spec.unlink()
+    assert main(["report", str(out)]) == 0
+    assert _report_bytes(out) == first
+    capsys.readouterr()
+
+
+def test_report_on_unfinished_folder_exits_2(reference, tmp_path, capsys):
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    _interrupt(out)
+    before = _listing(tmp_path)
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unfinished run" in err and "run'" in err  # the folder (long paths abridged)
+    assert _listing(tmp_path) == before
+
+
+def test_rerun_without_resume(reference, tmp_path, capsys):
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    before = _listing(tmp_path)
+    capsys.readouterr()
+    assert main(["sweep", reference["spec"], "--out", str(out), "--no-progress"]) == 0  # finished: reported complete
+    assert "already complete" in capsys.readouterr().out
+    assert _listing(tmp_path) == before
+    _interrupt(out)
+    before = _listing(tmp_path)
+    rc, err = _sweep(reference["spec"], out, capsys=capsys)  # unfinished: says so and how to go on
+    assert rc == 2 and err.count("\n") == 1 and "unfinished run of this spec" in err and "--resume" in err
+    assert _listing(tmp_path) == before
+
+
+def test_report_out_over_user_file(reference, tmp_path, capsys):
+    out = tmp_path / "t1"
+    shutil.copytree(reference["t1"], out)
+    user = Path(_user_file(tmp_path, "existing_user_file.html", b"<html>mine</html>\n"))
+    before = _listing(tmp_path)
+    capsys.readouterr()
+    assert main(["report", str(out), "--out", str(user)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "existing_user_file.html" in err and "--overwrite" in err
+    assert _listing(tmp_path) == before
+    assert main(["report", str(out), "--out", str(user), "--overwrite"]) == 0
+    assert b"pdm-sim" in user.read_bytes()
+    assert main(["report", str(out), "--out", str(user)]) == 0  # now the tool's own: replaced without --overwrite
+
+
+# --------------------------------------------------------------------------------------------- --json stdout
+def _json_stdout(*args, cwd=None):
+    r = subprocess.run([sys.executable, "-m", "pdm.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+    assert r.returncode in (0, 1), r.stderr[-3000:]
+    return json.loads(r.stdout), r
+
+
+SHORT = ["--set", "simulation.duration=0.3 s", "--set", "simulation.n_frames=31"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--model", "paper"],
+        ["--model", "rolling"],
+        ["--model", "twin", "--set", "twin.backend=mjx", *SHORT],
+    ],
+    ids=["paper", "rolling", "twin-mjx"],
+)
+def test_run_json_is_json(args):
+    out, r = _json_stdout("run", BASIC, "--json", *args)
+    assert out["model"] == args[1] and r.returncode == 0
+
+
+def test_fit_and_design_json_is_json(tmp_path):
+    spec = {
+        "base": BASIC,
+        "model": "rolling",
+        "data": [{"file": str(CONFIGS / "data" / "tracked_basic.csv"), "noise": {"xy": "0.5 mm"}}],
+        "free": {"platform.slope": {"initial": "2.5 deg", "bounds": ["1 deg", "5 deg"]}},
+        "optimizer": {"max_iter": 20},
+    }
+    path = _write(tmp_path / "fit.yaml", yaml.safe_dump(spec))
+    out, _ = _json_stdout("fit", path, "--json")
+    assert "platform.slope" in json.dumps(out)
+    out, _ = _json_stdout("design", DESIGN_POINT, "--no-twin", "--json")
+    assert out["twin_check"]["available"] is False  # --no-twin beside a spec applies

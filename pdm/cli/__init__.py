@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..core.errors import ConfigError, UsageError
+from ..core.errors import ConfigError, UsageError, one_line
 from . import compare, design, examples, fit, report, run, sensitivity, sweep
 
 __all__ = ["build_parser", "main"]
@@ -23,7 +23,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse with errors as one line (``pdm-sim: error: ...``, exit 2) instead of a usage block."""
 
     def error(self, message):
-        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        print(f"{self.prog}: error: {one_line(message)}", file=sys.stderr)
         raise SystemExit(2)
 
 

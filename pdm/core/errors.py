@@ -28,14 +28,24 @@ def brief(value) -> str:
     return _REPR.repr(value)
 
 
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (newlines included) escaped: a key or a folder name from the
+    user cannot break an error message into several lines."""
+    text = str(text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class ConfigError(ValueError):
     """Bad input. ``str(err)`` is one line naming the field, the value and the rule it breaks."""
 
     def __init__(self, field: str, value, rule: str):
         self.field, self.value, self.rule = field, value, rule
         field_s = field if len(str(field)) <= 120 else str(field)[:117] + "..."
-        super().__init__(f"{field_s}: {brief(value)}: {rule}")
+        super().__init__(one_line(f"{field_s}: {brief(value)}: {rule}"))
 
 
 class UsageError(Exception):
     """A bad command-line combination found after parsing (exit 2)."""
+
+    def __init__(self, message: str = ""):
+        super().__init__(one_line(message))

@@ -125,7 +125,10 @@ def _check_expanded_size(root, field: str):
 
 def load_yaml(text: str, field: str):
     """Parse YAML text with the strict loader; every problem is a one-line :class:`ConfigError` on ``field``."""
-    loader = _StrictLoader(text, field)
+    try:
+        loader = _StrictLoader(text, field)  # the reader refuses control characters here, already a YAMLError
+    except yaml.YAMLError:
+        raise ConfigError(field, "...", "is not valid YAML (it holds control characters: a binary file?)") from None
     try:
         return loader.get_single_data()
     except ConfigError:
