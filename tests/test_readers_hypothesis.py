@@ -33,7 +33,7 @@ PATHS = config_paths()
 
 SETTINGS = settings(
     derandomize=True,
-    max_examples=60,
+    max_examples=200,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     database=None,
@@ -330,7 +330,7 @@ def _open_folder(text):
         _check(lambda: read_folder(folder))
 
 
-@settings(SETTINGS, max_examples=80)
+@settings(SETTINGS, max_examples=250)
 @given(_manifest_text())
 def test_manifest_reader(text):
     _open_folder(text)
