@@ -54,6 +54,7 @@ class _StrictLoader(yaml.SafeLoader):
         super().__init__(stream)
         self.field = field
         self.n_aliases = 0
+        self.n_nodes = 0
         self.depth = 0
 
     def compose_node(self, parent, index):
@@ -62,6 +63,14 @@ class _StrictLoader(yaml.SafeLoader):
             if self.n_aliases > MAX_YAML_ALIASES:
                 raise ConfigError(
                     self.field, f"{self.n_aliases} aliases", f"too many YAML aliases (> {MAX_YAML_ALIASES})"
+                )
+        else:
+            # counted while parsing: a huge flat list is refused after MAX_YAML_NODES nodes, not after all of them
+            # (the pure-Python parser takes ~40 us a node)
+            self.n_nodes += 1
+            if self.n_nodes > MAX_YAML_NODES:
+                raise ConfigError(
+                    self.field, f"{self.n_nodes:,d}+ nodes", f"YAML expands to more than {MAX_YAML_NODES:,d} nodes"
                 )
         self.depth += 1
         try:
@@ -116,7 +125,10 @@ def _check_expanded_size(root, field: str):
 
 def load_yaml(text: str, field: str):
     """Parse YAML text with the strict loader; every problem is a one-line :class:`ConfigError` on ``field``."""
-    loader = _StrictLoader(text, field)
+    try:
+        loader = _StrictLoader(text, field)  # the reader refuses control characters here, already a YAMLError
+    except yaml.YAMLError:
+        raise ConfigError(field, "...", "is not valid YAML (it holds control characters: a binary file?)") from None
     try:
         return loader.get_single_data()
     except ConfigError:
