@@ -12,3 +12,7 @@ data:
     time_offset: false             # the release is at t = 0 in this file
 free:
   platform.slope: {initial: 2.6 deg, bounds: [1 deg, 5 deg]}
+optimizer:
+  # The twin's cost is smooth only to ~1e-8 relative (sub-micrometre contact jitter): a Gauss-Newton step that
+  # would still gain 1e-4 of the cost moves the slope by ~0.01 of its standard error -- converged.
+  gn_rtol: 1.0e-4

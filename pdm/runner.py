@@ -13,6 +13,9 @@ phase in a log.
 Dask: ``scheduler`` a scheduler address, ``"local:N"`` (a LocalCluster of N spawned single-threaded workers:
 never forked, JAX is imported here) or a ``distributed.Client``. Each worker makes the JAX settings once
 (:func:`pdm.setup_jax`, with the driver's compilation cache).
+
+One module (~600 lines): execution of a sweep (chunks, Dask, progress), of its sensitivity stage and of one run
+share the job type and the store protocol; splitting them would spread one control flow over files.
 """
 
 from __future__ import annotations
@@ -29,12 +32,16 @@ from typing import Any
 import numpy as np
 
 from .analysis import sensitivity as _sens
-from .core.config import MATERIAL_PATH
+from .core.config import MATERIAL_PATH, resolved_inputs
 from .core.errors import ConfigError, UsageError
+from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
-from .core.metrics import METRIC_NAMES
+from .core.metrics import METRIC_NAMES, STATUS, describe_flags
 from .core.params import Params, batch, replace
+from .inverse.fit import fit
 from .io import specs as _specs
+from .io.config import load_materials
+from .io.files import read_yaml
 from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, new_manifest
 from .models import batch as _batch
 from .sweep.expand import columns, table_hash
@@ -496,13 +503,11 @@ def _base_doc(spec: SweepSpec) -> dict:
     """The base config's mapping as read (kept in the manifest: the report needs no file)."""
     if spec.base_path is None:
         return {}
-    from .io.files import read_yaml
 
     return read_yaml(spec.base_path, "base")
 
 
 def _materials_table(spec: SweepSpec) -> dict:
-    from .io.config import load_materials
 
     return load_materials(spec.base_path.parent if spec.base_path else (spec.source.parent if spec.source else None))
 
@@ -588,9 +593,6 @@ def _reopen_manifest(out: Path) -> dict:
 # ------------------------------------------------------------------------------------------------- one run
 def run_one(params: Params, model: str) -> dict:
     """Everything ``pdm-sim run --json`` prints, for one parameter set (SI units; non-finite values as None)."""
-    from .core.config import resolved_inputs
-    from .core.geometry import paper_geometry, tilted_geometry
-    from .core.metrics import STATUS, describe_flags
 
     _batch.check_model(model)
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
@@ -625,6 +627,5 @@ def run_one(params: Params, model: str) -> dict:
 
 def fit_spec(path, overrides=None):
     """Load a fit spec (``configs/fit_*.yaml``) and run it: a :class:`~pdm.inverse.fit.FitResult`."""
-    from .inverse.fit import fit
 
     return fit(_specs.load_fit_spec(path, overrides))

@@ -490,9 +490,9 @@ CORRUPTIONS = {
 
 @pytest.mark.parametrize(
     "corruption, manifest_has_checksum",
-    # Without a recorded checksum (the manifest lags the chunk files by a few seconds) an edited output value
-    # cannot be told from a computed one: only the checked columns are tried there.
-    [(c, True) for c in CORRUPTIONS] + [(c, False) for c in CORRUPTIONS if c != "one_output_value_edited"],
+    # Without a recorded checksum (the manifest lags the chunk files by a few seconds) nothing vouches for a chunk's
+    # values: it is recomputed whatever was done to it.
+    [(c, True) for c in CORRUPTIONS] + [(c, False) for c in CORRUPTIONS],
     ids=lambda v: v if isinstance(v, str) else ("sha_recorded" if v else "manifest_lagging"),
 )
 def test_resume_recomputes_every_bad_chunk(reference, tmp_path, capsys, corruption, manifest_has_checksum):

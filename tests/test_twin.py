@@ -38,6 +38,7 @@ def scenarios(basic):
         "platform.slope": s0,
         "object.r_small": float(basic.object.r_small),
         "contact.mu_static": float(basic.contact.mu_static),
+        "contact.mu_dynamic": 0.05,  # below every mu_static here: kinetic <= static (a validity rule; unused)
         "twin.solref_timeconst": float(basic.twin.solref_timeconst),
         "object.wheel_width": float(basic.object.wheel_width),
     }
@@ -89,6 +90,7 @@ def test_fields_written_into_a_template_equal_a_compiled_model(basic):
             "object.axle_mass": 0.05,
             "platform.slope": 0.06,
             "contact.mu_static": 0.3,
+            "contact.mu_dynamic": 0.3,
             "twin.solref_timeconst": 0.003,
             "twin.solimp_dmin": 0.9,
         },
@@ -263,13 +265,20 @@ def mjx_setup(basic):
         basic,
         {"simulation.duration": MJX_DURATION, "simulation.n_frames": MJX_FRAMES, "twin.chunk_size": 16},
     )
-    keys = ("platform.slope", "object.r_small", "object.r_big", "contact.mu_static", "twin.solref_timeconst")
+    keys = (
+        "platform.slope",
+        "object.r_small",
+        "object.r_big",
+        "contact.mu_static",
+        "contact.mu_dynamic",
+        "twin.solref_timeconst",
+    )
     base = {k: float(pdm.get(q, k)) for k in keys}
     rows = [
         dict(base),
         {**base, "platform.slope": np.radians(4.5)},
         {**base, "object.r_small": 0.028136},
-        {**base, "contact.mu_static": 0.3, "twin.solref_timeconst": 0.003},
+        {**base, "contact.mu_static": 0.3, "contact.mu_dynamic": 0.3, "twin.solref_timeconst": 0.003},
     ]
     n_cmp = len(rows)
     for k in FD_PATHS:

@@ -12,6 +12,9 @@ comparison fits the settings that would: the slope (rolling and paper models) an
 coefficient at the stated slope that reproduce t_pi/2, the slope that reproduces R_max, and both together
 (scipy.optimize). It also checks the paper's numbers against each other (R_max - R = d_max, d_rel = d_max / R,
 the stated R against eq. (7), the masses) and finds rows repeated across tables.
+
+One module (~600 lines) because it is one concept -- a paper table beside the models, its fits and its
+consistency checks -- whose parts share the row matching and the verdict rules; the file side is :mod:`pdm.io.tables`.
 """
 
 from __future__ import annotations

@@ -18,7 +18,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..core.params import Params
+from ..core.config import MATERIAL_PATH
+from ..core.params import Params, batch, get, leaf_paths, replace
 from ..models import batch as _batch
 from ..models.batch import DIFFERENTIABLE_OUTPUTS
 from ..sweep import expand as _expand
@@ -233,8 +234,6 @@ def base_point_sensitivity(spec):
     of a ranking."""
     import pandas as pd
 
-    from ..core.params import batch, get, leaf_paths
-
     own = {"twin": "twin.", "penalty": "penalty."}
     wrt = [
         p
@@ -302,9 +301,6 @@ def path_table(spec, table, samples):
     """Trajectories (small wheel centre, mm) of the chosen samples (the twin's are drawn with the rolling model),
     with their parameter values and status."""
     import pandas as pd
-
-    from ..core.config import MATERIAL_PATH
-    from ..core.params import replace
 
     frames = []
     for s in samples:

@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from ..core.errors import ConfigError, UsageError, one_line
+from ..core.version import __version__
 from . import compare, design, examples, fit, report, run, sensitivity, sweep
 
 __all__ = ["build_parser", "main"]
@@ -31,7 +32,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="pdm-sim", description="Passive dynamic manipulation of a two-wheel object on an incline, simulated."
     )
-    from ..core.version import __version__
 
     parser.add_argument("--version", action="version", version=f"pdm-sim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)

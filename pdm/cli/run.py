@@ -10,6 +10,8 @@ from ..io.config import load_config
 from ..io.files import atomic_write
 from ..io.outputs import trajectory_csv
 from ..models.batch import MODELS, simulate
+from ..report.figures import run_figure
+from ..report.snapshots import render_snapshots
 from ..runner import run_one
 from .common import check_output_path, start_jax
 
@@ -66,12 +68,8 @@ def cmd_run(args) -> int:
         if args.trajectory:
             atomic_write(args.trajectory, trajectory_csv(traj))
         if args.plot:
-            from ..report.figures import run_figure
-
             atomic_write(args.plot, run_figure(params, args.model, traj, res))
         if args.snapshots:
-            from ..report.snapshots import render_snapshots  # MuJoCo's renderer, matplotlib 3-D where none works
-
             render_snapshots(params, traj, args.snapshots)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))

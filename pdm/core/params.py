@@ -391,7 +391,10 @@ class PenaltyParams:
     does not depend on ``exponent`` e; ``damping`` c (N s/m) is reached at ``penetration`` d (m). Friction
     (ADAMS "Contact Friction Force Calculation"): mu(0) = 0, +-``contact.mu_static`` at the slip speed
     ``stiction_velocity`` v_s, ``contact.mu_dynamic`` from ``friction_velocity`` v_d (m/s) on.
-    Defaults: ADAMS's contact defaults (1e5 N/mm^2.2, 10 N s/mm, 0.1 mm, 100 / 1000 mm/s; benchmarks/penalty.md).
+    Defaults: ADAMS's contact defaults for the normal force (1e5 N/mm^2.2, 10 N s/mm, 0.1 mm: Adams Solver,
+    "Building models: contacts"), and the friction transition fitted to the paper's Table 1 (v_s = 57.1 mm/s,
+    v_d = 10 v_s; ``benchmarks/penalty_study.py``, benchmarks/penalty.md): with them ``pdm-sim compare`` shows the
+    reproduction -- Table 1 as the calibration, Tables 2-3 as predictions.
     Static: ``substeps``, RK4 steps per trajectory frame (step = duration / ((n_frames - 1) substeps); 20: 0.5 ms
     at the default 10 ms frames, see benchmarks/penalty.md for the convergence study and the stability limit).
     """
@@ -400,8 +403,8 @@ class PenaltyParams:
     exponent: Any = _leaf(2.2, "dimensionless")
     damping: Any = _leaf(1.0e4, "damping")
     penetration: Any = _leaf(1.0e-4, "length")
-    stiction_velocity: Any = _leaf(0.1, "velocity")
-    friction_velocity: Any = _leaf(1.0, "velocity")
+    stiction_velocity: Any = _leaf(0.0571, "velocity")
+    friction_velocity: Any = _leaf(0.571, "velocity")
     substeps: int = _static(20)
 
     def __post_init__(self):

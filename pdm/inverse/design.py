@@ -16,6 +16,10 @@ design (more free parameters than targets) stays near the starting design. A des
 target is met within its tolerance and every constraint holds; otherwise the result is the closest design (the
 constrained least-squares optimum) and says which target is missed or which bound or constraint is active.
 The design is evaluated in the rolling model (or the paper's) and checked in the twin (MuJoCo), when available.
+
+One module (~650 lines): targets, the augmented Lagrangian, the result, the twin check and the spec mapping of a
+design share the target layout (time slots, rows); the figure is in :mod:`pdm.report.figures`, the CLI in
+:mod:`pdm.cli.design`.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.config import config_paths, unknown_path_error
+from ..core.config import config_paths, resolved_inputs, unknown_path_error
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
 from ..core.names import did_you_mean
@@ -233,7 +237,6 @@ class Design:
     problem: DesignProblem | None = dataclasses.field(default=None, repr=False)
 
     def to_json(self) -> dict:
-        from ..core.config import resolved_inputs
 
         def clean(v):
             if isinstance(v, dict):

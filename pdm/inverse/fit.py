@@ -21,6 +21,10 @@ relative; otherwise the result says so.
 
 Time offsets: a tracked run's release time is known to about a frame, so each tracked run gets a free offset tau
 (model time = data time - tau), reported as the parameter ``time_offset[<label>]``.
+
+One module (~600 lines): the residual model, the compiled objective, the problem and the result of a fit belong
+together (the statistics are :mod:`pdm.inverse.stats`, the spec :mod:`pdm.inverse.spec`, the report
+:mod:`pdm.report.fit`).
 """
 
 from __future__ import annotations

@@ -12,9 +12,15 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..core.errors import ConfigError
+from ..core.names import did_you_mean
+from ..inverse.design import SPEC_KEYS as DESIGN_SPEC_KEYS
+from ..inverse.design import build_design
+from ..inverse.spec import SPEC_KEYS as FIT_SPEC_KEYS
+from ..inverse.spec import as_mapping, build_problem, check_data_entry
 from ..sweep.spec import SweepSpec, build_spec, check_size
-from .config import load_materials, parse_overrides
+from .config import load_config, load_materials, parse_overrides
 from .files import read_yaml
+from .measurements import read_data
 
 __all__ = ["load_spec", "memory_budget", "resolve_file"]
 
@@ -91,9 +97,6 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
 def read_spec(path, keys, kind: str, csv_rule: str, overrides=None):
     """Read a fit or design spec: (the YAML mapping, its path, the base config with the spec's ``set:`` and the
     command line's ``--set`` applied). Unknown keys, data files given as specs and bad YAML are one-line errors."""
-    from ..core.names import did_you_mean
-    from ..inverse.spec import as_mapping
-    from .config import load_config
 
     path = Path(path)
     if path.suffix.lower() == ".csv" and path.is_file():
@@ -111,8 +114,6 @@ def read_spec(path, keys, kind: str, csv_rule: str, overrides=None):
 
 def read_fit_data(entries, spec_dir: Path | None):
     """The ``data:`` entries of a fit, checked and read: a list of (entry, TrackedRun | SummaryTable, path)."""
-    from ..inverse.spec import check_data_entry
-    from .measurements import read_data
 
     out = []
     for i, e in enumerate(entries):
@@ -123,11 +124,19 @@ def read_fit_data(entries, spec_dir: Path | None):
 
 
 def build_fit_problem(
-    base, data, free, model="rolling", optimizer=None, covariance="estimated", spec_dir=None, compare=()
+    base,
+    data,
+    free,
+    model="rolling",
+    optimizer=None,
+    covariance="estimated",
+    spec_dir=None,
+    compare=(),
+    intervals=None,
+    derivatives="auto",
 ):
     """A :class:`~pdm.inverse.fit.FitProblem` from spec-like pieces, reading the data files (see
     :func:`pdm.inverse.spec.build_problem`): ``data`` a list of file names or mappings with ``file``."""
-    from ..inverse.spec import build_problem
 
     if isinstance(data, str | Path | Mapping):
         data = [data]
@@ -139,16 +148,17 @@ def build_fit_problem(
         optimizer=optimizer,
         covariance=covariance,
         compare=compare,
+        intervals=intervals,
+        derivatives=derivatives,
     )
 
 
 def load_fit_spec(path: str | Path, overrides=None):
     """Read a fit spec YAML (``configs/fit_*.yaml``) into a :class:`~pdm.inverse.fit.FitProblem`; ``overrides``
     are ``--set`` items applied to the base config."""
-    from ..inverse.spec import SPEC_KEYS, as_mapping
 
     doc, path, base = read_spec(
-        path, SPEC_KEYS, "fit-spec", "is a data file: give it with --data (plus --base and --free)", overrides
+        path, FIT_SPEC_KEYS, "fit-spec", "is a data file: give it with --data (plus --base and --free)", overrides
     )
     return build_fit_problem(
         base,
@@ -166,10 +176,10 @@ def load_fit_spec(path: str | Path, overrides=None):
 
 def load_design_spec(path: str | Path, overrides=None):
     """Read a design spec YAML (``configs/design_*.yaml``) into a :class:`~pdm.inverse.design.DesignProblem`."""
-    from ..inverse.design import SPEC_KEYS, build_design
-    from ..inverse.spec import as_mapping
 
-    doc, path, base = read_spec(path, SPEC_KEYS, "design-spec", "is a data file, not a design spec (YAML)", overrides)
+    doc, path, base = read_spec(
+        path, DESIGN_SPEC_KEYS, "design-spec", "is a data file, not a design spec (YAML)", overrides
+    )
     targets = doc.get("targets") or []
     if isinstance(targets, Mapping | str):
         targets = [targets]

@@ -11,9 +11,12 @@ assembled from the chunks the same way after an uninterrupted run and after any 
 
 Safety: the folder must be new, empty, or the tool's own (a manifest of this format); anything else is refused
 unless ``overwrite`` -- and even then no file the tool did not make is deleted. A lock file
-(``.pdm-sim.lock``, :mod:`filelock`) refuses a second writer at once. On resume every chunk is verified (page
-checksums, its manifest SHA-256, schema, sample range, parameter values and spec hash) and a bad one is recomputed
-with a message, never used.
+(``.pdm-sim.lock``, :mod:`filelock`) refuses a second writer at once. On resume every chunk is verified (its
+manifest SHA-256 -- a chunk the manifest does not vouch for is recomputed --, page checksums, schema, sample range,
+parameter values and spec hash) and a bad one is recomputed with a message, never used.
+
+One module (~650 lines) on purpose: the results store is the only reader and writer of a results folder, so
+its safety rules (ownership, lock, verification, atomic writes) live in one place.
 """
 
 from __future__ import annotations
@@ -32,11 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from ..core.config import MATERIAL_PATH
+from ..core.config import MATERIAL_PATH, resolved_inputs
 from ..core.errors import ConfigError, UsageError
 from ..core.metrics import FLAGS, STATUS, describe_flags
 from ..core.params import field_info
 from ..core.units import DIMENSIONS
+from ..core.version import __version__
 from ..sweep.spec import FORMAT, SweepSpec, jsonable
 from .files import atomic_write, temp_name
 
@@ -89,8 +93,6 @@ def versions() -> dict[str, str]:
     import importlib
     import platform
 
-    from ..core.version import __version__
-
     out = {"python": platform.python_version(), "pdm-sim": __version__}
     for mod in ("jax", "jaxlib", "numpy", "scipy", "pandas", "pyarrow", "mujoco", "dask", "distributed"):
         try:
@@ -121,7 +123,6 @@ def new_manifest(
 ) -> dict:
     """The manifest of a new run (``status`` 'running', no chunks yet). It keeps everything needed to rebuild the
     spec without its files (the spec as run, the base config's mapping and the materials table)."""
-    from ..core.config import resolved_inputs
 
     return jsonable(
         {
@@ -375,7 +376,8 @@ class ResultsStore:
     def verified_chunks(self, spec: SweepSpec, cols: Mapping[str, np.ndarray], extra_names: Sequence[str]) -> set[int]:
         """Chunks on disk that are exactly what this run would write: page checksums, the manifest's SHA-256 (when
         recorded: the manifest lags the files by at most a few seconds), schema, sample range, parameter values and
-        spec hash. Each bad chunk is reported on stderr and left to be recomputed."""
+        spec hash. A chunk without a recorded checksum (finished in the last seconds before an interruption) is
+        recomputed too. Each bad chunk is reported on stderr and left to be recomputed."""
         import pyarrow.parquet as pq
 
         m = self.manifest
@@ -391,7 +393,11 @@ class ResultsStore:
             try:
                 data = p.read_bytes()
                 rec = m.get("chunks", {}).get(str(k), {})
-                if rec.get("sha256") and rec["sha256"] != _sha256(data):
+                if not rec.get("sha256"):
+                    # Finished in the last seconds before the interruption (the manifest lags the chunk files):
+                    # nothing vouches for its values, so it is recomputed rather than trusted.
+                    why = "the manifest holds no checksum for it (finished just before the interruption)"
+                elif rec["sha256"] != _sha256(data):
                     why = "its checksum does not match the manifest"
                 else:
                     t = pq.read_table(io.BytesIO(data), page_checksum_verification=True)
@@ -418,8 +424,6 @@ class ResultsStore:
                 why = f"it does not read ({type(e).__name__})"
             if why is None:
                 good.add(k)
-                m.setdefault("chunks", {}).setdefault(str(k), {"status": "done", "rows": [start, stop]})
-                m["chunks"][str(k)].setdefault("sha256", _sha256(data))
             else:
                 _say(f"{p}: {why}: recomputing chunk {k}")
                 m.get("chunks", {}).pop(str(k), None)

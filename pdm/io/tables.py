@@ -76,8 +76,8 @@ def _result_dirs(paths: Iterable[Path]) -> list[Path]:
 
 
 def default_models() -> list[str]:
-    """The models a comparison evaluates when none are named: paper, rolling and the twin."""
-    return ["paper", "rolling", "twin"]
+    """The models a comparison evaluates when none are named: paper, rolling, the twin and the penalty model."""
+    return ["paper", "rolling", "twin", "penalty"]
 
 
 def _table(spec_path: Path, results, models, fit, tol_t, tol_R, extra=()):
@@ -142,7 +142,7 @@ def compare(
             # Re-run the table at the slope its rows point to, beside the stated one.
             first, slope = t.findings, t.common_slope
             over = (f"platform.slope={slope:g} deg",)
-            again = tuple((m, over) for m in ("rolling", "twin") if m in models)
+            again = tuple((m, over) for m in ("rolling", "twin", "penalty") if m in models)
             t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
             label = f"rolling [{over[0]}]"
             n_yes = int((t.verdicts[label] == "yes").sum())

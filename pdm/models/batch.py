@@ -37,7 +37,9 @@ from ..core import metrics as _metrics
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
 from ..core.motion import hermite_interp
+from ..core.names import did_you_mean
 from ..core.params import Params, get, leaf_paths, replace
+from ..core.params import batch as make_batch
 from . import paper, penalty, rolling, rows
 from .twin import analysis as twin_analysis
 from .twin import mjx as twin_mjx
@@ -297,8 +299,6 @@ def jacobian(
     valid = set(leaf_paths())
     for w in wrt:
         if w not in valid:
-            from ..core.names import did_you_mean
-
             raise ConfigError(w, w, f"is not a continuous parameter{did_you_mean(w, valid)}")
     n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size, derivatives=True)
     if model == "twin" and mode == "reverse" and int(rows.first_row(params, in_axes).twin.iterations) != 1:
@@ -318,7 +318,6 @@ def jacobian_table(p: Params, wrt, outputs=DIFFERENTIABLE_OUTPUTS, model: str = 
     """:func:`jacobian` of ONE parameter set as a table: ``{"value": {output: float}, "jacobian": {output: {path:
     d output / d path}}, "nonfinite": [(output, path), ...]}`` (SI). A non-finite derivative stays NaN/inf in the
     table, is listed under ``"nonfinite"`` and raises a :class:`RuntimeWarning` -- it is never silently dropped."""
-    from ..core.params import batch as make_batch
 
     b, ax = make_batch(p, {"platform.slope": [float(p.platform.slope)]})
     res = jacobian(b, ax, model, outputs, wrt, mode=mode)

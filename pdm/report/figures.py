@@ -13,6 +13,8 @@ import math
 import numpy as np
 
 from ..core.geometry import path_radius
+from ..core.params import replace
+from ..models.batch import simulate
 from ..models.paper import quantities
 
 __all__ = ["design_figure", "draw_object", "mpl", "png_bytes", "run_figure", "snapshots_figure"]
@@ -163,8 +165,6 @@ def snapshots_figure(params, model: str, traj, n: int = 6) -> bytes:
 # ------------------------------------------------------------------------------------------- output & plot
 def design_figure(d) -> bytes:
     """The design's path on the surface (model, and twin when checked) with the targets marked; theta(t); PNG."""
-    from ..core.params import replace
-    from ..models.batch import simulate
 
     plt = mpl()
     times = [t.time for t in d.problem.targets if t.time is not None]

@@ -15,6 +15,9 @@ rebuilt from the manifest. What it shows, for a person who thinks in mm, degrees
 * tornado charts ranked by the range-normalised effect (defined where a base value is 0, so no parameter drops
   out), Sobol/Morris indices in rows of three, a few paths labelled with their parameters;
 * tables with a unit column and sensible significant figures (no NaN, no round-off noise).
+
+One module (~650 lines): the figures and tables of one HTML page share its unit and masking conventions
+(``SHOW``, the slip/window overlays); the generic figures are in :mod:`pdm.report.figures`.
 """
 
 from __future__ import annotations
@@ -28,13 +31,14 @@ import numpy as np
 
 from ..analysis.compare import compare_table, display_table
 from ..analysis.sensitivity import WINDOW_OUTPUTS
+from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
 from ..core.metrics import WINDOW_TOL
 from ..core.params import field_info
 from ..core.units import display_unit
 from ..io.files import atomic_write
 from ..io.outputs import check_file_target
-from ..io.specs import spec_from_manifest
+from ..io.specs import respec_from_manifest, spec_from_manifest
 from ..io.store import read_folder
 from .figures import mpl, png_bytes
 
@@ -456,7 +460,6 @@ def _table(rows, header) -> str:
 
 
 def _settings_table(spec) -> str:
-    from ..core.config import resolved_inputs
 
     e = html.escape
     inputs = resolved_inputs(spec.base)
@@ -578,8 +581,6 @@ def render(results: str | Path, stem: str = "report"):
     comparison_html, labels = "", None
     if ref is not None:
         try:
-            from ..io.specs import respec_from_manifest
-
             t = compare_table(spec, ref, respec_from_manifest(man, results), [(man, df)], [], False, 0.02, 0.005)
             labels = list(t.wide.index)
             parts = [display_table(t).to_html(escape=True, na_rep=""), t.verdicts.to_html(escape=True)]

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..core.geometry import path_radius
 from ..core.params import Params
+from ..io.files import atomic_write
 from ..models.twin.mjcf import build_mjcf, object_layout
 from .figures import snapshots_figure
 
@@ -157,7 +158,6 @@ def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360)
                 continue
             if res.returncode == 0 and os.path.isfile(path_png):
                 return f"mujoco-{gl}"
-    from ..io.files import atomic_write
 
     atomic_write(path_png, snapshots_figure(p, "twin", traj, n=n))
     return "matplotlib"

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 from jax import lax
 
 from ...core.params import Params
+from ..rows import stand_in
 from .analysis import TwinRecord, analyse
 from .mjcf import build_mjcf, frame_timestep, initial_qpos, model_fields, sensor_forces
 
@@ -51,7 +52,6 @@ def template(p: Params):
     """The ``mjx.Model`` for ``p``'s static settings and step (its continuous fields are overwritten per row).
     Built from the valid stand-in of :func:`pdm.models.rows.stand_in`, so it depends on the static settings, the
     step and the uniform simulation/twin values only: one template (and one compilation) per batch setup."""
-    from ..rows import stand_in
 
     dt, _ = frame_timestep(p)
     return _template_cached(build_mjcf(stand_in(p), sensors=True, timestep=dt))
