@@ -6,13 +6,21 @@ Baselines (same physics, same metrics: t_quarter, R_max over the duration, a0, m
   combination, tolerances tightened until t_quarter is within rtol 1e-6 of the exact value;
 * NumPy: the whole batch stepped at once with RK4 on a fixed grid, dt chosen for rtol 1e-6 on t_quarter.
 
-Usage: python benchmarks/rolling_throughput.py [--sizes 1000 10000 100000 1000000] [--scipy-n 200]
-Targets (2 cores): 1e6 combinations <= 2 s; >= 1000x the SciPy loop; Jacobian <= 3x forward.
+* NumPy closed form: the undamped pendulum's t_quarter = sqrt(J / 2G) int_0^{pi/2} sin^{-1/2} (the exact value
+  without rolling resistance), vectorised over the whole batch, geometry included: the floor of what any
+  evaluation of this design space costs.
+
+Usage: python benchmarks/rolling_throughput.py [--sizes 1000 10000 100000 1000000] [--scipy-n 200] [--json]
+Targets (issue 13, 2 cores): 1e6 combinations <= 25x the NumPy closed form; >= 2000x the SciPy loop;
+Jacobian <= 2x forward (median of 5 runs). ``--json`` prints one JSON object (times, ratios, targets, machine)
+as the last line.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
 import platform
 import time
@@ -29,7 +37,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 import pdm  # noqa: E402
 
 G0 = 9.80665
-PATHS = [p for p in pdm.leaf_paths() if not p.startswith("twin.")]
+PATHS = [p for p in pdm.leaf_paths() if not p.startswith(("twin.", "penalty."))]  # the 12 physical ones
 
 
 def design(n: int, seed: int = 0) -> dict[str, np.ndarray]:
@@ -48,7 +56,7 @@ def design(n: int, seed: int = 0) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------------------------ NumPy physics (baselines)
 def np_dynamics(v: dict[str, np.ndarray], rr: float = 0.0):
-    """Coefficients of J theta'' = G cos(theta) - C(H0 + H1 sin(theta) + H2 theta'^2) (see pdm._rolling), NumPy."""
+    """Coefficients of J theta'' = G cos(theta) - C(H0 + H1 sin(theta) + H2 theta'^2) (see pdm.models.rolling), NumPy."""
     rs, rb, b, L0, rho, beta = (
         v["object.r_small"],
         v["object.r_big"],
@@ -79,7 +87,7 @@ def np_dynamics(v: dict[str, np.ndarray], rr: float = 0.0):
 
 
 def np_mu(d, th, w, thdd):
-    """Least-friction requirement of the two wheels (the same split as pdm._rolling), NumPy, any shape."""
+    """Least-friction requirement of the two wheels (the same split as pdm.models.rolling), NumPy, any shape."""
     Mg = d["M"] * G0
     n_sum = Mg * np.cos(d["beta"])
     rn = d["H0"] + d["H1"] * np.sin(th) + d["H2"] * w
@@ -158,7 +166,27 @@ def numpy_batch(v: dict, T: float, dt: float):
     return tq, r_max, mu
 
 
+# int_0^{pi/2} sin(theta)^{-1/2} dtheta = sqrt(pi) Gamma(1/4) / (2 Gamma(3/4))
+K_QUARTER = math.sqrt(math.pi) * math.gamma(0.25) / (2 * math.gamma(0.75))
+
+
+def numpy_closed_form(v: dict) -> np.ndarray:
+    """t_quarter of the undamped motion, J theta'' = G cos(theta), for the whole batch: sqrt(J / 2G) K."""
+    d = np_dynamics(v)
+    return np.sqrt(d["J"] / (2 * d["G"])) * K_QUARTER
+
+
 # --------------------------------------------------------------------------------------------------------- main
+def timed_median(fn, repeat=5):
+    ts, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        jax.block_until_ready(out)
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts)), out
+
+
 def timed(fn, repeat=3):
     best = np.inf
     out = None
@@ -176,6 +204,7 @@ def main():
     ap.add_argument("--scipy-n", type=int, default=200)
     ap.add_argument("--numpy-n", type=int, default=10_000)
     ap.add_argument("--jac-n", type=int, default=32768)
+    ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, jax {jax.__version__}, "
           f"devices {jax.devices()}")  # fmt: skip
@@ -227,9 +256,18 @@ def main():
     numpy_rate = nn / dt_np
 
     nbig = max(args.sizes)
+    v = design(nbig)
+    t_cf, tq_cf = timed(lambda: numpy_closed_form(v))
+    b, axes = pdm.batch(base, design(min(nbig, 10_000)))
+    err_cf = np.max(np.abs(tq_cf[: min(nbig, 10_000)] / np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter) - 1))
+    print(f"\n== vectorised NumPy closed-form pendulum t_quarter (N={nbig:,d}) ==")
+    print(f"{t_cf:.4f} s, max rel. difference from pdm's t_quarter {err_cf:.1e}")
+
+    t_pdm = nbig / rates[nbig]
     print("\n== ratios ==")
-    print(f"pdm at N={nbig:,d}: {nbig / rates[nbig]:.3f} s for {nbig:,d} combinations (target <= 2 s)")
-    print(f"pdm / SciPy loop : {rates[nbig] / scipy_rate:10,.0f}x (target >= 1000x)")
+    print(f"pdm at N={nbig:,d}: {t_pdm:.3f} s for {nbig:,d} combinations")
+    print(f"pdm / NumPy closed form: {t_pdm / t_cf:8.1f}x the time (target <= 25x)")
+    print(f"pdm / SciPy loop : {rates[nbig] / scipy_rate:10,.0f}x (target >= 2000x)")
     print(f"pdm / NumPy RK4  : {rates[nbig] / numpy_rate:10,.1f}x")
 
     print(f"\n== full Jacobian of all metrics w.r.t. {len(PATHS)} continuous parameters (N={args.jac_n:,d}) ==")
@@ -244,10 +282,41 @@ def main():
 
     fwd = jax.jit(jax.vmap(vec, in_axes=(axes,)))
     jac = jax.jit(jax.vmap(jax.jacfwd(vec), in_axes=(axes,)))
-    tf, _ = timed(lambda: fwd(b))
-    tj, J = timed(lambda: jac(b))
+    jax.block_until_ready(fwd(b))
+    jax.block_until_ready(jac(b))
+    tf, _ = timed_median(lambda: fwd(b))
+    tj, J = timed_median(lambda: jac(b))
     assert all(np.isfinite(np.asarray(pdm.get(J, p))).all() for p in PATHS)
-    print(f"forward {tf:.3f} s, jacfwd {tj:.3f} s: Jacobian / forward = {tj / tf:.2f}x (target <= 3x)")
+    print(f"forward {tf:.3f} s, jacfwd {tj:.3f} s (medians of 5): Jacobian / forward = {tj / tf:.2f}x (target <= 2x)")
+    if args.json:
+        out = {
+            "script": "rolling_throughput",
+            "machine": {
+                "processor": platform.processor() or platform.machine(),
+                "cpu_count": os.cpu_count(),
+                "load_average": os.getloadavg(),
+                "jax": jax.__version__,
+                "devices": [str(x) for x in jax.devices()],
+            },
+            "steady_s": {str(n): n / r for n, r in rates.items()},
+            "combinations_per_s": {str(n): r for n, r in rates.items()},
+            "numpy_closed_form_s": t_cf,
+            "scipy_rate": scipy_rate,
+            "numpy_rk4_rate": numpy_rate,
+            "ratio_to_closed_form": t_pdm / t_cf,
+            "ratio_vs_scipy": rates[nbig] / scipy_rate,
+            "ratio_vs_numpy_rk4": rates[nbig] / numpy_rate,
+            "jacobian_s": tj,
+            "forward_s": tf,
+            "jacobian_over_forward": tj / tf,
+            "targets": {"ratio_to_closed_form_max": 25, "ratio_vs_scipy_min": 2000, "jacobian_over_forward_max": 2},
+            "met": {
+                "closed_form": t_pdm / t_cf <= 25,
+                "scipy": rates[nbig] / scipy_rate >= 2000,
+                "jacobian": tj / tf <= 2,
+            },
+        }
+        print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -3,13 +3,16 @@ combination, relative to the forward sweep on the same combinations, and relativ
 (2 x 8 + 1 = 17 forward evaluations), all measured in the same run. CPU time is reported beside wall time
 (both cores are used).
 
-Usage: python benchmarks/sensitivity_cost.py [--n 65536]      Target: <= 4x the forward sweep.
+Usage: python benchmarks/sensitivity_cost.py [--n 65536] [--json]      Target (issue 13): <= 3x the forward sweep.
+``--json`` prints one JSON object (times, ratios, target, machine) as the last line.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import platform
 import resource
 import time
 
@@ -21,7 +24,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import pdm  # noqa: E402
-from pdm import _sensitivity  # noqa: E402
+from pdm.analysis import sensitivity as _sensitivity  # noqa: E402
 
 WRT = [
     "platform.slope",
@@ -33,7 +36,7 @@ WRT = [
     "contact.mu_static",
     "contact.rolling_resistance",
 ]
-OUT = _sensitivity.DIFFERENTIABLE_OUTPUTS
+OUT = ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin")  # the 8 of the first runs
 
 
 def cpu():
@@ -54,6 +57,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=65536)
     ap.add_argument("--chunk", type=int, default=8192)
+    ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
     base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
     rng = np.random.default_rng(0)
@@ -87,9 +91,28 @@ def main():
     tfd, cfd = timed(fd, repeat=1)
     print(f"machine: {os.cpu_count()} cores, jax {jax.__version__}, devices {len(jax.devices())}; N = {n:,d}")
     print(f"forward sweep          : wall {tf:7.3f} s  cpu {cf:7.3f} s")
-    print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {tl / tf:5.2f}x forward (target <= 4x)")
+    print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {tl / tf:5.2f}x forward (target <= 3x)")
     print(f"central FD (17 evals)  : wall {tfd:7.3f} s  cpu {cfd:7.3f} s  -> {tfd / tf:5.2f}x forward")
     print(f"AD / FD                : {tl / tfd:5.2f}")
+    if args.json:
+        out = {
+            "script": "sensitivity_cost",
+            "machine": {
+                "processor": platform.processor() or platform.machine(),
+                "cpu_count": os.cpu_count(),
+                "load_average": os.getloadavg(),
+                "jax": jax.__version__,
+                "devices": len(jax.devices()),
+            },
+            "n": n,
+            "wall_s": {"forward": tf, "local_sensitivity": tl, "central_fd": tfd},
+            "cpu_s": {"forward": cf, "local_sensitivity": cl, "central_fd": cfd},
+            "ratio_ad_to_forward": tl / tf,
+            "ratio_fd_to_forward": tfd / tf,
+            "target_ratio_ad_to_forward_max": 3,
+            "met": tl / tf <= 3,
+        }
+        print(json.dumps(out))
 
 
 if __name__ == "__main__":

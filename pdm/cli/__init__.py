@@ -9,6 +9,7 @@ written; stdout carries the result only.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..core.errors import ConfigError, UsageError, one_line
@@ -51,6 +52,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("pdm-sim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

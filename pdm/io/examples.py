@@ -9,7 +9,6 @@ side.
 from __future__ import annotations
 
 import shutil
-from importlib import resources
 from pathlib import Path
 
 from ..core.errors import UsageError
@@ -21,12 +20,9 @@ FOLDERS = ("configs", "sweeps")
 
 def examples_root() -> Path:
     """The folder holding ``configs/`` and ``sweeps/`` (package data of a wheel, else the source checkout)."""
-    try:
-        p = Path(str(resources.files("pdm.examples.sweeps"))).parent
-        if (p / "sweeps").is_dir():
-            return p
-    except (ModuleNotFoundError, TypeError):
-        pass
+    packaged = Path(__file__).resolve().parents[1] / "examples"  # pdm/examples in an installed wheel
+    if all((packaged / f).is_dir() for f in FOLDERS):
+        return packaged
     repo = Path(__file__).resolve().parents[2]
     if all((repo / f).is_dir() for f in FOLDERS):
         return repo
