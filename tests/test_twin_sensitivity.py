@@ -4,6 +4,7 @@
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 from conftest import CONFIGS
@@ -49,3 +50,13 @@ def test_twin_sweep_local_sensitivity_matches_central_differences(tmp_path, caps
                 assert ad == pytest.approx(fd, rel=tol), (o, w, ad, fd)
     man = json.loads((out / "manifest.json").read_text())
     assert man["extra"]["columns"][0].startswith("grad.")
+    # The same sweep with twin.derivatives=central (native MuJoCo, 1 % central differences; what the 20 x 20 map of
+    # sweeps/twin_sensitivity_map.yaml uses because it is faster on a CPU) agrees with MJX's forward mode.
+    out2 = tmp_path / "twin_sens_central"
+    args = ["sweep", str(SPEC), "--out", str(out2), "--no-progress", "--set", "twin.derivatives=central"]
+    assert main(args) == 0
+    capsys.readouterr()
+    dc = pd.read_parquet(out2 / "summary.parquet")
+    for w in ("platform.slope", "object.r_small"):
+        for o, tol in RTOL.items():
+            np.testing.assert_allclose(dc[f"grad.{o}.{w}"], df[f"grad.{o}.{w}"], rtol=tol)

@@ -248,6 +248,7 @@ STATIC_CHOICES = {
     "twin.cone": ("pyramidal", "elliptic"),
     "twin.condim": (3, 4, 6),
     "twin.integrator": ("euler", "implicitfast", "rk4"),
+    "twin.derivatives": ("mjx", "central"),
 }
 
 
@@ -354,7 +355,9 @@ class TwinParams:
     ``slip_ratio``: a contact slid when its slip speed exceeds this fraction of its wheel centre's speed.
     Static: ``backend`` (mujoco | mjx), ``cone``, ``condim``, ``integrator``, ``iterations``, ``ls_iterations``,
     ``noslip_iterations`` (native only), ``chunk_size`` (MJX rows per compiled call), ``threads`` (native, 0: one
-    per core), ``max_contacts`` (MJX keeps the deepest N contacts, 0: all). Defaults chosen by measurement
+    per core), ``max_contacts`` (MJX keeps the deepest N contacts, 0: all), ``derivatives`` (how the batch engine
+    differentiates the twin: ``mjx`` forward mode, or ``central`` differences of native MuJoCo runs at a 1 %
+    relative step -- faster on a CPU, checked against MJX in the tests). Defaults chosen by measurement
     (benchmarks/twin.md): on the basic test they keep t_quarter within 0.05% and R_max within 0.6 mm of a
     converged reference, and both backends integrate them identically.
     """
@@ -377,6 +380,7 @@ class TwinParams:
     chunk_size: int = _static(128)
     threads: int = _static(0)
     max_contacts: int = _static(2)
+    derivatives: str = _static("mjx")
 
     def __post_init__(self):
         _check_section(self, "twin")

@@ -175,7 +175,10 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel: _Kernel, outputs, wrt, mo
 
         jac, y = (jax.jacfwd if mode == "forward" else jax.jacrev)(f, has_aux=True)(x0)
         invalid = rows.masked(p, safe)[1] != 0
-        return y, jnp.where(invalid, jnp.nan, jac), x0
+        # NaN, not 0, where a row is invalid or an output is not finite (t_quarter = inf when the quarter turn is
+        # never reached: its derivative is undefined, not zero)
+        undefined = invalid | ~jnp.isfinite(y)[:, None]
+        return y, jnp.where(undefined, jnp.nan, jac), x0
 
     return jax.vmap(one, in_axes=(in_axes,))(chunk)
 
@@ -288,7 +291,8 @@ def jacobian(
     Returns ``{"value": (N, n_out), "jacobian": (N, n_out, n_wrt), "x": (N, n_wrt), "outputs", "wrt"}``; invalid
     rows are NaN. ``mode`` 'forward' (``jax.jacfwd``: k tangents in one pass) or 'reverse' (``jax.jacrev``; the
     twin only with ``twin.iterations = 1``: MJX's constraint solver is a ``while_loop``). The twin is
-    differentiated on MJX whatever ``twin.backend`` says; its chunks default to ``twin.chunk_size`` rows.
+    differentiated on MJX whatever ``twin.backend`` says (its chunks default to ``twin.chunk_size`` rows), or,
+    with ``twin.derivatives: central``, by central differences of native MuJoCo runs (:data:`FD_REL_STEP`).
     """
     if mode not in ("forward", "reverse"):
         raise ValueError(f"mode must be 'forward' or 'reverse', got {mode!r}")
@@ -300,6 +304,8 @@ def jacobian(
     for w in wrt:
         if w not in valid:
             raise ConfigError(w, w, f"is not a continuous parameter{did_you_mean(w, valid)}")
+    if model == "twin" and rows.first_row(params, in_axes).twin.derivatives == "central":
+        return _twin_central(params, in_axes, outputs, wrt, chunk_size, progress)
     n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size, derivatives=True)
     if model == "twin" and mode == "reverse" and int(rows.first_row(params, in_axes).twin.iterations) != 1:
         raise ValueError("reverse mode needs twin.iterations = 1 (MJX's constraint solver is a while_loop)")
@@ -312,6 +318,38 @@ def jacobian(
 
     y, jac, x = _map_chunks(params, in_axes, n, size, run, ctx, progress)
     return {"value": y, "jacobian": jac, "x": x, "outputs": outputs, "wrt": wrt}
+
+
+#: Relative step of the twin's central differences (``twin.derivatives: central``): large against the soft
+#: contacts' step-to-step jitter, small against the metrics' curvature; tests/test_twin_sensitivity.py checks it.
+FD_REL_STEP = 0.01
+
+
+def _twin_central(params, in_axes, outputs, wrt, chunk_size, progress):
+    """:func:`jacobian` of the twin by central differences of native MuJoCo runs: per row 1 + 2k simulations (each
+    parameter of ``wrt`` stepped by +-1 % of its value), one batch for the whole table."""
+    n = rows.batch_size(params, in_axes)
+    p0 = rows.first_row(params, in_axes)
+    every = rows.take_rows(params, in_axes, np.arange(n))
+    batched = [q for q in leaf_paths() if get(in_axes, q) == 0]
+    cols = {q: np.broadcast_to(np.asarray(get(every, q), dtype=float), (n,)) for q in {*batched, *wrt}}
+    k = len(wrt)
+    x = np.stack([cols[w] for w in wrt], axis=1)  # (n, k)
+    h = FD_REL_STEP * np.where(x != 0, np.abs(x), 1.0)
+    reps = 1 + 2 * k
+    big = {q: np.repeat(v, reps) for q, v in cols.items()}
+    for j, w in enumerate(wrt):
+        col = big[w].reshape(n, reps).copy()
+        col[:, 1 + 2 * j] += h[:, j]
+        col[:, 2 + 2 * j] -= h[:, j]
+        big[w] = col.ravel()
+    from ..core.params import batch as make_batch
+
+    b, ax = make_batch(replace(p0, {"twin.backend": "mujoco"}), big)
+    m = evaluate(b, ax, "twin", chunk_size=chunk_size, progress=progress)
+    y = np.stack([np.asarray(getattr(m, o), dtype=float) for o in outputs], axis=1).reshape(n, reps, len(outputs))
+    jac = np.stack([(y[:, 1 + 2 * j] - y[:, 2 + 2 * j]) / (2 * h[:, j : j + 1]) for j in range(k)], axis=2)
+    return {"value": y[:, 0], "jacobian": jac, "x": x, "outputs": tuple(outputs), "wrt": tuple(wrt)}
 
 
 def jacobian_table(p: Params, wrt, outputs=DIFFERENTIABLE_OUTPUTS, model: str = "rolling", mode: str = "forward"):
