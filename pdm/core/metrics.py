@@ -162,6 +162,7 @@ def make(
     their peak slip speeds [m/s]); None for a model that rolls without slip (all 0)."""
     d_max = R_max - R
     margin = mu_static - mu_required_max
+    lifted = lifted | ((jnp.asarray(flags) & 64) != 0)  # a sampled model (the twin) reports lift-off as its flag
     flags = (
         jnp.asarray(flags, dtype=jnp.int32)
         | jnp.where(stalled, 32, 0)

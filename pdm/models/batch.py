@@ -75,7 +75,8 @@ DIFFERENTIABLE_OUTPUTS = (
     "d_max_half_turn",
 )
 DEFAULT_CHUNK = 32768  # analytical models: rows per compiled call
-NATIVE_MIN_CHUNK = 1024  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
+NATIVE_MIN_CHUNK = 1024
+MAX_IN_FLIGHT = 4  # chunks dispatched ahead of the one being copied back: the devices never wait for the host  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
 
 
 def check_model(model: str):
@@ -233,10 +234,17 @@ def _traced(tree) -> bool:
 
 
 def _map_chunks(params, in_axes, n: int, size: int, run: Callable, ctx=None, progress=None):
-    """Run ``run(chunk, ctx)`` over fixed-size chunks with one chunk in flight (JAX dispatch is asynchronous) and
+    """Run ``run(chunk, ctx)`` over fixed-size chunks, up to :data:`MAX_IN_FLIGHT` ahead (JAX dispatch is asynchronous), and
     concatenate the real rows of every output leaf (NumPy). ``progress(k)`` after each chunk's k rows are done."""
     outs, inflight = [], deque()
-    ctx = rows.replicate(ctx, size) if ctx is not None else None
+    devices = jax.local_devices()
+    # One chunk: split it over the devices. Several: deal whole chunks round-robin (faster on CPU host devices:
+    # no cross-device step inside a compiled call).
+    round_robin = n > size and len(devices) > 1
+    if round_robin:
+        ctxs = [jax.device_put(ctx, d) for d in devices] if ctx is not None else [None] * len(devices)
+    else:
+        ctx = rows.replicate(ctx, size) if ctx is not None else None
 
     def collect():
         out, real = inflight.popleft()
@@ -245,10 +253,14 @@ def _map_chunks(params, in_axes, n: int, size: int, run: Callable, ctx=None, pro
         if progress is not None:
             progress(real)
 
-    for idx, real in rows.chunks(n, size):
-        chunk = rows.shard(rows.take_rows(params, in_axes, idx), in_axes, size)
-        inflight.append((run(chunk, ctx), real))
-        if len(inflight) > 1:
+    for k, (idx, real) in enumerate(rows.chunks(n, size)):
+        chunk = rows.take_rows(params, in_axes, idx)
+        if round_robin:
+            d = k % len(devices)
+            inflight.append((run(rows.place(chunk, in_axes, devices[d]), ctxs[d]), real))
+        else:
+            inflight.append((run(rows.shard(chunk, in_axes, size), ctx), real))
+        if len(inflight) > MAX_IN_FLIGHT:
             collect()
     while inflight:
         collect()
@@ -348,7 +360,9 @@ def _twin_central(params, in_axes, outputs, wrt, chunk_size, progress):
     b, ax = make_batch(replace(p0, {"twin.backend": "mujoco"}), big)
     m = evaluate(b, ax, "twin", chunk_size=chunk_size, progress=progress)
     y = np.stack([np.asarray(getattr(m, o), dtype=float) for o in outputs], axis=1).reshape(n, reps, len(outputs))
-    jac = np.stack([(y[:, 1 + 2 * j] - y[:, 2 + 2 * j]) / (2 * h[:, j : j + 1]) for j in range(k)], axis=2)
+    with np.errstate(invalid="ignore"):  # inf - inf: t_quarter never reached; NaN says "undefined"
+        jac = np.stack([(y[:, 1 + 2 * j] - y[:, 2 + 2 * j]) / (2 * h[:, j : j + 1]) for j in range(k)], axis=2)
+    jac = np.where(np.isfinite(y[:, :1, :].transpose(0, 2, 1)), jac, np.nan)
     return {"value": y[:, 0], "jacobian": jac, "x": x, "outputs": tuple(outputs), "wrt": tuple(wrt)}
 
 

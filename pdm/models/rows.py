@@ -26,6 +26,7 @@ __all__ = [
     "is_axis",
     "mask_metrics",
     "masked",
+    "place",
     "replicate",
     "shard",
     "stand_in",
@@ -139,6 +140,15 @@ def shard(rows: Params, in_axes, size: int) -> Params:
     leaves, tree = jax.tree_util.tree_flatten(rows)
     return jax.tree_util.tree_unflatten(
         tree, [jax.device_put(x, split) if a == 0 else x for x, a in zip(leaves, _axes(in_axes))]
+    )
+
+
+def place(rows: Params, in_axes, device) -> Params:
+    """Put a chunk's batched leaves on one device (chunks dealt round-robin: each device runs whole chunks, no
+    cross-device step inside a compiled call)."""
+    leaves, tree = jax.tree_util.tree_flatten(rows)
+    return jax.tree_util.tree_unflatten(
+        tree, [jax.device_put(x, device) if a == 0 else x for x, a in zip(leaves, _axes(in_axes))]
     )
 
 
