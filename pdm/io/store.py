@@ -638,7 +638,7 @@ def load_results(out: str | Path):
 def read_folder(results: str | Path) -> dict:
     """Everything a report or a comparison reads from a finished results folder, without the spec's files:
     ``manifest``, ``summary`` (DataFrame) and, where present, ``base_sensitivity``, ``sobol``/``morris``,
-    ``paths``, ``reference`` (DataFrames) and ``sensitivity_complete`` (bool)."""
+    ``paths`` (DataFrames), ``reference_file`` (the copied reference table's path) and ``sensitivity_complete``."""
     import pandas as pd
 
     results = Path(results)
@@ -650,11 +650,13 @@ def read_folder(results: str | Path) -> dict:
     if man.get("status") != "complete" or not (results / "summary.parquet").is_file():
         raise ConfigError("results", str(results), "holds an unfinished run: finish it with --resume before a report")
     out = {"manifest": man, "summary": pd.read_parquet(results / "summary.parquet")}
-    for name in ("base_sensitivity", "sobol", "morris", "reference"):
+    for name in ("base_sensitivity", "sobol", "morris"):
         if (results / f"{name}.csv").is_file():
             out[name] = pd.read_csv(results / f"{name}.csv")
     if (results / "paths.parquet").is_file():
         out["paths"] = pd.read_parquet(results / "paths.parquet")
+    if (results / "reference.csv").is_file():
+        out["reference_file"] = results / "reference.csv"
     info = man.get("sensitivity_results") or {}
     out["sensitivity_complete"] = bool(info.get("complete")) or not man.get("sensitivity")
     return out

@@ -40,6 +40,7 @@ from ..io.files import atomic_write
 from ..io.outputs import check_file_target
 from ..io.specs import respec_from_manifest, spec_from_manifest
 from ..io.store import read_folder
+from ..io.tables import read_reference
 from .figures import mpl, png_bytes
 
 __all__ = ["SHOW", "render", "write_report"]
@@ -562,7 +563,8 @@ def render(results: str | Path, stem: str = "report"):
         raise ConfigError("report", str(results), f"is not a finished sweep folder ({e.rule})") from None
     man, df = folder["manifest"], folder["summary"]
     spec = spec_from_manifest(man, results)
-    base, ref = folder.get("base_sensitivity"), folder.get("reference")
+    base = folder.get("base_sensitivity")
+    ref = read_reference(folder["reference_file"]) if "reference_file" in folder else None  # SI, plain names
     method, sob = None, None
     for m in ("sobol", "morris"):
         if m in folder:
