@@ -12,8 +12,8 @@ import pytest
 from conftest import CONFIGS
 
 import pdm as _fit
-from pdm.inverse import stats as _fit_stats
 from pdm.cli import main
+from pdm.inverse import stats as _fit_stats
 
 HAVE_TWIN = importlib.util.find_spec("mujoco") is not None
 
