@@ -36,7 +36,7 @@ from .core.config import MATERIAL_PATH, resolved_inputs
 from .core.errors import ConfigError, UsageError
 from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
-from .core.metrics import METRIC_NAMES, STATUS, describe_flags
+from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe_flags
 from .core.params import Params, batch, replace
 from .inverse.fit import fit
 from .io import specs as _specs
@@ -116,7 +116,7 @@ def local_sensitivity_for(spec: SweepSpec) -> LocalSensitivity | None:
     sens = dict(spec.sensitivity or {})
     if not sens.get("local"):
         return None
-    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in _batch.DIFFERENTIABLE_OUTPUTS])
+    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in DIFFERENTIABLE_OUTPUTS])
     wrt = tuple(sens.get("with_respect_to") or [c for c in spec.numeric_columns if c in spec.swept_paths])
     if not outputs or not wrt:
         return None
@@ -535,7 +535,7 @@ def run_sensitivity_stage(store: ResultsStore, spec: SweepSpec, df, progress: bo
         return info
     sens = dict(spec.sensitivity or {"local": True})
     t0 = time.perf_counter()
-    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in _batch.DIFFERENTIABLE_OUTPUTS])
+    outputs = tuple(sens.get("outputs") or [o for o in spec.outputs if o in DIFFERENTIABLE_OUTPUTS])
     local = local_sensitivity_for(spec)
     info = {"local": local is not None, "global": None, "outputs": list(outputs)}
     if local is not None:

@@ -19,9 +19,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..core.config import MATERIAL_PATH
+from ..core.metrics import DIFFERENTIABLE_OUTPUTS
 from ..core.params import Params, batch, get, leaf_paths, replace
 from ..models import batch as _batch
-from ..models.batch import DIFFERENTIABLE_OUTPUTS
 from ..sweep import expand as _expand
 
 #: Maxima over the run: meaningless where the run's window ends before a half turn (``window_limited``).

@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 __all__ = [
+    "DIFFERENTIABLE_OUTPUTS",
     "FLAGS",
     "METRIC_NAMES",
     "STATUS",
@@ -66,7 +67,8 @@ INVALID_MASK = 1 | 2 | 4 | 8 | 16 | 32 | 1024
 SLIP_MASK = 64 | 128 | 512
 FAILED_MASK = 256
 
-METRIC_NAMES = (
+#: Outputs with derivatives (the others are flags, or slip measurements that only contact models have).
+DIFFERENTIABLE_OUTPUTS = (
     "R",
     "R_max",
     "d_max",
@@ -75,15 +77,7 @@ METRIC_NAMES = (
     "a0",
     "mu_required_max",
     "slip_margin",
-    "slips",
-    "status",
-    "flags",
     "d_max_half_turn",
-    "window_limited",
-    "creep_small",
-    "creep_big",
-    "peak_slip_small",
-    "peak_slip_big",
 )
 #: Outputs that are not floats (never NaN-masked).
 NON_FLOAT = ("slips", "status", "flags", "window_limited")
@@ -112,6 +106,10 @@ class Metrics(NamedTuple):
     creep_big: object
     peak_slip_small: object
     peak_slip_big: object
+
+
+#: Every metric, in :class:`Metrics` order (the names of ``pdm-sim run --json`` and of sweep outputs).
+METRIC_NAMES = Metrics._fields
 
 
 def distance_from_P(xy, R):

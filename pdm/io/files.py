@@ -21,6 +21,7 @@ from ..core.errors import ConfigError
 
 __all__ = ["MAX_TEXT_BYTES", "atomic_write", "load_yaml", "read_text", "read_yaml", "temp_name"]
 
+MARK_XATTR = "user.pdm-sim"  # the tool's own files (pdm.io.outputs.owned_file)
 MAX_TEXT_BYTES = 4 << 20  # configs and specs: 4 MiB is far beyond any real one
 MAX_YAML_NODES = 200_000  # nodes after alias expansion
 MAX_YAML_ALIASES = 1_000
@@ -185,7 +186,7 @@ def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: 
                 os.fsync(fh.fileno())
         if mark:
             with contextlib.suppress(OSError, AttributeError):
-                os.setxattr(tmp, "user.pdm-sim", b"1")
+                os.setxattr(tmp, MARK_XATTR, b"1")
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -16,24 +16,15 @@ import os
 from pathlib import Path
 
 from ..core.errors import UsageError
+from .files import MARK_XATTR
 
-__all__ = ["CSV_MARK", "FOLDER_MARK", "check_file_target", "claim_folder", "mark_file", "owned_file", "trajectory_csv"]
+__all__ = ["FOLDER_MARK", "XATTR", "check_file_target", "claim_folder", "owned_file", "trajectory_csv"]
 
-CSV_MARK = "# written by pdm-sim"
 FOLDER_MARK = ".pdm-sim-folder.json"
 _MARKS = (b"pdm-sim",)
 
 
-XATTR = "user.pdm-sim"
-
-
-def mark_file(path: str | Path):
-    """Mark a file as the tool's own in its extended attributes (for formats that have no room for a mark, such
-    as a CSV read by other tools); silently skipped where the filesystem has none."""
-    try:
-        os.setxattr(path, XATTR, b"1")
-    except (OSError, AttributeError):
-        pass
+XATTR = MARK_XATTR  # set on every file by pdm.io.files.atomic_write
 
 
 def owned_file(path: Path) -> bool:

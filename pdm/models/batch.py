@@ -36,6 +36,7 @@ import numpy as np
 from ..core import metrics as _metrics
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
+from ..core.metrics import DIFFERENTIABLE_OUTPUTS
 from ..core.motion import hermite_interp
 from ..core.names import did_you_mean
 from ..core.params import Params, get, leaf_paths, replace
@@ -62,21 +63,9 @@ __all__ = [
 #: Models that are pure JAX functions of one parameter set (the engine vmaps and jits them).
 ANALYTIC_MODELS = {"paper": paper, "rolling": rolling, "penalty": penalty}
 MODELS = ("paper", "rolling", "twin", "penalty")
-#: Outputs with derivatives (the others are flags).
-DIFFERENTIABLE_OUTPUTS = (
-    "R",
-    "R_max",
-    "d_max",
-    "d_rel",
-    "t_quarter",
-    "a0",
-    "mu_required_max",
-    "slip_margin",
-    "d_max_half_turn",
-)
 DEFAULT_CHUNK = 32768  # analytical models: rows per compiled call
-NATIVE_MIN_CHUNK = 1024
-MAX_IN_FLIGHT = 4  # chunks dispatched ahead of the one being copied back: the devices never wait for the host  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
+NATIVE_MIN_CHUNK = 1024  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
+MAX_IN_FLIGHT = 4  # chunks dispatched ahead of the one being copied back: the devices never wait for the host
 
 
 def check_model(model: str):
