@@ -29,21 +29,20 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
+from ..core.metrics import OUTPUT_DIMENSIONS
 from ..core.params import batch, field_info, get, replace
-from ..core.units import format_quantity
+from ..core.units import display_unit, format_quantity
 from ..models.batch import evaluate
 from ..sweep.expand import expand_spec, sample_table
 
 __all__ = ["QUANTITIES", "Comparison", "TableComparison", "compare_table", "cross_table", "deg_list", "display_table"]
 
-#: quantity -> (display unit, factor SI -> display, label)
+#: quantity -> (display unit, factor SI -> display, label): the paper's units (d_rel in % as its tables print it).
 QUANTITIES = {
-    "R": ("mm", 1e3, "R"),
-    "R_max": ("mm", 1e3, "R_max"),
-    "d_max": ("mm", 1e3, "d_max"),
+    **{q: (*display_unit(OUTPUT_DIMENSIONS[q]), q) for q in ("R", "R_max", "d_max")},
     "d_rel": ("%", 100.0, "d_rel"),
-    "t_quarter": ("s", 1.0, "t_pi/2"),
-    "mass": ("kg", 1.0, "M'"),
+    "t_quarter": (*display_unit("time"), "t_pi/2"),
+    "mass": (*display_unit("mass"), "M'"),
 }
 
 

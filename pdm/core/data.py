@@ -7,16 +7,16 @@ import dataclasses
 
 import numpy as np
 
+from .metrics import OUTPUT_DIMENSIONS
+from .units import display_unit
+
 __all__ = ["MEASURABLE", "SummaryTable", "TrackedRun"]
 
-# Metrics a summary table may carry: name -> (dimension for parse_quantity, default unit when the header has none)
+#: Metrics a summary table may carry: name -> (dimension for parse_quantity, default unit when the header has
+#: none: the paper's display unit of that dimension).
 MEASURABLE = {
-    "t_quarter": ("time", "s"),
-    "R_max": ("length", "mm"),
-    "d_max": ("length", "mm"),
-    "d_rel": ("dimensionless", ""),
-    "R": ("length", "mm"),
-    "a0": ("acceleration", "m/s^2"),
+    m: (OUTPUT_DIMENSIONS[m], display_unit(OUTPUT_DIMENSIONS[m])[0])
+    for m in ("t_quarter", "R_max", "d_max", "d_rel", "R", "a0")
 }
 
 

@@ -37,6 +37,7 @@ __all__ = [
     "DIFFERENTIABLE_OUTPUTS",
     "FLAGS",
     "METRIC_NAMES",
+    "OUTPUT_DIMENSIONS",
     "STATUS",
     "Metrics",
     "circle_distance_from_P",
@@ -79,6 +80,23 @@ DIFFERENTIABLE_OUTPUTS = (
     "slip_margin",
     "d_max_half_turn",
 )
+#: The physical dimension of every float output (units: pdm.core.units.DIMENSIONS for SI, DISPLAY for people) --
+#: the one table the results store, the report, the comparison and the data readers take their units from.
+OUTPUT_DIMENSIONS = {
+    "R": "length",
+    "R_max": "length",
+    "d_max": "length",
+    "d_rel": "dimensionless",
+    "t_quarter": "time",
+    "a0": "acceleration",
+    "mu_required_max": "dimensionless",
+    "slip_margin": "dimensionless",
+    "d_max_half_turn": "length",
+    "creep_small": "length",
+    "creep_big": "length",
+    "peak_slip_small": "velocity",
+    "peak_slip_big": "velocity",
+}
 #: Outputs that are not floats (never NaN-masked).
 NON_FLOAT = ("slips", "status", "flags", "window_limited")
 #: A maximum over the run (R_max, d_max) is window-limited when the deviation reached within

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..core.config import MATERIAL_PATH, resolved_inputs
 from ..core.errors import ConfigError, UsageError
-from ..core.metrics import FLAGS, STATUS, describe_flags
+from ..core.metrics import FLAGS, OUTPUT_DIMENSIONS, STATUS, describe_flags
 from ..core.params import field_info
 from ..core.units import DIMENSIONS
 from ..core.version import __version__
@@ -49,24 +49,12 @@ __all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "load_results", "read_folder"
 MANIFEST = "manifest.json"
 LOCK = ".pdm-sim.lock"
 KEEP_IN_MEMORY_ROWS = 4_000_000  # above this the summary is read back from summary.parquet instead of kept
+#: SI unit of every output column (from the one table of output dimensions), as the manifest and grid.nc state it.
 OUTPUT_UNITS = {
-    "R": "m",
-    "R_max": "m",
-    "d_max": "m",
-    "d_rel": "1",
-    "t_quarter": "s",
-    "a0": "m/s^2",
-    "mu_required_max": "1",
-    "slip_margin": "1",
+    **{o: DIMENSIONS[d][1] or "1" for o, d in OUTPUT_DIMENSIONS.items()},
     "slips": "bool",
-    "flags": "bitmask (pdm.core.metrics.FLAGS)",
     "window_limited": "bool",
-    "R_max_half_turn": "m",
-    "d_max_half_turn": "m",
-    "creep_small": "m",
-    "creep_big": "m",
-    "peak_slip_small": "m/s",
-    "peak_slip_big": "m/s",
+    "flags": "bitmask (pdm.core.metrics.FLAGS)",
 }
 #: Files of a results folder the tool writes (besides chunks/): the only ones it ever replaces there.
 OWN_FILES = (

@@ -33,7 +33,7 @@ from ..analysis.compare import compare_table, display_table
 from ..analysis.sensitivity import WINDOW_OUTPUTS
 from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
-from ..core.metrics import WINDOW_TOL
+from ..core.metrics import OUTPUT_DIMENSIONS, WINDOW_TOL
 from ..core.params import field_info
 from ..core.units import display_unit
 from ..io.files import atomic_write
@@ -45,16 +45,16 @@ from .figures import mpl, png_bytes
 
 __all__ = ["SHOW", "render", "write_report"]
 
-#: Outputs shown in the report, in this order: (dimension, label).
+#: Outputs shown in the report, in this order, with their labels (dimensions: core.metrics.OUTPUT_DIMENSIONS).
 SHOW = {
-    "t_quarter": ("time", "t_quarter (time to turn by 90 deg)"),
-    "R_max": ("length", "R_max (largest distance from P)"),
-    "d_max": ("length", "d_max (deviation from the eq. (7) circle)"),
-    "R": ("length", "R (eq. 7)"),
-    "slip_margin": ("dimensionless", "slip margin (mu_static - mu_required)"),
-    "mu_required_max": ("dimensionless", "mu_required_max"),
-    "a0": ("acceleration", "a0 (initial acceleration)"),
-    "d_max_half_turn": ("length", "d_max over the first half turn"),
+    "t_quarter": "t_quarter (time to turn by 90 deg)",
+    "R_max": "R_max (largest distance from P)",
+    "d_max": "d_max (deviation from the eq. (7) circle)",
+    "R": "R (eq. 7)",
+    "slip_margin": "slip margin (mu_static - mu_required)",
+    "mu_required_max": "mu_required_max",
+    "a0": "a0 (initial acceleration)",
+    "d_max_half_turn": "d_max over the first half turn",
 }
 PAGE_PX = 1200  # the report's width: figures are made for it (12 in at 100 dpi)
 GENERATOR = "pdm-sim report"
@@ -73,7 +73,7 @@ def _pdisp(path: str):
 
 
 def _odisp(o: str):
-    return display_unit(SHOW.get(o, ("dimensionless", o))[0])
+    return display_unit(OUTPUT_DIMENSIONS.get(o, "dimensionless"))
 
 
 def _label(path: str) -> str:
@@ -83,7 +83,7 @@ def _label(path: str) -> str:
 
 def _out_label(o: str) -> str:
     unit, _ = _odisp(o)
-    name = SHOW.get(o, ("", o))[1]
+    name = SHOW.get(o, o)
     return f"{name} [{unit}]" if unit else name
 
 
