@@ -40,8 +40,6 @@ from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe
 from .core.params import Params, batch, replace
 from .inverse.fit import fit
 from .io import specs as _specs
-from .io.config import load_materials
-from .io.files import read_yaml
 from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, new_manifest
 from .models import batch as _batch
 from .sweep.expand import columns, table_hash
@@ -426,9 +424,7 @@ def run_sweep(
     numeric = {c: np.asarray(v, dtype=float) for c, v in cols.items() if c != MATERIAL_PATH}
     size = max(1, min(spec.chunk_size, n))
     n_chunks = math.ceil(n / size)
-    fresh = new_manifest(
-        spec, n, size, n_chunks, table_hash(cols), custom, extra_id, _base_doc(spec), _materials_table(spec)
-    )
+    fresh = new_manifest(spec, n, size, n_chunks, table_hash(cols), custom, extra_id)
     # Reach the cluster before anything is written: a scheduler that cannot be reached leaves no folder behind.
     conn = _connect(sched) if sched is not None else None
     try:
@@ -499,19 +495,6 @@ def run_sweep(
         return df
 
 
-def _base_doc(spec: SweepSpec) -> dict:
-    """The base config's mapping as read (kept in the manifest: the report needs no file)."""
-    if spec.base_path is None:
-        return {}
-
-    return read_yaml(spec.base_path, "base")
-
-
-def _materials_table(spec: SweepSpec) -> dict:
-
-    return load_materials(spec.base_path.parent if spec.base_path else (spec.source.parent if spec.source else None))
-
-
 def _write_copies(store: ResultsStore, spec: SweepSpec):
     """The spec as run and the paper's reference table, copied into the results (the report reads these)."""
     import yaml
@@ -578,16 +561,9 @@ def run_sensitivity(
         spec = dataclasses.replace(spec, sensitivity={"local": True})
     out = Path(out) if out else Path("results") / spec.name
     df = run_sweep(spec, out=out, resume=resume, scheduler=scheduler, progress=progress, overwrite=overwrite)
-    with ResultsStore.open(out, _reopen_manifest(out), resume=True)[0] as store:
+    with ResultsStore.reopen(out) as store:
         run_sensitivity_stage(store, spec, df, progress)
     return out
-
-
-def _reopen_manifest(out: Path) -> dict:
-    """The folder's own manifest (to reopen a complete folder for its sensitivity stage under the lock)."""
-    import json
-
-    return json.loads((Path(out) / "manifest.json").read_text())
 
 
 # ------------------------------------------------------------------------------------------------- one run

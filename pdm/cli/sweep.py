@@ -69,7 +69,7 @@ def cmd_sweep(args) -> int:
         spec, out=out, resume=args.resume, scheduler=args.scheduler, progress=progress, overwrite=args.overwrite
     )
     if spec.sensitivity and (spec.sensitivity.get("local") or spec.sensitivity.get("global")):
-        with ResultsStore.open(out, _manifest(out), resume=True)[0] as store:
+        with ResultsStore.reopen(out) as store:
             run_sensitivity_stage(store, spec, df, progress)
     counts = df["status"].value_counts()
     parts = ", ".join(f"{int(counts[s])} {s}" for s in STATUS if s in counts)
@@ -78,9 +78,3 @@ def cmd_sweep(args) -> int:
     files = ["summary.parquet", "summary.csv"] + (["grid.nc"] if (out / "grid.nc").is_file() else [])
     print(f"wrote {', '.join(str(out / f) for f in files)}")
     return 0
-
-
-def _manifest(out: Path) -> dict:
-    import json
-
-    return json.loads((out / "manifest.json").read_text())

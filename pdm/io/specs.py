@@ -199,35 +199,30 @@ def load_design_spec(path: str | Path, overrides=None):
     )
 
 
-def spec_from_manifest(man: Mapping, results: str | Path) -> SweepSpec:
-    """The spec of a results folder rebuilt from its manifest alone (the spec as run, the base config's mapping,
-    the materials table): editing or deleting the spec file afterwards changes nothing."""
-    if "base_doc" not in man:  # a folder written before the manifest kept them: fall back to the files
-        src = man.get("spec_file")
-        if src and Path(src).is_file():
-            return load_spec(src)
-        return load_spec(man.get("spec") or {}, base_dir=results)
-    return build_spec(
-        man.get("spec") or {},
-        None,
-        root=Path(man.get("spec_dir") or results),
-        base_doc=man.get("base_doc") or None,
-        base_path=Path(man["base_file"]) if man.get("base_file") else None,
-        materials=man.get("materials_table") or {},
-        source=Path(man["spec_file"]) if man.get("spec_file") else None,
-    )
-
-
 def respec_from_manifest(man: Mapping, results: str | Path):
-    """``respec(overrides)``: the folder's spec with ``--set`` overrides applied, from the manifest alone."""
+    """``respec(overrides)``: the spec of a results folder, rebuilt from its manifest alone (the spec as run, the
+    base config's mapping, the materials table), with ``--set`` overrides applied."""
 
-    def respec(overrides):
+    def respec(overrides=None):
         return build_spec(
             man.get("spec") or {},
             parse_overrides(overrides),
             root=Path(man.get("spec_dir") or results),
             base_doc=man.get("base_doc") or None,
+            base_path=Path(man["base_file"]) if man.get("base_file") else None,
             materials=man.get("materials_table") or {},
+            source=Path(man["spec_file"]) if man.get("spec_file") else None,
         )
 
     return respec
+
+
+def spec_from_manifest(man: Mapping, results: str | Path) -> SweepSpec:
+    """The spec of a results folder rebuilt from its manifest alone: editing or deleting the spec file afterwards
+    changes nothing."""
+    if "base_doc" not in man:  # a folder written before the manifest kept them: fall back to the files
+        src = man.get("spec_file")
+        if src and Path(src).is_file():
+            return load_spec(src)
+        return load_spec(man.get("spec") or {}, base_dir=results)
+    return respec_from_manifest(man, results)()

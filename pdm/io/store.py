@@ -106,8 +106,6 @@ def new_manifest(
     table_hash: str,
     custom_table: bool,
     extra: Mapping | None,
-    base_doc: Mapping | None,
-    materials_table: Mapping | None,
 ) -> dict:
     """The manifest of a new run (``status`` 'running', no chunks yet). It keeps everything needed to rebuild the
     spec without its files (the spec as run, the base config's mapping and the materials table)."""
@@ -128,8 +126,8 @@ def new_manifest(
             "reference": spec.reference,
             "spec": spec.doc,
             "spec_dir": str(spec.source.parent) if spec.source else None,
-            "base_doc": dict(base_doc or {}),
-            "materials_table": dict(materials_table or {}),
+            "base_doc": dict(spec.base_doc),
+            "materials_table": dict(spec.materials_table),
             "base": resolved_inputs(spec.base, static=True),
             "materials": spec.materials,
             "sensitivity": spec.sensitivity,
@@ -324,6 +322,14 @@ class ResultsStore:
         except BaseException:
             lock.release()
             raise
+
+    @classmethod
+    def reopen(cls, out: str | Path) -> ResultsStore:
+        """Open a finished folder again (locked) to add to it, e.g. the sensitivity stage after the sweep."""
+        man = _read_manifest(Path(out) / MANIFEST)
+        if man is None:
+            raise UsageError(f"{out}: is not a pdm-sim results folder (no manifest.json)")
+        return cls.open(out, man, resume=True)[0]
 
     def close(self):
         if self._lock is not None:

@@ -215,6 +215,10 @@ class SweepSpec:
     materials: Mapping[str, Mapping[str, float]]
     doc: Mapping[str, Any]
     spec_hash: str
+    #: What the spec was built from, kept so that a results folder can rebuild it without the files: the base
+    #: config's mapping as read and the whole materials table.
+    base_doc: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    materials_table: Mapping[str, Mapping] = dataclasses.field(default_factory=dict)
 
     @property
     def swept_paths(self) -> tuple[str, ...]:
@@ -595,4 +599,6 @@ def build_spec(
         materials=materials_used,
         doc=jsonable(doc),
         spec_hash=spec_hash,
+        base_doc=dict(base_doc or {}),
+        materials_table=materials_all,
     )
