@@ -283,7 +283,17 @@ def _check_section(obj, section: str):
             _check(path, v, v in choices, "must be one of " + ", ".join(str(c) for c in choices))
 
 
-@_pytree
+def _section(name: str):
+    """A section of :class:`Params`: a :func:`_pytree` whose construction checks the section's :data:`RULES`."""
+
+    def wrap(cls):
+        cls.__post_init__ = lambda self: _check_section(self, name)
+        return _pytree(cls)
+
+    return wrap
+
+
+@_section("object")
 class ObjectParams:
     """The two-wheel object (Fig. 4). All lengths in m, density in kg/m^3, mass in kg.
 
@@ -300,21 +310,15 @@ class ObjectParams:
     density: Any = _leaf(7975.0, "density")
     axle_mass: Any = _leaf(0.0, "mass")
 
-    def __post_init__(self):
-        _check_section(self, "object")
 
-
-@_pytree
+@_section("platform")
 class PlatformParams:
     """The inclined plane. ``slope`` is beta0 in rad, 0 < beta0 <= pi/4 (the paper's slopes are 0.9-4.5 deg)."""
 
     slope: Any = _leaf(math.radians(2.7), "angle")
 
-    def __post_init__(self):
-        _check_section(self, "platform")
 
-
-@_pytree
+@_section("contact")
 class ContactParams:
     """Coulomb friction (dimensionless) and the rolling-resistance coefficient (rolling model and twin).
 
@@ -326,11 +330,8 @@ class ContactParams:
     mu_dynamic: Any = _leaf(0.4, "dimensionless")
     rolling_resistance: Any = _leaf(0.0, "dimensionless")
 
-    def __post_init__(self):
-        _check_section(self, "contact")
 
-
-@_pytree
+@_section("simulation")
 class SimulationParams:
     """Time span and sampling. ``duration`` in s (the paper simulated 6 s).
 
@@ -342,11 +343,8 @@ class SimulationParams:
     n_frames: int = _static(601)
     substeps: int = _static(4)
 
-    def __post_init__(self):
-        _check_section(self, "simulation")
 
-
-@_pytree
+@_section("twin")
 class TwinParams:
     """Settings of the MuJoCo contact twin (:mod:`pdm.models.twin`; docs/twin.md). Continuous ones are leaves.
 
@@ -382,11 +380,8 @@ class TwinParams:
     max_contacts: int = _static(2)
     derivatives: str = _static("mjx")
 
-    def __post_init__(self):
-        _check_section(self, "twin")
 
-
-@_pytree
+@_section("penalty")
 class PenaltyParams:
     """Settings of the ADAMS-style penalty-contact model (``--model penalty``, :mod:`pdm.models.penalty`).
 
@@ -410,9 +405,6 @@ class PenaltyParams:
     stiction_velocity: Any = _leaf(0.0571, "velocity")
     friction_velocity: Any = _leaf(0.571, "velocity")
     substeps: int = _static(20)
-
-    def __post_init__(self):
-        _check_section(self, "penalty")
 
 
 @_pytree
