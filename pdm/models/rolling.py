@@ -219,14 +219,11 @@ def metrics(p: Params) -> _metrics.Metrics:
     """All metrics for one parameter set, exactly (closed forms, Chebyshev quadrature and IFT roots)."""
     d = dynamics(p)
     geo = d.geo
-    R = path_radius(p.object)
+    R, th_max, sw, th_peak = _first_swing(p, d)
     starts = d.starts()
-    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
-    sw = _motion.swing(d.w, th_max)
-    th_peak = sw.heading_at_time(p.simulation.duration)
     quarter = jnp.minimum(0.5 * jnp.pi, th_max)
     t_q = jnp.where(th_max > 0.5 * jnp.pi, sw.time_at_heading(quarter), jnp.inf)
-    R_max = _metrics.circle_distance_from_P(R, geo.u_s, th_peak)
+    window = _window(d, R, th_max, th_peak)  # (R_max over the run, over the half turn)
     a0 = geo.d_G * d.accel(0.0, 0.0)
 
     def cf_at(th):
@@ -239,33 +236,42 @@ def metrics(p: Params) -> _metrics.Metrics:
 
     mu_max, n_grid = _max_over_heading(mu_and_load, quarter)
     n_min = jnp.min(n_grid)
-    R_half = _metrics.circle_distance_from_P(R, geo.u_s, jnp.minimum(th_max, jnp.pi))
     return _metrics.make(
         R=R,
-        R_max=jnp.where(starts, R_max, R),
+        R_max=window[0],
         t_quarter=jnp.where(starts, t_q, jnp.inf),
         a0=jnp.where(starts, a0, 0.0),
         mu_required_max=mu_max,
         mu_static=p.contact.mu_static,
         lifted=n_min <= 0,
         stalled=~starts,
-        window=(jnp.where(starts, R_max, R), jnp.where(starts, R_half, R)),
+        window=window,
     )
+
+
+def _first_swing(p: Params, d: RollingDynamics):
+    """(R, the turning point theta_max, the first :class:`~pdm.core.motion.Swing`, the heading at the end of
+    ``simulation.duration``) -- shared by the metrics and the window reference."""
+    R = path_radius(p.object)
+    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
+    sw = _motion.swing(d.w, th_max)
+    return R, th_max, sw, sw.heading_at_time(p.simulation.duration)
+
+
+def _window(d: RollingDynamics, R, th_max, th_peak):
+    """(R_max over the run, R_max over the first half turn) [m]; R for an object that does not start."""
+    starts = d.starts()
+    r_win = _metrics.circle_distance_from_P(R, d.geo.u_s, th_peak)
+    r_half = _metrics.circle_distance_from_P(R, d.geo.u_s, jnp.minimum(th_max, jnp.pi))
+    return jnp.where(starts, r_win, R), jnp.where(starts, r_half, R)
 
 
 def window_reference(p: Params):
     """(R_max over ``simulation.duration``, R_max over the first half turn) [m] of the rigid rolling model: the
     reference by which every model's ``window_limited`` flag is judged (:func:`pdm.core.metrics.make`)."""
     d = dynamics(p)
-    R = path_radius(p.object)
-    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
-    sw = _motion.swing(d.w, th_max)
-    th_peak = sw.heading_at_time(p.simulation.duration)
-    u = d.geo.u_s
-    starts = d.starts()
-    r_win = _metrics.circle_distance_from_P(R, u, th_peak)
-    r_half = _metrics.circle_distance_from_P(R, u, jnp.minimum(th_max, jnp.pi))
-    return jnp.where(starts, r_win, R), jnp.where(starts, r_half, R)
+    R, th_max, _, th_peak = _first_swing(p, d)
+    return _window(d, R, th_max, th_peak)
 
 
 def _accel_both_ways(d: RollingDynamics, eps=1e-3):
