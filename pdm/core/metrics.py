@@ -102,6 +102,9 @@ NON_FLOAT = ("slips", "status", "flags", "window_limited")
 #: A maximum over the run (R_max, d_max) is window-limited when the deviation reached within
 #: ``simulation.duration`` is below (1 - WINDOW_TOL) of its value over the full first half turn.
 WINDOW_TOL = 0.01
+#: Time after the release from which the contact models (twin, penalty) measure a0 and the friction they use: their
+#: soft contacts' release transient has decayed by then, the acceleration has not changed measurably.
+SETTLE_TIME = 0.05
 
 
 class Metrics(NamedTuple):

@@ -74,17 +74,14 @@ from . import rolling as _rolling
 __all__ = [
     "Creep",
     "PenaltyRun",
-    "creep",
     "friction_factor",
     "metrics",
-    "metrics_and_creep",
-    "rigid_creep",
     "run",
     "smoothstep",
     "trajectory",
 ]
 
-SETTLE_TIME = 0.05  # s, as in the twin: a0 and the friction window start after the release transient
+SETTLE_TIME = _metrics.SETTLE_TIME  # s, as for the twin: a0 and the friction window start after the release transient
 DELTA_REF = 1e-3  # m: ADAMS's stiffness in N/mm^e is the force at 1 mm penetration
 MAX_PENETRATION = 1e-3  # m: deeper means a blown-up run (static penetrations are ~10 um at the defaults)
 
@@ -93,18 +90,12 @@ class Creep(NamedTuple):
     """Slip outputs of one run (scalars; arrays (N,) for batches). ``lateral_*`` [m]: the integral over the run
     of the contact point's slip velocity along the axle's projection on the surface (positive outward, away from
     the circle's centre P); ``peak_slip_*`` [m/s]: the largest slip speed |v_t| of the contact. 0 for the rigid
-    models (:func:`rigid_creep`)."""
+    models (in :class:`pdm.Metrics` as ``creep_*`` / ``peak_slip_*``)."""
 
     lateral_small: object
     lateral_big: object
     peak_slip_small: object
     peak_slip_big: object
-
-
-def rigid_creep(p: Params) -> Creep:
-    """The rigid models' creep outputs: exactly 0 (they roll without slip by construction)."""
-    z = jnp.zeros_like(jnp.asarray(p.platform.slope, dtype=float))
-    return Creep(z, z, z, z)
 
 
 def smoothstep(x, x0, h0, x1, h1):
@@ -467,18 +458,6 @@ def run(p: Params, record: bool = False) -> PenaltyRun:
 def metrics(p: Params) -> _metrics.Metrics:
     """:class:`pdm.Metrics` of one parameter set (jittable, vmappable, differentiable in forward mode)."""
     return run(p).metrics
-
-
-def creep(p: Params) -> Creep:
-    """Lateral creep distance [m] and peak slip speed [m/s] per wheel of one parameter set."""
-    return run(p).creep
-
-
-@jax.jit
-def metrics_and_creep(p: Params):
-    """(Metrics, Creep) of one parameter set from one simulation (jitted)."""
-    r = run(p)
-    return r.metrics, r.creep
 
 
 @jax.jit

@@ -50,7 +50,7 @@ from .mjcf import object_layout
 
 __all__ = ["SETTLE_TIME", "TwinRecord", "TwinSlip", "analyse", "frame_times"]
 
-SETTLE_TIME = 0.05  # s: the soft contact's release transient is over (see the module docstring)
+SETTLE_TIME = _metrics.SETTLE_TIME  # s: the soft contact's release transient is over (see the module docstring)
 
 
 class TwinRecord(NamedTuple):
