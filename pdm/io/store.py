@@ -25,6 +25,7 @@ import functools
 import hashlib
 import io
 import json
+import os
 import sys
 import time
 from collections import deque
@@ -589,8 +590,6 @@ class Sink:
     def close(self, complete: bool):
         """Wait for the store; with ``complete``, finish and rename the summary files and return the summary
         as an Arrow table. Without (an interruption), drop the partial summary."""
-        import os
-
         try:
             while self.futures:
                 self.futures.popleft().result()

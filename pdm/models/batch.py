@@ -193,10 +193,14 @@ def _native_analyse(chunk, in_axes, safe, rec):
     return jax.vmap(one, in_axes=(in_axes, 0))(chunk, rec)
 
 
-def _native_chunk(chunk, in_axes, safe):
+def _native_record(chunk, in_axes, safe):
+    """The per-frame records of a chunk on native MuJoCo (its rows' model fields written into one template)."""
     fields, q0 = _native_inputs(chunk, in_axes, safe)
-    rec = twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
-    return _native_analyse(chunk, in_axes, safe, rec)
+    return twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
+
+
+def _native_chunk(chunk, in_axes, safe):
+    return _native_analyse(chunk, in_axes, safe, _native_record(chunk, in_axes, safe))
 
 
 def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: bool = False):
@@ -401,8 +405,7 @@ def twin_record_batch(params: Params, in_axes):
     if kernel is None:
 
         def run(chunk, _c):
-            fields, q0 = _native_inputs(chunk, in_axes, safe)
-            return twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
+            return _native_record(chunk, in_axes, safe)
     else:
 
         def run(chunk, c):
