@@ -47,7 +47,7 @@ from ..core.config import (
     unknown_path_error,
 )
 from ..core.errors import ConfigError
-from ..core.metrics import METRIC_NAMES
+from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, leaf_paths
 from ..core.units import parse_quantity
@@ -96,14 +96,7 @@ PARAM_KEYS = ("values", "value", "min", "max", "distribution", "mu", "sigma", "n
 
 #: Outputs written when a spec names none: every metric of ``pdm-sim run --json`` (same names).
 DEFAULT_OUTPUTS = (
-    "R",
-    "R_max",
-    "d_max",
-    "d_rel",
-    "t_quarter",
-    "a0",
-    "mu_required_max",
-    "slip_margin",
+    *(o for o in DIFFERENTIABLE_OUTPUTS if o != "d_max_half_turn"),
     "slips",
     "d_max_half_turn",
     "window_limited",
