@@ -5,7 +5,7 @@ Each run: hidden "true" values drawn at random -- 1 or 2 free parameters among p
 object.axle_length, plus the release time (time offset) -- a 4 s run of the MuJoCo twin (native backend) in one
 of the WORLDS below (contact settings that all differ from the base config's, which the model-form term uses), the
 small wheel's centre and heading sampled at 30 Hz with 0.5-1 mm Gaussian noise (heading noise sqrt(2) sigma / L0,
-what two tracked points L0 apart give), then ``pdm._fit.fit`` with the rolling model. Every candidate interval
+what two tracked points L0 apart give), then ``pdm.inverse.fit.fit`` with the rolling model. Every candidate interval
 (Gauss-Newton, HAC, moving-block bootstrap, each without and with the model-form term) is computed on the same
 fit, so the methods are compared on the same runs.
 
@@ -105,7 +105,8 @@ def main(argv=None) -> int:
 
     jax.config.update("jax_enable_x64", True)
     import pdm
-    from pdm import _fit
+    from pdm.inverse import fit as _fit
+    from pdm.io.specs import build_fit_problem
 
     base = pdm.load_config(ROOT / "configs" / "paper_basic.yaml")
     rng = np.random.default_rng(args.seed)
@@ -115,7 +116,7 @@ def main(argv=None) -> int:
         for i in range(args.n):
             run = make_run(rng, i, Path(tmpd), base)
             ts = time.perf_counter()
-            prob = _fit.build_problem(base, [run["entry"]], run["free_spec"], intervals={"method": "bootstrap"})
+            prob = build_fit_problem(base, [run["entry"]], run["free_spec"])  # the default intervals
             res = _fit.fit(prob)
             unc = res.uncertainty
             rec = {

@@ -32,12 +32,13 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
-from pdm._config import load_config  # noqa: E402
-from pdm._params import batch, replace  # noqa: E402
-from pdm._units import parse_quantity  # noqa: E402
 from scipy.optimize import brentq, least_squares  # noqa: E402
 
-from pdm import _models, _penalty  # noqa: E402
+from pdm.core.params import batch, replace  # noqa: E402
+from pdm.core.units import parse_quantity  # noqa: E402
+from pdm.io.config import load_config  # noqa: E402
+from pdm.models import batch as _models  # noqa: E402
+from pdm.models import penalty as _penalty  # noqa: E402
 
 DEG = math.pi / 180
 GOAL_R, GOAL_T = 3e-3, 0.01  # m, relative

@@ -280,13 +280,19 @@ def main():
         m = pdm.metrics(q, "rolling")
         return jnp.stack([getattr(m, k) for k in names])
 
+    def jac_row(q):
+        # d(8 metrics) / d(the 12 physical parameters): the tangents seed those 12 leaves only (jacfwd of the
+        # whole Params pytree would also push tangents for the 14 twin/penalty settings the model never reads)
+        x0 = jnp.stack([jnp.asarray(pdm.get(q, k), dtype=float) for k in PATHS])
+        return jax.jacfwd(lambda x: vec(pdm.replace(q, dict(zip(PATHS, x)))))(x0)
+
     fwd = jax.jit(jax.vmap(vec, in_axes=(axes,)))
-    jac = jax.jit(jax.vmap(jax.jacfwd(vec), in_axes=(axes,)))
+    jac = jax.jit(jax.vmap(jac_row, in_axes=(axes,)))
     jax.block_until_ready(fwd(b))
     jax.block_until_ready(jac(b))
     tf, _ = timed_median(lambda: fwd(b))
     tj, J = timed_median(lambda: jac(b))
-    assert all(np.isfinite(np.asarray(pdm.get(J, p))).all() for p in PATHS)
+    assert J.shape == (nj, len(names), len(PATHS)) and np.isfinite(np.asarray(J)).all()
     print(f"forward {tf:.3f} s, jacfwd {tj:.3f} s (medians of 5): Jacobian / forward = {tj / tf:.2f}x (target <= 2x)")
     if args.json:
         out = {

@@ -125,6 +125,63 @@ def test_hac_coverage_with_correlated_noise_fixed_seed():
     assert hit_hac - hit_gn > 0.2 * n_rep
 
 
+def test_ar1_sum_matches_dense_toeplitz():
+    """_ar1_sum (an O(T n^2) recursion) equals X^T K X with the dense K[i, j] = rho^|i-j|."""
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(37, 3))
+    for rho in (0.0, 0.5, 0.97):
+        K = rho ** np.abs(np.subtract.outer(np.arange(37), np.arange(37)))
+        np.testing.assert_allclose(_fit_stats._ar1_sum(X, rho), X.T @ K @ X, rtol=1e-12, atol=1e-12)
+
+
+def test_ar1_covariance_is_gauss_newton_for_white_residuals():
+    """Independent residuals (no structure): the AR(1) sandwich is close to s^2 (J^T J)^-1 (REML finds a misfit share
+    of ~4%, which widens it by ~15%: conservative, never narrower)."""
+    rng = np.random.default_rng(8)
+    T = 400
+    J = np.column_stack([np.ones(T), np.linspace(-1, 1, T)])
+    r = rng.normal(size=T)
+    r -= J @ np.linalg.lstsq(J, r, rcond=None)[0]
+    cov, rhos = _fit_stats.ar1_covariance(J, r, _one_series_layout(T))
+    gn = (r @ r) / (T - 2) * np.linalg.inv(J.T @ J)
+    assert rhos == [0.0]  # no structure: no misfit named
+    np.testing.assert_allclose(np.sqrt(np.diag(cov)), np.sqrt(np.diag(gn)), rtol=0.25)  # measured +15%
+
+
+def test_ar1_coverage_with_smooth_misfit_plus_noise_fixed_seed():
+    """A line fitted to a smooth AR(1) misfit (rho 0.97) plus white noise, 120 points, 300 replications: HAC and
+    Gauss-Newton cover the slope far less than 95%; the AR(1)-plus-noise sandwich covers clearly more (measured
+    numbers in the asserts' comments)."""
+    rng = np.random.default_rng(21)
+    T, n_rep, rho = 120, 300, 0.97
+    X = np.column_stack([np.ones(T), np.linspace(0, 1, T)])
+    lay = _one_series_layout(T)
+    hit = {"gn": 0, "hac": 0, "ar1": 0}
+    for _ in range(n_rep):
+        d = np.zeros(T)
+        d[0] = rng.normal() / math.sqrt(1 - rho**2)
+        for t in range(1, T):
+            d[t] = rho * d[t - 1] + rng.normal()
+        e = 0.3 * d + rng.normal(size=T)  # misfit sd ~1.2 against noise sd 1
+        beta, *_ = np.linalg.lstsq(X, e, rcond=None)  # truth: 0
+        r = e - X @ beta
+        se = {
+            "gn": math.sqrt((r @ r) / (T - 2) * np.linalg.inv(X.T @ X)[1, 1]),
+            "hac": math.sqrt(_fit_stats.hac_covariance(X, r, lay)[0][1, 1]),
+            "ar1": math.sqrt(_fit_stats.ar1_covariance(X, r, lay)[0][1, 1]),
+        }
+        for k, v in se.items():
+            hit[k] += abs(beta[1]) < 1.98 * v
+    cov = {k: v / n_rep for k, v in hit.items()}
+    assert cov["gn"] < 0.4, cov  # measured 0.28
+    assert cov["hac"] < 0.55, cov  # measured 0.44
+    # measured 0.59: rho is underestimated from the residuals of a fit that absorbed part of the misfit (a REML
+    # fit of the same model, tried, reached 0.84 here but covered less on the twin-made data of
+    # benchmarks/fit_coverage.md, where the model-form term carries most of the width)
+    assert cov["ar1"] > 0.5, cov
+    assert cov["ar1"] - cov["hac"] > 0.1, cov
+
+
 def test_diagnostics_and_warning():
     rng = np.random.default_rng(2)
     T = 100
@@ -162,7 +219,7 @@ def test_bounded_intervals_never_cross_bounds():
 
 
 def test_intervals_settings_are_checked():
-    assert _fit_stats.parse_settings(None)["method"] == "bootstrap"
+    assert _fit_stats.parse_settings(None)["method"] == "ar1"
     with pytest.raises(ValueError, match="must be one of"):
         _fit_stats.parse_settings({"method": "jackknife"})
     with pytest.raises(ValueError, match="is not an intervals setting"):
@@ -191,7 +248,7 @@ def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
         lo, hi = res["ci95"][k]
         assert lo < v < hi, (k, lo, v, hi)
     unc = res["uncertainty"]
-    assert unc["method"] == "bootstrap+model-form" and "block bootstrap" in unc["description"]
+    assert unc["method"] == "ar1+model-form" and "AR(1) misfit" in unc["description"]
     assert set(unc["model_form"]["shift"]) == set(truth)
     assert set(unc["diagnostics"]["basic"]) >= {"x", "y", "heading", "frames", "structured"}
     report = (out / "report.md").read_text()

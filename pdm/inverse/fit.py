@@ -14,7 +14,7 @@ Uncertainty: the Gauss-Newton covariance at the optimum, cov = s^2 (J^T J)^-1 wi
 s^2 = RSS / (m - n) (``covariance: estimated``, the default) or s^2 = 1 (``covariance: known``: trust the stated
 noise levels). Standard errors, Student-t 95% intervals and the correlation matrix follow from it
 -- but the reported intervals add what that covariance leaves out (time-correlated residuals, model error) and
-respect the bounds: see :mod:`pdm.inverse.stats` (block bootstrap + model-form term by default). A fit
+respect the bounds: see :mod:`pdm.inverse.stats` (an AR(1)-misfit sandwich + model-form term by default). A fit
 ``converged`` when L-BFGS met its gradient tolerance (or stalled at the optimum, which the Gauss-Newton check
 confirms) and a Gauss-Newton step from the solution would lower the cost by less than ``optimizer.gn_rtol``
 relative; otherwise the result says so.
@@ -489,7 +489,7 @@ def fit(problem: FitProblem) -> FitResult:
     hist = [
         {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res["history"].tolist())
     ]
-    # Intervals robust to model error (pdm.inverse.stats): HAC / block bootstrap, the model-form term, bounded.
+    # Intervals robust to model error (pdm.inverse.stats): AR(1) sandwich / HAC / block bootstrap, the model-form term, bounded.
     unc = _stats.uncertainty(problem, x, r, J, cov, tq, _refit_plain if finite else None, problem.intervals)
     cov, se = unc["covariance"], unc["stderr"]
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -7,6 +7,8 @@ make the intervals honest, as pure NumPy/SciPy functions of the fit's residuals 
 the SI parameters) and the layout of the residuals in time:
 
 * :func:`residual_layout` -- which trajectory, frame and component each residual belongs to;
+* :func:`ar1_covariance` (the default) -- a sandwich covariance with each residual series modelled as a smooth
+  AR(1) misfit plus white noise, its misfit variance corrected for the part the fit absorbed;
 * :func:`hac_covariance` -- the Newey-West (Bartlett-kernel HAC) sandwich covariance, per trajectory, with the
   bandwidth rule of :func:`bandwidth` (Andrews' AR(1) plug-in, or Newey-West's fixed rule);
 * :func:`block_bootstrap_covariance` -- a moving-block bootstrap over time of the residuals, linearised (one
@@ -20,7 +22,9 @@ the SI parameters) and the layout of the residuals in time:
   bounds) and mapped back, so that they never cross a bound.
 
 No statsmodels dependency: the HAC estimator is 20 lines and is checked against a hand computation (and against
-statsmodels' ``cov_hac`` when that package is installed) in ``tests/test_fit_stats.py``.
+statsmodels' ``cov_hac`` when that package is installed) in ``tests/test_fit_stats.py``; statsmodels has no
+estimator of the AR(1)-misfit-plus-noise sandwich, whose O(T n^2) Toeplitz sum is checked there against the dense
+product.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from ..models.batch import state_at
 
 __all__ = [
     "Layout",
+    "ar1_covariance",
     "bandwidth",
     "block_bootstrap_covariance",
     "bounded_interval",
@@ -242,6 +247,93 @@ def hac_covariance(J, r, layout: Layout, rule: str = "andrews", lags: int | None
     return m / max(m - n, 1) * B @ S @ B, used
 
 
+# ------------------------------------------------------------------------------------------------------ AR(1)
+RHO_MAX = 0.99  # cap on the estimated lag-1 autocorrelation: a variance factor (1 + rho) / (1 - rho) of at most 199
+
+
+def _ar1_sum(X, rho: float):
+    """sum_{i,j} rho^|i-j| X_i X_j^T for rows X (T, n), in O(T n^2) by the recursion K_t = X_t + rho K_{t-1}
+    (sum_t X_t K_t^T counts every pair i <= j once, so the total is that plus its transpose minus the diagonal)."""
+    from scipy.signal import lfilter
+
+    X = np.asarray(X, dtype=float)
+    K = lfilter([1.0], [1.0, -rho], X, axis=0)
+    A = X.T @ K
+    return A + A.T - X.T @ X
+
+
+F_MIN = 0.01  # floor of the visible fraction f of a misfit's variance (a variance factor of at most 100)
+
+
+def _ar1_plus_noise(e):
+    """(v_m, rho, v_n) of a residual series e (T,) modelled as a smooth AR(1) misfit plus white noise:
+    gamma_k = v_m rho^k for k >= 1, gamma_0 = v_m + v_n (uncentred autocovariances: a misfit's mean is part of
+    it). When the series shows structure (the lag-1 rule of :func:`structure_warning`), rho = gamma_2 / gamma_1 --
+    the noise dilutes the lag-1 autocorrelation but not this ratio; otherwise a plain AR(1), rho = gamma_1 /
+    gamma_0, with no separate noise."""
+    e = np.asarray(e, dtype=float)
+    T = e.size
+    g0 = float(e @ e) / T
+    if T < 4 or g0 <= 0:
+        return 0.0, 0.0, g0
+    g1 = float(e[1:] @ e[:-1]) / T
+    g2 = float(e[2:] @ e[:-2]) / T
+    structured = lag1_autocorrelation(e) > max(WARN_RHO, WARN_SIGMAS / math.sqrt(T))
+    if structured and g1 > 0 and g2 > 0:
+        rho = float(np.clip(g2 / g1, 0.0, RHO_MAX))
+        v_m = min(g1 / max(rho, 1e-12), g0)
+        return v_m, rho, g0 - v_m
+    rho = float(np.clip(g1 / g0, 0.0, RHO_MAX))
+    return g0, rho, 0.0
+
+
+def ar1_covariance(J, r, layout: Layout):
+    """Parametric sandwich covariance of least-squares estimates for time-correlated residuals, (cov (n, n), the
+    largest misfit rho per trajectory).
+
+    Each trajectory component's residual series (x, y, heading, in frame order) is modelled as a smooth AR(1)
+    misfit plus white noise (:func:`_ar1_plus_noise`): Omega_c[i, j] = (v_m / f_c) rho^|i-j| + v_n m/(m-n)
+    delta_ij, components and trajectories independent, summary-table residuals independent; cov = B (sum_c J_c^T
+    Omega_c J_c) B with B = (J^T J)^-1. The fit absorbs the part of a misfit that its parameters can mimic, so the
+    residuals show only the fraction f_c = 1 - tr(B J_c^T K J_c) / T_c (K = rho^|i-j|, P = J B J^T the fit's
+    projection: f = tr((I - P) K) / tr(K)) of the misfit's variance; dividing by it is the correlated
+    generalisation of the m / (m - n) degrees-of-freedom correction (f = (m - n) / m for white residuals).
+
+    Why a parametric model and not only HAC/bootstrap: at a least-squares optimum the scores J^T r sum to zero, so
+    any estimate built from the residuals' own cross-products (HAC with a bandwidth near T, a block bootstrap with
+    long blocks) collapses exactly when the misfit is smooth and its correlation time long -- the case of a model
+    error. This model takes the correlation length and the misfit's share from the residuals and the long-run
+    variance from the model: a smooth misfit (rho near 1) widens the interval by up to sqrt((1 + rho) / (1 - rho))
+    on its share; independent residuals give the Gauss-Newton covariance back. Chosen over a REML fit of the same
+    model (slower, and lower coverage in benchmarks/fit_coverage.md)."""
+    J, r = np.asarray(J, dtype=float), np.asarray(r, dtype=float)
+    m, n = J.shape
+    dof = m / max(m - n, 1)
+    B = _bread(J)
+    S = np.zeros((n, n))
+    rhos = []
+    for b in range(len(layout.labels)):
+        worst = 0.0
+        for c in (0, 1, 2):
+            sel = np.flatnonzero((layout.block == b) & (layout.component == c))
+            if sel.size == 0:
+                continue
+            sel = sel[np.argsort(layout.frame[sel], kind="stable")]
+            v_m, rho, v_n = _ar1_plus_noise(r[sel])
+            if v_n > 0:  # a structured series: its misfit's correlation is worth naming
+                worst = max(worst, rho)
+            Jc = J[sel]
+            A = _ar1_sum(Jc, rho)
+            f = max(1.0 - float(np.trace(B @ A)) / sel.size, F_MIN)
+            S += (v_m / f) * A + dof * v_n * (Jc.T @ Jc)
+        rhos.append(worst)
+    indep = layout.block < 0
+    if indep.any():
+        Ji = J[indep]
+        S += dof * float(np.mean(r[indep] ** 2)) * (Ji.T @ Ji)
+    return B @ S @ B, rhos
+
+
 def block_bootstrap_covariance(J, r, layout: Layout, block_length: int | None = None, n_boot: int = 400, seed=0):
     """Moving-block bootstrap over time, linearised: (cov (n, n), block lengths).
 
@@ -384,12 +476,14 @@ def intervals(values: Sequence[float], cov, bounds: Sequence[tuple], q: float):
 
 
 # ------------------------------------------------------------------------------------------------ orchestration
-METHODS = ("hac", "bootstrap", "gauss-newton")
+METHODS = ("ar1", "hac", "bootstrap", "gauss-newton")
 DESCRIPTION = {
     "gauss-newton": "Gauss-Newton covariance s^2 (J^T J)^-1 (independent residuals, correct model assumed)",
     "hac": "Newey-West HAC covariance per trajectory (Bartlett kernel, bandwidth by {bw}: {lags} frames), robust to "
     "time-correlated residuals",
     "bootstrap": "moving-block bootstrap over time (linearised, {nb} resamples, blocks of {lags} frames)",
+    "ar1": "sandwich covariance with an AR(1) misfit plus white noise per trajectory component (misfit"
+    " correlation from the residuals: {rho}), robust to a smooth model error",
 }
 
 
@@ -397,7 +491,7 @@ def parse_settings(d) -> dict:
     """The ``intervals:`` block of a fit spec -> settings (method, model_form, bandwidth, n_boot) with defaults.
     Raises ValueError naming the bad key (the caller turns it into a ConfigError)."""
     d = dict(d or {})
-    out = {"method": "bootstrap", "model_form": "auto", "contact_factor": 3.0, "bandwidth": "andrews", "n_boot": 400}
+    out = {"method": "ar1", "model_form": "auto", "contact_factor": 3.0, "bandwidth": "andrews", "n_boot": 400}
     for k, v in d.items():
         if k not in out:
             raise ValueError(f"intervals.{k}: is not an intervals setting ({', '.join(out)})")
@@ -438,7 +532,8 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
     cov_bs, lengths = block_bootstrap_covariance(
         J, r, layout, block_length=None if lags is None else lags + 1, n_boot=st["n_boot"]
     )
-    stat = {"gauss-newton": np.asarray(cov_gn, dtype=float), "hac": cov_hac, "bootstrap": cov_bs}
+    cov_ar1, rhos = ar1_covariance(J, r, layout)
+    stat = {"gauss-newton": np.asarray(cov_gn, dtype=float), "hac": cov_hac, "bootstrap": cov_bs, "ar1": cov_ar1}
     shift = shift_base = None
     shifts = {}
     mf = st["model_form"]
@@ -473,7 +568,10 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
     total = combine(stat[method], shift)
     ci, se = intervals(x, total, bounds, q)
     desc = DESCRIPTION[method].format(
-        bw=rule if lags is None else "fixed", lags="/".join(map(str, used)) or "-", nb=st["n_boot"]
+        bw=rule if lags is None else "fixed",
+        lags="/".join(map(str, used)) or "-",
+        nb=st["n_boot"],
+        rho="rho up to " + "/".join(f"{v:.2f}" for v in rhos) if any(v > 0 for v in rhos) else "none found",
     )
     if method == "bootstrap":
         desc = DESCRIPTION[method].format(nb=st["n_boot"], lags="/".join(map(str, lengths)) or "1")

@@ -1,0 +1,85 @@
+"""The benchmark scripts stay runnable and the numbers their records quote stay true.
+
+Benchmarks are not run in CI (they time things); these tests only check that every script still imports against
+today's package (a renamed module once broke two of them silently), that the coverage study runs end to end on a
+tiny fixed-seed sample and prints one JSON object last, and that ``benchmarks/fit_coverage.md`` quotes what its
+recorded runs (``fit_coverage_runs.json``) give.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks"
+HAVE_TWIN = importlib.util.find_spec("mujoco") is not None
+
+
+def test_every_benchmark_script_imports():
+    """Import every script (module level only, ``main`` not called; twin_throughput parses its command line at
+    import, before JAX starts, so each sees an empty one) in one fresh interpreter."""
+    code = (
+        "import importlib.util, sys\n"
+        "for p in sys.argv[1:]:\n"
+        "    saved, sys.argv = sys.argv, [p]\n"
+        "    s = importlib.util.spec_from_file_location('bench_' + p.split('/')[-1][:-3], p)\n"
+        "    m = importlib.util.module_from_spec(s); s.loader.exec_module(m)\n"
+        "    assert callable(getattr(m, 'main', None)), p\n"
+        "    sys.argv = saved\n"
+    )
+    scripts = sorted(str(p) for p in BENCH.glob("*.py"))
+    assert len(scripts) >= 6
+    r = subprocess.run([sys.executable, "-c", code, *scripts], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
+@pytest.mark.skipif(not HAVE_TWIN, reason="needs MuJoCo")
+@pytest.mark.slow
+def test_fit_coverage_study_runs_on_a_tiny_sample():
+    """Two runs of the study (seed 0: both fits converge); its last stdout line is the JSON summary."""
+    r = subprocess.run(
+        [sys.executable, str(BENCH / "fit_coverage.py"), "--n", "2", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["n_runs"] == 2 and out["converged"] == 2
+    assert "ar1+model-form" in out["methods"]
+
+
+def _bold_default_row(md: str, title: str) -> list[str]:
+    """The cells of the bold default row (``**ar1+model-form** (default)``) of the table after ``title``."""
+    part = md[md.index(title) :]
+    line = next(ln for ln in part.splitlines() if ln.startswith("| **ar1+model-form**"))
+    return [c.strip().strip("*") for c in line.strip("|").split("|")[1:]]
+
+
+def test_fit_coverage_record_quotes_its_runs():
+    sys.path.insert(0, str(BENCH))
+    try:
+        import fit_coverage
+    finally:
+        sys.path.remove(str(BENCH))
+    records = json.loads((BENCH / "fit_coverage_runs.json").read_text())
+    summary = fit_coverage.summarise(records)
+    md = (BENCH / "fit_coverage.md").read_text()
+    assert f"{len(records)} runs, all converged; {summary['warned']} with a residual-structure warning" in md
+    params = ["platform.slope", "object.r_small", "object.axle_length", "time_offset[run]"]
+    for key, title in (("methods", "**All runs:**"), ("methods_unwarned", "**Runs without a residual-structure")):
+        cells = _bold_default_row(md, title)
+        got = summary[key]["ar1+model-form"]
+        for p, cell in zip(params, cells):
+            cov, hw = re.match(r"(\d+)%, ([\d.]+) ?(%|ms)", cell).groups()[:2]
+            assert int(cov) == round(100 * got[p]["coverage"]), (key, p, cell)
+            scale = 1e3 if p.startswith("time") else 100
+            assert float(hw) == pytest.approx(scale * got[p]["median_half_width"], rel=0.06), (key, p, cell)
