@@ -258,8 +258,9 @@ def main():
     nbig = max(args.sizes)
     v = design(nbig)
     t_cf, tq_cf = timed(lambda: numpy_closed_form(v))
-    b, axes = pdm.batch(base, design(min(nbig, 10_000)))
-    err_cf = np.max(np.abs(tq_cf[: min(nbig, 10_000)] / np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter) - 1))
+    k = min(nbig, 10_000)  # the first k combinations of the same design (design(k) would draw other values)
+    b, axes = pdm.batch(base, {name: x[:k] for name, x in v.items()})
+    err_cf = np.max(np.abs(tq_cf[:k] / np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter) - 1))
     print(f"\n== vectorised NumPy closed-form pendulum t_quarter (N={nbig:,d}) ==")
     print(f"{t_cf:.4f} s, max rel. difference from pdm's t_quarter {err_cf:.1e}")
 
