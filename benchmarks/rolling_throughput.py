@@ -203,7 +203,7 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000, 1_000_000])
     ap.add_argument("--scipy-n", type=int, default=200)
     ap.add_argument("--numpy-n", type=int, default=10_000)
-    ap.add_argument("--jac-n", type=int, default=32768)
+    ap.add_argument("--jac-n", type=int, default=32768)  # a multiple of the engine's blocks
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, jax {jax.__version__}, "
@@ -291,10 +291,20 @@ def main():
     jac = jax.jit(jax.vmap(jac_row, in_axes=(axes,)))
     jax.block_until_ready(fwd(b))
     jax.block_until_ready(jac(b))
-    tf, _ = timed_median(lambda: fwd(b))
-    tj, J = timed_median(lambda: jac(b))
+    tf_raw, _ = timed_median(lambda: fwd(b))
+    tj_raw, J = timed_median(lambda: jac(b))
     assert J.shape == (nj, len(names), len(PATHS)) and np.isfinite(np.asarray(J)).all()
-    print(f"forward {tf:.3f} s, jacfwd {tj:.3f} s (medians of 5): Jacobian / forward = {tj / tf:.2f}x (target <= 2x)")
+    print(f"bare jit(vmap): forward {tf_raw:.3f} s, jacfwd {tj_raw:.3f} s (medians of 5): {tj_raw / tf_raw:.2f}x")
+    # The user's path: pdm.evaluate and pdm.jacobian through the batch engine (chunks, cache-sized blocks, masks).
+    ev = lambda: pdm.evaluate(b, axes, "rolling")  # noqa: E731
+    jf = lambda: pdm.jacobian(b, axes, "rolling", outputs=names, wrt=PATHS)["jacobian"]  # noqa: E731
+    jax.block_until_ready(ev())
+    jax.block_until_ready(jf())
+    tf, _ = timed_median(ev)
+    tj, J = timed_median(jf)
+    assert np.isfinite(np.asarray(J)).all()
+    print(f"pdm.evaluate {tf:.3f} s, pdm.jacobian {tj:.3f} s (medians of 5): Jacobian / forward = {tj / tf:.2f}x"
+          " (target <= 2x)")  # fmt: skip
     if args.json:
         out = {
             "script": "rolling_throughput",
@@ -316,6 +326,7 @@ def main():
             "jacobian_s": tj,
             "forward_s": tf,
             "jacobian_over_forward": tj / tf,
+            "bare_jit_vmap": {"forward_s": tf_raw, "jacobian_s": tj_raw, "ratio": tj_raw / tf_raw},
             "targets": {"ratio_to_closed_form_max": 25, "ratio_vs_scipy_min": 2000, "jacobian_over_forward_max": 2},
             "met": {
                 "closed_form": t_pdm / t_cf <= 25,

@@ -8,8 +8,10 @@
 * :func:`evaluate` (metrics) and :func:`jacobian` (forward-mode derivatives of metrics w.r.t. parameters) take a
   batch: ``params`` with leaves batched along axis 0 where ``in_axes`` says 0. Both run the same machinery for
   every model (:mod:`pdm.models.rows`): fixed-size chunks (the last padded), invalid rows evaluated on a valid
-  stand-in and masked (status 'invalid', the broken rules in ``flags``), each chunk sharded over the local devices
-  and dispatched asynchronously with one chunk in flight while the previous one is collected.
+  stand-in and masked (status 'invalid', the broken rules in ``flags``), whole chunks dealt round-robin to the
+  local devices (a lone chunk of the twin on MJX sharded over them instead) and dispatched asynchronously, up to
+  :data:`MAX_IN_FLIGHT` ahead of the one being collected; inside an analytical model's chunk, ``lax.map`` over
+  cache-sized blocks of :data:`BLOCK_ROWS` rows.
 
 What differs per model is only the *kernel*, the function of one row: the analytical models' ``metrics(p)``; the
 twin on MJX ``analyse(record_row(template, p))``; the twin on native MuJoCo a host pipeline (its model fields, a
@@ -143,11 +145,52 @@ def _masked_metrics(p, safe, kernel: _Kernel, ctx):
     return rows.mask_metrics(kernel(q, ctx), bad)
 
 
+#: Rows per cache-sized block inside an analytical model's compiled chunk (``lax.map`` over blocks, ``vmap``
+#: within): a chunk's intermediates then stay in cache. Measured on this project's 2-core machine
+#: (benchmarks/README.md): 10^6 rolling rows 3.46 s with 32,768-row kernels, 2.48 s with 4,096-row ones.
+BLOCK_ROWS = 4096
+
+
+def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
+    """``jax.vmap(f, in_axes=(in_axes,))(chunk)``, evaluated in blocks of ``block`` (default :data:`BLOCK_ROWS`)
+    rows by ``lax.map`` for the analytical models when the chunk divides into them (same values, a smaller working
+    set)."""
+    block = block or BLOCK_ROWS
+    batched = [x for x, ax in zip(jax.tree_util.tree_leaves(chunk), _axes_leaves(in_axes, chunk)) if ax == 0]
+    size = batched[0].shape[0] if batched else 0
+    if kernel.model == "twin" or size <= block or size % block:
+        return jax.vmap(f, in_axes=(in_axes,))(chunk)
+    nb = size // block
+
+    def split(ax, x):
+        return x if ax is None else x.reshape((nb, block) + x.shape[1:])
+
+    blocks = jax.tree_util.tree_map(split, in_axes, chunk, is_leaf=lambda v: v is None)
+    block_axes = jax.tree_util.tree_map(lambda ax: ax, in_axes, is_leaf=lambda v: v is None)
+
+    def one_block(i):
+        sub = jax.tree_util.tree_map(
+            lambda ax, x: x if ax is None else x[i], block_axes, blocks, is_leaf=lambda v: v is None
+        )
+        return jax.vmap(f, in_axes=(in_axes,))(sub)
+
+    out = jax.lax.map(one_block, jnp.arange(nb))
+    return jax.tree_util.tree_map(lambda y: y.reshape((size,) + y.shape[2:]), out)
+
+
+def _axes_leaves(in_axes, chunk):
+    """in_axes (0 or None) per leaf of ``chunk``, in tree_leaves order."""
+    return jax.tree_util.tree_leaves(
+        jax.tree_util.tree_map(lambda ax, x: ax, in_axes, chunk, is_leaf=lambda v: v is None),
+        is_leaf=lambda v: v is None,
+    )
+
+
 @functools.partial(jax.jit, static_argnames=("in_axes", "kernel"))
 def _chunk_metrics(chunk, in_axes, safe, ctx, kernel: _Kernel):
     if kernel.model == "twin":
         twin_mjx.TRACES["evaluate"] += 1
-    return jax.vmap(lambda p: _masked_metrics(p, safe, kernel, ctx), in_axes=(in_axes,))(chunk)
+    return _blocked_vmap(lambda p: _masked_metrics(p, safe, kernel, ctx), chunk, in_axes, kernel)
 
 
 @functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "outputs", "wrt", "mode"))
@@ -170,7 +213,9 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel: _Kernel, outputs, wrt, mo
         undefined = invalid | ~jnp.isfinite(y)[:, None]
         return y, jnp.where(undefined, jnp.nan, jac), x0
 
-    return jax.vmap(one, in_axes=(in_axes,))(chunk)
+    # k tangents multiply the working set: smaller blocks (measured: 65,536 rows x 12 tangents 0.80 s in blocks
+    # of 2,048 rows against 1.13 s unblocked)
+    return _blocked_vmap(one, chunk, in_axes, kernel, block=max(BLOCK_ROWS // 4, 256))
 
 
 @functools.partial(jax.jit, static_argnames=("in_axes",))
@@ -210,7 +255,10 @@ def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: boo
     p0 = rows.first_row(params, in_axes)
     safe = rows.stand_in(p0)
     if model != "twin":
-        size = int(chunk_size) if chunk_size else min(DEFAULT_CHUNK, n)
+        # A batch of one default chunk or less is cut into one chunk per device, dealt round-robin like the rest
+        # (a chunk split over the devices by sharding would cross devices inside the blocked lax.map).
+        ndev = len(jax.local_devices())
+        size = int(chunk_size) if chunk_size else min(DEFAULT_CHUNK, -(-n // ndev))
         return n, size, safe, _Kernel(model), None
     rows.check_uniform(in_axes)
     _, spf = frame_timestep(p0)
