@@ -163,7 +163,7 @@ def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
     nb = size // block
 
     def split(ax, x):
-        return x if ax is None else x.reshape((nb, block) + x.shape[1:])
+        return x if ax is None else x.reshape((nb, block, *x.shape[1:]))
 
     blocks = jax.tree_util.tree_map(split, in_axes, chunk, is_leaf=lambda v: v is None)
     block_axes = jax.tree_util.tree_map(lambda ax: ax, in_axes, is_leaf=lambda v: v is None)
@@ -175,7 +175,7 @@ def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
         return jax.vmap(f, in_axes=(in_axes,))(sub)
 
     out = jax.lax.map(one_block, jnp.arange(nb))
-    return jax.tree_util.tree_map(lambda y: y.reshape((size,) + y.shape[2:]), out)
+    return jax.tree_util.tree_map(lambda y: y.reshape((size, *y.shape[2:])), out)
 
 
 def _axes_leaves(in_axes, chunk):
