@@ -156,34 +156,20 @@ def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
     rows by ``lax.map`` for the analytical models when the chunk divides into them (same values, a smaller working
     set)."""
     block = block or BLOCK_ROWS
-    batched = [x for x, ax in zip(jax.tree_util.tree_leaves(chunk), _axes_leaves(in_axes, chunk)) if ax == 0]
-    size = batched[0].shape[0] if batched else 0
+    size = rows.batch_size(chunk, in_axes)
     if kernel.model == "twin" or size <= block or size % block:
         return jax.vmap(f, in_axes=(in_axes,))(chunk)
     nb = size // block
-
-    def split(ax, x):
-        return x if ax is None else x.reshape((nb, block, *x.shape[1:]))
-
-    blocks = jax.tree_util.tree_map(split, in_axes, chunk, is_leaf=lambda v: v is None)
-    block_axes = jax.tree_util.tree_map(lambda ax: ax, in_axes, is_leaf=lambda v: v is None)
+    leaves, tree = jax.tree_util.tree_flatten(chunk)
+    axes = rows.leaf_axes(in_axes)
+    blocks = [x.reshape((nb, block, *x.shape[1:])) if a == 0 else x for x, a in zip(leaves, axes)]
 
     def one_block(i):
-        sub = jax.tree_util.tree_map(
-            lambda ax, x: x if ax is None else x[i], block_axes, blocks, is_leaf=lambda v: v is None
-        )
+        sub = jax.tree_util.tree_unflatten(tree, [x[i] if a == 0 else x for x, a in zip(blocks, axes)])
         return jax.vmap(f, in_axes=(in_axes,))(sub)
 
     out = jax.lax.map(one_block, jnp.arange(nb))
     return jax.tree_util.tree_map(lambda y: y.reshape((size, *y.shape[2:])), out)
-
-
-def _axes_leaves(in_axes, chunk):
-    """in_axes (0 or None) per leaf of ``chunk``, in tree_leaves order."""
-    return jax.tree_util.tree_leaves(
-        jax.tree_util.tree_map(lambda ax, x: ax, in_axes, chunk, is_leaf=lambda v: v is None),
-        is_leaf=lambda v: v is None,
-    )
 
 
 @functools.partial(jax.jit, static_argnames=("in_axes", "kernel"))

@@ -24,6 +24,7 @@ __all__ = [
     "chunks",
     "first_row",
     "is_axis",
+    "leaf_axes",
     "mask_metrics",
     "masked",
     "place",
@@ -42,13 +43,14 @@ def is_axis(x) -> bool:
     return x is None or isinstance(x, int)
 
 
-def _axes(in_axes):
+def leaf_axes(in_axes) -> list:
+    """The axis (0 or None) of every leaf of a batch, in ``jax.tree_util.tree_leaves`` order."""
     return jax.tree_util.tree_leaves(in_axes, is_leaf=is_axis)
 
 
 def batch_size(params: Params, in_axes) -> int:
     """N, the common length of the batched leaves (1 when nothing is batched)."""
-    sizes = {int(np.shape(x)[0]) for x, a in zip(jax.tree_util.tree_leaves(params), _axes(in_axes)) if a == 0}
+    sizes = {int(np.shape(x)[0]) for x, a in zip(jax.tree_util.tree_leaves(params), leaf_axes(in_axes)) if a == 0}
     if len(sizes) > 1:
         raise ValueError(f"batched leaves have different lengths: {sorted(sizes)}")
     return sizes.pop() if sizes else 1
@@ -64,7 +66,9 @@ def check_uniform(in_axes, paths=UNIFORM_PATHS):
 def take_rows(params: Params, in_axes, idx) -> Params:
     """Rows ``idx`` (an int array, or one int for an unbatched row) of the batched leaves (NumPy, on the host)."""
     leaves, tree = jax.tree_util.tree_flatten(params)
-    return jax.tree_util.tree_unflatten(tree, [_take(x, idx) if a == 0 else x for x, a in zip(leaves, _axes(in_axes))])
+    return jax.tree_util.tree_unflatten(
+        tree, [_take(x, idx) if a == 0 else x for x, a in zip(leaves, leaf_axes(in_axes))]
+    )
 
 
 def _take(x, idx):
@@ -139,7 +143,7 @@ def shard(rows: Params, in_axes, size: int) -> Params:
     split = NamedSharding(mesh, PartitionSpec("rows"))
     leaves, tree = jax.tree_util.tree_flatten(rows)
     return jax.tree_util.tree_unflatten(
-        tree, [jax.device_put(x, split) if a == 0 else x for x, a in zip(leaves, _axes(in_axes))]
+        tree, [jax.device_put(x, split) if a == 0 else x for x, a in zip(leaves, leaf_axes(in_axes))]
     )
 
 
@@ -148,7 +152,7 @@ def place(rows: Params, in_axes, device) -> Params:
     cross-device step inside a compiled call)."""
     leaves, tree = jax.tree_util.tree_flatten(rows)
     return jax.tree_util.tree_unflatten(
-        tree, [jax.device_put(x, device) if a == 0 else x for x, a in zip(leaves, _axes(in_axes))]
+        tree, [jax.device_put(x, device) if a == 0 else x for x, a in zip(leaves, leaf_axes(in_axes))]
     )
 
 
