@@ -435,6 +435,26 @@ def test_foreign_out_folder_refused_then_overwrite_deletes_nothing_of_the_user(r
     assert pq.read_table(mine / "summary.parquet").equals(pq.read_table(reference["ref"] / "summary.parquet"))
 
 
+def test_leftover_removal_spares_a_user_file_named_like_a_temp_file(reference, tmp_path, capsys):
+    """Only temporary files the tool tagged when it created them are removed as leftovers: a user's file named
+    exactly like one (``.summary.csv.tmp-5``) survives --resume and --overwrite; a tagged leftover goes."""
+    from pdm.io.files import mark_temp
+
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    _interrupt(out)
+    users = _write(out / ".summary.csv.tmp-5", "a user's file with an unlucky name\n")
+    ours = _write(out / "chunks" / ".chunk-000001.parquet.tmp-77", b"half-written chunk")
+    mark_temp(Path(ours))
+    rc, err = _sweep(reference["spec"], out, "--resume", capsys=capsys)
+    assert rc == 0, err
+    assert Path(users).read_text() == "a user's file with an unlucky name\n"
+    assert not Path(ours).exists()
+    rc, err = _sweep(reference["spec"], out, "--overwrite", capsys=capsys)
+    assert rc == 0, err
+    assert Path(users).read_text() == "a user's file with an unlucky name\n"
+
+
 def test_second_writer_refused_at_once_while_the_first_holds_the_lock(reference, tmp_path, capsys):
     from filelock import FileLock
 

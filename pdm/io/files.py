@@ -19,7 +19,17 @@ import yaml
 
 from ..core.errors import ConfigError
 
-__all__ = ["MAX_TEXT_BYTES", "atomic_write", "load_yaml", "read_text", "read_yaml", "temp_name"]
+__all__ = [
+    "MAX_TEXT_BYTES",
+    "atomic_write",
+    "load_yaml",
+    "mark_own",
+    "mark_temp",
+    "own_temp",
+    "read_text",
+    "read_yaml",
+    "temp_name",
+]
 
 MARK_XATTR = "user.pdm-sim"  # the tool's own files (pdm.io.outputs.owned_file)
 MAX_TEXT_BYTES = 4 << 20  # configs and specs: 4 MiB is far beyond any real one
@@ -171,6 +181,32 @@ def temp_name(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp-{os.getpid()}")
 
 
+TEMP_MARK = b"tmp"  # the MARK_XATTR value of a temporary file while the tool writes it
+
+
+def mark_temp(path: Path) -> None:
+    """Tag a temporary file the tool has just created (before writing into it), so that a leftover of an
+    interrupted write can be told from a user's file of the same name (:func:`own_temp`)."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.setxattr(path, MARK_XATTR, TEMP_MARK)
+
+
+def mark_own(path: Path) -> None:
+    """Tag a finished file as the tool's own (``pdm.io.outputs.owned_file``)."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.setxattr(path, MARK_XATTR, b"1")
+
+
+def own_temp(path: Path) -> bool:
+    """True when ``path`` is a temporary file this tool created (tagged by :func:`mark_temp`). Without extended
+    attributes on the filesystem nothing qualifies: a leftover temporary file is then left, never a user's file
+    deleted."""
+    try:
+        return os.getxattr(path, MARK_XATTR) == TEMP_MARK
+    except (OSError, AttributeError):
+        return False
+
+
 def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: bool = True):
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename, fsync of the
     folder). ``fsync=False`` skips both fsyncs for files that are cheap to recompute (still atomic against a
@@ -180,13 +216,16 @@ def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: 
     tmp = temp_name(path)
     try:
         with open(tmp, "wb" if isinstance(data, bytes) else "w") as fh:
+            mark_temp(tmp)
             fh.write(data)
             if fsync:
                 fh.flush()
                 os.fsync(fh.fileno())
         if mark:
+            mark_own(tmp)
+        else:
             with contextlib.suppress(OSError, AttributeError):
-                os.setxattr(tmp, MARK_XATTR, b"1")
+                os.removexattr(tmp, MARK_XATTR)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

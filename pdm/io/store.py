@@ -43,7 +43,7 @@ from ..core.params import field_info
 from ..core.units import DIMENSIONS
 from ..core.version import __version__
 from ..sweep.spec import FORMAT, SweepSpec, jsonable
-from .files import atomic_write, temp_name
+from .files import atomic_write, mark_own, mark_temp, own_temp, temp_name
 
 __all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "load_results", "read_folder"]
 
@@ -357,14 +357,16 @@ class ResultsStore:
             self.write_manifest()
 
     def remove_leftovers(self):
-        """Delete temporary files of this tool's own interrupted writes (only the names it uses)."""
+        """Delete temporary files of this tool's own interrupted writes: only the names it uses, and only files it
+        tagged when it created them (:func:`pdm.io.files.own_temp`), so a user's file of the same name stays."""
         names = {*OWN_FILES, "report.html"}
         for d in (self.out, self.out / "chunks"):
             if not d.is_dir():
                 continue
             for f in d.glob(".*.tmp-*"):
                 base = f.name[1:].rsplit(".tmp-", 1)[0]
-                if base in names or (d.name == "chunks" and base.startswith("chunk-") and base.endswith(".parquet")):
+                ours = base in names or (d.name == "chunks" and base.startswith("chunk-") and base.endswith(".parquet"))
+                if ours and own_temp(f):
                     f.unlink(missing_ok=True)
 
     # ------------------------------------------------------------------------------------------------- chunks
@@ -572,6 +574,8 @@ class Sink:
                 self.tmp_pq, self.schema, compression="zstd", use_dictionary=["status", "reason", MATERIAL_PATH]
             )
             self.csv_writer = pacsv.CSVWriter(self.tmp_csv, self.schema)
+            mark_temp(self.tmp_pq)
+            mark_temp(self.tmp_csv)
         t = t.replace_schema_metadata(self.schema.metadata)
         sample = t.column("sample").to_numpy()
         if len(sample) and sample[0] != self.rows:
@@ -607,6 +611,8 @@ class Sink:
         if self.next != self.n_chunks:
             raise RuntimeError(f"{self.store.out}: chunk {self.next} missing after the run")
         out = self.store.out
+        mark_own(self.tmp_pq)
+        mark_own(self.tmp_csv)
         os.replace(self.tmp_pq, out / "summary.parquet")  # atomic against kill -9, like the chunk files
         os.replace(self.tmp_csv, out / "summary.csv")
         if self.keep:
