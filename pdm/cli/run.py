@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import json
-import math
 
 from ..core.errors import UsageError
+from ..core.units import display_unit
 from ..io.config import load_config
 from ..io.files import atomic_write
 from ..io.outputs import trajectory_csv
@@ -32,25 +32,34 @@ def register(sub):
 
 
 def _print_human(res: dict):
-    mm = 1e3
     p = res["params"]
+    mm, mm_k = display_unit("length")
+    deg, deg_k = display_unit("angle")
 
-    def f(x, scale=1.0, unit="", fmt=".4g"):
+    def f(x, dim=None, fmt=".4g", scale=1.0, unit=""):
+        if dim is not None:
+            unit, scale = display_unit(dim)
         return "n/a" if x is None else f"{x * scale:{fmt}} {unit}".rstrip()
+
+    def q(path):
+        return f"{p[path] * mm_k:g} {mm}"
 
     print(f"model            {res['model']}")
     print(
-        f"object           r_small {p['object.r_small'] * mm:g} mm, r_big {p['object.r_big'] * mm:g} mm, "
-        f"b {p['object.wheel_width'] * mm:g} mm, L0 {p['object.axle_length'] * mm:g} mm, mass {res['mass']:.4g} kg"
+        f"object           r_small {q('object.r_small')}, r_big {q('object.r_big')}, b {q('object.wheel_width')}, "
+        f"L0 {q('object.axle_length')}, mass {f(res['mass'], 'mass')}"
     )
-    print(f"slope            {math.degrees(p['platform.slope']):g} deg, mu_static {p['contact.mu_static']:g}")
-    print(f"R (eq. 7)        {f(res['R'], mm, 'mm', '.1f')}")
+    print(f"slope            {p['platform.slope'] * deg_k:g} {deg}, mu_static {p['contact.mu_static']:g}")
+    print(f"R (eq. 7)        {f(res['R'], 'length', '.1f')}")
     win = " (window ends before a half turn)" if res.get("window_limited") else ""
-    print(f"R_max            {f(res['R_max'], mm, 'mm', '.1f')}   (over {p['simulation.duration']:g} s){win}")
-    print(f"d_max            {f(res['d_max'], mm, 'mm', '.1f')}   d_rel {f(res['d_rel'], 100, '%', '.3f')}")
-    print(f"t_quarter        {f(res['t_quarter'], 1, 's', '.4f')}")
-    print(f"a0               {f(res['a0'], 1, 'm/s^2', '.4f')}")
-    print(f"mu_required_max  {f(res['mu_required_max'], 1, '', '.4f')}   margin {f(res['slip_margin'], 1, '', '.4f')}")
+    print(
+        f"R_max            {f(res['R_max'], 'length', '.1f')}   (over {f(p['simulation.duration'], 'time', 'g')}){win}"
+    )
+    # d_rel is a fraction, shown as a percentage (not a unit conversion)
+    print(f"d_max            {f(res['d_max'], 'length', '.1f')}   d_rel {f(res['d_rel'], None, '.3f', 100, '%')}")
+    print(f"t_quarter        {f(res['t_quarter'], 'time', '.4f')}")
+    print(f"a0               {f(res['a0'], 'acceleration', '.4f')}")
+    print(f"mu_required_max  {f(res['mu_required_max'], None, '.4f')}   margin {f(res['slip_margin'], None, '.4f')}")
     print(f"status           {res['status']}" + (f" ({res['reason']})" if res["reason"] else ""))
 
 

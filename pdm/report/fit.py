@@ -107,11 +107,7 @@ def report_markdown(result, images: Sequence[str] = ()) -> str:
 
 def _si_display(q: str, v: float) -> str:
     dim = MEASURABLE.get(q, ("length" if q.startswith("position") else "dimensionless",))[0]
-    if dim == "length":
-        return f"{v * 1e3:.4g} mm"
-    if dim == "time":
-        return f"{v:.4g} s"
-    return f"{v:.4g}"
+    return format_quantity(v, dim)
 
 
 def figures(result) -> dict[str, bytes]:
