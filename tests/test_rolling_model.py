@@ -11,6 +11,7 @@ import math
 import jax
 import numpy as np
 import pytest
+from conftest import CONFIGS
 from reference_rigid import simulate_reference, t_quarter_reference
 from scipy.optimize import minimize_scalar
 
@@ -160,3 +161,53 @@ def test_chebyshev_times_match_an_independent_gauss_legendre_quadrature(basic, c
     assert float(sw.t_turn) == pytest.approx(float(_motion.time_to(d.w, th_max)), rel=1e-10)
     # and the heading at a time inverts the time at a heading
     assert float(sw.heading_at_time(sw.time_at_heading(1.0))) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_friction_maximum_against_a_dense_scan():
+    """mu_required_max (13-point grid + parabolic refinement, exact by the envelope theorem where it lands) against
+    the maximum of the same required-friction function over 20,001 headings on [0, min(pi/2, theta_max)], over a
+    design of 1,000 objects with rolling resistance 0-0.005 (where the maximum can sit between samples, at kinks of
+    the least-friction split). Issue 13: this error must not grow; measured worst 2.3e-3 (3,000 rows), median
+    2e-4. The model's value is one of the function's values, so it never exceeds the true maximum."""
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(7)
+    n = 1000
+    base = pdm.load_config(CONFIGS / "paper_basic.yaml")
+    b, axes = pdm.batch(
+        base,
+        {
+            "platform.slope": np.radians(rng.uniform(0.5, 5.0, n)),
+            "object.r_small": rng.uniform(0.024, 0.034, n),
+            "object.r_big": rng.uniform(0.036, 0.040, n),
+            "object.wheel_width": rng.uniform(0.015, 0.040, n),
+            "object.axle_length": rng.uniform(0.15, 0.30, n),
+            "object.density": rng.uniform(400.0, 9000.0, n),
+            "contact.rolling_resistance": rng.uniform(0.0, 0.005, n),
+        },
+    )
+
+    def both(p):
+        d = _rolling.dynamics(p)
+        quarter = jnp.minimum(0.5 * jnp.pi, _motion_theta_max(d))
+        th = jnp.linspace(0.0, 1.0, 20001) * quarter
+
+        def mu(t):
+            w = d.w(t)
+            return _rolling.contact_forces(d, t, None, d.accel(t, 0.0, w), w=w).mu
+
+        return jnp.max(jax.vmap(mu)(th)), _rolling.metrics(p).mu_required_max
+
+    dense, got = (np.asarray(a) for a in jax.jit(jax.vmap(both, in_axes=(axes,)))(b))
+    ok = np.isfinite(dense)
+    assert ok.sum() > 950
+    rel = (dense[ok] - got[ok]) / dense[ok]
+    assert np.max(np.abs(rel)) < 2.5e-3, np.max(np.abs(rel))
+    assert np.median(np.abs(rel)) < 5e-4
+    assert np.all(got[ok] <= dense[ok] * (1 + 1e-3))  # never above the function's maximum (beyond the scan's step)
+
+
+def _motion_theta_max(d):
+    from pdm.core import motion
+
+    return jax.lax.stop_gradient(motion.theta_max(d.w))
