@@ -39,6 +39,13 @@ WORLDS = [
     {"twin.integrator": "implicitfast", "twin.timestep": 0.00025},
     {"twin.integrator": "rk4", "twin.timestep": 0.001},
 ]
+# Worlds never used while the interval method was designed (2026-12-15): a held-out check, ``--held-out``.
+HELD_OUT_WORLDS = [
+    {"twin.impratio": 4.0},
+    {"twin.solref_timeconst": 0.016},
+    {"twin.solref_dampratio": 0.5},
+    {"twin.impratio": 25.0, "twin.solref_timeconst": 0.003},
+]
 PARAMS = {  # name: (low, high) of the hidden value [SI], fit bounds, display scale and unit
     "platform.slope": ((math.radians(2.0), math.radians(3.5)), ("1 deg", "5 deg"), 180 / math.pi, "deg"),
     "object.r_small": ((0.028, 0.032), ("25 mm", "35 mm"), 1e3, "mm"),
@@ -47,10 +54,11 @@ PARAMS = {  # name: (low, high) of the hidden value [SI], fit bounds, display sc
 DURATION, FPS = 4.0, 30.0
 
 
-def make_run(rng, i: int, tmp: Path, base):
+def make_run(rng, i: int, tmp: Path, base, worlds=None):
     import pdm
 
-    world = WORLDS[i % len(WORLDS)]
+    worlds = worlds or WORLDS
+    world = worlds[i % len(worlds)]
     names = list(PARAMS)
     k = int(rng.integers(1, 3))
     free_names = sorted(rng.choice(names, size=k, replace=False).tolist(), key=names.index)
@@ -91,6 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
     ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
+    ap.add_argument("--held-out", action="store_true", help="draw the data from HELD_OUT_WORLDS instead")
     args = ap.parse_args(argv)
     if args.summarise:
         records = json.loads(Path(args.summarise).read_text())
@@ -114,7 +123,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmpd:
         for i in range(args.n):
-            run = make_run(rng, i, Path(tmpd), base)
+            run = make_run(rng, i, Path(tmpd), base, HELD_OUT_WORLDS if args.held_out else None)
             ts = time.perf_counter()
             prob = build_fit_problem(base, [run["entry"]], run["free_spec"])  # the default intervals
             res = _fit.fit(prob)
@@ -140,6 +149,7 @@ def main(argv=None) -> int:
                     k: dict(zip(res.names, np.asarray(v).tolist()))
                     for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"]["shifts"]}.items()
                 },
+                "model_form_scale": None if unc["model_form"] is None else unc["model_form"]["scale"],
                 "ci95": {c: dict(zip(res.names, v["ci95"])) for c, v in unc["candidates"].items()},
             }
             records.append(rec)
@@ -199,7 +209,11 @@ def _per_method(records) -> dict:
 def _worlds(records) -> dict:
     methods = sorted({c for r in records for c in r["ci95"]})
     out = {"worlds": {}}
-    for w in WORLDS:
+    seen = []
+    for r in records:
+        if r["world"] not in seen:
+            seen.append(r["world"])
+    for w in seen:
         key = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in w.items())
         rs = [r for r in records if r["world"] == w]
         out["worlds"][key] = {

@@ -182,6 +182,25 @@ def test_ar1_coverage_with_smooth_misfit_plus_noise_fixed_seed():
     assert cov["ar1"] - cov["hac"] > 0.1, cov
 
 
+def test_misfit_scale():
+    """1 without structure (a misfit below the noise is not measured); for a smooth misfit the square root of its
+    visible sum of squares over the twin refit's; never below 1; 1 without the twin refit's residuals."""
+    rng = np.random.default_rng(6)
+    T = 150
+    lay = _one_series_layout(T)
+    white = rng.normal(size=T)
+    assert _fit_stats.misfit_scale(white, lay, 0.1 * rng.normal(size=T)) == 1.0
+    smooth = 3.0 * np.sin(np.linspace(0, 3, T)) + 0.2 * rng.normal(size=T)
+    v_m, rho, _, structured = _fit_stats._ar1_plus_noise(smooth)
+    assert structured and rho > 0.9
+    r_twin = 0.05 * np.sin(np.linspace(0, 3, T))
+    k = _fit_stats.misfit_scale(smooth, lay, r_twin)
+    assert k == pytest.approx(min(math.sqrt(v_m * T / np.sum(r_twin**2)), _fit_stats.SCALE_MAX))
+    assert 10 < k <= _fit_stats.SCALE_MAX
+    assert _fit_stats.misfit_scale(smooth, lay, 100 * r_twin) == 1.0  # the twin's misfit is larger: no scaling
+    assert _fit_stats.misfit_scale(smooth, lay, None) == 1.0
+
+
 def test_diagnostics_and_warning():
     rng = np.random.default_rng(2)
     T = 100

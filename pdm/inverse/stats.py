@@ -17,7 +17,8 @@ the SI parameters) and the layout of the residuals in time:
   rule (:func:`structure_warning`);
 * :func:`model_form_shift` -- the systematic (model-form) term: refit the fitted model to data made by the other
   fidelity level (the MuJoCo twin) at the fitted values; the parameter shift is reported separately and added in
-  quadrature (:func:`combine`);
+  quadrature (:func:`combine`), scaled by :func:`misfit_scale` when the data's residuals show a misfit larger
+  than the one the model leaves on twin-made data;
 * :func:`bounded_interval` -- intervals computed in a transform space (log above a lower bound, logit between two
   bounds) and mapped back, so that they never cross a bound.
 
@@ -50,6 +51,8 @@ __all__ = [
     "hac_covariance",
     "intervals",
     "lag1_autocorrelation",
+    "misfit_scale",
+    "model_form_refit",
     "model_form_shift",
     "residual_layout",
     "structure_warning",
@@ -161,9 +164,9 @@ def structure_warning(diag: dict) -> str | None:
         + "; ".join(bad)
         + ". Independent noise gives a lag-1 autocorrelation near 0 and Durbin-Watson near 2: the model does not"
         " describe these data to within their noise (model error), so the plain Gauss-Newton intervals are too"
-        " narrow, and even the model-error-aware intervals reported here may not cover the truth (in"
-        " benchmarks/fit_coverage.md such fits were off by up to 15%). Check the residual plots and the model's"
-        " assumptions (no slip, rigid contact) before using these values."
+        " narrow; the intervals reported here are widened for it (the model-form term scaled by the observed"
+        " misfit), but in benchmarks/fit_coverage.md such fits were off by up to 15%. Check the residual plots"
+        " and the model's assumptions (no slip, rigid contact) before using these values."
     )
 
 
@@ -266,7 +269,7 @@ F_MIN = 0.01  # floor of the visible fraction f of a misfit's variance (a varian
 
 
 def _ar1_plus_noise(e):
-    """(v_m, rho, v_n) of a residual series e (T,) modelled as a smooth AR(1) misfit plus white noise:
+    """(v_m, rho, v_n, structured) of a residual series e (T,) modelled as a smooth AR(1) misfit plus white noise:
     gamma_k = v_m rho^k for k >= 1, gamma_0 = v_m + v_n (uncentred autocovariances: a misfit's mean is part of
     it). When the series shows structure (the lag-1 rule of :func:`structure_warning`), rho = gamma_2 / gamma_1 --
     the noise dilutes the lag-1 autocorrelation but not this ratio; otherwise a plain AR(1), rho = gamma_1 /
@@ -275,16 +278,16 @@ def _ar1_plus_noise(e):
     T = e.size
     g0 = float(e @ e) / T
     if T < 4 or g0 <= 0:
-        return 0.0, 0.0, g0
+        return 0.0, 0.0, g0, False
     g1 = float(e[1:] @ e[:-1]) / T
     g2 = float(e[2:] @ e[:-2]) / T
     structured = lag1_autocorrelation(e) > max(WARN_RHO, WARN_SIGMAS / math.sqrt(T))
     if structured and g1 > 0 and g2 > 0:
         rho = float(np.clip(g2 / g1, 0.0, RHO_MAX))
         v_m = min(g1 / max(rho, 1e-12), g0)
-        return v_m, rho, g0 - v_m
+        return v_m, rho, g0 - v_m, True
     rho = float(np.clip(g1 / g0, 0.0, RHO_MAX))
-    return g0, rho, 0.0
+    return g0, rho, 0.0, False
 
 
 def ar1_covariance(J, r, layout: Layout):
@@ -319,8 +322,8 @@ def ar1_covariance(J, r, layout: Layout):
             if sel.size == 0:
                 continue
             sel = sel[np.argsort(layout.frame[sel], kind="stable")]
-            v_m, rho, v_n = _ar1_plus_noise(r[sel])
-            if v_n > 0:  # a structured series: its misfit's correlation is worth naming
+            v_m, rho, v_n, structured = _ar1_plus_noise(r[sel])
+            if structured:  # its misfit's correlation is worth naming
                 worst = max(worst, rho)
             Jc = J[sel]
             A = _ar1_sum(Jc, rho)
@@ -377,8 +380,15 @@ def block_bootstrap_covariance(J, r, layout: Layout, block_length: int | None = 
 
 # -------------------------------------------------------------------------------------------- model form term
 def model_form_shift(problem, x, refit: Callable, other: str = "twin", frame_dt: float = 0.002, twin_set=None):
+    """See :func:`model_form_refit`; returns its shift dx only."""
+    out = model_form_refit(problem, x, refit, other, frame_dt, twin_set)
+    return None if out is None else out[0]
+
+
+def model_form_refit(problem, x, refit: Callable, other: str = "twin", frame_dt: float = 0.002, twin_set=None):
     """The model-form (systematic) term: the shift of the fitted values when the data are replaced by the other
-    fidelity level's prediction at the fitted values -- dx = x_refit - x, (n,) SI, or None when it cannot be made.
+    fidelity level's prediction at the fitted values -- (dx = x_refit - x (n,) SI, the refit's weighted residuals
+    (m,)), or None when it cannot be made.
 
     Every tracked run is re-made, noise-free, by ``other`` (the MuJoCo twin, native backend, with the base
     config's contact settings) at the fitted values and time offset, sampled at the data times; the same problem
@@ -415,7 +425,38 @@ def model_form_shift(problem, x, refit: Callable, other: str = "twin", frame_dt:
     res = refit(sub)
     if not np.all(np.isfinite(res.x)):
         return None
-    return np.asarray(res.x, dtype=float) - x
+    r = np.asarray(res.residuals, dtype=float) if res.residuals is not None else None
+    return np.asarray(res.x, dtype=float) - x, r
+
+
+def misfit_scale(r, layout: Layout, r_twin) -> float:
+    """How many times larger the data's visible misfit is than the one the fitted model leaves on twin-made data:
+    sqrt(sum over structured residual series of T v_m / sum r_twin^2), at least 1; 1 when no series is structured
+    (the misfit is then below the noise and not measurable) or without the twin refit's residuals. ``r`` the
+    fit's weighted residuals (m,), v_m each structured series' misfit variance (:func:`_ar1_plus_noise`),
+    ``r_twin`` the weighted residuals of the model-form refit (noise-free: all misfit). The shift the twin
+    measures is the bias of the model's discrepancy from the twin; a world that departs further from the model
+    (larger misfit) biases it in proportion, so the model-form term is scaled by this ratio."""
+    if r_twin is None:
+        return 1.0
+    r = np.asarray(r, dtype=float)
+    seen = 0.0
+    for b in range(len(layout.labels)):
+        for c in (0, 1, 2):
+            sel = np.flatnonzero((layout.block == b) & (layout.component == c))
+            if sel.size == 0:
+                continue
+            e = r[sel[np.argsort(layout.frame[sel], kind="stable")]]
+            v_m, _, _, structured = _ar1_plus_noise(e)
+            if structured:
+                seen += v_m * e.size
+    twin = float(np.sum(np.asarray(r_twin, dtype=float) ** 2))
+    if seen <= 0 or twin <= 0:
+        return 1.0
+    return float(min(max(math.sqrt(seen / twin), 1.0), SCALE_MAX))
+
+
+SCALE_MAX = 100.0
 
 
 def combine(cov_stat, shift=None):
@@ -534,14 +575,15 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
     )
     cov_ar1, rhos = ar1_covariance(J, r, layout)
     stat = {"gauss-newton": np.asarray(cov_gn, dtype=float), "hac": cov_hac, "bootstrap": cov_bs, "ar1": cov_ar1}
-    shift = shift_base = None
+    shift = shift_base = base_refit = None
     shifts = {}
     mf = st["model_form"]
     if mf in ("auto", "twin") and refit is not None:
         # The twin at the base contact settings, and (contact_factor > 1) with its contact time constant
         # multiplied and divided by that factor: a real object's contact compliance is not known, so the term is
         # the largest shift over that bracket, per parameter.
-        shift_base = model_form_shift(problem, x, refit)
+        base_refit = model_form_refit(problem, x, refit)
+        shift_base = None if base_refit is None else base_refit[0]
         if shift_base is not None:
             shifts["base"] = shift_base
             k = st["contact_factor"]
@@ -557,9 +599,21 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
                 "intervals.model_form: twin: the model-form term needs tracked runs, an analytical "
                 "fitted model and MuJoCo (pdm._twin)"
             )
+    # A world that departs from the model further than the twin does biases the estimates further: the bracket's
+    # shift is scaled by the ratio of the data's visible misfit to the twin-made data's (misfit_scale, >= 1).
+    shift_unscaled = shift
+    scale = 1.0
+    if shift is not None:
+        scale = misfit_scale(r, layout, base_refit[1] if base_refit is not None else None)
+        shift = shift * scale
     cands = {}
     for name, c in stat.items():
-        for suffix, sh in (("", None), ("+model-form-base", shift_base), ("+model-form", shift)):
+        for suffix, sh in (
+            ("", None),
+            ("+model-form-base", shift_base),
+            ("+model-form-unscaled", shift_unscaled),
+            ("+model-form", shift),
+        ):
             if suffix and sh is None:
                 continue
             ci, se = intervals(x, combine(c, sh), bounds, q)
@@ -580,7 +634,14 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
             "; plus a model-form term (the largest shift of the estimates when the data are re-made by the MuJoCo"
             " twin at the fitted values -- base contact"
             + (f" and its contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else "")
-            + " -- and refitted), added in quadrature"
+            + " -- and refitted)"
+            + (
+                f", scaled by {scale:.3g} (the data's misfit beyond noise over the one the model leaves on twin-made"
+                " data)"
+                if scale > 1
+                else ""
+            )
+            + ", added in quadrature"
         )
     if not layout.labels:
         desc += " (no tracked runs: each residual is its own block, i.e. independent)"
@@ -600,6 +661,8 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
             + (f", contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else ", base contact"),
             "shift": shift,
             "shifts": shifts,
+            "scale": scale,
+            "shift_unscaled": shift_unscaled,
         },
         "diagnostics": diag,
         "warning": structure_warning(diag),
@@ -632,6 +695,8 @@ def to_json(unc: dict, names: Sequence[str]) -> dict:
             "other": mf["other"],
             "shift": by_name(mf["shift"]),
             "shifts": {k: by_name(v) for k, v in mf.get("shifts", {}).items()},
+            "scale": num(mf.get("scale", 1.0)),
+            "shift_unscaled": by_name(mf.get("shift_unscaled", mf["shift"])),
         },
         "bandwidth_frames": list(unc["bandwidth"]),
         "candidates": {
@@ -654,7 +719,11 @@ def _lines(unc: dict, names, dims, fmt, md: bool) -> list[str]:
             f"{k} {fmt(k, d, abs(float(s)), 3)} (statistical {fmt(k, d, float(ss), 3)})"
             for k, d, s, ss in zip(names, dims, mf["shift"], unc["stderr_statistical"])
         ]
-        out.append(f"{b}Model-form term{b} ({mf['other']}, systematic, added in quadrature): " + "; ".join(parts) + ".")
+        sc = float(mf.get("scale", 1.0))
+        how = f", scaled by {sc:.3g} for a misfit larger than the twin's" if sc > 1 else ""
+        out.append(
+            f"{b}Model-form term{b} ({mf['other']}{how}, systematic, added in quadrature): " + "; ".join(parts) + "."
+        )
     for label, e in unc["diagnostics"].items():
         cs = [
             f"{c}: lag-1 {e[c]['lag1']:+.2f}, DW {e[c]['durbin_watson']:.2f}" for c in ("x", "y", "heading") if c in e
