@@ -269,6 +269,8 @@ def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
     unc = res["uncertainty"]
     assert unc["method"] == "ar1+model-form" and "AR(1) misfit" in unc["description"]
     assert set(unc["model_form"]["shift"]) == set(truth)
+    assert unc["model_form"]["scale"] == 1.0  # residuals without structure: the twin's shift stands unscaled
+    assert unc["model_form"]["shift_unscaled"] == unc["model_form"]["shift"]
     assert set(unc["diagnostics"]["basic"]) >= {"x", "y", "heading", "frames", "structured"}
     report = (out / "report.md").read_text()
     assert "Intervals" in report and "Residual autocorrelation" in report
