@@ -22,7 +22,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import time
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")  # both cores: one device each
@@ -32,6 +31,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from _machine import describe, machine  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import pdm  # noqa: E402
@@ -206,8 +206,7 @@ def main():
     ap.add_argument("--jac-n", type=int, default=32768)  # a multiple of the engine's blocks
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, jax {jax.__version__}, "
-          f"devices {jax.devices()}")  # fmt: skip
+    print(f"machine: {describe(machine())}")
     base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
     T = float(base.simulation.duration)
 
@@ -308,13 +307,7 @@ def main():
     if args.json:
         out = {
             "script": "rolling_throughput",
-            "machine": {
-                "processor": platform.processor() or platform.machine(),
-                "cpu_count": os.cpu_count(),
-                "load_average": os.getloadavg(),
-                "jax": jax.__version__,
-                "devices": [str(x) for x in jax.devices()],
-            },
+            "machine": machine(),
             "steady_s": {str(n): n / r for n, r in rates.items()},
             "combinations_per_s": {str(n): r for n, r in rates.items()},
             "numpy_closed_form_s": t_cf,

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import resource
 import time
 
@@ -22,6 +21,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
+from _machine import describe, machine  # noqa: E402
 
 import pdm  # noqa: E402
 from pdm.analysis import sensitivity as _sensitivity  # noqa: E402
@@ -89,7 +89,7 @@ def main():
     tf, cf = timed(fwd)
     tl, cl = timed(loc)
     tfd, cfd = timed(fd, repeat=1)
-    print(f"machine: {os.cpu_count()} cores, jax {jax.__version__}, devices {len(jax.devices())}; N = {n:,d}")
+    print(f"machine: {describe(machine())}; N = {n:,d}")
     print(f"forward sweep          : wall {tf:7.3f} s  cpu {cf:7.3f} s")
     print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {tl / tf:5.2f}x forward (target <= 3x)")
     print(f"central FD (17 evals)  : wall {tfd:7.3f} s  cpu {cfd:7.3f} s  -> {tfd / tf:5.2f}x forward")
@@ -97,13 +97,7 @@ def main():
     if args.json:
         out = {
             "script": "sensitivity_cost",
-            "machine": {
-                "processor": platform.processor() or platform.machine(),
-                "cpu_count": os.cpu_count(),
-                "load_average": os.getloadavg(),
-                "jax": jax.__version__,
-                "devices": len(jax.devices()),
-            },
+            "machine": machine(),
             "n": n,
             "wall_s": {"forward": tf, "local_sensitivity": tl, "central_fd": tfd},
             "cpu_s": {"forward": cf, "local_sensitivity": cl, "central_fd": cfd},

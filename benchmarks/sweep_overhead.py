@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import resource
 import shutil
 import subprocess
@@ -31,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _machine import describe, machine
+
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "sweeps"
 
@@ -38,19 +39,6 @@ SWEEPS = ROOT / "sweeps"
 def cpu_s() -> float:
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
-
-
-def machine() -> str:
-    import jax
-
-    try:
-        model = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
-    except (OSError, StopIteration):
-        model = platform.processor()
-    return (
-        f"{model}; {os.cpu_count()} logical CPUs (affinity {len(os.sched_getaffinity(0))}); "
-        f"Python {platform.python_version()}; jax {jax.__version__}; load average at start {os.getloadavg()[0]:.1f}"
-    )
 
 
 def overhead(repeats: int):
@@ -214,8 +202,9 @@ def main():
     ap.add_argument("--repeats", type=int, default=None)
     ap.add_argument("--json", action="store_true", help="print one JSON object (the results) as the last line")
     args = ap.parse_args()
-    print(f"machine: {machine()}", flush=True)
-    out = {"machine": machine()}
+    info = machine()
+    print(f"machine: {describe(info)}", flush=True)
+    out = {"machine": info}
     if args.only in (None, "overhead"):
         out["overhead"] = overhead(args.repeats or (3 if args.quick else 5))
     tmp = Path(tempfile.mkdtemp(prefix="pdm-bench-"))

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -66,6 +65,7 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
+from _machine import machine as common_machine  # noqa: E402
 
 import pdm  # noqa: E402
 from pdm.models import batch as _batch  # noqa: E402
@@ -99,25 +99,13 @@ def parallel_probe(n=4_000_000) -> float:
 
 
 def machine() -> dict:
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    """The common machine record (benchmarks/_machine.py) plus MuJoCo's versions and a 2-process speedup probe."""
     import mujoco
 
     info = {
-        "cpu": cpu,
-        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
-        "load_avg": os.getloadavg() if hasattr(os, "getloadavg") else None,
-        "parallel_probe_2proc_speedup": round(parallel_probe(), 2),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
+        **common_machine(),
         "mujoco": mujoco.__version__,
-        "jax_devices": [str(d) for d in jax.devices()],
+        "parallel_probe_2proc_speedup": round(parallel_probe(), 2),
     }
     try:
         from importlib.metadata import version

@@ -27,6 +27,7 @@ def test_every_benchmark_script_imports():
     import, before JAX starts, so each sees an empty one) in one fresh interpreter."""
     code = (
         "import importlib.util, sys\n"
+        "sys.path.insert(0, sys.argv[1].rsplit('/', 1)[0])  # as when run: the scripts' folder is on the path\n"
         "for p in sys.argv[1:]:\n"
         "    saved, sys.argv = sys.argv, [p]\n"
         "    s = importlib.util.spec_from_file_location('bench_' + p.split('/')[-1][:-3], p)\n"
@@ -34,7 +35,7 @@ def test_every_benchmark_script_imports():
         "    assert callable(getattr(m, 'main', None)), p\n"
         "    sys.argv = saved\n"
     )
-    scripts = sorted(str(p) for p in BENCH.glob("*.py"))
+    scripts = sorted(str(p) for p in BENCH.glob("*.py") if not p.name.startswith("_"))  # _machine.py: a helper
     assert len(scripts) >= 6
     r = subprocess.run([sys.executable, "-c", code, *scripts], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
