@@ -56,6 +56,7 @@ __all__ = [
     "model_form_shift",
     "residual_layout",
     "structure_warning",
+    "structured",
     "to_json",
     "uncertainty",
 ]
@@ -82,6 +83,14 @@ class Layout:
     @property
     def m(self) -> int:
         return int(self.block.size)
+
+    def series(self):
+        """(trajectory index, component, residual indices in frame order) for every trajectory component."""
+        for b in range(len(self.labels)):
+            for c in (0, 1, 2):
+                sel = np.flatnonzero((self.block == b) & (self.component == c))
+                if sel.size:
+                    yield b, c, sel[np.argsort(self.frame[sel], kind="stable")]
 
 
 def residual_layout(datasets) -> Layout:
@@ -132,21 +141,19 @@ def diagnostics(r, layout: Layout) -> dict:
     "structured": bool}} for components x, y (and heading), in frame order. ``r`` (m,) weighted residuals."""
     r = np.asarray(r, dtype=float)
     names = {0: "x", 1: "y", 2: "heading"}
-    out = {}
-    for b, label in enumerate(layout.labels):
-        entry: dict = {"frames": layout.n_frames[b]}
-        flag = False
-        for c, cname in names.items():
-            sel = (layout.block == b) & (layout.component == c)
-            if not sel.any():
-                continue
-            e = r[sel][np.argsort(layout.frame[sel], kind="stable")]
-            rho, dw = lag1_autocorrelation(e), durbin_watson(e)
-            entry[cname] = {"lag1": rho, "durbin_watson": dw}
-            flag |= rho > max(WARN_RHO, WARN_SIGMAS / math.sqrt(max(e.size, 1)))
-        entry["structured"] = bool(flag)
-        out[label] = entry
+    out = {label: {"frames": layout.n_frames[b], "structured": False} for b, label in enumerate(layout.labels)}
+    for b, c, sel in layout.series():
+        e = r[sel]
+        entry = out[layout.labels[b]]
+        entry[names[c]] = {"lag1": lag1_autocorrelation(e), "durbin_watson": durbin_watson(e)}
+        entry["structured"] |= structured(e)
     return out
+
+
+def structured(e) -> bool:
+    """The warning rule on one residual series e (T,): lag-1 autocorrelation above both WARN_RHO and
+    WARN_SIGMAS / sqrt(T)."""
+    return bool(lag1_autocorrelation(e) > max(WARN_RHO, WARN_SIGMAS / math.sqrt(max(np.size(e), 1))))
 
 
 def structure_warning(diag: dict) -> str | None:
@@ -281,8 +288,7 @@ def _ar1_plus_noise(e):
         return 0.0, 0.0, g0, False
     g1 = float(e[1:] @ e[:-1]) / T
     g2 = float(e[2:] @ e[:-2]) / T
-    structured = lag1_autocorrelation(e) > max(WARN_RHO, WARN_SIGMAS / math.sqrt(T))
-    if structured and g1 > 0 and g2 > 0:
+    if structured(e) and g1 > 0 and g2 > 0:
         rho = float(np.clip(g2 / g1, 0.0, RHO_MAX))
         v_m = min(g1 / max(rho, 1e-12), g0)
         return v_m, rho, g0 - v_m, True
@@ -314,22 +320,15 @@ def ar1_covariance(J, r, layout: Layout):
     dof = m / max(m - n, 1)
     B = _bread(J)
     S = np.zeros((n, n))
-    rhos = []
-    for b in range(len(layout.labels)):
-        worst = 0.0
-        for c in (0, 1, 2):
-            sel = np.flatnonzero((layout.block == b) & (layout.component == c))
-            if sel.size == 0:
-                continue
-            sel = sel[np.argsort(layout.frame[sel], kind="stable")]
-            v_m, rho, v_n, structured = _ar1_plus_noise(r[sel])
-            if structured:  # its misfit's correlation is worth naming
-                worst = max(worst, rho)
-            Jc = J[sel]
-            A = _ar1_sum(Jc, rho)
-            f = max(1.0 - float(np.trace(B @ A)) / sel.size, F_MIN)
-            S += (v_m / f) * A + dof * v_n * (Jc.T @ Jc)
-        rhos.append(worst)
+    rhos = [0.0] * len(layout.labels)
+    for b, _, sel in layout.series():
+        v_m, rho, v_n, misfit = _ar1_plus_noise(r[sel])
+        if misfit:  # its correlation is worth naming
+            rhos[b] = max(rhos[b], rho)
+        Jc = J[sel]
+        A = _ar1_sum(Jc, rho)
+        f = max(1.0 - float(np.trace(B @ A)) / sel.size, F_MIN)
+        S += (v_m / f) * A + dof * v_n * (Jc.T @ Jc)
     indep = layout.block < 0
     if indep.any():
         Ji = J[indep]
@@ -441,15 +440,10 @@ def misfit_scale(r, layout: Layout, r_twin) -> float:
         return 1.0
     r = np.asarray(r, dtype=float)
     seen = 0.0
-    for b in range(len(layout.labels)):
-        for c in (0, 1, 2):
-            sel = np.flatnonzero((layout.block == b) & (layout.component == c))
-            if sel.size == 0:
-                continue
-            e = r[sel[np.argsort(layout.frame[sel], kind="stable")]]
-            v_m, _, _, structured = _ar1_plus_noise(e)
-            if structured:
-                seen += v_m * e.size
+    for _, _, sel in layout.series():
+        v_m, _, _, misfit = _ar1_plus_noise(r[sel])
+        if misfit:
+            seen += v_m * sel.size
     twin = float(np.sum(np.asarray(r_twin, dtype=float) ** 2))
     if seen <= 0 or twin <= 0:
         return 1.0
