@@ -16,6 +16,7 @@ from reference_rigid import simulate_reference, t_quarter_reference
 from scipy.optimize import minimize_scalar
 
 import pdm
+from pdm.core import motion as _motion
 from pdm.models import rolling as _rolling
 
 
@@ -150,8 +151,6 @@ def test_low_friction_slips(basic):
 def test_chebyshev_times_match_an_independent_gauss_legendre_quadrature(basic, crr):
     """The swing's Chebyshev time integral (20 nodes) against 48-node Gauss-Legendre on the same de-singularised
     integrand (pdm.core.motion.time_to): both converge exponentially, so they must agree to ~1e-11."""
-    from pdm.core import motion as _motion
-
     p = pdm.replace(basic, {"contact.rolling_resistance": crr, "platform.slope": math.radians(4.5)})
     d = _rolling.dynamics(p)
     th_max = _motion.theta_max(d.w)
@@ -189,7 +188,7 @@ def test_friction_maximum_against_a_dense_scan():
 
     def both(p):
         d = _rolling.dynamics(p)
-        quarter = jnp.minimum(0.5 * jnp.pi, _motion_theta_max(d))
+        quarter = jnp.minimum(0.5 * jnp.pi, jax.lax.stop_gradient(_motion.theta_max(d.w)))
         th = jnp.linspace(0.0, 1.0, 20001) * quarter
 
         def mu(t):
@@ -205,9 +204,3 @@ def test_friction_maximum_against_a_dense_scan():
     assert np.max(np.abs(rel)) < 2.5e-3, np.max(np.abs(rel))
     assert np.median(np.abs(rel)) < 5e-4
     assert np.all(got[ok] <= dense[ok] * (1 + 1e-3))  # never above the function's maximum (beyond the scan's step)
-
-
-def _motion_theta_max(d):
-    from pdm.core import motion
-
-    return jax.lax.stop_gradient(motion.theta_max(d.w))
