@@ -55,8 +55,7 @@ DURATION, FPS = 4.0, 30.0
 
 
 def make_run(rng, i: int, tmp: Path, base, worlds=None):
-    import pdm
-
+    """One run of the fixed-world study: world ``i mod len(worlds)``, 1-2 free parameters of PARAMS, 30 Hz."""
     worlds = worlds or WORLDS
     world = worlds[i % len(worlds)]
     names = list(PARAMS)
@@ -65,12 +64,95 @@ def make_run(rng, i: int, tmp: Path, base, worlds=None):
     truth = {n: float(rng.uniform(*PARAMS[n][0])) for n in free_names}
     tau = float(rng.uniform(0.0, 1 / FPS))
     sigma = float(rng.uniform(0.5e-3, 1.0e-3))
-    p = pdm.replace(base, {**truth, **world, "twin.backend": "mujoco"})
+    return _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, FPS, {})
+
+
+# Random-world mode (issue 22): contact worlds drawn from stated ranges, never the base config's settings exactly.
+# Every quantity is drawn per run (log-uniform where the range spans a factor > 3).
+RANDOM_RANGES = {
+    "twin.cone": ("pyramidal", "elliptic"),
+    "twin.timestep": (1e-4, 2e-3),  # s, log-uniform
+    "twin.impratio": (1.0, 25.0),  # log-uniform
+    "twin.solref_timeconst": (2e-3, 20e-3),  # s, log-uniform
+    "twin.solref_dampratio": (0.3, 1.5),  # uniform
+}
+NOISE_RANGE = (0.3e-3, 2e-3)  # m, log-uniform
+FPS_CHOICES = (30.0, 60.0, 120.0, 240.0)  # a few frame rates (30-240 fps): each data length compiles once
+DENSITIES = {"steel": 7975.0, "aluminium": 2700.0, "brass": 8601.6}  # kg/m^3: the object's known material
+R_BIG_RANGE = (0.035, 0.042)  # m: the big wheel's radius (known, or free)
+RANDOM_PARAMS = {
+    **PARAMS,
+    "object.r_big": ((0.035, 0.042), ("31 mm", "50 mm"), 1e3, "mm"),
+}
+# The issue's evaluation seed, fixed before the interval method was changed (2026-12-16) and never used to tune.
+EVAL_SEED = 2022
+
+
+def _log_uniform(rng, lo, hi):
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def make_random_run(rng, i: int, tmp: Path, base):
+    """One run of the random-world study: a contact world, frame rate and noise drawn from RANDOM_RANGES /
+    FPS_CHOICES / NOISE_RANGE, an object of a random known material and big-wheel radius, and 1-3 free physical
+    parameters among slope, r_small, axle_length, r_big (not both radii: their difference sets the path, each alone
+    is poorly identified when both are free) plus the time offset, i.e. 2-4 free parameters."""
+    cone = str(rng.choice(RANDOM_RANGES["twin.cone"]))
+    world = {
+        "twin.cone": cone,
+        "twin.timestep": _log_uniform(rng, *RANDOM_RANGES["twin.timestep"]),
+        "twin.impratio": _log_uniform(rng, *RANDOM_RANGES["twin.impratio"]),
+        "twin.solref_timeconst": _log_uniform(rng, *RANDOM_RANGES["twin.solref_timeconst"]),
+        "twin.solref_dampratio": float(rng.uniform(*RANDOM_RANGES["twin.solref_dampratio"])),
+    }
+    fps = float(rng.choice(FPS_CHOICES))
+    sigma = _log_uniform(rng, *NOISE_RANGE)
+    material = str(rng.choice(list(DENSITIES)))
+    fixed = {"object.density": DENSITIES[material], "object.r_big": float(rng.uniform(*R_BIG_RANGE))}
+    names = list(RANDOM_PARAMS)
+    while True:
+        k = int(rng.integers(1, 4))
+        free_names = sorted(rng.choice(names, size=k, replace=False).tolist(), key=names.index)
+        if not {"object.r_small", "object.r_big"} <= set(free_names):
+            break
+    truth = {n: float(rng.uniform(*RANDOM_PARAMS[n][0])) for n in free_names}
+    if "object.r_big" in truth:
+        fixed.pop("object.r_big")
+    tau = float(rng.uniform(0.0, 1 / fps))
+    run = _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed)
+    run.update(material=material, fps=fps, fixed=fixed)
+    return run
+
+
+# The issue's two misses (issue 22, item 2): elliptic cones, 0.2 ms step, default solver, 30 Hz, 0.8 mm noise.
+ISSUE_CASES = [
+    {"truth": {"platform.slope": math.radians(3.5)}, "fixed": {"object.density": 2700.0, "object.r_big": 0.040}},
+    {"truth": {"platform.slope": math.radians(2.9), "object.r_small": 0.030}, "fixed": {}},
+]
+ISSUE_WORLD = {"twin.cone": "elliptic", "twin.timestep": 2e-4}
+
+
+def make_issue_run(rng, i: int, tmp: Path, base):
+    """The issue's case ``i mod 2`` with a fresh noise draw and release time."""
+    case = ISSUE_CASES[i % len(ISSUE_CASES)]
+    tau = float(rng.uniform(0.0, 1 / FPS))
+    run = _tracked_run(rng, i, tmp, base, ISSUE_WORLD, dict(case["truth"]), tau, 0.8e-3, FPS, dict(case["fixed"]))
+    run.update(fps=FPS, fixed=case["fixed"])
+    return run
+
+
+def _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed):
+    """Make the data file of one run (the twin in ``world`` at ``truth`` + ``fixed``, sampled at ``fps`` with
+    ``sigma`` noise, released at ``tau``) and its fit entry; ``fixed`` settings are known to the fit."""
+    import pdm
+
+    params = {**PARAMS, **RANDOM_PARAMS}
+    p = pdm.replace(base, {**fixed, **truth, **world, "twin.backend": "mujoco"})
     L0 = float(p.object.axle_length)
     sigma_h = math.sqrt(2) * sigma / L0
     dur = DURATION + 0.1
     p = pdm.replace(p, {"simulation.duration": dur, "simulation.n_frames": round(dur / 0.002) + 1})
-    t = np.arange(0.0, DURATION + 1e-9, 1 / FPS)
+    t = np.arange(0.0, DURATION + 1e-9, 1 / fps)
     h, xyz = pdm.state_at(p, np.clip(t - tau, 0.0, None), "twin")
     xy = np.asarray(xyz)[:, :2] + rng.normal(0.0, sigma, (t.size, 2))
     heading = np.asarray(h) + rng.normal(0.0, sigma_h, t.size)
@@ -78,17 +160,18 @@ def make_run(rng, i: int, tmp: Path, base, worlds=None):
     rows = [f"{a:.6f},{b * 1e3:.5f},{c * 1e3:.5f},{math.degrees(d):.6f}" for a, b, c, d in zip(t, *xy.T, heading)]
     f.write_text("t [s],x [mm],y [mm],heading [deg]\n" + "\n".join(rows) + "\n")
     free = {}
-    for n in free_names:
-        sc, unit = PARAMS[n][2], PARAMS[n][3]
+    for n in truth:
+        sc, unit = params[n][2], params[n][3]
         init = truth[n] * (1 + rng.uniform(-0.03, 0.03))
-        free[n] = {"initial": f"{init * sc:.9g} {unit}", "bounds": list(PARAMS[n][1])}
+        free[n] = {"initial": f"{init * sc:.9g} {unit}", "bounds": list(params[n][1])}
     entry = {
         "file": str(f),
         "label": "run",
         "noise": {"xy": f"{sigma * 1e3} mm", "heading": f"{math.degrees(sigma_h)} deg"},
         "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]},
     }
-    truth["time_offset[run]"] = tau
+    free_names = list(truth)
+    truth = {**truth, "time_offset[run]": tau}
     return {"world": world, "free": free_names, "truth": truth, "sigma_xy": sigma, "entry": entry, "free_spec": free}
 
 
@@ -99,7 +182,14 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
     ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
-    ap.add_argument("--held-out", action="store_true", help="draw the data from HELD_OUT_WORLDS instead")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--held-out", action="store_true", help="draw the data from HELD_OUT_WORLDS instead")
+    mode.add_argument(
+        "--random-worlds",
+        action="store_true",
+        help=f"draw every run's contact world, frame rate, noise and object at random (evaluation seed {EVAL_SEED})",
+    )
+    mode.add_argument("--issue-cases", action="store_true", help="the issue's two missed cases, fresh noise per run")
     args = ap.parse_args(argv)
     if args.summarise:
         records = json.loads(Path(args.summarise).read_text())
@@ -110,10 +200,9 @@ def main(argv=None) -> int:
             print(json.dumps(summary, default=float))
         return 0
 
-    import jax
-
-    jax.config.update("jax_enable_x64", True)
     import pdm
+
+    pdm.setup_jax()  # float64 and the persistent compilation cache (each data length compiles once)
     from pdm.inverse import fit as _fit
     from pdm.io.specs import build_fit_problem
 
@@ -123,9 +212,15 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmpd:
         for i in range(args.n):
-            run = make_run(rng, i, Path(tmpd), base, HELD_OUT_WORLDS if args.held_out else None)
+            if args.random_worlds:
+                run = make_random_run(rng, i, Path(tmpd), base)
+            elif args.issue_cases:
+                run = make_issue_run(rng, i, Path(tmpd), base)
+            else:
+                run = make_run(rng, i, Path(tmpd), base, HELD_OUT_WORLDS if args.held_out else None)
             ts = time.perf_counter()
-            prob = build_fit_problem(base, [run["entry"]], run["free_spec"])  # the default intervals
+            known = pdm.replace(base, run.get("fixed") or {})  # the object's known settings, not the world's contact
+            prob = build_fit_problem(known, [run["entry"]], run["free_spec"])  # the default intervals
             res = _fit.fit(prob)
             unc = res.uncertainty
             rec = {
@@ -134,6 +229,7 @@ def main(argv=None) -> int:
                 "free": run["free"],
                 "truth": run["truth"],
                 "sigma_xy": run["sigma_xy"],
+                **{k: run[k] for k in ("fps", "material", "fixed") if k in run},
                 "values": res.values,
                 "converged": res.converged,
                 "message": res.message,
@@ -147,12 +243,14 @@ def main(argv=None) -> int:
                 if unc["model_form"] is None
                 else {
                     k: dict(zip(res.names, np.asarray(v).tolist()))
-                    for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"]["shifts"]}.items()
+                    for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"].get("shifts", {})}.items()
                 },
                 "model_form_scale": None if unc["model_form"] is None else unc["model_form"]["scale"],
                 "ci95": {c: dict(zip(res.names, v["ci95"])) for c, v in unc["candidates"].items()},
             }
             records.append(rec)
+            if args.runs:  # after every run, so that an interrupted study keeps what it has
+                Path(args.runs).write_text(json.dumps(records, indent=1, default=float) + "\n")
             err = {k: res.values[k] - v for k, v in run["truth"].items()}
             print(
                 f"[{i + 1}/{args.n}] {time.perf_counter() - t0:6.0f} s  {rec['seconds']:4.1f} s/fit  "
@@ -186,7 +284,7 @@ def summarise(records) -> dict:
 
 def _per_method(records) -> dict:
     methods = sorted({c for r in records for c in r["ci95"]})
-    params = [*PARAMS, "time_offset[run]"]
+    params = [*RANDOM_PARAMS, "time_offset[run]"]
     res = {}
     for m in methods:
         per = {}
@@ -211,11 +309,10 @@ def _worlds(records) -> dict:
     out = {"worlds": {}}
     seen = []
     for r in records:
-        if r["world"] not in seen:
-            seen.append(r["world"])
-    for w in seen:
-        key = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in w.items())
-        rs = [r for r in records if r["world"] == w]
+        if _world_class(r, records) not in seen:
+            seen.append(_world_class(r, records))
+    for key in seen:
+        rs = [r for r in records if _world_class(r, records) == key]
         out["worlds"][key] = {
             m: float(
                 np.mean([r["ci95"][m][p][0] <= r["truth"][p] <= r["ci95"][m][p][1] for r in rs for p in r["truth"]])
@@ -236,6 +333,15 @@ def _worlds(records) -> dict:
         )
         out["worlds"][key]["warned"] = f"{sum(r['warning'] for r in rs)}/{len(rs)}"
     return out
+
+
+def _world_class(r, records) -> str:
+    """The world a record belongs to in the per-world table: its settings in the fixed-world studies; in the
+    random-world study (every world different) its cone and whether impratio is below or above 5."""
+    w = r["world"]
+    if "twin.impratio" in w and "twin.cone" in w and len({json.dumps(x["world"]) for x in records}) > 10:
+        return f"cone={w['twin.cone']}, impratio {'< 5' if w['twin.impratio'] < 5 else '>= 5'}"
+    return ", ".join(f"{k.split('.')[-1]}={v}" for k, v in w.items())
 
 
 def print_table(summary):
@@ -262,7 +368,7 @@ def print_table(summary):
 
 
 def _table(methods):
-    params = [*PARAMS, "time_offset[run]"]
+    params = [*RANDOM_PARAMS, "time_offset[run]"]
     print("method".ljust(30) + "".join(p.split(".")[-1].ljust(26) for p in params))
     for m, per in methods.items():
         cells = []
