@@ -141,7 +141,21 @@ def make_issue_run(rng, i: int, tmp: Path, base):
     return run
 
 
-def _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed):
+def make_exact_run(rng, i: int, tmp: Path, base):
+    """The example's set-up (configs/fit_tracked_basic.yaml: slope 2.7 deg, r_small 30 mm free, released at 21 ms,
+    3.3 s at 30 fps, 0.5 mm and 0.5 deg noise) with fresh noise; even runs made by the rolling model itself (data it
+    describes exactly), odd runs by the twin at the base config's contact."""
+    truth = {"platform.slope": math.radians(2.7), "object.r_small": 0.030}
+    maker = "rolling" if i % 2 == 0 else "twin"
+    run = _tracked_run(
+        rng, i, tmp, base, {}, truth, 0.021, 0.5e-3, FPS, {}, maker=maker, duration=3.3, sigma_h=math.radians(0.5)
+    )
+    run.update(fps=FPS, maker=maker)
+    run["world"] = {"data": maker}
+    return run
+
+
+def _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed, maker="twin", duration=None, sigma_h=None):
     """Make the data file of one run (the twin in ``world`` at ``truth`` + ``fixed``, sampled at ``fps`` with
     ``sigma`` noise, released at ``tau``) and its fit entry; ``fixed`` settings are known to the fit."""
     import pdm
@@ -149,11 +163,12 @@ def _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed):
     params = {**PARAMS, **RANDOM_PARAMS}
     p = pdm.replace(base, {**fixed, **truth, **world, "twin.backend": "mujoco"})
     L0 = float(p.object.axle_length)
-    sigma_h = math.sqrt(2) * sigma / L0
-    dur = DURATION + 0.1
+    sigma_h = math.sqrt(2) * sigma / L0 if sigma_h is None else sigma_h
+    duration = DURATION if duration is None else duration
+    dur = duration + 0.1
     p = pdm.replace(p, {"simulation.duration": dur, "simulation.n_frames": round(dur / 0.002) + 1})
-    t = np.arange(0.0, DURATION + 1e-9, 1 / fps)
-    h, xyz = pdm.state_at(p, np.clip(t - tau, 0.0, None), "twin")
+    t = np.arange(0.0, duration + 1e-9, 1 / fps)
+    h, xyz = pdm.state_at(p, np.clip(t - tau, 0.0, None), maker)
     xy = np.asarray(xyz)[:, :2] + rng.normal(0.0, sigma, (t.size, 2))
     heading = np.asarray(h) + rng.normal(0.0, sigma_h, t.size)
     f = tmp / f"run{i}.csv"
@@ -182,6 +197,14 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
     ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
+    ap.add_argument(
+        "--prior-sd",
+        type=float,
+        action="append",
+        default=[],
+        metavar="S",
+        help="with --summarise: also the model-form term re-weighted with prior amplitude S (candidate ar1+mf(S))",
+    )
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--held-out", action="store_true", help="draw the data from HELD_OUT_WORLDS instead")
     mode.add_argument(
@@ -190,9 +213,16 @@ def main(argv=None) -> int:
         help=f"draw every run's contact world, frame rate, noise and object at random (evaluation seed {EVAL_SEED})",
     )
     mode.add_argument("--issue-cases", action="store_true", help="the issue's two missed cases, fresh noise per run")
+    mode.add_argument(
+        "--exact-cases",
+        action="store_true",
+        help="the example's set-up, made alternately by the rolling model itself and by the base-contact twin",
+    )
     args = ap.parse_args(argv)
     if args.summarise:
         records = json.loads(Path(args.summarise).read_text())
+        for sd in args.prior_sd:
+            reweight(records, sd)
         summary = summarise(records)
         summary.update(n_runs=len(records), seconds=sum(r["seconds"] for r in records))
         print_table(summary)
@@ -216,6 +246,8 @@ def main(argv=None) -> int:
                 run = make_random_run(rng, i, Path(tmpd), base)
             elif args.issue_cases:
                 run = make_issue_run(rng, i, Path(tmpd), base)
+            elif args.exact_cases:
+                run = make_exact_run(rng, i, Path(tmpd), base)
             else:
                 run = make_run(rng, i, Path(tmpd), base, HELD_OUT_WORLDS if args.held_out else None)
             ts = time.perf_counter()
@@ -229,7 +261,7 @@ def main(argv=None) -> int:
                 "free": run["free"],
                 "truth": run["truth"],
                 "sigma_xy": run["sigma_xy"],
-                **{k: run[k] for k in ("fps", "material", "fixed") if k in run},
+                **{k: run[k] for k in ("fps", "material", "fixed", "maker") if k in run},
                 "values": res.values,
                 "converged": res.converged,
                 "message": res.message,
@@ -245,7 +277,10 @@ def main(argv=None) -> int:
                     k: dict(zip(res.names, np.asarray(v).tolist()))
                     for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"].get("shifts", {})}.items()
                 },
-                "model_form_scale": None if unc["model_form"] is None else unc["model_form"]["scale"],
+                "model_form_scale": None
+                if unc["model_form"] is None
+                else unc["model_form"].get("scale", unc["model_form"].get("previous_scale")),
+                "discrepancy": _discrepancy_record(res, unc),
                 "ci95": {c: dict(zip(res.names, v["ci95"])) for c, v in unc["candidates"].items()},
             }
             records.append(rec)
@@ -268,6 +303,44 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(summary, default=float))
     return 0
+
+
+def _discrepancy_record(res, unc):
+    """What re-weighting the model-form term needs (:func:`reweight`): the statistical covariance, the members'
+    shifts, pattern Gram matrix, projections of the residuals, the bounds, the 95% quantile (None: no such term)."""
+    mf = unc["model_form"]
+    if mf is None or "gram" not in mf:
+        return None
+    from scipy import stats
+
+    prob = res.problem
+    return {
+        "names": res.names,
+        "x": np.asarray(res.x).tolist(),
+        "cov_stat": np.asarray(unc["covariance_statistical"]).tolist(),
+        "members": list(mf["shifts"]),
+        "shifts": np.stack([np.asarray(v) for v in mf["shifts"].values()]).tolist(),
+        "gram": np.asarray(mf["gram"]).tolist(),
+        "proj": np.asarray(mf["proj"]).tolist(),
+        "rr": mf["rr"],
+        "m": res.m,
+        "bounds": [(f.lower, f.upper) for f in prob.free],
+        "q": float(stats.t.ppf(0.975, res.m - res.n)),
+    }
+
+
+def reweight(records, prior_sd: float) -> None:
+    """Add the candidate ``ar1+mf(<prior_sd>)`` to every record with a discrepancy record: the statistical (ar1)
+    covariance plus :func:`pdm.inverse.stats.discrepancy_from_gram` at that prior amplitude."""
+    from pdm.inverse import stats
+
+    for r in records:
+        d = r.get("discrepancy")
+        if not d:
+            continue
+        disc = stats.discrepancy_from_gram(d["shifts"], d["gram"], d["proj"], d["rr"], d["m"], len(d["x"]), prior_sd)
+        ci, _ = stats.intervals(d["x"], np.asarray(d["cov_stat"]) + disc.covariance, d["bounds"], d["q"])
+        r["ci95"][f"ar1+mf({prior_sd:g})"] = dict(zip(d["names"], ci))
 
 
 def summarise(records) -> dict:

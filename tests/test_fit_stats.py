@@ -269,8 +269,10 @@ def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
     unc = res["uncertainty"]
     assert unc["method"] == "ar1+model-form" and "AR(1) misfit" in unc["description"]
     assert set(unc["model_form"]["shift"]) == set(truth)
-    assert unc["model_form"]["scale"] == 1.0  # residuals without structure: the twin's shift stands unscaled
-    assert unc["model_form"]["shift_unscaled"] == unc["model_form"]["shift"]
+    assert unc["model_form"]["previous_scale"] == 1.0  # no residual structure: the issue-12 term stands unscaled
+    assert set(unc["model_form"]["shifts"]) == {name for name, _ in _fit_stats.CONTACT_BRACKET}
+    assert set(unc["model_form"]["amplitude"]) == set(unc["model_form"]["shifts"])
+    assert "ar1+model-form-solref" in unc["candidates"]  # the issue-12 term, kept for comparison
     assert set(unc["diagnostics"]["basic"]) >= {"x", "y", "heading", "frames", "structured"}
     report = (out / "report.md").read_text()
     assert "Intervals" in report and "Residual autocorrelation" in report
@@ -312,3 +314,61 @@ def test_twin_fit_native_central_differences():
             model="twin",
             derivatives="backward",
         )
+
+
+def test_discrepancy_term_shrinks_what_the_data_exclude_and_keeps_what_they_cannot_see():
+    """Issue 22: a member whose residual pattern is large and absent from the data contributes (almost) nothing; a
+    member whose pattern is below the noise keeps its prior shift; a misfit the data show is carried at its size.
+    The Gram-matrix form gives the same term."""
+    rng = np.random.default_rng(11)
+    m = 400
+    seen = rng.normal(size=m) * 1.0  # |pattern|^2 ~ 400 squared sigmas: clearly visible
+    hidden = rng.normal(size=m) * 0.005  # |pattern|^2 ~ 0.01: invisible at unit noise
+    shifts = np.array([[2.0, 0.0], [0.0, 3.0]])  # member 0 moves parameter 0, member 1 parameter 1
+    noise = rng.normal(size=m)
+    d = _fit_stats.discrepancy_term(shifts, [seen, hidden], noise, n_free=2)
+    assert d.sd[0] < 0.2 * 2.0  # excluded by the data: at most ~ shift / |pattern| + the noise's projection
+    assert d.sd[1] == pytest.approx(3.0, rel=0.05)  # not seen: the prior (amplitude 1) stands
+    assert d.noise == pytest.approx(1.0, rel=0.15)
+    d2 = _fit_stats.discrepancy_term(shifts, [seen, hidden], noise + 0.5 * seen, n_free=2)
+    assert d2.amplitude[0] == pytest.approx(0.5, abs=0.1) and d2.sd[0] == pytest.approx(1.0, rel=0.2)
+    g = _fit_stats.discrepancy_from_gram(
+        shifts,
+        np.array([[seen @ seen, seen @ hidden], [seen @ hidden, hidden @ hidden]]),
+        np.array([seen @ noise, hidden @ noise]),
+        float(noise @ noise),
+        m,
+        2,
+    )
+    np.testing.assert_allclose(g.covariance, d.covariance, rtol=1e-12)
+
+
+def test_discrepancy_term_covers_a_linear_world_fixed_seed():
+    """A linear fit y = J theta + sum_k a_k delta_k + noise with amplitudes a ~ N(0, 1) that the members' basis
+    spans: the fitted theta's 95% interval with the statistical covariance alone covers far too rarely, with the
+    discrepancy term about 95%."""
+    rng = np.random.default_rng(12)
+    m, n, K = 150, 2, 3
+    t = np.linspace(0, 1, m)
+    J = np.stack([t, t**2], 1) * 30.0
+    delta = np.stack([np.sin(3 * t), t**3, np.cos(2 * t) - 0.5], 1) * 6.0  # partly absorbed by J, partly visible
+    B = np.linalg.inv(J.T @ J)
+    P = J @ B @ J.T
+    shifts = (B @ J.T @ delta).T  # (K, n): the estimate's move per unit amplitude
+    patterns = ((np.eye(m) - P) @ delta).T  # (K, m): what each member leaves in the residuals
+    hit_stat, hit_mf = [], []
+    for _ in range(400):
+        a = rng.normal(size=K)
+        e = rng.normal(size=m)
+        y = delta @ a + e  # truth theta = 0
+        th = B @ J.T @ y
+        r = y - J @ th
+        s2 = r @ r / (m - n)
+        d = _fit_stats.discrepancy_term(shifts, patterns, r, n_free=n)
+        se_stat = np.sqrt(np.diag(s2 * B))
+        se_tot = np.sqrt(np.diag(s2 * B) + np.diag(d.covariance))
+        hit_stat.append(np.abs(th) <= 1.96 * se_stat)
+        hit_mf.append(np.abs(th) <= 1.96 * se_tot)
+    cov_stat, cov_mf = np.mean(hit_stat, 0), np.mean(hit_mf, 0)
+    assert np.all(cov_stat < 0.8), cov_stat
+    assert np.all(cov_mf > 0.92) and np.all(cov_mf < 0.995), cov_mf

@@ -452,6 +452,88 @@ def misfit_scale(r, layout: Layout, r_twin) -> float:
 
 SCALE_MAX = 100.0
 
+# The contact bracket of the model-form term (issue 22): the twin re-made at the base config's contact and at
+# each end of the ranges a real surface's contact can take (the ranges of benchmarks/fit_coverage.md's random-world
+# study: cone pyramidal / elliptic, time step 0.1-2 ms, impratio 1-25, solref time constant 2-20 ms, damping
+# ratio 0.3-1.5), one setting at a time. Each member's discrepancy from the fitted model is one basis vector of
+# the discrepancy (:func:`discrepancy_term`).
+CONTACT_BRACKET = (
+    ("base", {}),
+    ("cone", None),  # the other friction cone than the base config's
+    ("timestep 0.1 ms", {"twin.timestep": 1e-4}),
+    ("timestep 2 ms", {"twin.timestep": 2e-3}),
+    ("impratio 5", {"twin.impratio": 5.0}),
+    ("impratio 25", {"twin.impratio": 25.0}),
+    ("solref 2 ms", {"twin.solref_timeconst": 0.002}),
+    ("solref 20 ms", {"twin.solref_timeconst": 0.020}),
+    ("damping 0.3", {"twin.solref_dampratio": 0.3}),
+    ("damping 1.5", {"twin.solref_dampratio": 1.5}),
+)
+PRIOR_AMPLITUDE = 1.0  # prior standard deviation of each member's amplitude (1: the world may be as far as it)
+
+
+def bracket_members(base) -> list[tuple[str, dict]]:
+    """The :data:`CONTACT_BRACKET` for a base :class:`~pdm.core.params.Params`: (name, twin overrides) with the
+    cone member resolved to the cone the base does not use."""
+    other = "pyramidal" if str(base.twin.cone) == "elliptic" else "elliptic"
+    return [(name, {"twin.cone": other} if ov is None else dict(ov)) for name, ov in CONTACT_BRACKET]
+
+
+class Discrepancy:
+    """The model-form term of :func:`discrepancy_term`: ``covariance`` (n, n) SI, added to the statistical one;
+    ``amplitude`` (K,) posterior mean and ``amplitude_sd`` (K,) posterior standard deviations of the members'
+    amplitudes; ``noise`` the residual variance (squared sigmas) used as the data's likelihood."""
+
+    def __init__(self, covariance, amplitude, amplitude_sd, noise):
+        self.covariance = np.asarray(covariance, dtype=float)
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.amplitude_sd = np.asarray(amplitude_sd, dtype=float)
+        self.noise = float(noise)
+
+    @property
+    def sd(self):
+        """(n,) the term's standard uncertainty per parameter [SI]."""
+        return np.sqrt(np.clip(np.diag(self.covariance), 0, None))
+
+
+def discrepancy_term(shifts, patterns, r, prior_sd: float = PRIOR_AMPLITUDE, n_free: int = 0) -> Discrepancy:
+    """A model-form term that the data can shrink: a linear discrepancy model with the bracket members as basis.
+
+    The world's departure from the fitted model is taken as sum_k a_k delta_k, delta_k the k-th member's
+    (the twin at one contact setting) departure at the fitted values. Refitting member k's noise-free data moves
+    the estimates by ``shifts[k]`` (K, n) SI and leaves the weighted residuals ``patterns[k]`` (K, m): the part of
+    delta_k the fit cannot absorb. To first order the data's residuals ``r`` (m,) are then sum_k a_k patterns[k] +
+    noise and the estimates are off by sum_k a_k shifts[k]. With a prior a ~ N(0, prior_sd^2 I) (each member a
+    plausible world), the posterior of a is N(mu, C): C = (D^T D / v + I / prior_sd^2)^-1, mu = C D^T r / v, D =
+    patterns^T (m, K), v the noise variance of the residuals (their mean square after removing D mu, iterated,
+    at least 1e-12). The term's covariance is S^T (C + mu mu^T) S (S = shifts): the posterior's mean bias plus its
+    spread, so a member the data exclude (a large pattern that is not in r) contributes nothing, a member the data
+    cannot see (pattern below the noise) keeps its prior, and a misfit the data show is carried at its size.
+    Kennedy & O'Hagan's (2001) discrepancy with a finite basis; first order in the amplitudes."""
+    P = np.atleast_2d(np.asarray(patterns, dtype=float))
+    r = np.asarray(r, dtype=float)
+    return discrepancy_from_gram(shifts, P @ P.T, P @ r, float(r @ r), r.size, n_free, prior_sd)
+
+
+def discrepancy_from_gram(shifts, gram, proj, rr: float, m: int, n_free: int = 0, prior_sd: float = PRIOR_AMPLITUDE):
+    """:func:`discrepancy_term` from the members' pattern Gram matrix ``gram`` = D^T D (K, K), ``proj`` = D^T r
+    (K,) and ``rr`` = r^T r of m residuals (all it needs; the coverage study re-weights its records with it)."""
+    S = np.atleast_2d(np.asarray(shifts, dtype=float))
+    G = np.atleast_2d(np.asarray(gram, dtype=float))
+    b = np.asarray(proj, dtype=float)
+    K = G.shape[0]
+    prior = np.eye(K) / prior_sd**2
+    dof = max(m - n_free - K, 1)
+    v = max(rr / max(m - n_free, 1), 1e-12)
+    for _ in range(3):  # the noise level without the part of the residuals the members explain
+        C = np.linalg.inv(G / v + prior)
+        mu = C @ b / v
+        v = max((rr - 2 * mu @ b + mu @ G @ mu) / dof, 1e-12)
+    C = np.linalg.inv(G / v + prior)
+    mu = C @ b / v
+    cov = S.T @ (C + np.outer(mu, mu)) @ S
+    return Discrepancy(cov, mu, np.sqrt(np.clip(np.diag(C), 0, None)), v)
+
 
 def combine(cov_stat, shift=None):
     """Total covariance: the statistical one plus diag(shift^2) (the model-form term as a standard uncertainty,
@@ -569,51 +651,54 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
     )
     cov_ar1, rhos = ar1_covariance(J, r, layout)
     stat = {"gauss-newton": np.asarray(cov_gn, dtype=float), "hac": cov_hac, "bootstrap": cov_bs, "ar1": cov_ar1}
-    shift = shift_base = base_refit = None
-    shifts = {}
+    shift_base = legacy = disc = None
+    shifts, patterns = {}, {}
+    scale = 1.0
     mf = st["model_form"]
     if mf in ("auto", "twin") and refit is not None:
-        # The twin at the base contact settings, and (contact_factor > 1) with its contact time constant
-        # multiplied and divided by that factor: a real object's contact compliance is not known, so the term is
-        # the largest shift over that bracket, per parameter.
-        base_refit = model_form_refit(problem, x, refit)
-        shift_base = None if base_refit is None else base_refit[0]
-        if shift_base is not None:
-            shifts["base"] = shift_base
+        # The twin re-made at the fitted values in every member of the contact bracket (a real surface's contact
+        # is not known) and refitted: each member's shift of the estimates and the residual pattern it leaves.
+        for name, ov in bracket_members(problem.base):
+            out = model_form_refit(problem, x, refit, twin_set=ov or None)
+            if out is None or out[1] is None:
+                continue
+            shifts[name], patterns[name] = out
+        if "base" in shifts:
+            shift_base = shifts["base"]
+            disc = discrepancy_term(
+                np.stack(list(shifts.values())), np.stack(list(patterns.values())), r, n_free=len(x)
+            )
+            # The previous term (issue 12), kept as a candidate: the largest |shift| over the base contact and its
+            # time constant x/÷ contact_factor, scaled by the observed misfit (misfit_scale, >= 1).
             k = st["contact_factor"]
+            old = [shift_base]
             if k > 1:
                 tc = float(problem.base.twin.solref_timeconst)
-                for tag, v in (("softer", tc * k), ("stiffer", tc / k)):
+                for v in (tc * k, tc / k):
                     sh = model_form_shift(problem, x, refit, twin_set={"twin.solref_timeconst": v})
                     if sh is not None:
-                        shifts[tag] = sh
-            shift = np.max(np.abs(np.stack(list(shifts.values()))), axis=0)
-        if shift is None and mf == "twin":
+                        old.append(sh)
+            scale = misfit_scale(r, layout, patterns["base"])
+            legacy = np.max(np.abs(np.stack(old)), axis=0) * scale
+        if disc is None and mf == "twin":
             raise ValueError(
                 "intervals.model_form: twin: the model-form term needs tracked runs, an analytical "
                 "fitted model and MuJoCo (pdm._twin)"
             )
-    # A world that departs from the model further than the twin does biases the estimates further: the bracket's
-    # shift is scaled by the ratio of the data's visible misfit to the twin-made data's (misfit_scale, >= 1).
-    shift_unscaled = shift
-    scale = 1.0
-    if shift is not None:
-        scale = misfit_scale(r, layout, base_refit[1] if base_refit is not None else None)
-        shift = shift * scale
     cands = {}
     for name, c in stat.items():
-        for suffix, sh in (
+        for suffix, extra in (
             ("", None),
-            ("+model-form-base", shift_base),
-            ("+model-form-unscaled", shift_unscaled),
-            ("+model-form", shift),
+            ("+model-form-base", None if shift_base is None else np.diag(shift_base**2)),
+            ("+model-form-solref", None if legacy is None else np.diag(legacy**2)),
+            ("+model-form", None if disc is None else disc.covariance),
         ):
-            if suffix and sh is None:
+            if suffix and extra is None:
                 continue
-            ci, se = intervals(x, combine(c, sh), bounds, q)
+            ci, se = intervals(x, c + (0.0 if extra is None else extra), bounds, q)
             cands[name + suffix] = {"stderr": se.tolist(), "ci95": ci}
     method = st["method"]
-    total = combine(stat[method], shift)
+    total = stat[method] + (0.0 if disc is None else disc.covariance)
     ci, se = intervals(x, total, bounds, q)
     desc = DESCRIPTION[method].format(
         bw=rule if lags is None else "fixed",
@@ -623,40 +708,42 @@ def uncertainty(problem, x, r, J, cov_gn, q: float, refit: Callable | None, sett
     )
     if method == "bootstrap":
         desc = DESCRIPTION[method].format(nb=st["n_boot"], lags="/".join(map(str, lengths)) or "1")
-    if shift is not None:
+    if disc is not None:
         desc += (
-            "; plus a model-form term (the largest shift of the estimates when the data are re-made by the MuJoCo"
-            " twin at the fitted values -- base contact"
-            + (f" and its contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else "")
-            + " -- and refitted)"
-            + (
-                f", scaled by {scale:.3g} (the data's misfit beyond noise over the one the model leaves on twin-made"
-                " data)"
-                if scale > 1
-                else ""
-            )
-            + ", added in quadrature"
+            f"; plus a model-form term: the data re-made by the MuJoCo twin at the fitted values in {len(shifts)}"
+            " contact settings (base, other cone, time step, impratio, solref, damping at the ends of their"
+            " ranges) and refitted, each shift weighted by how much of its residual pattern the data show"
+            " (a linear discrepancy model, prior amplitude 1 per setting)"
         )
     if not layout.labels:
         desc += " (no tracked runs: each residual is its own block, i.e. independent)"
     desc += "; 95% intervals in log/logit space of bounded parameters (never cross a bound)"
     diag = diagnostics(r, layout)
     return {
-        "method": method + ("+model-form" if shift is not None else ""),
+        "method": method + ("+model-form" if disc is not None else ""),
         "description": desc,
         "covariance": total,
         "stderr": se,
         "ci95": ci,
         "stderr_statistical": np.sqrt(np.clip(np.diag(stat[method]), 0, None)),
+        "covariance_statistical": stat[method],
         "model_form": None
-        if shift is None
+        if disc is None
         else {
-            "other": "MuJoCo twin"
-            + (f", contact time constant x/÷ {st['contact_factor']:g}" if len(shifts) > 1 else ", base contact"),
-            "shift": shift,
+            "other": f"MuJoCo twin, {len(shifts)} contact settings ({', '.join(shifts)})",
+            "shift": disc.sd,
             "shifts": shifts,
-            "scale": scale,
-            "shift_unscaled": shift_unscaled,
+            "amplitude": dict(zip(shifts, disc.amplitude.tolist())),
+            "amplitude_sd": dict(zip(shifts, disc.amplitude_sd.tolist())),
+            "visible": {k: float(v @ v) for k, v in patterns.items()},
+            "noise": disc.noise,
+            # for re-weighting studies (benchmarks/fit_coverage.py): the members' pattern Gram matrix D^T D (K, K),
+            # D^T r (K,) and r^T r
+            "gram": np.stack(list(patterns.values())) @ np.stack(list(patterns.values())).T,
+            "proj": np.stack(list(patterns.values())) @ np.asarray(r, dtype=float),
+            "rr": float(np.asarray(r, dtype=float) @ np.asarray(r, dtype=float)),
+            "previous": legacy,
+            "previous_scale": scale,
         },
         "diagnostics": diag,
         "warning": structure_warning(diag),
@@ -689,8 +776,12 @@ def to_json(unc: dict, names: Sequence[str]) -> dict:
             "other": mf["other"],
             "shift": by_name(mf["shift"]),
             "shifts": {k: by_name(v) for k, v in mf.get("shifts", {}).items()},
-            "scale": num(mf.get("scale", 1.0)),
-            "shift_unscaled": by_name(mf.get("shift_unscaled", mf["shift"])),
+            "amplitude": {k: num(v) for k, v in mf.get("amplitude", {}).items()},
+            "amplitude_sd": {k: num(v) for k, v in mf.get("amplitude_sd", {}).items()},
+            "visible": {k: num(v) for k, v in mf.get("visible", {}).items()},
+            "noise": num(mf.get("noise", 1.0)),
+            "previous": None if mf.get("previous") is None else by_name(mf["previous"]),
+            "previous_scale": num(mf.get("previous_scale", 1.0)),
         },
         "bandwidth_frames": list(unc["bandwidth"]),
         "candidates": {
@@ -713,10 +804,10 @@ def _lines(unc: dict, names, dims, fmt, md: bool) -> list[str]:
             f"{k} {fmt(k, d, abs(float(s)), 3)} (statistical {fmt(k, d, float(ss), 3)})"
             for k, d, s, ss in zip(names, dims, mf["shift"], unc["stderr_statistical"])
         ]
-        sc = float(mf.get("scale", 1.0))
-        how = f", scaled by {sc:.3g} for a misfit larger than the twin's" if sc > 1 else ""
+        seen = [k for k, a in mf.get("amplitude", {}).items() if abs(a) > 2 * mf["amplitude_sd"][k]]
+        how = f"; the data show the misfit of: {', '.join(seen)}" if seen else ""
         out.append(
-            f"{b}Model-form term{b} ({mf['other']}{how}, systematic, added in quadrature): " + "; ".join(parts) + "."
+            f"{b}Model-form term{b} ({mf['other']}{how}; systematic, added in quadrature): " + "; ".join(parts) + "."
         )
     for label, e in unc["diagnostics"].items():
         cs = [
