@@ -345,13 +345,14 @@ def reweight(records, prior_sd: float) -> None:
 
 def summarise(records) -> dict:
     """Per method and parameter: n, coverage (fraction of 95% intervals containing the truth), median relative
-    half-width (time offset: median half-width in s), over all runs (``methods``) and over the runs whose fit gave
+    half-width (time offset: median half-width in s), over all converged runs (``methods``) and over those whose fit gave
     no residual-structure warning (``methods_unwarned``); plus per-world coverage of every method (all
     parameters) and the number of warned runs."""
-    out = {"methods": _per_method(records), "methods_unwarned": _per_method([r for r in records if not r["warning"]])}
-    out.update(_worlds(records))
+    ok = [r for r in records if r["converged"]]  # a fit that says it did not converge gives no interval to trust
+    out = {"methods": _per_method(ok), "methods_unwarned": _per_method([r for r in ok if not r["warning"]])}
+    out.update(_worlds(ok))
     out["converged"] = sum(r["converged"] for r in records)
-    out["warned"] = sum(r["warning"] for r in records)
+    out["warned"] = sum(r["warning"] for r in ok)
     return out
 
 
@@ -436,6 +437,7 @@ def print_table(summary):
                 if m == "warned"
                 else f"{m} {100 * v:.0f}%"
                 for m, v in d.items()
+                if m in ("gauss-newton", "max_abs_rel_error", "warned") or m.startswith("ar1")
             )
         )
 
