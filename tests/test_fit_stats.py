@@ -274,6 +274,21 @@ def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
     assert set(unc["model_form"]["amplitude"]) == set(unc["model_form"]["shifts"])
     assert "ar1+model-form-solref" in unc["candidates"]  # the issue-12 term, kept for comparison
     assert set(unc["diagnostics"]["basic"]) >= {"x", "y", "heading", "frames", "structured"}
+    # the numbers docs/fit_design.md quotes for this command
+    doc = (CONFIGS.parent / "docs" / "fit_design.md").read_text()
+    deg, mm, ms = math.degrees, (lambda v: v * 1e3), (lambda v: v * 1e3)
+    slope, rs, off = (res["ci95"][k] for k in truth)
+    quoted = (
+        f"slope {deg(res['params']['platform.slope']):.5f} deg, 95% [{deg(slope[0]):.4f}, {deg(slope[1]):.4f}],\n"
+        f"r_small {mm(res['params']['object.r_small']):.4f} mm [{mm(rs[0]):.3f}, {mm(rs[1]):.3f}], offset "
+        f"{ms(res['params']['time_offset[basic]']):.2f} ms [{ms(off[0]):.2f}, {ms(off[1]):.2f}]"
+    )
+    assert quoted in doc, quoted
+    mf = unc["model_form"]["shift"]
+    assert (
+        f"({deg(mf['platform.slope']):.4f} deg, {mm(mf['object.r_small']):.4f} mm, {ms(mf['time_offset[basic]']):.2f} ms"
+        in doc
+    )
     report = (out / "report.md").read_text()
     assert "Intervals" in report and "Residual autocorrelation" in report
     assert (out / "residuals_basic.png").is_file()
