@@ -92,11 +92,11 @@ def _log_uniform(rng, lo, hi):
     return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
 
 
-def make_random_run(rng, i: int, tmp: Path, base):
-    """One run of the random-world study: a contact world, frame rate and noise drawn from RANDOM_RANGES /
-    FPS_CHOICES / NOISE_RANGE, an object of a random known material and big-wheel radius, and 1-3 free physical
-    parameters among slope, r_small, axle_length, r_big (not both radii: their difference sets the path, each alone
-    is poorly identified when both are free) plus the time offset, i.e. 2-4 free parameters."""
+def draw_random_setup(rng) -> dict:
+    """One random-world draw (in this order, so that a seed gives the same runs): the world (cone, time step,
+    impratio, solref time constant, damping ratio), the frame rate, the noise, the object's material and big-wheel
+    radius, 1-3 free physical parameters among slope, r_small, axle_length, r_big (not both radii: their difference
+    sets the path, so with both free each is poorly identified), their hidden values and the release time."""
     cone = str(rng.choice(RANDOM_RANGES["twin.cone"]))
     world = {
         "twin.cone": cone,
@@ -119,8 +119,22 @@ def make_random_run(rng, i: int, tmp: Path, base):
     if "object.r_big" in truth:
         fixed.pop("object.r_big")
     tau = float(rng.uniform(0.0, 1 / fps))
-    run = _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, fps, fixed)
-    run.update(material=material, fps=fps, fixed=fixed)
+    return {
+        "world": world,
+        "fps": fps,
+        "sigma": sigma,
+        "material": material,
+        "fixed": fixed,
+        "truth": truth,
+        "tau": tau,
+    }
+
+
+def make_random_run(rng, i: int, tmp: Path, base):
+    """One run of the random-world study (:func:`draw_random_setup`), 2-4 free parameters with the time offset."""
+    d = draw_random_setup(rng)
+    run = _tracked_run(rng, i, tmp, base, d["world"], d["truth"], d["tau"], d["sigma"], d["fps"], d["fixed"])
+    run.update(material=d["material"], fps=d["fps"], fixed=d["fixed"])
     return run
 
 

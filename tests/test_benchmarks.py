@@ -84,3 +84,37 @@ def test_fit_coverage_record_quotes_its_runs():
             assert int(cov) == round(100 * got[p]["coverage"]), (key, p, cell)
             scale = 1e3 if p.startswith("time") else 100
             assert float(hw) == pytest.approx(scale * got[p]["median_half_width"], rel=0.06), (key, p, cell)
+
+
+def _fit_coverage():
+    sys.path.insert(0, str(BENCH))
+    try:
+        import fit_coverage
+    finally:
+        sys.path.remove(str(BENCH))
+    return fit_coverage
+
+
+def test_random_worlds_are_drawn_from_the_stated_ranges():
+    """Issue 22's random-world study: every draw within the ranges benchmarks/fit_coverage.md states (cone,
+    0.1-2 ms step, impratio 1-25, solref 2-20 ms, damping 0.3-1.5, noise 0.3-2 mm, 30-240 fps, 2-4 free parameters
+    with the time offset, never both radii), and both cones and every frame rate occur."""
+    import numpy as np
+
+    fc = _fit_coverage()
+    rng = np.random.default_rng(fc.EVAL_SEED)
+    cones, rates, n_free = set(), set(), set()
+    for _ in range(300):
+        d = fc.draw_random_setup(rng)
+        w = d["world"]
+        cones.add(w["twin.cone"])
+        rates.add(d["fps"])
+        assert 1e-4 <= w["twin.timestep"] <= 2e-3 and 1 <= w["twin.impratio"] <= 25
+        assert 2e-3 <= w["twin.solref_timeconst"] <= 20e-3 and 0.3 <= w["twin.solref_dampratio"] <= 1.5
+        assert 0.3e-3 <= d["sigma"] <= 2e-3 and 30 <= d["fps"] <= 240 and 0 <= d["tau"] <= 1 / d["fps"]
+        assert not {"object.r_small", "object.r_big"} <= set(d["truth"])
+        n_free.add(len(d["truth"]) + 1)
+        for k, v in d["truth"].items():
+            lo, hi = fc.RANDOM_PARAMS[k][0]
+            assert lo <= v <= hi
+    assert cones == {"pyramidal", "elliptic"} and rates == set(fc.FPS_CHOICES) and n_free == {2, 3, 4}
