@@ -212,6 +212,12 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
     ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
     ap.add_argument(
+        "--markdown",
+        action="store_true",
+        help="with --summarise: print the tables benchmarks/fit_coverage.md quotes (ar1 family and gauss-newton)",
+    )
+    ap.add_argument("--before", action="store_true", help="with --markdown: records made before issue 22")
+    ap.add_argument(
         "--prior-sd",
         type=float,
         action="append",
@@ -240,6 +246,18 @@ def main(argv=None) -> int:
         summary = summarise(records)
         summary.update(n_runs=len(records), seconds=sum(r["seconds"] for r in records))
         print_table(summary)
+        if args.markdown and records and "maker" in records[0]:
+            print("\n".join(exact_table(records)))
+            print("\n".join(member_table(records)))
+        elif args.markdown:
+            n_ok = sum(r["converged"] for r in records)
+            print(f"\n{len(records)} runs, {n_ok} converged, {summary['warned']} of them warned")
+            for key in ("methods", "methods_unwarned", "methods_warned"):
+                if not summary[key]:
+                    continue
+                print(f"\n{key}:")
+                rows = MARKDOWN_ROWS_BEFORE if args.before else TUNING_ROWS if args.prior_sd else MARKDOWN_ROWS
+                print("\n".join(markdown_table(summary[key], rows)))
         if args.json:
             print(json.dumps(summary, default=float))
         return 0
@@ -363,7 +381,11 @@ def summarise(records) -> dict:
     no residual-structure warning (``methods_unwarned``); plus per-world coverage of every method (all
     parameters) and the number of warned runs."""
     ok = [r for r in records if r["converged"]]  # a fit that says it did not converge gives no interval to trust
-    out = {"methods": _per_method(ok), "methods_unwarned": _per_method([r for r in ok if not r["warning"]])}
+    out = {
+        "methods": _per_method(ok),
+        "methods_unwarned": _per_method([r for r in ok if not r["warning"]]),
+        "methods_warned": _per_method([r for r in ok if r["warning"]]),
+    }
     out.update(_worlds(ok))
     out["converged"] = sum(r["converged"] for r in records)
     out["warned"] = sum(r["warning"] for r in ok)
@@ -430,6 +452,111 @@ def _world_class(r, records) -> str:
     if "twin.impratio" in w and "twin.cone" in w and len({json.dumps(x["world"]) for x in records}) > 10:
         return f"cone={w['twin.cone']}, impratio {'< 5' if w['twin.impratio'] < 5 else '>= 5'}"
     return ", ".join(f"{k.split('.')[-1]}={v}" for k, v in w.items())
+
+
+MARKDOWN_ROWS = {
+    "gauss-newton": "gauss-newton",
+    "ar1": "ar1",
+    "ar1+model-form-base": "ar1+model-form-base",
+    "ar1+model-form-solref": "ar1+model-form-solref (issue 12's term)",
+    "ar1+model-form-unscaled": "ar1+model-form-unscaled",
+    "ar1+model-form": "**ar1+model-form** (default)",
+}
+
+
+# The tuning table: the default at prior amplitude 1 and the re-weighted candidates (``--prior-sd``).
+TUNING_ROWS = {
+    "ar1+mf(0.3)": "prior amplitude 0.3",
+    "ar1+mf(0.5)": "prior amplitude 0.5",
+    "ar1+mf(0.7)": "prior amplitude 0.7",
+    "ar1+model-form": "**prior amplitude 1** (default)",
+}
+# The same rows for records made before issue 22 (then "ar1+model-form" was issue 12's scaled term).
+MARKDOWN_ROWS_BEFORE = {
+    "gauss-newton": "gauss-newton",
+    "ar1": "ar1",
+    "ar1+model-form-base": "ar1+model-form-base",
+    "ar1+model-form-unscaled": "ar1+model-form-unscaled",
+    "ar1+model-form": "**ar1+model-form** (issue 12's default)",
+}
+
+
+def markdown_table(methods: dict, names: dict, params=None) -> list[str]:
+    """Markdown lines of a coverage table (what benchmarks/fit_coverage.md quotes; tests/test_benchmarks.py checks
+    that the file contains them): one row per ``names`` entry {method: label}, one column per parameter with
+    "coverage%, median half-width" (time offset in ms), n in the header; parameters without runs are left out."""
+    params = params or [p for p in [*RANDOM_PARAMS, "time_offset[run]"] if any(p in methods[m] for m in names)]
+    first = next(m for m in names if m in methods)
+    head = ["method"] + [
+        f"{'time offset' if p.startswith('time') else p.split('.')[-1]} (n {methods[first][p]['n']})"
+        if p in methods[first]
+        else p.split(".")[-1]
+        for p in params
+    ]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m, label in names.items():
+        if m not in methods:
+            continue
+        cells = []
+        for p in params:
+            e = methods[m].get(p)
+            if e is None:
+                cells.append("--")
+                continue
+            hw = e["median_half_width"]
+            w = f"{hw * 1e3:.3g} ms" if p.startswith("time") else f"{100 * hw:.3g}%"
+            cells.append(f"{100 * e['coverage']:.0f}%, {w}")
+        lines.append("| " + " | ".join([label, *cells]) + " |")
+    return lines
+
+
+EXACT_ROWS = {
+    "ar1": "statistical (ar1)",
+    "ar1+model-form-solref": "issue 12's term",
+    "ar1+model-form": "**default** (contact bracket, weighted)",
+}
+
+
+def exact_table(records) -> list[str]:
+    """Markdown rows of the ``--exact-cases`` table: per run (data made by the rolling model or the twin), the
+    r_small and slope errors and, per method, the 95% half-widths and whether they cover the truth."""
+    lines = [
+        "| run | data made by | r_small error | slope error | method | r_small half-width | slope half-width |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        t = r["truth"]
+        er = (r["values"]["object.r_small"] - t["object.r_small"]) * 1e6
+        es = math.degrees(r["values"]["platform.slope"] - t["platform.slope"])
+        for m, label in EXACT_ROWS.items():
+            cells = []
+            for p, sc, unit in (("object.r_small", 1e6, "um"), ("platform.slope", 180 / math.pi, "deg")):
+                lo, hi = r["ci95"][m][p]
+                ok = "" if lo <= t[p] <= hi else " (misses)"
+                cells.append(f"{0.5 * (hi - lo) * sc:.3g} {unit}{ok}")
+            lines.append(
+                f"| {r['i']} | {r['maker']} | {er:+.1f} um | {es:+.4f} deg | {label} | " + " | ".join(cells) + " |"
+            )
+    return lines
+
+
+def member_table(records) -> list[str]:
+    """Markdown rows for the ``--exact-cases`` runs: per contact-bracket member, the median over runs of its residual
+    pattern's sum of squares (squared sigmas: what the data could see of it), of its r_small and slope shifts, and
+    of the posterior amplitude's standard deviation (1 = the prior: the data say nothing about it)."""
+    from pdm.inverse import stats
+
+    ds = [r["discrepancy"] for r in records if r.get("discrepancy")]
+    lines = ["| member | visible (sigma^2) | r_small shift | slope shift | amplitude sd |", "|---|---|---|---|---|"]
+    sds = [stats.discrepancy_from_gram(d["shifts"], d["gram"], d["proj"], d["rr"], d["m"], len(d["x"])) for d in ds]
+    for k, name in enumerate(ds[0]["members"]):
+        vis = np.median([d["gram"][k][k] for d in ds])
+        jr, js = ds[0]["names"].index("object.r_small"), ds[0]["names"].index("platform.slope")
+        sr = np.median([abs(d["shifts"][k][jr]) for d in ds]) * 1e6
+        ss = math.degrees(np.median([abs(d["shifts"][k][js]) for d in ds]))
+        asd = np.median([s.amplitude_sd[k] for s in sds])
+        lines.append(f"| {name} | {vis:.3g} | {sr:.3g} um | {ss:.2g} deg | {asd:.2f} |")
+    return lines
 
 
 def print_table(summary):

@@ -118,3 +118,48 @@ def test_random_worlds_are_drawn_from_the_stated_ranges():
             lo, hi = fc.RANDOM_PARAMS[k][0]
             assert lo <= v <= hi
     assert cones == {"pyramidal", "elliptic"} and rates == set(fc.FPS_CHOICES) and n_free == {2, 3, 4}
+
+
+# (records file, the title the table follows in fit_coverage.md, rows map name) of issue 22's tables
+ISSUE22_TABLES = [
+    ("fit_coverage_random_before_runs.json", "### Before:", "MARKDOWN_ROWS_BEFORE", ()),
+    ("fit_coverage_random_tune_runs.json", "### Tuning the prior amplitude", "TUNING_ROWS", (0.3, 0.5, 0.7)),
+    ("fit_coverage_random_runs.json", "### After:", "MARKDOWN_ROWS", ()),
+]
+
+
+@pytest.mark.parametrize("records, title, rows, prior_sds", ISSUE22_TABLES)
+def test_fit_coverage_issue22_tables_quote_their_runs(records, title, rows, prior_sds):
+    """Every row of issue 22's coverage tables (all converged runs, the unwarned ones, the warned ones) is what
+    ``fit_coverage.py --summarise FILE --markdown`` prints from the recorded runs."""
+    fc = _fit_coverage()
+    recs = json.loads((BENCH / records).read_text())
+    for sd in prior_sds:
+        fc.reweight(recs, sd)
+    summary = fc.summarise(recs)
+    md = (BENCH / "fit_coverage.md").read_text()
+    part = md[md.index(title) :]
+    part = part[: part.index("\n### ", 1)] if "\n### " in part[1:] else part
+    for key in ("methods", "methods_unwarned", "methods_warned"):
+        if not summary[key]:
+            continue
+        for line in fc.markdown_table(summary[key], getattr(fc, rows)):
+            assert line in part, (records, key, line)
+    n_ok = sum(r["converged"] for r in recs)
+    assert f"{len(recs)} runs, {n_ok} converged, {summary['warned']} of them warned" in part
+
+
+def test_fit_coverage_exact_cases_table_quotes_its_runs():
+    """The "Data the model describes exactly" tables of fit_coverage.md are what ``--summarise
+    fit_coverage_exact_runs.json --markdown`` prints, and docs/fit_design.md's "7 um" for the base contact's
+    invisible r_small shift is that table's (rounded)."""
+    fc = _fit_coverage()
+    recs = json.loads((BENCH / "fit_coverage_exact_runs.json").read_text())
+    md = (BENCH / "fit_coverage.md").read_text()
+    for line in fc.exact_table(recs) + fc.member_table(recs):
+        assert line in md, line
+    base = next(ln for ln in fc.member_table(recs) if ln.startswith("| base |"))
+    vis, shift = re.match(r"\| base \| ([\d.]+) \| ([\d.]+) um", base).groups()
+    assert round(float(shift)) == 7 and round(float(vis)) == 1
+    doc = (ROOT / "docs" / "fit_design.md").read_text()
+    assert "moves r_small by 7 um" in doc and "about\n   1 squared sigma" in doc
