@@ -9,7 +9,14 @@ what two tracked points L0 apart give), then ``pdm.inverse.fit.fit`` with the ro
 (Gauss-Newton, HAC, moving-block bootstrap, each without and with the model-form term) is computed on the same
 fit, so the methods are compared on the same runs.
 
+Issue 22 modes: ``--random-worlds`` draws every run's contact world, frame rate, noise, object and 1-3 free
+physical parameters from stated ranges (:func:`draw_random_setup`; evaluation seed ``EVAL_SEED``);
+``--issue-cases`` re-makes the issue's two missed cases; ``--exact-cases`` the example's set-up with data made by
+the rolling model itself and by the base-contact twin. ``--summarise FILE --markdown`` prints the tables
+benchmarks/fit_coverage.md quotes (``--prior-sd S`` re-weights the model-form term at another prior amplitude).
+
     nice -n 5 python benchmarks/fit_coverage.py --n 100 [--seed 0] [--json] [--runs out.json]
+    nice -n 5 python benchmarks/fit_coverage.py --random-worlds --n 60 --seed 2022 --runs out.json --json
 
 Prints a table: per method and parameter the fraction of intervals that cover the truth and the median
 half-width relative to the true value (time offset: in ms); ``--json`` prints one JSON object as the last line.

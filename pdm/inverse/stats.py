@@ -15,10 +15,12 @@ the SI parameters) and the layout of the residuals in time:
   Gauss-Newton step per resample, so it costs no refits);
 * :func:`diagnostics` -- lag-1 autocorrelation and Durbin-Watson per trajectory and component, with a plain warning
   rule (:func:`structure_warning`);
-* :func:`model_form_shift` -- the systematic (model-form) term: refit the fitted model to data made by the other
-  fidelity level (the MuJoCo twin) at the fitted values; the parameter shift is reported separately and added in
-  quadrature (:func:`combine`), scaled by :func:`misfit_scale` when the data's residuals show a misfit larger
-  than the one the model leaves on twin-made data;
+* :func:`model_form_refit` -- the systematic (model-form) term: refit the fitted model to data made by the other
+  fidelity level (the MuJoCo twin) at the fitted values, in every contact setting of :data:`CONTACT_BRACKET`;
+  :func:`discrepancy_term` weights the members' shifts by how much of each one's residual pattern the data show
+  (a linear discrepancy posterior: what the data exclude drops out, what they cannot see keeps its prior, what
+  they show is carried); issue 12's term (the largest shift over a solref bracket scaled by :func:`misfit_scale`)
+  stays a candidate;
 * :func:`bounded_interval` -- intervals computed in a transform space (log above a lower bound, logit between two
   bounds) and mapped back, so that they never cross a bound.
 
@@ -171,8 +173,8 @@ def structure_warning(diag: dict) -> str | None:
         + "; ".join(bad)
         + ". Independent noise gives a lag-1 autocorrelation near 0 and Durbin-Watson near 2: the model does not"
         " describe these data to within their noise (model error), so the plain Gauss-Newton intervals are too"
-        " narrow; the intervals reported here are widened for it (the model-form term scaled by the observed"
-        " misfit), but in benchmarks/fit_coverage.md such fits were off by up to 15%. Check the residual plots"
+        " narrow; the intervals reported here are widened for it (the model-form term carries the misfit the"
+        " data show), but in benchmarks/fit_coverage.md such fits were off by up to 15%. Check the residual plots"
         " and the model's assumptions (no slip, rigid contact) before using these values."
     )
 
