@@ -369,8 +369,10 @@ def _discrepancy_record(res, unc):
 
 
 def reweight(records, prior_sd: float) -> None:
-    """Add the candidate ``ar1+mf(<prior_sd>)`` to every record with a discrepancy record: the statistical (ar1)
-    covariance plus :func:`pdm.inverse.stats.discrepancy_from_gram` at that prior amplitude."""
+    """Add the candidates ``ar1+mf(<prior_sd>)`` and ``ar1+mf-centred(<prior_sd>)`` to every record with a
+    discrepancy record: the statistical (ar1) covariance plus :func:`pdm.inverse.stats.discrepancy_from_gram` at
+    that prior amplitude; the centred variant moves the interval's centre by the posterior mean bias -S^T mu and
+    keeps only the posterior spread S^T C S (a bias correction, tried and not kept)."""
     from pdm.inverse import stats
 
     for r in records:
@@ -380,6 +382,11 @@ def reweight(records, prior_sd: float) -> None:
         disc = stats.discrepancy_from_gram(d["shifts"], d["gram"], d["proj"], d["rr"], d["m"], len(d["x"]), prior_sd)
         ci, _ = stats.intervals(d["x"], np.asarray(d["cov_stat"]) + disc.covariance, d["bounds"], d["q"])
         r["ci95"][f"ar1+mf({prior_sd:g})"] = dict(zip(d["names"], ci))
+        S, G = np.asarray(d["shifts"]), np.asarray(d["gram"])
+        C = np.linalg.inv(G / disc.noise + np.eye(len(G)) / prior_sd**2)
+        centre = np.asarray(d["x"]) - S.T @ disc.amplitude
+        ci, _ = stats.intervals(centre, np.asarray(d["cov_stat"]) + S.T @ C @ S, d["bounds"], d["q"])
+        r["ci95"][f"ar1+mf-centred({prior_sd:g})"] = dict(zip(d["names"], ci))
 
 
 def summarise(records) -> dict:
@@ -476,6 +483,7 @@ TUNING_ROWS = {
     "ar1+mf(0.3)": "prior amplitude 0.3",
     "ar1+mf(0.5)": "prior amplitude 0.5",
     "ar1+mf(0.7)": "prior amplitude 0.7",
+    "ar1+mf-centred(1)": "prior amplitude 1, centre moved by the posterior bias (not kept)",
     "ar1+model-form": "**prior amplitude 1** (default)",
 }
 # The same rows for records made before issue 22 (then "ar1+model-form" was issue 12's scaled term).

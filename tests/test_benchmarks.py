@@ -123,7 +123,7 @@ def test_random_worlds_are_drawn_from_the_stated_ranges():
 # (records file, the title the table follows in fit_coverage.md, rows map name) of issue 22's tables
 ISSUE22_TABLES = [
     ("fit_coverage_random_before_runs.json", "### Before:", "MARKDOWN_ROWS_BEFORE", ()),
-    ("fit_coverage_random_tune_runs.json", "### Tuning the prior amplitude", "TUNING_ROWS", (0.3, 0.5, 0.7)),
+    ("fit_coverage_random_tune_runs.json", "### Tuning the prior amplitude", "TUNING_ROWS", (0.3, 0.5, 0.7, 1)),
     ("fit_coverage_random_runs.json", "### After:", "MARKDOWN_ROWS", ()),
 ]
 
