@@ -42,13 +42,17 @@ from ..core.params import replace
 from ..models.batch import state_at
 
 __all__ = [
+    "CONTACT_BRACKET",
+    "Discrepancy",
     "Layout",
     "ar1_covariance",
     "bandwidth",
     "block_bootstrap_covariance",
     "bounded_interval",
-    "combine",
+    "bracket_members",
     "diagnostics",
+    "discrepancy_from_gram",
+    "discrepancy_term",
     "durbin_watson",
     "hac_covariance",
     "intervals",
@@ -395,8 +399,8 @@ def model_form_refit(problem, x, refit: Callable, other: str = "twin", frame_dt:
     config's contact settings) at the fitted values and time offset, sampled at the data times; the same problem
     (the fitted model, same structure, so nothing recompiles) is refitted to it from x by ``refit(problem) ->
     FitResult``. |dx| is how much the fitted model's missing physics moves the estimates on an object like this;
-    it is reported separately and added in quadrature (:func:`combine`). ``twin_set``: overrides of the twin's
-    settings for the re-made data (e.g. a softer contact). Only tracked runs fitted with an analytical model are
+    :func:`discrepancy_term` weights it with the others of the contact bracket. ``twin_set``: overrides of the
+    twin's settings for the re-made data (one bracket member, e.g. a softer contact). Only tracked runs fitted with an analytical model are
     supported (a summary table or a twin fit returns None)."""
     import dataclasses
 
@@ -535,15 +539,6 @@ def discrepancy_from_gram(shifts, gram, proj, rr: float, m: int, n_free: int = 0
     mu = C @ b / v
     cov = S.T @ (C + np.outer(mu, mu)) @ S
     return Discrepancy(cov, mu, np.sqrt(np.clip(np.diag(C), 0, None)), v)
-
-
-def combine(cov_stat, shift=None):
-    """Total covariance: the statistical one plus diag(shift^2) (the model-form term as a standard uncertainty,
-    added in quadrature per parameter)."""
-    cov = np.array(cov_stat, dtype=float)
-    if shift is not None:
-        cov = cov + np.diag(np.asarray(shift, dtype=float) ** 2)
-    return cov
 
 
 # ------------------------------------------------------------------------------------------ bounded intervals
