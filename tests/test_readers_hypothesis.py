@@ -13,8 +13,9 @@ import string
 import tempfile
 from pathlib import Path
 
+import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pdm.core.config import config_paths
@@ -321,16 +322,44 @@ def _open_folder(text):
         p = folder / "manifest.json"
         (p.write_bytes if isinstance(text, bytes) else p.write_text)(text)
 
-        def opened():
-            store, state = ResultsStore.open(folder, _real_manifest(), resume=True)
+        def opened(**changes):
+            store, state = ResultsStore.open(folder, {**_real_manifest(), **changes}, resume=True)
             store.close()
             return state
 
         _check(opened)
+        _check(lambda: opened(spec_hash="another spec"))  # the path that compares the two specs field by field
         _check(lambda: read_folder(folder))
 
 
 @settings(SETTINGS, max_examples=250)
 @given(_manifest_text())
+@example('{"format": "pdm-sweep/1", "spec": "0"}')
+@example('{"format": "pdm-sweep/1", "spec": true, "n_rows": 2, "chunk_size": 2, "n_chunks": 1, "chunks": {}}')
+@example('{"format": "pdm-sweep/1", "n_rows": true, "chunk_size": 1, "n_chunks": 1, "chunks": {}, "spec": {}}')
 def test_manifest_reader(text):
     _open_folder(text)
+
+
+# Every field of a real manifest replaced by a value of the wrong type, or of the right type but out of range:
+# each must be a one-line error or a valid state -- explicit, so the cases that once raised AttributeError /
+# TypeError (issue 21: "spec": "0" or true reached spec_differences) are run every time, whatever hypothesis draws.
+TYPED_EDITS = [
+    *((k, v) for k in ("spec", "base", "base_doc", "materials_table", "extra", "sensitivity", "columns", "files",
+                       "checksums", "sensitivity_results", "chunks", "counts")
+      for v in ("0", True, 0, 1.5, [1], None)),
+    *((k, v) for k in ("n_rows", "n_chunks", "chunk_size") for v in ("3", True, 1.0, -1, 0, 10**9, 10**30, None)),
+    *((k, v) for k in ("status", "spec_hash", "table_hash", "name", "model", "spec_file", "base_file", "reference",
+                       "spec_dir", "format") for v in (0, True, ["complete"], {"a": 1}, "")),
+    ("chunks", {"x": {}}), ("chunks", {"0": "done"}), ("chunks", {"99": {"sha256": "a"}}),
+    ("chunks", {"0": {"sha256": 5}}), ("files", {"summary_parquet": "../../etc/passwd"}),
+    ("files", {"reference": 3}), ("checksums", {"summary.csv": 7}), ("spec", {"parameters": "x"}),
+    ("spec", {"parameters": {"platform.slope": 3}}), ("base", {"x": [1, 2]}), ("status", "done"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("key, value", TYPED_EDITS, ids=lambda v: repr(v)[:30])
+def test_manifest_reader_typed_fields(key, value):
+    man = _real_manifest()
+    man[key] = value
+    _open_folder(json.dumps(man))

@@ -56,6 +56,10 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as e:  # the disk said no where no reader or writer named the file (io.files.WriteError does)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"pdm-sim: error: {one_line(where + (e.strerror or str(e)))}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

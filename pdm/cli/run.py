@@ -8,7 +8,7 @@ from ..core.errors import UsageError
 from ..core.units import display_unit
 from ..io.config import load_config
 from ..io.files import atomic_write
-from ..io.outputs import trajectory_csv
+from ..io.outputs import check_distinct_targets, trajectory_csv
 from ..models.batch import MODELS, simulate
 from ..report.figures import run_figure
 from ..report.snapshots import render_snapshots
@@ -66,6 +66,7 @@ def _print_human(res: dict):
 def cmd_run(args) -> int:
     if args.model not in MODELS:
         raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(MODELS)}")
+    check_distinct_targets([("--plot", args.plot), ("--snapshots", args.snapshots), ("--trajectory", args.trajectory)])
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     check_output_path(args.snapshots, (".png",), "--snapshots", args.overwrite)
     check_output_path(args.trajectory, (".csv",), "--trajectory", args.overwrite)

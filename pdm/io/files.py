@@ -17,17 +17,22 @@ from pathlib import Path
 
 import yaml
 
-from ..core.errors import ConfigError
+from ..core.errors import ConfigError, UsageError
 
 __all__ = [
     "MAX_TEXT_BYTES",
+    "WriteError",
     "atomic_write",
+    "check_regular_file",
+    "is_signed",
     "load_yaml",
     "mark_own",
     "mark_temp",
     "own_temp",
+    "read_bytes",
     "read_text",
     "read_yaml",
+    "sha256_file",
     "temp_name",
 ]
 
@@ -39,23 +44,50 @@ MAX_YAML_DEPTH = 64
 
 
 def read_text(path: str | Path, field: str, limit: int = MAX_TEXT_BYTES) -> str:
-    """The UTF-8 text of a file; a missing file, a folder, one larger than ``limit`` bytes or a binary file is a
-    one-line :class:`ConfigError` on ``field``."""
+    """The UTF-8 text of a file; a missing file, a folder, a device or pipe (``/dev/null``, a FIFO: never opened,
+    so never a hang), one that cannot be read (permission denied), one larger than ``limit`` bytes or a binary
+    file is a one-line :class:`ConfigError` on ``field``."""
     path = Path(path)
-    if path.is_dir():
-        raise ConfigError(field, str(path), "is a folder, not a file")
-    if not path.is_file():
-        raise ConfigError(field, str(path), "file does not exist")
-    size = path.stat().st_size
-    if size > limit:
-        raise ConfigError(field, str(path), f"is {size:,d} bytes: larger than the {limit:,d}-byte limit for this file")
-    data = path.read_bytes()
+    data = read_bytes(path, field, limit)
     if b"\0" in data:
         raise ConfigError(field, str(path), "is a binary file, not text")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ConfigError(field, str(path), "is not UTF-8 text (a binary file?)") from None
+
+
+def check_regular_file(path: str | Path, field: str) -> os.stat_result:
+    """``os.stat`` of a user's input file, or a one-line :class:`ConfigError` saying what it is instead."""
+    import stat
+
+    path = Path(path)
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        why = "is a dangling symbolic link" if path.is_symlink() else "file does not exist"
+        raise ConfigError(field, str(path), why) from None
+    except OSError as e:
+        raise ConfigError(field, str(path), f"cannot be read ({e.strerror or type(e).__name__})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigError(field, str(path), "is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a pipe (FIFO)" if stat.S_ISFIFO(st.st_mode) else "a device or socket"
+        raise ConfigError(field, str(path), f"is {kind}, not a regular file")
+    return st
+
+
+def read_bytes(path: str | Path, field: str, limit: int = MAX_TEXT_BYTES) -> bytes:
+    """The bytes of a user's regular file, bounded by ``limit`` before reading (see :func:`read_text`)."""
+    path = Path(path)
+    size = check_regular_file(path, field).st_size
+    if size > limit:
+        raise ConfigError(field, str(path), f"is {size:,d} bytes: larger than the {limit:,d}-byte limit for this file")
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(limit + 1)
+    except OSError as e:
+        raise ConfigError(field, str(path), f"cannot be read ({e.strerror or type(e).__name__})") from None
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -182,6 +214,23 @@ def temp_name(path: Path) -> Path:
 
 
 TEMP_MARK = b"tmp"  # the MARK_XATTR value of a temporary file while the tool writes it
+SIGNATURE = b"sha256:"  # the MARK_XATTR value of a finished file: b"sha256:" + the hex digest of its content
+SIGNATURE_SUFFIX = ".pdm-sim-sig"  # beside a file, where the filesystem has no extended attributes
+
+
+def sha256_file(path: str | Path) -> str:
+    """The SHA-256 hex digest of a file's content, read in blocks (any size)."""
+    import hashlib
+
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def signature_file(path: str | Path) -> Path:
+    """Where the signature of ``path`` is kept when its filesystem has no extended attributes
+    (``.NAME.pdm-sim-sig`` beside it)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}{SIGNATURE_SUFFIX}")
 
 
 def mark_temp(path: Path) -> None:
@@ -191,10 +240,48 @@ def mark_temp(path: Path) -> None:
         os.setxattr(path, MARK_XATTR, TEMP_MARK)
 
 
-def mark_own(path: Path) -> None:
-    """Tag a finished file as the tool's own (``pdm.io.outputs.owned_file``)."""
-    with contextlib.suppress(OSError, AttributeError):
-        os.setxattr(path, MARK_XATTR, b"1")
+def mark_own(path: Path, digest: str | None = None) -> bool:
+    """Sign a finished file as the tool's own: the extended attribute ``user.pdm-sim`` holds the SHA-256 of its
+    content (``digest``, else read from the file), so any later edit of the content voids the mark. Returns
+    False where the filesystem has no extended attributes (then :func:`sign_beside` keeps the signature)."""
+    digest = digest or sha256_file(path)
+    try:
+        os.setxattr(path, MARK_XATTR, SIGNATURE + digest.encode())
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
+def sign_beside(path: Path, digest: str) -> None:
+    """The fallback of :func:`mark_own`: the signature in ``.NAME.pdm-sim-sig`` beside the file (itself written
+    atomically, unsigned). Best effort: without it the file is merely not recognised as the tool's own later."""
+    with contextlib.suppress(OSError):
+        atomic_write(signature_file(path), (SIGNATURE + digest.encode() + b"\n"), fsync=False, mark=False)
+
+
+def is_signed(path: str | Path) -> bool:
+    """True when ``path`` is a file whose content is exactly what the tool wrote there: its signature (extended
+    attribute, else the file beside it) matches the SHA-256 of its content. Words in the content count for
+    nothing, and an edited file is no longer the tool's own."""
+    path = Path(path)
+    try:
+        if not path.is_file():
+            return False
+        sig = os.getxattr(path, MARK_XATTR)
+    except (OSError, AttributeError):
+        sig = None
+    if sig is None or not sig.startswith(SIGNATURE):
+        try:
+            with open(signature_file(path), "rb") as fh:
+                sig = fh.read(200).strip()
+        except OSError:
+            return False
+    if not sig.startswith(SIGNATURE):
+        return False
+    try:
+        return sig[len(SIGNATURE) :].decode() == sha256_file(path)
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def own_temp(path: Path) -> bool:
@@ -207,30 +294,55 @@ def own_temp(path: Path) -> bool:
         return False
 
 
-def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: bool = True):
+class WriteError(UsageError):
+    """A file the tool could not write (disk full, read-only, permission denied): one line naming the file and
+    the reason; what was there before is unchanged (exit 2)."""
+
+    def __init__(self, path: str | Path, err: OSError, what: str = "cannot write"):
+        self.path, self.errno = Path(path), err.errno
+        reason = err.strerror or type(err).__name__
+        super().__init__(f"{path}: {what} ({reason}); nothing of it was kept")
+
+
+def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: bool = True) -> str:
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename, fsync of the
-    folder). ``fsync=False`` skips both fsyncs for files that are cheap to recompute (still atomic against a
-    killed process). The parent folder must exist. ``mark`` tags the file as the tool's own (extended attribute
-    ``user.pdm-sim``, where the filesystem has them: see :mod:`pdm.io.outputs`)."""
+    folder) and return the SHA-256 of what was written. ``fsync=False`` skips both fsyncs for files that are cheap
+    to recompute (still atomic against a killed process). The parent folder must exist. ``mark`` signs the file
+    as the tool's own (:func:`mark_own`: see :mod:`pdm.io.outputs`). A symbolic link is written through to the
+    file it names (the link stays); a dangling one is refused by :func:`pdm.io.outputs.check_file_target`.
+
+    Any OSError (a full disk, a read-only mount, permission denied) is a one-line :class:`WriteError` naming the
+    file; the temporary file is removed, so the old file (or none) stays -- never half a file."""
+    import hashlib
+
     path = Path(path)
+    if path.is_symlink():
+        path = Path(os.path.realpath(path))
+    raw = data if isinstance(data, bytes) else data.encode()
+    digest = hashlib.sha256(raw).hexdigest()
     tmp = temp_name(path)
+    signed = False
     try:
-        with open(tmp, "wb" if isinstance(data, bytes) else "w") as fh:
+        with open(tmp, "wb") as fh:
             mark_temp(tmp)
-            fh.write(data)
+            fh.write(raw)
             if fsync:
                 fh.flush()
                 os.fsync(fh.fileno())
         if mark:
-            mark_own(tmp)
+            signed = mark_own(tmp, digest)
         else:
             with contextlib.suppress(OSError, AttributeError):
                 os.removexattr(tmp, MARK_XATTR)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(e, OSError):
+            raise WriteError(path, e) from None
         raise
+    if mark and not signed:
+        sign_beside(path, digest)
     if fsync:
         with contextlib.suppress(OSError):
             fd = os.open(path.parent, os.O_RDONLY)
@@ -238,3 +350,4 @@ def atomic_write(path: str | Path, data: bytes | str, fsync: bool = True, mark: 
                 os.fsync(fd)
             finally:
                 os.close(fd)
+    return digest

@@ -1,80 +1,103 @@
 """Files and folders the tool writes for the user: never replace what it did not write.
 
 A single output file (``--plot``, ``--trajectory``, ``--snapshots``, ``report --out``, ``compare --out``) may be
-written when it does not exist, or when it is the tool's own -- recognised by a mark every writer leaves in it: a
-``Software: pdm-sim`` PNG text chunk, a ``written by pdm-sim`` comment (Markdown), a ``generator`` meta tag (HTML),
-a ``"producer": "pdm-sim"`` key (JSON), and for every file the extended attribute ``user.pdm-sim`` where the
-filesystem has them (the only mark a CSV can carry without changing its format). Anything else needs
-``overwrite``.
-A folder (``fit --out``) is the tool's own when it holds the marker file :data:`FOLDER_MARK`.
+written when it does not exist, or when it is the tool's own: signed by :func:`pdm.io.files.atomic_write` with the
+SHA-256 of its content in the extended attribute ``user.pdm-sim`` (or, where the filesystem has none, in a
+``.NAME.pdm-sim-sig`` file beside it). Only the tool writes that mark and any edit of the content voids it;
+words in the content (a "pdm-sim" in a CSV comment, a PNG text chunk or a sentence) count for nothing. Anything
+else needs ``overwrite``; a folder, a device, a pipe or a dangling symbolic link is never written.
+A folder (``fit --out``, ``design --out``) is the tool's own when it holds the marker file :data:`FOLDER_MARK`.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import stat
 from pathlib import Path
 
 from ..core.errors import UsageError
-from .files import MARK_XATTR
+from .files import MARK_XATTR, WriteError, atomic_write, is_signed
 
 __all__ = ["FOLDER_MARK", "XATTR", "check_file_target", "claim_folder", "owned_file", "trajectory_csv"]
 
 FOLDER_MARK = ".pdm-sim-folder.json"
-_MARKS = (b"pdm-sim",)
-
-
 XATTR = MARK_XATTR  # set on every file by pdm.io.files.atomic_write
 
 
 def owned_file(path: Path) -> bool:
-    """True when ``path`` carries pdm-sim's mark in its first 64 KiB or last 4 KiB (see the module docstring)."""
-    try:
-        if os.getxattr(path, XATTR) == b"1":
-            return True
-    except (OSError, AttributeError):
-        pass
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(65536)
-            size = fh.seek(0, 2)
-            fh.seek(max(0, size - 4096))
-            tail = fh.read()
-    except OSError:
-        return False
-    return any(m in head or m in tail for m in _MARKS)
+    """True when ``path`` is a file pdm-sim wrote and nobody changed since (see the module docstring)."""
+    return is_signed(path)
 
 
 def check_file_target(path: str | Path, overwrite: bool = False, flag: str = "--out"):
-    """Refuse (one-line :class:`UsageError`) to write ``path`` when it is a folder, or an existing file that
-    pdm-sim did not write (unless ``overwrite``)."""
+    """Refuse (one-line :class:`UsageError`) to write ``path`` when it is a folder, a device or pipe, a dangling
+    symbolic link, or an existing file that pdm-sim did not write (unless ``overwrite``)."""
     path = Path(path)
-    if path.is_dir():
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        if path.is_symlink():
+            raise UsageError(
+                f"{flag}: {str(path)!r}: is a symbolic link to a file that does not exist; refusing to write "
+                "through it: remove the link or choose another name"
+            ) from None
+        return
+    except OSError as e:
+        raise UsageError(f"{flag}: {str(path)!r}: cannot be checked ({e.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
         raise UsageError(f"{flag}: {str(path)!r}: is a folder, not a file")
-    if path.exists() and not overwrite and not owned_file(path):
+    if not stat.S_ISREG(st.st_mode):
+        raise UsageError(f"{flag}: {str(path)!r}: is a device or pipe, not a regular file: choose a file name")
+    if not overwrite and not owned_file(path):
         raise UsageError(
             f"{flag}: {str(path)!r}: exists and was not written by pdm-sim; choose another name or pass --overwrite"
         )
 
 
+def check_distinct_targets(targets) -> None:
+    """Refuse two output flags naming the same file (``--plot x.png --snapshots x.png``: the second would
+    silently replace the first). ``targets``: (flag, path or None) pairs."""
+    seen: dict[str, str] = {}
+    for flag, path in targets:
+        if not path:
+            continue
+        key = str(Path(path).resolve())
+        if key in seen:
+            raise UsageError(f"{flag}: {str(path)!r}: is also the {seen[key]} file; give each output its own name")
+        seen[key] = flag
+
+
 def claim_folder(path: str | Path, kind: str, overwrite: bool = False) -> Path:
     """Make ``path`` a folder of the tool's own (created, or empty, or already marked; a non-empty unmarked one
-    only with ``overwrite``) and mark it. Returns the path."""
+    only with ``overwrite``) and mark it. Returns the path. A folder that cannot be made or marked (read-only,
+    full, permission denied) is a one-line :class:`WriteError`."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UsageError(f"--out: {str(path)!r}: exists and is not a folder")
     mark = path / FOLDER_MARK
     if path.is_dir() and not mark.exists():
-        foreign = sorted(p.name for p in path.iterdir())
+        try:
+            foreign = sorted(p.name for p in path.iterdir())
+        except OSError as e:
+            raise WriteError(path, e, "cannot list the folder") from None
         if foreign and not overwrite:
             shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
             raise UsageError(
                 f"--out: {str(path)!r}: is not empty and not a pdm-sim folder (it holds {shown}); "
                 "choose another --out, or pass --overwrite"
             )
-    path.mkdir(parents=True, exist_ok=True)
+    created = not path.exists()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise WriteError(path, e, "cannot create the folder") from None
     if not mark.exists():
-        mark.write_text(json.dumps({"producer": "pdm-sim", "kind": kind}) + "\n")
+        try:
+            atomic_write(mark, json.dumps({"producer": "pdm-sim", "kind": kind}) + "\n", fsync=False)
+        except WriteError:
+            if created:
+                path.rmdir()  # made by us a moment ago and still empty: nothing half-made is left
+            raise
     return path
 
 

@@ -21,6 +21,7 @@ its safety rules (ownership, lock, verification, atomic writes) live in one plac
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import io
@@ -42,8 +43,18 @@ from ..core.metrics import FLAGS, OUTPUT_DIMENSIONS, STATUS, describe_flags
 from ..core.params import field_info
 from ..core.units import DIMENSIONS
 from ..core.version import __version__
-from ..sweep.spec import FORMAT, SweepSpec, jsonable
-from .files import atomic_write, mark_own, mark_temp, own_temp, temp_name
+from ..sweep.spec import FORMAT, MAX_ROWS, SweepSpec, jsonable
+from .files import (
+    WriteError,
+    atomic_write,
+    is_signed,
+    mark_own,
+    mark_temp,
+    own_temp,
+    sha256_file,
+    sign_beside,
+    temp_name,
+)
 
 __all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "load_results", "read_folder"]
 
@@ -69,7 +80,10 @@ OWN_FILES = (
     "paths.parquet",
     "spec.yaml",
     "reference.csv",
+    "spec.pdm-sim.yaml",
+    "reference.pdm-sim.csv",
 )
+COPIES = ("spec.yaml", "reference.csv")  # copies of the user's files: never written over a file of theirs
 
 
 def _say(msg: str):
@@ -175,25 +189,123 @@ def spec_differences(old: Mapping, new: Mapping) -> list[str]:
     return diffs
 
 
+_STR, _INT, _BOOL, _DICT, _LIST, _NONE = str, int, bool, dict, list, type(None)
+#: Every field of a manifest with the JSON types it may have: checked (all of them) before any is used, so an
+#: edited manifest is one line, never an AttributeError deep inside. Fields not listed are ignored.
+MANIFEST_FIELDS: dict[str, tuple[type, ...]] = {
+    "format": (_STR,),
+    "producer": (_STR,),
+    "name": (_STR,),
+    "model": (_STR,),
+    "method": (_STR,),
+    "seed": (_INT, _NONE),
+    "spec_hash": (_STR,),
+    "table_hash": (_STR, _NONE),
+    "custom_table": (_BOOL, _NONE),
+    "spec_file": (_STR, _NONE),
+    "base_file": (_STR, _NONE),
+    "reference": (_STR, _NONE),
+    "spec": (_DICT,),
+    "spec_dir": (_STR, _NONE),
+    "base_doc": (_DICT, _NONE),
+    "materials_table": (_DICT, _NONE),
+    "base": (_DICT, _NONE),
+    "materials": (_DICT, _NONE),
+    "sensitivity": (_DICT, _NONE),
+    "extra": (_DICT, _NONE),
+    "n_rows": (_INT,),
+    "chunk_size": (_INT,),
+    "n_chunks": (_INT,),
+    "columns": (_DICT, _NONE),
+    "units": (_DICT, _NONE),
+    "flags": (_DICT, _NONE),
+    "versions": (_DICT, _NONE),
+    "versions_resumed": (_DICT, _NONE),
+    "created": (_STR, _NONE),
+    "updated": (_STR, _NONE),
+    "status": (_STR,),
+    "chunks": (_DICT,),
+    "files": (_DICT, _NONE),
+    "checksums": (_DICT, _NONE),
+    "counts": (_DICT, _NONE),
+    "timing": (_DICT, _NONE),
+    "sensitivity_results": (_DICT, _NONE),
+}
+REQUIRED_FIELDS = ("format", "spec_hash", "spec", "n_rows", "chunk_size", "n_chunks", "status", "chunks")
+STATUSES = ("running", "complete")
+
+
+def _json_type(value) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a mapping", type(None): "null"}.get(type(value), type(value).__name__)  # fmt: skip
+
+
+def check_manifest(man, folder: Path) -> dict:
+    """``man`` (parsed JSON) if it is a manifest of this format with every field of the type the tool wrote
+    (:data:`MANIFEST_FIELDS`), a known status, a consistent chunk layout (``n_chunks`` = ceil(``n_rows`` /
+    ``chunk_size``), every chunk record a mapping of a chunk in range) and file names inside the folder; else a
+    one-line :class:`UsageError` naming the field and the way out."""
+
+    def bad(key, why):
+        return UsageError(
+            f"{folder}: manifest.json is malformed ({key}: {why}); it was edited or damaged: move the folder "
+            "away, or choose another --out"
+        )
+
+    if not isinstance(man, dict) or man.get("format") != FORMAT:
+        raise UsageError(f"{folder}: manifest.json is not a pdm-sim results manifest; choose another --out")
+    for key in REQUIRED_FIELDS:
+        if key not in man:
+            raise bad(key, "missing")
+    for key, types in MANIFEST_FIELDS.items():
+        if key not in man:
+            continue
+        v = man[key]
+        if not isinstance(v, types) or (isinstance(v, bool) and bool not in types):
+            allowed = " or ".join(_json_type(t()) if t is not _NONE else "null" for t in types)
+            raise bad(key, f"{_json_type(v)}, not {allowed}")
+    n, size, n_chunks = man["n_rows"], man["chunk_size"], man["n_chunks"]
+    if not 0 < n <= MAX_ROWS:
+        raise bad("n_rows", f"{n} is not between 1 and {MAX_ROWS:,d}")
+    if not 0 < size <= MAX_ROWS:
+        raise bad("chunk_size", f"{size} is not between 1 and {MAX_ROWS:,d}")
+    if not 0 < n_chunks <= MAX_ROWS:
+        raise bad("n_chunks", f"{n_chunks} is not between 1 and {MAX_ROWS:,d}")
+    if man["status"] not in STATUSES:
+        raise bad("status", f"{man['status']!r} is not one of {', '.join(STATUSES)}")
+    for k, rec in man["chunks"].items():
+        if not (k.isdigit() and int(k) < n_chunks) or not isinstance(rec, dict):
+            raise bad("chunks", f"entry {k!r} is not a chunk of this run")
+        if not isinstance(rec.get("sha256", ""), str):
+            raise bad("chunks", f"entry {k!r} has a sha256 that is not a string")
+    for key in ("files", "checksums"):
+        for name, value in (man.get(key) or {}).items():
+            target = value if key == "files" else name
+            if not isinstance(value, str) or not isinstance(target, str) or Path(target).name != target:
+                raise bad(key, f"entry {name!r} is not a file name in the folder")
+    for key in ("spec", "base", "base_doc", "materials_table", "materials", "sensitivity", "extra", "columns"):
+        if isinstance(man.get(key), dict) and not all(isinstance(k, str) for k in man[key]):
+            raise bad(key, "keys must be strings")
+    if not isinstance(man["spec"].get("parameters"), dict | None):
+        raise bad("spec", "parameters is not a mapping")
+    return man
+
+
 def _read_manifest(path: Path) -> dict | None:
-    """The manifest of a folder, None when it has none; an unreadable one is a one-line error."""
-    if not path.exists():
+    """The manifest of a folder, None when it has none; an unreadable or malformed one is a one-line error."""
+    if not path.exists() and not path.is_symlink():
         return None
     try:
-        text = path.read_text()
-        if len(text) > 64 << 20:
+        if path.stat().st_size > 64 << 20:
             raise ValueError("too large")
-        man = json.loads(text)
-    except (OSError, ValueError, UnicodeDecodeError):
+        man = json.loads(path.read_text())
+    except PermissionError:
+        raise UsageError(f"{path}: cannot be read (permission denied)") from None
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         raise UsageError(
             f"{path.parent}: manifest.json is unreadable; move the folder away or choose another --out"
         ) from None
-    if not isinstance(man, dict) or man.get("format") != FORMAT:
-        raise UsageError(f"{path.parent}: manifest.json is not a pdm-sim results manifest; choose another --out")
-    for key, typ in (("n_rows", int), ("n_chunks", int), ("chunk_size", int), ("chunks", dict), ("spec_hash", str)):
-        if not isinstance(man.get(key), typ) or isinstance(man.get(key), bool):
-            raise UsageError(f"{path.parent}: manifest.json is malformed ({key}); move the folder away")
-    return man
+    return check_manifest(man, path.parent)
 
 
 def chunk_path(out: Path, index: int) -> Path:
@@ -256,6 +368,51 @@ def _parquet_bytes(table, compression="none") -> bytes:
     return buf.getvalue()
 
 
+SUMMARIES = ("summary.parquet", "summary.csv")
+
+
+def _layout_problem(old: Mapping, fresh: Mapping | None = None) -> str | None:
+    """How the chunk layout recorded in ``old`` differs from what the spec makes (``fresh``; without it: is
+    inconsistent in itself), or None."""
+    n, size, n_chunks = old["n_rows"], old["chunk_size"], old["n_chunks"]
+    if size > n or n_chunks != -(-n // size):
+        return f"manifest.json's n_rows {n}, chunk_size {size} and n_chunks {n_chunks} disagree (edited?)"
+    for k in ("n_rows", "chunk_size", "n_chunks") if fresh is not None else ():
+        if old[k] != fresh[k]:
+            return f"manifest.json says {k} {old[k]} but this spec makes {fresh[k]} (edited?)"
+    return None
+
+
+def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
+    """Re-verify a finished folder: every file the manifest lists must be there and match its recorded SHA-256
+    (``checksums``; a folder written before they were recorded: the summary must at least read, with n_rows
+    rows). Returns (what is wrong or None, whether the summaries themselves are fine)."""
+    sums = man.get("checksums") or {}
+    for name in SUMMARIES:
+        if not (out / name).is_file():
+            return f"the run is marked complete but {name} is missing", False
+    for name, sha in sums.items():
+        path = out / name
+        if not path.is_file():
+            return f"{name} is missing", name not in SUMMARIES
+        try:
+            ok = sha256_file(path) == sha
+        except OSError as e:
+            return f"{name} cannot be read ({e.strerror})", name not in SUMMARIES
+        if not ok:
+            return f"{name} does not match the checksum the run recorded (edited or damaged)", name not in SUMMARIES
+    if "summary.parquet" not in sums:
+        import pyarrow.parquet as pq
+
+        try:
+            rows = pq.read_metadata(out / "summary.parquet").num_rows
+        except Exception as e:  # pyarrow raises several types for a damaged file
+            return f"summary.parquet does not read ({type(e).__name__})", False
+        if rows != man["n_rows"]:
+            return f"summary.parquet holds {rows} rows, not {man['n_rows']}", False
+    return None, True
+
+
 class ResultsStore:
     """An open results folder, locked for this process. Use :meth:`open`; close with :meth:`close` (or ``with``)."""
 
@@ -282,20 +439,33 @@ class ResultsStore:
                 out.mkdir(parents=True)
             except OSError as e:
                 raise UsageError(f"--out: {str(out)!r}: cannot create the folder ({e.strerror})") from None
-        old = _read_manifest(out / MANIFEST)
-        if old is None and not created:
-            foreign = sorted(p.name for p in out.iterdir() if p.name != LOCK)
-            if foreign and not overwrite:
-                shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-                raise UsageError(
-                    f"--out: {str(out)!r}: is not empty and not a pdm-sim results folder (it holds {shown}); "
-                    "choose another --out, or pass --overwrite to write into it (files of the same names are replaced)"
-                )
-        lock = FileLock(str(out / LOCK), timeout=0)
         try:
-            lock.acquire()
-        except Timeout:
-            raise UsageError(f"{out}: another pdm-sim process is writing to this folder (lock {LOCK})") from None
+            old = _read_manifest(out / MANIFEST)
+            if old is None and not created:
+                foreign = sorted(p.name for p in out.iterdir() if p.name != LOCK)
+                if foreign and not overwrite:
+                    shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+                    raise UsageError(
+                        f"--out: {str(out)!r}: is not empty and not a pdm-sim results folder (it holds {shown}); "
+                        "choose another --out, or pass --overwrite to write into it (files of the same names are "
+                        "replaced; a spec.yaml of yours is kept)"
+                    )
+            if (out / "chunks").exists() and not (out / "chunks").is_dir():
+                raise UsageError(
+                    f"{out / 'chunks'}: is not a folder (the chunk files live there): move it away, then --resume"
+                )
+            lock = FileLock(str(out / LOCK), timeout=0)
+            try:
+                lock.acquire()
+            except Timeout:
+                raise UsageError(f"{out}: another pdm-sim process is writing to this folder (lock {LOCK})") from None
+            except OSError as e:
+                raise WriteError(out / LOCK, e, "cannot create the lock file") from None
+        except BaseException:
+            if created:
+                with contextlib.suppress(OSError):
+                    out.rmdir()  # made a moment ago and still empty
+            raise
         try:
             if old is not None:
                 old = _read_manifest(out / MANIFEST)  # re-read under the lock
@@ -308,11 +478,30 @@ class ResultsStore:
                         f"(changed: {', '.join(diffs) or 'spec hash'}); refusing to mix results: restore the spec, "
                         "or choose another --out"
                     )
-                if old.get("status") == "complete":
-                    return cls(out, old, lock), "complete"
-                if not resume:
+                problem = _layout_problem(old, fresh)
+                if problem is None and old["status"] == "complete":
+                    problem, summaries_ok = _finished_problem(out, old)
+                    if problem is None:
+                        return cls(out, old, lock), "complete"
+                    if summaries_ok and resume:  # only a sensitivity product is bad: its stage runs again
+                        _say(f"{out}: {problem}: computing the sensitivity products again")
+                        old["sensitivity_results"] = {**(old.get("sensitivity_results") or {}), "complete": False}
+                        return cls(out, old, lock), "complete"
+                if problem is not None:
+                    if not resume:
+                        raise UsageError(
+                            f"{out}: {problem}: pass --resume to verify every chunk and rebuild the results"
+                        )
+                    _say(f"{out}: {problem}: verifying every chunk and rebuilding the results")
+                    for k in ("n_rows", "chunk_size", "n_chunks"):
+                        old[k] = fresh[k]
+                    old["chunks"] = {k: v for k, v in old["chunks"].items() if int(k) < old["n_chunks"]}
+                    old["status"] = "running"
+                    for k in ("counts", "sensitivity_results"):
+                        old.pop(k, None)
+                elif not resume:
                     raise UsageError(
-                        f"{out}: holds an unfinished run of this spec ({len(old.get('chunks', {}))} of "
+                        f"{out}: holds an unfinished run of this spec ({len(old['chunks'])} of "
                         f"{old['n_chunks']} chunks done): pass --resume to continue it"
                     )
                 old["versions_resumed"] = fresh["versions"]
@@ -429,7 +618,10 @@ class ResultsStore:
     def write_chunk(self, index: int, table) -> str:
         """Write one chunk atomically (no fsync: --resume verifies every chunk); returns its SHA-256."""
         data = _parquet_bytes(table)
-        (self.out / "chunks").mkdir(exist_ok=True)
+        try:
+            (self.out / "chunks").mkdir(exist_ok=True)
+        except OSError as e:
+            raise WriteError(self.out / "chunks", e, "cannot create the folder") from None
         atomic_write(chunk_path(self.out, index), data, fsync=False)
         return _sha256(data)
 
@@ -445,10 +637,13 @@ class ResultsStore:
         if len(summary) != n or not np.array_equal(summary.column("sample").to_numpy(), np.arange(len(summary))):
             raise RuntimeError(f"{self.out}: chunk files do not cover samples 0..{n - 1} exactly once")
         files = {"summary_parquet": "summary.parquet", "summary_csv": "summary.csv"}
-        if grid and self.write_grid(spec, summary) is not None:
-            files["grid_netcdf"] = "grid.nc"
-        self.manifest["counts"] = dict(counts)
+        sums = self.manifest.setdefault("checksums", {})
+        for name in SUMMARIES:
+            sums[name] = sha256_file(self.out / name)
         self.manifest.setdefault("files", {}).update(files)
+        if grid:
+            self.write_grid(spec, summary)
+        self.manifest["counts"] = dict(counts)
         self.manifest["status"] = "complete"
         self.write_manifest(fsync=True)
 
@@ -486,23 +681,47 @@ class ResultsStore:
         ds.attrs.update(
             {"sweep": spec.name, "model": spec.model, "spec_hash": spec.spec_hash, "producer": "pdm-sim sweep"}
         )
-        atomic_write(self.out / "grid.nc", bytes(ds.to_netcdf(engine=engine)), fsync=False)
+        self._product("grid.nc", bytes(ds.to_netcdf(engine=engine)), key="grid_netcdf")
         return self.out / "grid.nc"
+
+    def _product(self, name: str, data: bytes | str, key: str | None = None) -> str:
+        """Write one product file atomically and record its name and SHA-256 in the manifest (verified on every
+        rerun and by the report). A copy (``spec.yaml``, ``reference.csv``) whose name is taken by a file the
+        tool did not write -- the user's own spec in the folder given to ``--overwrite`` -- goes under
+        ``NAME.pdm-sim.EXT`` instead: nothing of the user's is replaced."""
+        target = name
+        if name in COPIES and (self.out / name).exists() and not self._own(name):
+            stem, dot, ext = name.rpartition(".")
+            target = f"{stem}.pdm-sim{dot}{ext}"
+            _say(f"{self.out / name}: is not pdm-sim's: the copy is written as {target}, yours is left as it is")
+        sha = atomic_write(self.out / target, data, fsync=False)
+        self.manifest.setdefault("files", {})[key or name.rsplit(".", 1)[0]] = target
+        self.manifest.setdefault("checksums", {})[target] = sha
+        return target
+
+    def _own(self, name: str) -> bool:
+        """A file of this folder is the tool's own when signed (:func:`pdm.io.files.is_signed`) or when its
+        content is exactly what the manifest recorded (a copy made with ``cp -r`` loses the signature)."""
+        path = self.out / name
+        if is_signed(path):
+            return True
+        sha = (self.manifest.get("checksums") or {}).get(name)
+        try:
+            return bool(sha) and sha256_file(path) == sha
+        except OSError:
+            return False
 
     def write_csv(self, name: str, df):
         """A small product table (base_sensitivity.csv, sobol.csv, ...) atomically, recorded in the manifest."""
-        atomic_write(self.out / name, df.to_csv(index=False), fsync=False)
-        self.manifest.setdefault("files", {})[name.rsplit(".", 1)[0]] = name
+        self._product(name, df.to_csv(index=False))
 
     def write_parquet(self, name: str, df):
         import pyarrow as pa
 
-        atomic_write(self.out / name, _parquet_bytes(pa.Table.from_pandas(df, preserve_index=False), "zstd"), False)
-        self.manifest.setdefault("files", {})[name.rsplit(".", 1)[0]] = name
+        self._product(name, _parquet_bytes(pa.Table.from_pandas(df, preserve_index=False), "zstd"))
 
     def write_text(self, name: str, text: str):
-        atomic_write(self.out / name, text, fsync=False)
-        self.manifest.setdefault("files", {})[name.rsplit(".", 1)[0]] = name
+        self._product(name, text)
 
     def summary(self):
         """The finished summary as a pandas DataFrame."""
@@ -593,28 +812,39 @@ class Sink:
 
     def close(self, complete: bool):
         """Wait for the store; with ``complete``, finish and rename the summary files and return the summary
-        as an Arrow table. Without (an interruption), drop the partial summary."""
+        as an Arrow table. Without (an interruption), or when anything fails (a full disk), drop the partial
+        summary: its temporary files never stay behind. A failed write is a one-line :class:`WriteError`."""
+        done = False
         try:
-            while self.futures:
-                self.futures.popleft().result()
-            if complete:
-                self.pool.submit(self._drain).result()
+            try:
+                while self.futures:
+                    self.futures.popleft().result()
+                if complete:
+                    self.pool.submit(self._drain).result()
+            finally:
+                self.pool.shutdown(wait=True)
+                for w in (self.pq_writer, self.csv_writer):
+                    if w is not None:
+                        w.close()
+            if not complete:
+                return None
+            if self.next != self.n_chunks:
+                raise RuntimeError(f"{self.store.out}: chunk {self.next} missing after the run")
+            out = self.store.out
+            for tmp, name in ((self.tmp_pq, "summary.parquet"), (self.tmp_csv, "summary.csv")):
+                sha = sha256_file(tmp)
+                signed = mark_own(tmp, sha)
+                os.replace(tmp, out / name)  # atomic against kill -9, like the chunk files
+                if not signed:
+                    sign_beside(out / name, sha)
+            done = True
+        except OSError as e:  # pyarrow's writers: ENOSPC, EROFS, EACCES
+            raise WriteError(self.tmp_pq.with_name("summary.parquet"), e) from None
         finally:
-            self.pool.shutdown(wait=True)
-            for w in (self.pq_writer, self.csv_writer):
-                if w is not None:
-                    w.close()
-        if not complete:
-            self.tmp_pq.unlink(missing_ok=True)
-            self.tmp_csv.unlink(missing_ok=True)
-            return None
-        if self.next != self.n_chunks:
-            raise RuntimeError(f"{self.store.out}: chunk {self.next} missing after the run")
-        out = self.store.out
-        mark_own(self.tmp_pq)
-        mark_own(self.tmp_csv)
-        os.replace(self.tmp_pq, out / "summary.parquet")  # atomic against kill -9, like the chunk files
-        os.replace(self.tmp_csv, out / "summary.csv")
+            if not done:
+                for tmp in (self.tmp_pq, self.tmp_csv):
+                    with contextlib.suppress(OSError):
+                        tmp.unlink(missing_ok=True)
         if self.keep:
             import pyarrow as pa
 
@@ -626,20 +856,30 @@ class Sink:
 
 def load_results(out: str | Path):
     """``DIR/summary.parquet`` of a finished sweep as a pandas DataFrame."""
-    import pandas as pd
-
     path = Path(out) / "summary.parquet"
     if not path.is_file():
         raise ConfigError("results", str(out), "has no summary.parquet (run or --resume the sweep first)")
-    return pd.read_parquet(path)
+    return _read_table(path, "parquet")
+
+
+def _read_table(path: Path, kind: str):
+    """A product table of a results folder as a DataFrame; a damaged or empty one is a one-line ConfigError."""
+    import pandas as pd
+
+    try:
+        return pd.read_parquet(path) if kind == "parquet" else pd.read_csv(path)
+    except Exception as e:  # pyarrow / pandas raise many types for a damaged file
+        raise ConfigError(
+            "results", str(path), f"does not read ({type(e).__name__}): damaged? rerun the sweep with --resume"
+        ) from None
 
 
 def read_folder(results: str | Path) -> dict:
     """Everything a report or a comparison reads from a finished results folder, without the spec's files:
     ``manifest``, ``summary`` (DataFrame) and, where present, ``base_sensitivity``, ``sobol``/``morris``,
-    ``paths`` (DataFrames), ``reference_file`` (the copied reference table's path) and ``sensitivity_complete``."""
-    import pandas as pd
-
+    ``paths`` (DataFrames), ``reference_file`` (the copied reference table's path) and ``sensitivity_complete``.
+    Every file is first checked against the SHA-256 the run recorded: an edited or damaged one is a one-line
+    :class:`ConfigError` with the way out (``--resume`` rebuilds it)."""
     results = Path(results)
     if not results.is_dir():
         raise ConfigError("results", str(results), "is not a folder")
@@ -648,14 +888,19 @@ def read_folder(results: str | Path) -> dict:
         raise ConfigError("results", str(results), "is not a pdm-sim results folder (no manifest.json)")
     if man.get("status") != "complete" or not (results / "summary.parquet").is_file():
         raise ConfigError("results", str(results), "holds an unfinished run: finish it with --resume before a report")
-    out = {"manifest": man, "summary": pd.read_parquet(results / "summary.parquet")}
+    problem = _layout_problem(man) or _finished_problem(results, man)[0]
+    if problem is not None:
+        raise ConfigError("results", str(results), f"{problem}: rerun its sweep with --resume to rebuild it")
+    files = man.get("files") or {}
+    out = {"manifest": man, "summary": _read_table(results / "summary.parquet", "parquet")}
     for name in ("base_sensitivity", "sobol", "morris"):
         if (results / f"{name}.csv").is_file():
-            out[name] = pd.read_csv(results / f"{name}.csv")
+            out[name] = _read_table(results / f"{name}.csv", "csv")
     if (results / "paths.parquet").is_file():
-        out["paths"] = pd.read_parquet(results / "paths.parquet")
-    if (results / "reference.csv").is_file():
-        out["reference_file"] = results / "reference.csv"
+        out["paths"] = _read_table(results / "paths.parquet", "parquet")
+    ref = results / files.get("reference", "reference.csv")
+    if ref.is_file():
+        out["reference_file"] = ref
     info = man.get("sensitivity_results") or {}
     out["sensitivity_complete"] = bool(info.get("complete")) or not man.get("sensitivity")
     return out
