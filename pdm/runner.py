@@ -36,14 +36,15 @@ from .core.config import MATERIAL_PATH, resolved_inputs
 from .core.errors import ConfigError, UsageError
 from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
+from .core.limits import Work, check_chunks, check_disk, check_work, steps_per_row
 from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe_flags
 from .core.params import Params, batch, replace
 from .inverse.fit import fit
 from .io import specs as _specs
-from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, new_manifest
+from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, free_space, new_manifest
 from .models import batch as _batch
 from .sweep.expand import columns, table_hash
-from .sweep.spec import SweepSpec
+from .sweep.spec import SweepSpec, check_sensitivity_design
 
 __all__ = [
     "LocalSensitivity",
@@ -361,6 +362,34 @@ def _close(conn):
             cluster.close()
 
 
+def estimate_work(p: Params, model: str, rows: int, cols: Mapping[str, np.ndarray] | None = None) -> Work:
+    """The work of ``rows`` rows of ``model`` at ``p`` (:mod:`pdm.core.limits`; swept durations and time steps
+    at their extremes), refused beyond the limit with the setting that lifts it."""
+    sim = p.simulation
+    duration, dt = float(sim.duration), float(p.twin.timestep)
+    if cols is not None and len(cols.get("simulation.duration", ())):
+        duration = max(duration, float(np.max(cols["simulation.duration"])))
+    if cols is not None and len(cols.get("twin.timestep", ())):
+        dt = min(dt, float(np.min(cols["twin.timestep"])))
+    per_row = steps_per_row(model, int(sim.n_frames), duration, int(p.penalty.substeps), dt)
+    field, value = {
+        "twin": ("twin.timestep", f"{dt:g} s over {duration:g} s"),
+        "penalty": ("penalty.substeps", f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames"),
+    }.get(model, ("simulation.n_frames", int(sim.n_frames)))
+    return check_work(field, value, model, rows, per_row)
+
+
+def _announce(name: str, work: Work, n_chunks: int, disk: int):
+    """One line on stderr before a sweep that takes a while: rows, chunks, the estimated time and disk."""
+    if work.seconds > 10 or disk > 1 << 30:
+        print(
+            f"pdm-sim: {name}: {work.rows:,d} combinations in {n_chunks:,d} chunks: at least ~{work.seconds:,.0f} s "
+            f"of model time on 2 cores, ~{disk / 2**30:.1f} GiB of results (estimates)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def run_sweep(
     spec,
     out: str | Path | None = None,
@@ -423,7 +452,9 @@ def run_sweep(
         n = spec.n_rows
     numeric = {c: np.asarray(v, dtype=float) for c, v in cols.items() if c != MATERIAL_PATH}
     size = max(1, min(spec.chunk_size, n))
-    n_chunks = math.ceil(n / size)
+    n_chunks = check_chunks(n, size)
+    work = estimate_work(spec.base, spec.model, n, numeric)
+    disk = check_disk(n, len(spec.parameter_columns) + len(spec.outputs) + len(extra_names) + 3, free_space(out), out)
     fresh = new_manifest(spec, n, size, n_chunks, table_hash(cols), custom, extra_id)
     # Reach the cluster before anything is written: a scheduler that cannot be reached leaves no folder behind.
     conn = _connect(sched) if sched is not None else None
@@ -443,7 +474,7 @@ def run_sweep(
         setup_jax()
         done = store.verified_chunks(spec, cols, extra_names) if state == "resume" else set()
         todo = [k for k in range(n_chunks) if k not in done]
-        throttle = float(os.environ.get("PDM_SWEEP_THROTTLE", "0") or 0)  # testing aid: seconds of sleep per chunk
+        _announce(spec.name, work._replace(seconds=work.seconds * len(todo) / n_chunks), len(todo), disk)
         done_rows = sum(min((k + 1) * size, n) - k * size for k in done)
         bar = Progress(n, spec.name, done_rows, progress)
         t_start: dict[int, float] = {}
@@ -459,8 +490,6 @@ def run_sweep(
         def on_done(job: _ChunkJob, res):
             sink.put(job.index, chunk_table(spec, cols, job.start, job.stop, res))
             bar.update(job.stop - job.start)
-            if throttle:
-                time.sleep(throttle)
 
         def jobs():
             for k in todo:
@@ -559,6 +588,7 @@ def run_sensitivity(
     spec = spec_path if isinstance(spec_path, SweepSpec) else _specs.load_spec(spec_path, overrides)
     if not spec.sensitivity:
         spec = dataclasses.replace(spec, sensitivity={"local": True})
+        check_sensitivity_design(spec.sensitivity, spec.parameters, spec.outputs)
     out = Path(out) if out else Path("results") / spec.name
     df = run_sweep(spec, out=out, resume=resume, scheduler=scheduler, progress=progress, overwrite=overwrite)
     with ResultsStore.reopen(out) as store:
@@ -571,6 +601,13 @@ def run_one(params: Params, model: str) -> dict:
     """Everything ``pdm-sim run --json`` prints, for one parameter set (SI units; non-finite values as None)."""
 
     _batch.check_model(model)
+    work = estimate_work(params, model, 1)
+    if work.seconds > 10:
+        print(
+            f"pdm-sim: {model} run: {work.steps:,.0f} steps: at least ~{work.seconds:,.0f} s on 2 cores (estimate)",
+            file=sys.stderr,
+            flush=True,
+        )
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))

@@ -374,10 +374,24 @@ def _chunks(d):
     return len(list(c.glob("chunk-*.parquet"))) if c.is_dir() else 0
 
 
+# The CLI in a subprocess, slowed down by the test itself (a sleep after each stored chunk, patched in here: the
+# product has no test hook), so that a kill lands between chunks.
+_SLOW_CLI = """
+import sys, time
+import pdm.io.store as store
+from pdm.cli import main
+record = store.ResultsStore.record_chunk
+def slow(self, *a, **k):
+    record(self, *a, **k)
+    time.sleep(float(sys.argv[1]))
+store.ResultsStore.record_chunk = slow
+sys.exit(main(sys.argv[2:]))
+"""
+
+
 def _start(spec, out, throttle="0.05"):
-    env = dict(os.environ, PDM_SWEEP_THROTTLE=throttle)
-    cmd = [sys.executable, "-m", "pdm.cli", "sweep", str(spec), "--out", str(out), "--no-progress", "--resume"]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    cmd = [sys.executable, "-c", _SLOW_CLI, throttle, "sweep", str(spec), "--out", str(out), "--no-progress"]
+    return subprocess.Popen([*cmd, "--resume"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
 def _kill_after(proc, out, n_chunks, timeout=90):

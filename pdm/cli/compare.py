@@ -38,6 +38,8 @@ def register(sub):
 
 def cmd_compare(args) -> int:
     models = default_models() if args.models is None else [m.strip() for m in args.models.split(",") if m.strip()]
+    if not models:
+        raise UsageError(f"--models: {args.models!r}: name at least one model ({', '.join(MODELS)})")
     for m in models:
         if m not in MODELS:
             raise UsageError(f"--models: {m!r}: must be among {', '.join(MODELS)}")

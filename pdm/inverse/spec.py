@@ -73,6 +73,19 @@ def _parse_free(path: str, spec, base: Params, field: str) -> FreeParam:
     return make_free(path, initial, lo, hi)
 
 
+def as_bool(v, field: str, default: bool) -> bool:
+    """A YAML boolean (``true``/``false``; absent or null: ``default``). A quoted ``'false'``, a 0 or a word is
+    refused (one line), never taken as true because it is not empty."""
+    if v is None:
+        return default
+    if not isinstance(v, bool):
+        hint = (
+            f" (write {str(v).strip().lower()} without quotes)" if str(v).strip().lower() in ("true", "false") else ""
+        )
+        raise ConfigError(field, v, f"must be true or false{hint}")
+    return v
+
+
 def as_mapping(v, field) -> dict:
     if v is None:
         return {}
@@ -146,7 +159,7 @@ def _parse_dataset(entry: Mapping, data, path: Path, base: Params, free: list[Fr
             overrides=overrides,
             sigma_xy=sxy,
             sigma_heading=sh,
-            use_heading=bool(entry.get("use_heading", True)),
+            use_heading=as_bool(entry.get("use_heading"), f"{field}.use_heading", True),
             offset=offset_name,
             offset_value=offset_value,
         )

@@ -12,9 +12,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, resolve
+from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, parse_value, resolve
 from ..core.errors import ConfigError
+from ..core.names import did_you_mean
 from ..core.params import Params
+from ..core.units import parse_quantity
 from .files import load_yaml, read_yaml
 
 __all__ = ["load_config", "load_materials", "materials_file", "parse_overrides"]
@@ -39,15 +41,37 @@ def materials_file(config_dir: Path | None = None) -> Path | None:
     return None
 
 
+#: What a material of materials.yaml may state: the properties it supplies (:data:`MATERIAL_FIELDS`) and the
+#: paper's Table 2 mass for the basic geometry (read by ``pdm-sim compare``).
+MATERIAL_KEYS = {**{key: path for key, path in MATERIAL_FIELDS}, "table2_mass": None}
+
+
 def load_materials(config_dir: Path | None = None) -> dict[str, dict]:
-    """The materials table (name -> {density, mu_static, mu_dynamic}) for configs in ``config_dir``."""
+    """The materials table (name -> {density, mu_static, mu_dynamic, table2_mass}) for configs in
+    ``config_dir``. Checked whole when read, every error naming the file: names are text, each property is a
+    known key (a typo such as ``densty`` is refused, not ignored) with a value of its dimension."""
     path = materials_file(config_dir)
     if path is None:
         return {}
-    data = read_yaml(path, "materials.yaml", "a mapping name -> properties")
+    data = read_yaml(path, f"materials.yaml ({path})", "a mapping name -> properties")
     for name, props in data.items():
+        where = f"{path}: {name}"
+        if not isinstance(name, str):
+            raise ConfigError(str(path), name, f"a material name must be text (quote it: '{name}')")
         if not isinstance(props, Mapping):
-            raise ConfigError(f"materials.yaml: {name}", props, "must be a mapping of properties")
+            raise ConfigError(where, props, "must be a mapping of properties (density, mu_static, mu_dynamic)")
+        for key, raw in props.items():
+            if key not in MATERIAL_KEYS:
+                raise ConfigError(
+                    f"{where}.{key}", raw, f"is not a material property{did_you_mean(str(key), MATERIAL_KEYS)}"
+                )
+            try:
+                if MATERIAL_KEYS[key] is not None:
+                    parse_value(MATERIAL_KEYS[key], raw)
+                else:
+                    parse_quantity(raw, "mass", key)
+            except ConfigError as e:
+                raise ConfigError(f"{where}.{key}", raw, e.rule) from None
     return data
 
 

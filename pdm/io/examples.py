@@ -8,10 +8,11 @@ side.
 
 from __future__ import annotations
 
-import shutil
+import contextlib
 from pathlib import Path
 
 from ..core.errors import UsageError
+from .files import WriteError, atomic_write
 
 __all__ = ["FOLDERS", "copy_examples", "examples_root", "list_examples"]
 
@@ -43,25 +44,52 @@ def list_examples() -> list[str]:
 def copy_examples(dest: str | Path, overwrite: bool = False) -> list[Path]:
     """Copy the shipped examples into ``dest`` (created if needed), keeping ``configs/`` and ``sweeps/`` side by
     side. A file that exists with other content is refused (one line) unless ``overwrite``; identical files are
-    left as they are, so a second copy is a no-op."""
+    left as they are, so a second copy is a no-op. Everything is checked before the first byte is written (an
+    empty name, a file where a folder must be, a folder where a file must be); each file is written atomically,
+    and when the disk says no (full, read-only, permission denied) what this call wrote is removed again and the
+    one-line :class:`~pdm.io.files.WriteError` names the file."""
+    if not str(dest).strip():
+        raise UsageError(f"examples: {str(dest)!r}: give a folder name to copy the examples into")
     dest, root = Path(dest), examples_root()
     if dest.exists() and not dest.is_dir():
         raise UsageError(f"examples: {str(dest)!r}: exists and is not a folder")
     plan = []
     for rel in list_examples():
         src, dst = root / rel, dest / rel
-        if dst.exists():
-            if dst.is_file() and dst.read_bytes() == src.read_bytes():
+        for parent in list(Path(rel).parents)[:-1]:  # configs/, configs/data/, ...: must be folders
+            if (dest / parent).exists() and not (dest / parent).is_dir():
+                raise UsageError(f"examples: {str(dest / parent)!r}: exists and is not a folder; move it away")
+        if dst.exists() or dst.is_symlink():
+            if dst.is_dir() or not dst.is_file():
+                raise UsageError(f"examples: {str(dst)!r}: exists and is not a file; move it away")
+            if dst.read_bytes() == src.read_bytes():
                 continue
             if not overwrite:
                 raise UsageError(f"examples: {str(dst)!r}: exists with other content; pass --overwrite to replace it")
         plan.append((src, dst))
-    written = []
-    for src, dst in plan:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, dst)
-        written.append(dst)
-    return written
+    written: list[Path] = []
+    made: list[Path] = []
+    try:
+        for src, dst in plan:
+            missing = [d for d in (dst.parent, *dst.parent.parents) if not d.exists()]
+            try:
+                dst.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise WriteError(dst.parent, e, "cannot create the folder") from None
+            made += reversed(missing)
+            existed = dst.exists()
+            atomic_write(dst, src.read_bytes(), fsync=False, mark=False)  # the user's files from now on
+            if not existed:
+                written.append(dst)
+    except WriteError:
+        for f in written:
+            with contextlib.suppress(OSError):
+                f.unlink()
+        for d in reversed(made):
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
+    return [dst for _, dst in plan]
 
 
 def shipped_table_specs() -> list[Path]:

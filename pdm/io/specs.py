@@ -7,6 +7,7 @@ names, then validates it with :func:`pdm.sweep.spec.build_spec` and bounds its s
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -16,7 +17,7 @@ from ..core.names import did_you_mean
 from ..inverse.design import SPEC_KEYS as DESIGN_SPEC_KEYS
 from ..inverse.design import build_design
 from ..inverse.spec import SPEC_KEYS as FIT_SPEC_KEYS
-from ..inverse.spec import as_mapping, build_problem, check_data_entry
+from ..inverse.spec import as_bool, as_mapping, build_problem, check_data_entry
 from ..sweep.spec import SweepSpec, build_spec, check_size
 from .config import load_config, load_materials, parse_overrides
 from .files import read_yaml
@@ -30,9 +31,12 @@ def memory_budget() -> int:
     env = os.environ.get("PDM_MAX_MEMORY_GB")
     if env:
         try:
-            return int(float(env) * 2**30)
+            gib = float(env)
         except ValueError:
-            raise ConfigError("PDM_MAX_MEMORY_GB", env, "must be a number of GiB") from None
+            raise ConfigError("PDM_MAX_MEMORY_GB", env, "must be a positive number of GiB") from None
+        if not (math.isfinite(gib) and gib > 0):
+            raise ConfigError("PDM_MAX_MEMORY_GB", env, "must be a positive number of GiB")
+        return int(gib * 2**30)
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
@@ -194,7 +198,7 @@ def load_design_spec(path: str | Path, overrides=None):
         constraints=as_mapping(doc.get("constraints"), "constraints"),
         tolerance=doc.get("tolerance", "0.1%"),
         optimizer=as_mapping(doc.get("optimizer"), "optimizer"),
-        twin_check=bool(doc.get("twin_check", True)),
+        twin_check=as_bool(doc.get("twin_check"), "twin_check", True),
         outer_iterations=outer,
     )
 

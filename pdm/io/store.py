@@ -56,7 +56,7 @@ from .files import (
     temp_name,
 )
 
-__all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "load_results", "read_folder"]
+__all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "free_space", "load_results", "read_folder"]
 
 MANIFEST = "manifest.json"
 LOCK = ".pdm-sim.lock"
@@ -306,6 +306,19 @@ def _read_manifest(path: Path) -> dict | None:
             f"{path.parent}: manifest.json is unreadable; move the folder away or choose another --out"
         ) from None
     return check_manifest(man, path.parent)
+
+
+def free_space(out: str | Path) -> int | None:
+    """Free bytes on the file system of ``out`` (or of its nearest existing parent); None when unknown."""
+    import shutil
+
+    p = Path(out).absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return shutil.disk_usage(p).free
+    except OSError:
+        return None
 
 
 def chunk_path(out: Path, index: int) -> Path:

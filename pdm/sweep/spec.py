@@ -368,6 +368,13 @@ def _apply_overrides(doc: dict, overrides) -> dict:
     params = dict(doc.get("parameters") or {})
     sections = {p.split(".")[0] for p in config_paths()}
     for key, value in items.items():
+        if key == "base":  # read (with its materials.yaml) before the overrides apply: it cannot change here
+            raise ConfigError(
+                "--set base",
+                value,
+                "the base config is read from the spec: edit base: in the spec, or --set its "
+                "parameters (e.g. --set platform.slope='2 deg')",
+            )
         if key in SPEC_KEYS and key not in ("parameters", "sensitivity"):
             doc[key] = value
         elif key.split(".")[0] in sections:
@@ -418,6 +425,44 @@ def _check_sensitivity(block, outputs) -> dict | None:
         if o not in OUTPUT_CHOICES:
             raise ConfigError("sensitivity.outputs", o, f"is not an output{did_you_mean(o, OUTPUT_CHOICES)}")
     return out
+
+
+def check_sensitivity_design(sens: Mapping, swept, outputs) -> None:
+    """What the sensitivity stage needs of the spec, checked before anything runs: at least one swept continuous
+    parameter (the indices and derivatives are with respect to those), at least one differentiable output, Morris
+    levels >= 2, and a global design (N (D + 2) Sobol rows, r (D + 1) Morris rows) no larger than a sweep may be
+    (:data:`MAX_ROWS`: SALib allocates it whole)."""
+    continuous = [p for p in swept if not p.categorical]
+    if not continuous and not sens.get("with_respect_to") and (sens.get("local", True) or sens.get("global")):
+        raise ConfigError(
+            "sensitivity",
+            dict(sens),
+            "needs at least one swept continuous parameter (parameters: PATH: {min:, max:} or values:)",
+        )
+    wanted = list(sens.get("outputs") or [o for o in outputs if o in DIFFERENTIABLE_OUTPUTS])
+    for o in sens.get("outputs") or []:
+        if o not in DIFFERENTIABLE_OUTPUTS:
+            raise ConfigError(
+                "sensitivity.outputs", o, f"has no derivative: one of {', '.join(DIFFERENTIABLE_OUTPUTS)}"
+            )
+    if not wanted:
+        raise ConfigError(
+            "outputs",
+            list(outputs),
+            f"has no output a sensitivity can be computed for (one of {', '.join(DIFFERENTIABLE_OUTPUTS)})",
+        )
+    if "num_levels" in sens and sens["num_levels"] < 2:
+        raise ConfigError("sensitivity.num_levels", sens["num_levels"], "must be at least 2 (Morris grid levels)")
+    g, d = sens.get("global"), len(continuous) or len(swept)
+    if g in ("sobol", "morris"):
+        key, n, factor = ("n_base", sens.get("n_base", 1024), d + 2) if g == "sobol" else (
+            "n_trajectories", sens.get("n_trajectories", 64), d + 1)  # fmt: skip
+        if n * factor > MAX_ROWS:
+            raise ConfigError(
+                f"sensitivity.{key}",
+                n,
+                f"makes a {g} design of {n * factor:,d} model runs ({n:,d} x {factor}), more than {MAX_ROWS:,d}",
+            )
 
 
 def jsonable(x):
@@ -532,6 +577,8 @@ def build_spec(
     if len(set(outputs)) != len(outputs):
         raise ConfigError("outputs", outputs, "must be distinct")
     sensitivity = _check_sensitivity(doc.get("sensitivity"), outputs)
+    if sensitivity is not None:
+        check_sensitivity_design(sensitivity, swept, outputs)
     reference = None
     if doc.get("reference") is not None:
         if not isinstance(doc["reference"], str):
