@@ -32,13 +32,21 @@ def read_reference(path: str | Path):
 
     import pandas as pd
 
-    raw = pd.read_csv(io.StringIO(read_text(path, "reference")), dtype=str, keep_default_na=False)
+    try:
+        raw = pd.read_csv(io.StringIO(read_text(path, "reference")), dtype=str, keep_default_na=False)
+    except (ValueError, pd.errors.ParserError):  # EmptyDataError is a ValueError
+        raise ConfigError("reference", str(path), "is not a CSV table with a header line") from None
+    if raw.empty:
+        raise ConfigError("reference", str(path), "has no rows under its header")
     out = {}
     for col in raw.columns:
         m = _HEADER.match(col)
         if m is None:
             raise ConfigError(f"{path}: {col}", col, "is not a column header like 'R_max [mm]'")
         name, unit = m.group("name").strip(), (m.group("unit") or "").strip()
+        if name not in config_paths() and name not in _SI and name != "d_rel":
+            known = [*_SI, "d_rel", "a parameter path"]
+            raise ConfigError(f"{path}: {col}", name, f"is not a reference column (one of {', '.join(known)})")
         vals = raw[col].str.strip()
         try:
             if name == "object.material":
@@ -115,12 +123,15 @@ def compare(
         if not p.exists():
             raise ConfigError("compare", str(p), "does not exist")
     dirs = _result_dirs([p for p in paths if p not in specs])
+    named = {p.resolve() for p in paths}
     results = []
     for d in dirs:
         try:
             folder = read_folder(d)
         except ConfigError:
-            continue  # unfinished runs are not sources
+            if d.resolve() in named:  # a folder the user named: say what is wrong with it
+                raise
+            continue  # unfinished runs inside a folder of results are not sources
         man = folder["manifest"]
         results.append((man, folder["summary"]))
         if man.get("reference"):

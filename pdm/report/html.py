@@ -574,7 +574,9 @@ def render(results: str | Path, stem: str = "report"):
     figs = _Figures(stem)
     xs = [p.path for p in spec.parameters if p.path in df and p.path != "object.material"]
     main_outputs = [o for o in ("t_quarter", "R_max", "d_max", "slip_margin") if o in df] or outputs
-    if spec.method == "grid" and len(xs) == 1:
+    if not main_outputs:  # only boolean outputs (slips): nothing to draw, the summary table shows them
+        pass
+    elif spec.method == "grid" and len(xs) == 1:
         _fig_1d(figs, df, main_outputs, xs[0], ref)
     elif spec.method == "grid" and len(xs) == 2:
         _fig_maps(figs, df, [o for o in ("t_quarter", "R_max", "slip_margin") if o in df] or outputs, *xs)
@@ -590,7 +592,7 @@ def render(results: str | Path, stem: str = "report"):
             comparison_html = "".join(parts)
         except Exception as e:  # the comparison is a section, not the report: say why it is missing
             comparison_html = f"<p class='note'>Paper comparison unavailable: {html.escape(str(e))}</p>"
-        if not xs and labels is not None:
+        if not xs and labels is not None and main_outputs:
             _fig_reference(figs, df, ref, main_outputs, labels)
     if base is not None and len(base):
         _fig_tornado(figs, base, [o for o in ("t_quarter", "R_max", "slip_margin") if o in set(base["output"])])
