@@ -15,6 +15,7 @@ import json
 import shutil
 import subprocess
 import sys
+import tempfile
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,8 +43,8 @@ ALIAS_BOMB = "a: &a [lol,lol,lol,lol,lol,lol,lol,lol,lol]\n" + "".join(
 
 
 def _listing(root: Path) -> dict[str, tuple[int, int]]:
-    """Every file and folder under ``root`` with its size and modification time."""
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(root.rglob("*"))}
+    """Every file and folder under ``root`` with its size and modification time (of a link itself: lstat)."""
+    return {str(p.relative_to(root)): (p.lstat().st_size, p.lstat().st_mtime_ns) for p in sorted(root.rglob("*"))}
 
 
 def _write(path: Path, data: str | bytes) -> str:
@@ -120,6 +121,64 @@ def _folder(path: Path) -> Path:
 def _user_file(d, name, data=b"precious user data\n"):
     return _write(d / name, data)
 
+
+# ------------------------------------------------------------------------------------- issue 21, item 5 inputs
+def _sens_spec(d, name="sens.yaml", **kw):
+    doc = {
+        "parameters": {"platform.slope": {"min": "1 deg", "max": "4 deg", "num": 3}},
+        "sensitivity": {"local": True},
+    }
+    doc.update(kw)
+    return _spec(d, name, **doc)
+
+
+def _materials(d, text):
+    _write(d / "m" / "materials.yaml", text)
+    return ["run", _write(d / "m" / "cfg.yaml", "object:\n  material: steel\n"), "--model", "paper"]
+
+
+def _fifo(path: Path) -> str:
+    import os
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    os.mkfifo(path)
+    return str(path)
+
+
+def _symlink(path: Path, target: Path) -> str:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.symlink_to(target)
+    return str(path)
+
+
+def _fit_spec(d, **entry):
+    doc = yaml.safe_load((CONFIGS / "fit_tracked_basic.yaml").read_text())
+    doc["base"] = BASIC
+    doc["data"][0]["file"] = str(CONFIGS / "data" / "tracked_basic.csv")
+    doc["data"][0].update(entry)
+    return ["fit", _write(d / "fit.yaml", yaml.safe_dump(doc))]
+
+
+def _design_spec(d, **kw):
+    doc = yaml.safe_load(Path(DESIGN_POINT).read_text())
+    doc["base"] = BASIC
+    doc.update(kw)
+    return ["design", _write(d / "design.yaml", yaml.safe_dump(doc))]
+
+
+def _examples_over(d, rel: str, make):
+    make(d / "ex" / rel)
+    return ["examples", str(d / "ex")]
+
+
+def _reference_spec(d, csv_text: str):
+    doc = yaml.safe_load(Path(TABLE1).read_text())
+    doc.update(base=BASIC, model="paper", reference=_write(d / "ref.csv", csv_text))
+    return ["compare", "--no-fit", "--models", "paper", _write(d / "t1.yaml", yaml.safe_dump(doc))]
+
+
+MENTIONS = b"# measured by hand; compared later with pdm-sim (written by pdm-sim? no: by me)\nt,x\n0,1\n"
+PNG_MENTIONING = b"\x89PNG\r\n\x1a\n\x00\x00\x00\x12tEXtSoftware\x00pdm-sim" + bytes(40)
 
 RUN_SET = [
     # (case name, --set value, model, field named)
@@ -318,12 +377,116 @@ CASES = [
         lambda d: ["sweep", TABLE1, "--no-progress", "--out", str(Path(_user_file(d / "mine", "summary.csv")).parent)],
         "summary.csv",
     ),
+    # issue 21, item 5: ownership from a signature, never from words in the content
+    Case(
+        "trajectory_over_csv_mentioning_pdm_sim",
+        lambda d: ["run", BASIC, "--model", "paper", "--trajectory", _user_file(d, "meas.csv", MENTIONS)],
+        "meas.csv",
+    ),
+    Case(
+        "plot_over_png_with_pdm_sim_text_chunk",
+        lambda d: ["run", BASIC, "--model", "paper", "--plot", _user_file(d, "photo.png", PNG_MENTIONING)],
+        "photo.png",
+    ),
+    Case(
+        "compare_out_over_notes_mentioning_pdm_sim",
+        lambda d: ["compare", "--no-fit", "--out", _user_file(d, "notes.md", b"notes on pdm-sim, by me\n")],
+        "notes.md",
+    ),
+    Case(
+        "trajectory_into_dangling_symlink",
+        lambda d: ["run", BASIC, "--model", "paper", "--trajectory", _symlink(d / "t.csv", d / "elsewhere.csv")],
+        "symbolic link",
+    ),
+    Case(
+        "trajectory_into_a_fifo_with_overwrite",
+        lambda d: ["run", BASIC, "--model", "paper", "--overwrite", "--trajectory", _fifo(d / "pipe.csv")],
+        "pipe.csv",
+    ),
+    Case(
+        "plot_and_snapshots_same_path",
+        lambda d: ["run", BASIC, "--model", "paper", "--plot", str(d / "a.png"), "--snapshots", str(d / "a.png")],
+        "--snapshots",
+    ),
+    # spec values
+    Case(
+        "sobol_n_base_2_30",
+        lambda d: ["sensitivity", _sens_spec(d, sensitivity={"global": "sobol", "n_base": 2**30})],
+        "sensitivity.n_base",
+    ),
+    Case(
+        "morris_num_levels_1",
+        lambda d: ["sensitivity", _sens_spec(d, sensitivity={"global": "morris", "num_levels": 1})],
+        "sensitivity.num_levels",
+    ),
+    Case(
+        "morris_n_trajectories_1e9",
+        lambda d: ["sensitivity", _sens_spec(d, sensitivity={"global": "morris", "n_trajectories": 10**9})],
+        "sensitivity.n_trajectories",
+    ),
+    Case(
+        "sensitivity_without_a_swept_parameter",
+        lambda d: ["sweep", _sens_spec(d, parameters={"platform.slope": {"value": "2 deg"}})],
+        "sensitivity",
+    ),
+    Case("sensitivity_of_slips_only", lambda d: ["sensitivity", _sens_spec(d, outputs=["slips"])], "outputs"),
+    Case(
+        "sensitivity_outputs_slips",
+        lambda d: ["sensitivity", _sens_spec(d, sensitivity={"local": True, "outputs": ["slips"]})],
+        "sensitivity.outputs",
+    ),
+    Case(
+        "chunk_size_1_on_131072_rows",
+        lambda d: ["sweep", DESIGN_SPACE, "--set", "chunk_size=1", "--out", str(d / "o")],
+        "chunk_size",
+    ),
+    Case(
+        "penalty_1e9_steps",
+        lambda d: [
+            "run",
+            BASIC,
+            "--model",
+            "penalty",
+            "--set",
+            "simulation.n_frames=100000",
+            "--set",
+            "penalty.substeps=10000",
+        ],
+        "PDM_MAX_MINUTES",
+    ),
+    Case("material_named_1", lambda d: _materials(d, "1:\n  density: 7975 kg/m^3\n"), "materials.yaml"),
+    Case("material_key_typo", lambda d: _materials(d, "steel:\n  densty: 7975 kg/m^3\n"), "steel.densty"),
+    Case("material_bad_density", lambda d: _materials(d, "steel:\n  density: heavy\n"), "materials.yaml"),
+    Case("compare_models_empty", lambda d: ["compare", "--models", ""], "--models"),
+    Case("examples_empty_name", lambda d: ["examples", ""], "examples"),
+    Case("examples_configs_is_a_file", lambda d: _examples_over(d, "configs", lambda p: _write(p, "x")), "configs"),
+    Case(
+        "examples_overwrite_config_is_a_folder",
+        lambda d: [*_examples_over(d, "configs/paper_basic.yaml", _folder), "--overwrite"],
+        "paper_basic.yaml",
+    ),
+    # accepted silently before
+    Case("twin_check_quoted_false", lambda d: _design_spec(d, twin_check="false"), "twin_check"),
+    Case("use_heading_quoted_false", lambda d: _fit_spec(d, use_heading="false"), "use_heading"),
+    Case("set_base_other_yaml", lambda d: ["sweep", TABLE1, "--set", "base=other.yaml"], "--set base"),
+    Case(
+        "max_memory_negative",
+        lambda d: ["sweep", TABLE1, "--dry-run"],
+        "PDM_MAX_MEMORY_GB",
+        {"PDM_MAX_MEMORY_GB": "-1"},
+    ),
+    Case("reference_csv_garbage", lambda d: _reference_spec(d, "x\x01garbage;;\n\n"), "ref.csv"),
+    Case("reference_csv_unknown_column", lambda d: _reference_spec(d, "a,b\n1,2\n"), "ref.csv"),
+    # messages that mislead: what the path is, not "does not exist"
+    Case("config_is_dev_null", lambda d: ["run", "/dev/null"], "device"),
+    Case("config_is_a_fifo", lambda d: ["run", _fifo(d / "c.yaml")], "pipe"),
+    Case("config_is_a_folder", lambda d: ["run", str(_folder(d / "c.yaml"))], "folder"),
 ]
 
 
 def test_case_names_are_unique_and_counted():
     names = [c.name for c in CASES]
-    assert len(names) == len(set(names)) == 72
+    assert len(names) == len(set(names)) == 72 + 30
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
@@ -640,3 +803,336 @@ def test_fit_and_design_json_is_json(tmp_path):
     assert "platform.slope" in json.dumps(out)
     out, _ = _json_stdout("design", DESIGN_POINT, "--no-twin", "--json")
     assert out["twin_check"]["available"] is False  # --no-twin beside a spec applies
+
+
+# ------------------------------------------------------------------- issue 21: a finished folder is re-verified
+def _edit_summary_csv(out: Path):
+    lines = (out / "summary.csv").read_text().splitlines()
+    cells = lines[1].split(",")
+    cells[-3] = "9.999"  # one value of a finished summary, as a user's spreadsheet would save it
+    lines[1] = ",".join(cells)
+    (out / "summary.csv").write_text("\n".join(lines) + "\n")
+
+
+def _manifest_edit(**changes):
+    def edit(out: Path):
+        man = json.loads((out / "manifest.json").read_text())
+        man.update(changes)
+        (out / "manifest.json").write_text(json.dumps(man))
+
+    return edit
+
+
+FINISHED_DAMAGE = {
+    "summary_csv_value_edited": (_edit_summary_csv, "summary.csv"),
+    "summary_parquet_corrupted": (lambda out: _corrupt_bytes(out / "summary.parquet", None), "summary.parquet"),
+    "complete_without_summaries": (
+        lambda out: [(out / f).unlink() for f in ("summary.parquet", "summary.csv")],
+        "summary.parquet",
+    ),
+    "n_rows_edited": (_manifest_edit(n_rows=11), "n_rows"),
+}
+
+
+@pytest.mark.parametrize("damage", FINISHED_DAMAGE, ids=str)
+def test_finished_folder_is_reverified_and_resume_rebuilds_it(reference, tmp_path, capsys, damage):
+    """A finished folder whose summaries were edited or damaged (or whose manifest was) is never reported complete:
+    a rerun names the file and says --resume; report refuses it the same way; --resume verifies every chunk and
+    rebuilds exactly the uninterrupted result."""
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    edit, named = FINISHED_DAMAGE[damage]
+    edit(out)
+    before = _listing(tmp_path)
+    rc, err = _sweep(reference["spec"], out, capsys=capsys)
+    assert rc == 2 and err.count("\n") == 1 and named in err and "--resume" in err, err
+    assert _listing(tmp_path) == before
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--resume" in err and "Traceback" not in err, err
+    assert _listing(tmp_path) == before
+    rc, err = _sweep(reference["spec"], out, "--resume", capsys=capsys)
+    assert rc == 0, err
+    ref = reference["ref"]
+    assert pq.read_table(out / "summary.parquet").equals(pq.read_table(ref / "summary.parquet"))
+    assert (out / "summary.csv").read_bytes() == (ref / "summary.csv").read_bytes()
+    rc, err = _sweep(reference["spec"], out, capsys=capsys)  # and now it is complete again
+    assert rc == 0 and "already complete" in capsys.readouterr().out + err
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["chunks_replaced_by_a_file", "n_chunks_1e9", "spec_a_string", "spec_true", "status_unknown"],
+)
+def test_damaged_manifest_or_layout_one_line(reference, tmp_path, capsys, damage):
+    out = tmp_path / "run"
+    shutil.copytree(reference["ref"], out)
+    if damage == "chunks_replaced_by_a_file":
+        shutil.rmtree(out / "chunks")
+        (out / "chunks").write_text("not a folder\n")
+    else:
+        value = {"n_chunks_1e9": ("n_chunks", 10**9), "spec_a_string": ("spec", "0"), "spec_true": ("spec", True),
+                 "status_unknown": ("status", "done")}[damage]  # fmt: skip
+        _manifest_edit(**dict([value]))(out)
+    before = _listing(tmp_path)
+    for flags in ((), ("--resume",)):
+        rc, err = _sweep(reference["spec"], out, *flags, capsys=capsys)
+        assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+        assert "move" in err or "--resume" in err  # a way out
+    assert _listing(tmp_path) == before
+
+
+def test_report_and_compare_of_damaged_products(reference, tmp_path, capsys):
+    """An emptied sensitivity table (sobol.csv) or a copied reference.csv replaced by garbage: one line, exit 2."""
+    from pdm.io.files import sha256_file
+
+    out = tmp_path / "t1"
+    shutil.copytree(reference["t1"], out)
+    man = json.loads((out / "manifest.json").read_text())
+    assert "reference.csv" in man["checksums"] and "summary.parquet" in man["checksums"]
+    (out / "reference.csv").write_bytes(b"\x00garbage;;\n")
+    capsys.readouterr()
+    for argv in (["report", str(out)], ["compare", "--no-fit", "--models", "paper", str(out)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "reference.csv" in err and "checksum" in err, err
+    shutil.copy(reference["t1"] / "reference.csv", out / "reference.csv")
+    (out / "sobol.csv").write_text("output,parameter,S1\nR,platform.slope,0.5\n")
+    man["checksums"]["sobol.csv"] = sha256_file(out / "sobol.csv")
+    (out / "manifest.json").write_text(json.dumps(man))
+    (out / "sobol.csv").write_text("")  # emptied
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "sobol.csv" in err and "Traceback" not in err, err
+
+
+def test_report_of_a_sweep_of_slips_only(tmp_path, capsys):
+    spec = _spec(tmp_path, outputs=["slips"])
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert main(["report", str(tmp_path / "o")]) == 0
+    assert "slips" in (tmp_path / "o" / "report.html").read_text()
+    capsys.readouterr()
+
+
+# ------------------------------------------------------------------ issue 21: ownership from a signature only
+def test_overwrite_keeps_the_users_spec_yaml(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    spec = Path(_spec(mine, "spec.yaml"))
+    text = spec.read_bytes()
+    assert main(["sweep", str(spec), "--out", str(mine), "--no-progress"]) == 2  # a foreign folder: refused
+    assert main(["sweep", str(spec), "--out", str(mine), "--no-progress", "--overwrite"]) == 0
+    err = capsys.readouterr().err
+    assert spec.read_bytes() == text and "spec.pdm-sim.yaml" in err
+    man = json.loads((mine / "manifest.json").read_text())
+    assert man["files"]["spec"] == "spec.pdm-sim.yaml" and (mine / "spec.pdm-sim.yaml").is_file()
+    assert main(["sweep", str(spec), "--out", str(mine), "--no-progress"]) == 0  # rerun: complete, yours kept
+    assert spec.read_bytes() == text
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("xattrs", [True, False], ids=["xattr", "signature_file"])
+def test_single_output_owned_by_signature_not_by_words(tmp_path, capsys, monkeypatch, xattrs):
+    """A file the tool wrote is replaced on the next run; once edited (even to mention pdm-sim) it is the user's.
+    Without extended attributes the signature lives in a file beside it."""
+    import errno
+    import os
+
+    if not xattrs:
+
+        def no_xattr(*a, **k):
+            raise OSError(errno.ENOTSUP, "Operation not supported")
+
+        monkeypatch.setattr(os, "setxattr", no_xattr)
+    traj = tmp_path / "traj.csv"
+    argv = ["run", BASIC, "--model", "paper", "--trajectory", str(traj)]
+    assert main(argv) == 0
+    assert (tmp_path / ".traj.csv.pdm-sim-sig").is_file() != xattrs
+    assert main(argv) == 0  # its own file: replaced without --overwrite
+    traj.write_text(traj.read_text() + "# edited by me after pdm-sim wrote it\n")
+    capsys.readouterr()
+    assert main(argv) == 2
+    assert "not written by pdm-sim" in capsys.readouterr().err
+    assert traj.read_text().endswith("# edited by me after pdm-sim wrote it\n")
+
+
+def test_report_out_over_html_mentioning_pdm_sim(reference, tmp_path, capsys):
+    out = tmp_path / "t1"
+    shutil.copytree(reference["t1"], out)
+    notes = Path(_user_file(tmp_path, "notes.html", b"<html><meta name='generator' content='pdm-sim'>mine</html>"))
+    before = _listing(tmp_path)
+    capsys.readouterr()
+    assert main(["report", str(out), "--out", str(notes)]) == 2
+    assert "notes.html" in capsys.readouterr().err and _listing(tmp_path) == before
+
+
+# ----------------------------------------------------------------- issue 21: when the disk says no
+class _FullDisk:
+    """``open`` for pdm.io.files whose writes fail with ``err`` (ENOSPC: full; EROFS: read-only)."""
+
+    def __init__(self, err):
+        self.err = err
+
+    def __call__(self, path, mode="r", *a, **k):
+        import builtins
+        import os
+
+        if "w" in mode:
+            fh = builtins.open(path, mode, *a, **k)
+            err = self.err
+
+            class Fails:
+                def __enter__(self):
+                    return self
+
+                def __exit__(self, *exc):
+                    fh.close()
+
+                def write(self, data):
+                    raise OSError(err, os.strerror(err), str(path))
+
+                def __getattr__(self, name):
+                    return getattr(fh, name)
+
+            return Fails()
+        return builtins.open(path, mode, *a, **k)
+
+
+def _writers(d: Path, results: Path) -> dict[str, list[str]]:
+    return {
+        "run_plot": ["run", BASIC, "--model", "paper", "--plot", str(d / "p.png")],
+        "run_trajectory": ["run", BASIC, "--model", "paper", "--trajectory", str(d / "t.csv")],
+        "sweep_out": ["sweep", _small_spec(d / "spec"), "--out", str(d / "o"), "--no-progress"],
+        "report_out": ["report", str(results), "--out", str(d / "r.html")],
+        "examples": ["examples", str(d / "ex")],
+        "fit_out": ["fit", _fit_spec(d / "spec")[1], "--out", str(d / "fit"), "--json"],
+    }
+
+
+@pytest.mark.parametrize("errno_name", ["ENOSPC", "EROFS"])
+def test_every_writer_on_a_full_or_read_only_disk(reference, tmp_path, capsys, monkeypatch, errno_name):
+    """Every writer, its write failing as on a full (ENOSPC) or read-only (EROFS) file system -- simulated at the
+    write layer (pdm.io.files), so it runs without root: one line naming the file, exit 2, and no file of this
+    call left behind (no temporary file, no half-written output). test_writers_on_a_real_2_mb_tmpfs tries it
+    for real where mount works."""
+    import errno
+
+    import pdm.io.files as files
+
+    results = tmp_path / "t1"
+    shutil.copytree(reference["t1"], results)
+    d = tmp_path / "w"
+    d.mkdir()
+    argv = _writers(d, results)
+    monkeypatch.setattr(files, "open", _FullDisk(getattr(errno, errno_name)), raising=False)
+    for name, args in argv.items():
+        before = _listing(tmp_path)
+        capsys.readouterr()
+        rc = main(args)
+        err = capsys.readouterr().err
+        lines = [ln for ln in err.splitlines() if ln.startswith("pdm-sim: error:")]
+        assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (name, err)
+        assert "cannot write" in lines[0] or "cannot create" in lines[0], (name, lines[0])
+        after = _listing(tmp_path)
+        new = sorted(set(after) - set(before))
+        # a sweep keeps its (unfinished, resumable) folder and manifest; nothing else of any writer stays
+        allowed = {"w/o", "w/o/manifest.json", "w/o/.pdm-sim.lock", "w/o/chunks"} if name == "sweep_out" else set()
+        assert not [n for n in new if n not in allowed and not n.startswith("w/o/spec")], (name, new)
+        assert not [n for n in new if ".tmp-" in n], (name, new)
+
+
+def _mount_tmpfs(path: Path, size: str = "2m") -> bool:
+    import os
+
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return False
+    path.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
+    return r.returncode == 0
+
+
+@pytest.mark.slow
+def test_writers_on_a_real_2_mb_tmpfs(reference, tmp_path, capsys):
+    """The same on a real 2 MB tmpfs, filled up, then remounted read-only (with an unfinished folder to --resume
+    there). Needs root and mount (a container may refuse: then skipped; the simulated test above still runs)."""
+    import os
+
+    mnt = tmp_path / "mnt"
+    if not _mount_tmpfs(mnt):
+        pytest.skip("cannot mount a tmpfs here (needs root and mount)")
+    try:
+        results = tmp_path / "t1"
+        shutil.copytree(reference["t1"], results)
+        unfinished = mnt / "unfinished"
+        shutil.copytree(reference["ref"], unfinished)
+        _interrupt(unfinished)
+        with open(mnt / "fill", "wb") as fh:  # leave ~24 KiB: less than any writer needs
+            free = shutil.disk_usage(mnt).free
+            fh.write(b"\0" * max(0, free - (24 << 10)))
+        for label, remount in (("full", None), ("read-only", "remount,ro")):
+            if remount:
+                subprocess.run(["mount", "-o", remount, str(mnt)], check=True)
+            cases = dict(_writers(mnt, results))
+            cases.pop("run_trajectory")  # a 25 KB CSV may fit in what is left: not a failure to provoke
+            if remount:
+                cases["resume_unfinished"] = ["sweep", reference["spec"], "--out", str(unfinished), "--resume"]
+            for name, args in cases.items():
+                before = _listing(mnt)
+                capsys.readouterr()
+                rc = main([*args, "--no-progress"] if args[0] == "sweep" and "--no-progress" not in args else args)
+                err = capsys.readouterr().err
+                lines = [ln for ln in err.splitlines() if ln.startswith("pdm-sim: error:")]
+                assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (label, name, err)
+                new = sorted(set(_listing(mnt)) - set(before))
+                assert not [n for n in new if ".tmp-" in n], (label, name, new)
+                if name != "sweep_out":
+                    assert not new, (label, name, new)
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+        os.sync()
+
+
+# ------------------------------------------------------------------ issue 21: permission denied, without root
+def _as_nobody(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", sys.executable, "-m", "pdm.cli", *args]
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT), "HOME": str(cwd)}
+    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_permission_denied_one_line_without_root_override(tmp_path_factory):
+    """Inputs of mode 000 and outputs or locks in a read-only folder, tried as an unprivileged user (setpriv to
+    nobody: root's override capabilities would hide the errors). Skipped where that is not possible."""
+    import os
+
+    if os.geteuid() != 0 or shutil.which("setpriv") is None:
+        pytest.skip("needs root (to drop to nobody) and setpriv")
+    d = Path(tempfile.mkdtemp(prefix="pdm-perm-", dir="/tmp"))
+    try:
+        d.chmod(0o755)
+        probe = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", sys.executable, "-c",
+                                "import pdm"], env={"PYTHONPATH": str(ROOT)}, capture_output=True)  # fmt: skip
+        if probe.returncode != 0:
+            pytest.skip("nobody cannot import pdm from this checkout")
+        closed = Path(_write(d / "closed.yaml", Path(BASIC).read_text()))
+        closed.chmod(0)
+        spec = Path(_small_spec(d))
+        spec.chmod(0o644)
+        ro = d / "ro"
+        ro.mkdir()
+        shutil.copytree(reference_dir := Path(_write(d / "x" / "keep", "")).parent, ro / "unused")
+        ro.chmod(0o555)
+        cases = {
+            "config_mode_000": (["run", str(closed), "--model", "paper"], "closed.yaml"),
+            "spec_mode_000": (["sweep", str(closed), "--out", str(d / "o")], "closed.yaml"),
+            "sweep_out_in_read_only_folder": (["sweep", str(spec), "--out", str(ro / "o"), "--no-progress"], "ro"),
+            "examples_in_read_only_folder": (["examples", str(ro / "ex")], "ro"),
+            "fit_out_in_read_only_folder": (["fit", str(closed), "--out", str(ro / "fit")], "closed.yaml"),
+        }
+        for name, (args, named) in cases.items():
+            r = _as_nobody(args, d)
+            lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+            assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, (name, r.stderr[-2000:])
+            assert named in lines[0] and ("permission" in lines[0].lower()), (name, lines[0])
+        assert reference_dir.is_dir() and sorted(p.name for p in ro.iterdir()) == ["unused"]
+    finally:
+        subprocess.run(["chmod", "-R", "u+rwX", str(d)])
+        shutil.rmtree(d, ignore_errors=True)

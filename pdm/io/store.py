@@ -524,6 +524,10 @@ class ResultsStore:
             return store, "new"
         except BaseException:
             lock.release()
+            if created:  # the folder was made by this call: leave nothing of it (the lock file is ours too)
+                with contextlib.suppress(OSError):
+                    (out / LOCK).unlink(missing_ok=True)
+                    out.rmdir()
             raise
 
     @classmethod
