@@ -12,10 +12,10 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -856,8 +856,8 @@ def test_finished_folder_is_reverified_and_resume_rebuilds_it(reference, tmp_pat
     ref = reference["ref"]
     assert pq.read_table(out / "summary.parquet").equals(pq.read_table(ref / "summary.parquet"))
     assert (out / "summary.csv").read_bytes() == (ref / "summary.csv").read_bytes()
-    rc, err = _sweep(reference["spec"], out, capsys=capsys)  # and now it is complete again
-    assert rc == 0 and "already complete" in capsys.readouterr().out + err
+    assert main(["sweep", reference["spec"], "--out", str(out), "--no-progress"]) == 0  # complete again
+    assert "already complete" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -997,14 +997,14 @@ class _FullDisk:
         return builtins.open(path, mode, *a, **k)
 
 
-def _writers(d: Path, results: Path) -> dict[str, list[str]]:
+def _writers(d: Path, results: Path, specs: Path) -> dict[str, list[str]]:
     return {
         "run_plot": ["run", BASIC, "--model", "paper", "--plot", str(d / "p.png")],
         "run_trajectory": ["run", BASIC, "--model", "paper", "--trajectory", str(d / "t.csv")],
-        "sweep_out": ["sweep", _small_spec(d / "spec"), "--out", str(d / "o"), "--no-progress"],
+        "sweep_out": ["sweep", _small_spec(specs), "--out", str(d / "o"), "--no-progress"],
         "report_out": ["report", str(results), "--out", str(d / "r.html")],
         "examples": ["examples", str(d / "ex")],
-        "fit_out": ["fit", _fit_spec(d / "spec")[1], "--out", str(d / "fit"), "--json"],
+        "fit_out": ["fit", _fit_spec(specs)[1], "--out", str(d / "fit"), "--json"],
     }
 
 
@@ -1022,7 +1022,7 @@ def test_every_writer_on_a_full_or_read_only_disk(reference, tmp_path, capsys, m
     shutil.copytree(reference["t1"], results)
     d = tmp_path / "w"
     d.mkdir()
-    argv = _writers(d, results)
+    argv = _writers(d, results, tmp_path / "specs")
     monkeypatch.setattr(files, "open", _FullDisk(getattr(errno, errno_name)), raising=False)
     for name, args in argv.items():
         before = _listing(tmp_path)
@@ -1036,7 +1036,7 @@ def test_every_writer_on_a_full_or_read_only_disk(reference, tmp_path, capsys, m
         new = sorted(set(after) - set(before))
         # a sweep keeps its (unfinished, resumable) folder and manifest; nothing else of any writer stays
         allowed = {"w/o", "w/o/manifest.json", "w/o/.pdm-sim.lock", "w/o/chunks"} if name == "sweep_out" else set()
-        assert not [n for n in new if n not in allowed and not n.startswith("w/o/spec")], (name, new)
+        assert not [n for n in new if n not in allowed and not n.startswith(("w/o/spec", "specs"))], (name, new)
         assert not [n for n in new if ".tmp-" in n], (name, new)
 
 
@@ -1071,7 +1071,7 @@ def test_writers_on_a_real_2_mb_tmpfs(reference, tmp_path, capsys):
         for label, remount in (("full", None), ("read-only", "remount,ro")):
             if remount:
                 subprocess.run(["mount", "-o", remount, str(mnt)], check=True)
-            cases = dict(_writers(mnt, results))
+            cases = dict(_writers(mnt, results, tmp_path / "specs"))
             cases.pop("run_trajectory")  # a 25 KB CSV may fit in what is left: not a failure to provoke
             if remount:
                 cases["resume_unfinished"] = ["sweep", reference["spec"], "--out", str(unfinished), "--resume"]
@@ -1084,6 +1084,8 @@ def test_writers_on_a_real_2_mb_tmpfs(reference, tmp_path, capsys):
                 assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (label, name, err)
                 new = sorted(set(_listing(mnt)) - set(before))
                 assert not [n for n in new if ".tmp-" in n], (label, name, new)
+                if name == "fit_out":  # claimed (marked) before the fit; its products could not be written
+                    new = [n for n in new if n not in ("fit", "fit/.pdm-sim-folder.json")]
                 if name != "sweep_out":
                     assert not new, (label, name, new)
     finally:
@@ -1092,47 +1094,58 @@ def test_writers_on_a_real_2_mb_tmpfs(reference, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ issue 21: permission denied, without root
-def _as_nobody(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", sys.executable, "-m", "pdm.cli", *args]
-    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT), "HOME": str(cwd)}
+_NO_OVERRIDE = ["setpriv", "--bounding-set=-dac_override,-dac_read_search", "--inh-caps=-dac_override,-dac_read_search"]
+
+
+def _without_override(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """The CLI as root without the capabilities that override file permissions (CAP_DAC_OVERRIDE,
+    CAP_DAC_READ_SEARCH): mode 000 and read-only folders then refuse it as they refuse any user."""
+    cmd = [*_NO_OVERRIDE, sys.executable, "-m", "pdm.cli", *args]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
 
 
-def test_permission_denied_one_line_without_root_override(tmp_path_factory):
-    """Inputs of mode 000 and outputs or locks in a read-only folder, tried as an unprivileged user (setpriv to
-    nobody: root's override capabilities would hide the errors). Skipped where that is not possible."""
-    import os
-
+@pytest.mark.slow
+def test_permission_denied_one_line_without_root_override(reference, tmp_path):
+    """Inputs of mode 000 and outputs or locks in a read-only folder, tried without root's override capabilities
+    (setpriv; as an ordinary user the same holds without it). Skipped where setpriv cannot drop them."""
     if os.geteuid() != 0 or shutil.which("setpriv") is None:
-        pytest.skip("needs root (to drop to nobody) and setpriv")
-    d = Path(tempfile.mkdtemp(prefix="pdm-perm-", dir="/tmp"))
+        pytest.skip("needs root and setpriv (to drop the permission-override capabilities)")
+    probe = Path(_write(tmp_path / "probe", "x"))
+    probe.chmod(0)
+    r = subprocess.run([*_NO_OVERRIDE, "cat", str(probe)], capture_output=True)
+    if r.returncode == 0:
+        pytest.skip("setpriv could not drop CAP_DAC_OVERRIDE here")
+    closed = Path(_write(tmp_path / "closed.yaml", Path(BASIC).read_text()))
+    closed.chmod(0)
+    spec = Path(_small_spec(tmp_path))
+    ro = tmp_path / "ro"
+    unfinished = ro / "unfinished"
+    shutil.copytree(reference["ref"], unfinished)
+    _interrupt(unfinished)
+    cases = {
+        "config_mode_000": (["run", str(closed), "--model", "paper"], "closed.yaml"),
+        "spec_mode_000": (["sweep", str(closed), "--out", str(tmp_path / "o")], "closed.yaml"),
+        "fit_spec_mode_000": (["fit", str(closed)], "closed.yaml"),
+        "sweep_out_in_read_only_folder": (["sweep", str(spec), "--out", str(ro / "o"), "--no-progress"], "ro"),
+        "resume_in_read_only_folder": (
+            ["sweep", reference["spec"], "--out", str(unfinished), "--no-progress", "--resume"],
+            "unfinished",
+        ),
+        "plot_in_read_only_folder": (["run", BASIC, "--model", "paper", "--plot", str(ro / "p.png")], "ro"),
+    }
+    unfinished.chmod(0o555)
+    ro.chmod(0o555)
     try:
-        d.chmod(0o755)
-        probe = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", sys.executable, "-c",
-                                "import pdm"], env={"PYTHONPATH": str(ROOT)}, capture_output=True)  # fmt: skip
-        if probe.returncode != 0:
-            pytest.skip("nobody cannot import pdm from this checkout")
-        closed = Path(_write(d / "closed.yaml", Path(BASIC).read_text()))
-        closed.chmod(0)
-        spec = Path(_small_spec(d))
-        spec.chmod(0o644)
-        ro = d / "ro"
-        ro.mkdir()
-        shutil.copytree(reference_dir := Path(_write(d / "x" / "keep", "")).parent, ro / "unused")
-        ro.chmod(0o555)
-        cases = {
-            "config_mode_000": (["run", str(closed), "--model", "paper"], "closed.yaml"),
-            "spec_mode_000": (["sweep", str(closed), "--out", str(d / "o")], "closed.yaml"),
-            "sweep_out_in_read_only_folder": (["sweep", str(spec), "--out", str(ro / "o"), "--no-progress"], "ro"),
-            "examples_in_read_only_folder": (["examples", str(ro / "ex")], "ro"),
-            "fit_out_in_read_only_folder": (["fit", str(closed), "--out", str(ro / "fit")], "closed.yaml"),
-        }
+        before = _listing(tmp_path)
         for name, (args, named) in cases.items():
-            r = _as_nobody(args, d)
+            r = _without_override(args, tmp_path)
             lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
             assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, (name, r.stderr[-2000:])
-            assert named in lines[0] and ("permission" in lines[0].lower()), (name, lines[0])
-        assert reference_dir.is_dir() and sorted(p.name for p in ro.iterdir()) == ["unused"]
+            assert named in lines[0] and "permission denied" in lines[0].lower(), (name, lines[0])
+        after = _listing(tmp_path)
+        assert {k: v for k, v in after.items() if "MUJOCO_LOG" not in k} == before
     finally:
-        subprocess.run(["chmod", "-R", "u+rwX", str(d)])
-        shutil.rmtree(d, ignore_errors=True)
+        ro.chmod(0o755)
+        unfinished.chmod(0o755)
+        closed.chmod(0o644)

@@ -398,8 +398,7 @@ def _layout_problem(old: Mapping, fresh: Mapping | None = None) -> str | None:
 
 def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
     """Re-verify a finished folder: every file the manifest lists must be there and match its recorded SHA-256
-    (``checksums``; a folder written before they were recorded: the summary must at least read, with n_rows
-    rows). Returns (what is wrong or None, whether the summaries themselves are fine)."""
+    (``checksums``, where recorded) and the summary must read, with ``n_rows`` rows. Returns (what is wrong or None, whether the summaries themselves are fine)."""
     sums = man.get("checksums") or {}
     for name in SUMMARIES:
         if not (out / name).is_file():
@@ -414,15 +413,14 @@ def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
             return f"{name} cannot be read ({e.strerror})", name not in SUMMARIES
         if not ok:
             return f"{name} does not match the checksum the run recorded (edited or damaged)", name not in SUMMARIES
-    if "summary.parquet" not in sums:
-        import pyarrow.parquet as pq
+    import pyarrow.parquet as pq
 
-        try:
-            rows = pq.read_metadata(out / "summary.parquet").num_rows
-        except Exception as e:  # pyarrow raises several types for a damaged file
-            return f"summary.parquet does not read ({type(e).__name__})", False
-        if rows != man["n_rows"]:
-            return f"summary.parquet holds {rows} rows, not {man['n_rows']}", False
+    try:
+        rows = pq.read_metadata(out / "summary.parquet").num_rows
+    except Exception as e:  # pyarrow raises several types for a damaged file
+        return f"summary.parquet does not read ({type(e).__name__})", False
+    if rows != man["n_rows"]:
+        return f"summary.parquet holds {rows} rows but manifest.json says n_rows {man['n_rows']}", False
     return None, True
 
 
