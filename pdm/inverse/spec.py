@@ -70,7 +70,20 @@ def _parse_free(path: str, spec, base: Params, field: str) -> FreeParam:
     initial = float(get(base, path)) if init_raw is None else param_quantity(path, init_raw, f"{field}.initial")
     lo = None if lower is None else param_quantity(path, lower, f"{field}.bounds")
     hi = None if upper is None else param_quantity(path, upper, f"{field}.bounds")
-    return make_free(path, initial, lo, hi)
+    try:
+        return make_free(path, initial, lo, hi)
+    except ConfigError as e:  # say it with the values as the user wrote them, not their SI form
+        if not e.field.endswith(".initial"):
+            raise ConfigError(e.field, [lower, upper], e.rule) from None
+        stated = [lower, upper] if (lower, upper) != (None, None) else None
+        where = f"the bounds {stated}" if stated else "the default bounds of the parameter (physical limits)"
+        if init_raw is None:
+            raise ConfigError(
+                e.field,
+                f"{initial:g} (the base value)",
+                f"is not strictly inside {where}: give an initial value, e.g. {path}=VALUE",
+            ) from None
+        raise ConfigError(e.field, init_raw, f"must lie strictly inside {where}") from None
 
 
 def as_bool(v, field: str, default: bool) -> bool:

@@ -30,7 +30,7 @@ from ..core.config import config_paths, parse_value
 from ..core.data import MEASURABLE, SummaryTable, TrackedRun
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
-from ..core.params import field_info
+from ..core.params import STATIC_RANGES, field_info
 from ..core.units import parse_quantity
 from .config import load_materials
 from .files import read_text
@@ -74,6 +74,21 @@ def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise ConfigError("data", str(path), "is empty (expected a header line and data rows)")
+    first = lines[0][1].strip()
+    if first.lower().startswith("sep=") and len(first) == 5:  # Excel's separator line
+        if first[4] != ",":
+            raise ConfigError(f"{path.name} line {lines[0][0]}", first, "only comma-separated CSV is read (sep=,)")
+        lines = lines[1:]
+        if not lines:
+            raise ConfigError("data", str(path), "is empty (expected a header line and data rows)")
+    header_line = lines[0][1]
+    for sep, name in (("\t", "tab"), (";", "semicolon")):
+        if sep in header_line and "," not in header_line:
+            raise ConfigError(
+                f"{path.name} line {lines[0][0]}",
+                header_line[:60],
+                f"is {name}-separated: save it as comma-separated CSV",
+            )
     parsed = list(csv.reader([ln for _, ln in lines], skipinitialspace=True))
     header = [h.strip() for h in parsed[0]]
     rows = [(lines[k][0], [c.strip() for c in parsed[k]]) for k in range(1, len(parsed))]
@@ -143,12 +158,26 @@ def read_trajectory(path: str | Path, min_points: int = 5) -> TrackedRun:
         raise ConfigError(fname, missing[0], f"missing column {missing[0]!r} (need t, x, y; found: {found})")
     if len(rows) < min_points:
         raise ConfigError(fname, len(rows), f"too few points: a tracked run needs at least {min_points} frames")
+    max_frames = STATIC_RANGES["simulation.n_frames"][1]
+    if len(rows) > max_frames:  # bounded before the arrays are filled and before a simulation is sized from it
+        raise ConfigError(
+            fname, f"{len(rows):,d} frames", f"more than the {max_frames:,d} frames a simulation may have: thin it out"
+        )
     data = {k: np.empty(len(rows)) for k in cols}
     for i, (lineno, cells) in enumerate(rows):
         where = f"{fname} line {lineno}"
         for k, (j, scale) in cols.items():
             data[k][i] = _number(cells[j], where, header[j]) * scale
     t = data["t"]
+    t_header = header[cols["t"][0]]
+    max_duration = 600.0  # s: the longest simulation.duration (pdm.core.params RULES)
+    if _split_header(t_header, fname)[1] is None and len(t) and float(np.max(np.abs(t))) > max_duration:
+        raise ConfigError(
+            f"{fname} column {t_header!r}",
+            f"{float(np.max(np.abs(t))):g}",
+            f"times without a unit are seconds, longer than a run may be ({max_duration:g} s); "
+            "if they are milliseconds write 't [ms]'",
+        )
     dt = np.diff(t)
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0)) + 1

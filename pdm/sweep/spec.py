@@ -375,7 +375,11 @@ def _apply_overrides(doc: dict, overrides) -> dict:
                 "the base config is read from the spec: edit base: in the spec, or --set its "
                 "parameters (e.g. --set platform.slope='2 deg')",
             )
-        if key in SPEC_KEYS and key not in ("parameters", "sensitivity"):
+        if key in ("parameters", "sensitivity"):
+            raise ConfigError(
+                f"--set {key}", value, f"the {key} block is edited in the spec; --set PATH=VALUE fixes one parameter"
+            )
+        if key in SPEC_KEYS:
             doc[key] = value
         elif key.split(".")[0] in sections:
             if key not in config_paths():
