@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -175,6 +176,13 @@ def _reference_spec(d, csv_text: str):
     doc = yaml.safe_load(Path(TABLE1).read_text())
     doc.update(base=BASIC, model="paper", reference=_write(d / "ref.csv", csv_text))
     return ["compare", "--no-fit", "--models", "paper", _write(d / "t1.yaml", yaml.safe_dump(doc))]
+
+
+TRACKED = str(CONFIGS / "data" / "tracked_basic.csv")
+
+
+def _fit_data(d, text: str):
+    return ["fit", "--data", _write(d / "run.csv", text), "--base", BASIC, "--free", "platform.slope=2.5 deg"]
 
 
 MENTIONS = b"# measured by hand; compared later with pdm-sim (written by pdm-sim? no: by me)\nt,x\n0,1\n"
@@ -481,12 +489,49 @@ CASES = [
     Case("config_is_dev_null", lambda d: ["run", "/dev/null"], "device"),
     Case("config_is_a_fifo", lambda d: ["run", _fifo(d / "c.yaml")], "pipe"),
     Case("config_is_a_folder", lambda d: ["run", str(_folder(d / "c.yaml"))], "folder"),
+    # tracked CSVs and free parameters: the message names what is really wrong
+    Case(
+        "tracked_csv_tab_separated",
+        lambda d: _fit_data(d, "t [s]\tx [mm]\ty [mm]\n" + "".join(f"{i / 10}\t{i}\t{i}\n" for i in range(9))),
+        "tab-separated",
+    ),
+    Case(
+        "tracked_csv_ms_under_unitless_t",
+        lambda d: _fit_data(d, "t,x [mm],y [mm]\n" + "".join(f"{i * 33},{i},{i}\n" for i in range(200))),
+        "t [ms]",
+    ),
+    Case(
+        "tracked_csv_more_frames_than_a_simulation",
+        lambda d: _fit_data(d, "t [s],x [mm],y [mm]\n" + "".join(f"{i / 1e4},0,0\n" for i in range(100_001))),
+        "100,000 frames",
+    ),
+    Case(
+        "free_without_initial_on_its_bound",
+        lambda d: ["fit", "--data", TRACKED, "--base", BASIC, "--free", "contact.rolling_resistance"],
+        "base value",
+    ),
+    Case(
+        "free_initial_shown_as_written",
+        lambda d: [
+            "fit",
+            "--data",
+            TRACKED,
+            "--base",
+            BASIC,
+            "--free",
+            "platform.slope=10 deg",
+            "--bounds",
+            "platform.slope=1 deg,5 deg",
+        ],
+        "'10 deg'",
+    ),
+    Case("set_parameters_block", lambda d: ["sweep", TABLE1, "--set", "parameters=x"], "--set parameters"),
 ]
 
 
 def test_case_names_are_unique_and_counted():
     names = [c.name for c in CASES]
-    assert len(names) == len(set(names)) == 72 + 30
+    assert len(names) == len(set(names)) == 72 + 36
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
@@ -1149,3 +1194,15 @@ def test_permission_denied_one_line_without_root_override(reference, tmp_path):
         ro.chmod(0o755)
         unfinished.chmod(0o755)
         closed.chmod(0o644)
+
+
+def test_excel_sep_line_is_read_as_the_comma_it_names(tmp_path):
+    from pdm.io.measurements import read_trajectory
+
+    text = Path(TRACKED).read_text()
+    plain = read_trajectory(_write(tmp_path / "a.csv", text))
+    excel = read_trajectory(_write(tmp_path / "b.csv", "sep=,\n" + text))
+    np.testing.assert_array_equal(plain.xy, excel.xy)
+    np.testing.assert_array_equal(plain.t, excel.t)
+    with pytest.raises(ConfigError, match="comma-separated"):
+        read_trajectory(_write(tmp_path / "c.csv", "sep=;\n" + text.replace(",", ";")))
