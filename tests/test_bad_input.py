@@ -876,6 +876,7 @@ FINISHED_DAMAGE = {
         "summary.parquet",
     ),
     "n_rows_edited": (_manifest_edit(n_rows=11), "n_rows"),
+    "spec_copy_edited": (lambda out: (out / "spec.yaml").write_text("# mine now\n"), "spec.yaml"),
 }
 
 
@@ -901,6 +902,8 @@ def test_finished_folder_is_reverified_and_resume_rebuilds_it(reference, tmp_pat
     ref = reference["ref"]
     assert pq.read_table(out / "summary.parquet").equals(pq.read_table(ref / "summary.parquet"))
     assert (out / "summary.csv").read_bytes() == (ref / "summary.csv").read_bytes()
+    assert (out / "spec.yaml").read_bytes() == (ref / "spec.yaml").read_bytes()  # the tool's copy, rewritten
+    assert not (out / "spec.pdm-sim.yaml").exists()
     assert main(["sweep", reference["spec"], "--out", str(out), "--no-progress"]) == 0  # complete again
     assert "already complete" in capsys.readouterr().out
 

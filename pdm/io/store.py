@@ -396,9 +396,13 @@ def _layout_problem(old: Mapping, fresh: Mapping | None = None) -> str | None:
     return None
 
 
+SENSITIVITY_FILES = ("base_sensitivity.csv", "sobol.csv", "morris.csv", "paths.parquet")
+
+
 def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
     """Re-verify a finished folder: every file the manifest lists must be there and match its recorded SHA-256
-    (``checksums``, where recorded) and the summary must read, with ``n_rows`` rows. Returns (what is wrong or None, whether the summaries themselves are fine)."""
+    (``checksums``, where recorded) and the summary must read, with ``n_rows`` rows. Returns (what is wrong or
+    None, whether only a sensitivity product is: then its stage runs again, else the sweep is rebuilt)."""
     sums = man.get("checksums") or {}
     for name in SUMMARIES:
         if not (out / name).is_file():
@@ -406,13 +410,13 @@ def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
     for name, sha in sums.items():
         path = out / name
         if not path.is_file():
-            return f"{name} is missing", name not in SUMMARIES
+            return f"{name} is missing", name in SENSITIVITY_FILES
         try:
             ok = sha256_file(path) == sha
         except OSError as e:
-            return f"{name} cannot be read ({e.strerror})", name not in SUMMARIES
+            return f"{name} cannot be read ({e.strerror})", name in SENSITIVITY_FILES
         if not ok:
-            return f"{name} does not match the checksum the run recorded (edited or damaged)", name not in SUMMARIES
+            return f"{name} does not match the checksum the run recorded (edited or damaged)", name in SENSITIVITY_FILES
     import pyarrow.parquet as pq
 
     try:
@@ -421,7 +425,7 @@ def _finished_problem(out: Path, man: Mapping) -> tuple[str | None, bool]:
         return f"summary.parquet does not read ({type(e).__name__})", False
     if rows != man["n_rows"]:
         return f"summary.parquet holds {rows} rows but manifest.json says n_rows {man['n_rows']}", False
-    return None, True
+    return None, False
 
 
 class ResultsStore:
@@ -491,10 +495,10 @@ class ResultsStore:
                     )
                 problem = _layout_problem(old, fresh)
                 if problem is None and old["status"] == "complete":
-                    problem, summaries_ok = _finished_problem(out, old)
+                    problem, only_sensitivity = _finished_problem(out, old)
                     if problem is None:
                         return cls(out, old, lock), "complete"
-                    if summaries_ok and resume:  # only a sensitivity product is bad: its stage runs again
+                    if only_sensitivity and resume:  # only a sensitivity product is bad: its stage runs again
                         _say(f"{out}: {problem}: computing the sensitivity products again")
                         old["sensitivity_results"] = {**(old.get("sensitivity_results") or {}), "complete": False}
                         return cls(out, old, lock), "complete"
@@ -715,16 +719,10 @@ class ResultsStore:
         return target
 
     def _own(self, name: str) -> bool:
-        """A file of this folder is the tool's own when signed (:func:`pdm.io.files.is_signed`) or when its
-        content is exactly what the manifest recorded (a copy made with ``cp -r`` loses the signature)."""
-        path = self.out / name
-        if is_signed(path):
-            return True
-        sha = (self.manifest.get("checksums") or {}).get(name)
-        try:
-            return bool(sha) and sha256_file(path) == sha
-        except OSError:
-            return False
+        """A file of this folder is the tool's own when signed (:func:`pdm.io.files.is_signed`) or when the
+        manifest records that the tool wrote a file of that name here (a copy made with ``cp -r`` loses the
+        signature; a damaged product is still the tool's, to be rewritten)."""
+        return is_signed(self.out / name) or name in (self.manifest.get("checksums") or {})
 
     def write_csv(self, name: str, df):
         """A small product table (base_sensitivity.csv, sobol.csv, ...) atomically, recorded in the manifest."""
