@@ -1145,15 +1145,35 @@ def test_writers_on_a_real_2_mb_tmpfs(reference, tmp_path, capsys):
 _NO_OVERRIDE = ["setpriv", "--bounding-set=-dac_override,-dac_read_search", "--inh-caps=-dac_override,-dac_read_search"]
 
 
-def _without_override(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    """The CLI as root without the capabilities that override file permissions (CAP_DAC_OVERRIDE,
-    CAP_DAC_READ_SEARCH): mode 000 and read-only folders then refuse it as they refuse any user."""
-    cmd = [*_NO_OVERRIDE, sys.executable, "-m", "pdm.cli", *args]
+_IN_ONE_PROCESS = """
+import contextlib, io, json, sys
+from pdm.cli import main
+out = []
+for argv in json.loads(sys.argv[1]):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            rc = main(argv)
+        except SystemExit as e:
+            rc = e.code
+        except BaseException as e:
+            rc, _ = 1, print(f"Traceback: {type(e).__name__}: {e}", file=err)
+    out.append([rc, err.getvalue()])
+print(json.dumps(out))
+"""
+
+
+def _without_override(cases: list[list[str]], cwd: Path) -> list[tuple[int, str]]:
+    """The CLI (one process, every command line in turn) as root without the capabilities that override file
+    permissions (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH): mode 000 and read-only folders then refuse it as they
+    refuse any user. Returns (exit code, stderr) per command line."""
+    cmd = [*_NO_OVERRIDE, sys.executable, "-c", _IN_ONE_PROCESS, json.dumps(cases)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return [tuple(x) for x in json.loads(r.stdout.strip().splitlines()[-1])]
 
 
-@pytest.mark.slow
 def test_permission_denied_one_line_without_root_override(reference, tmp_path):
     """Inputs of mode 000 and outputs or locks in a read-only folder, tried without root's override capabilities
     (setpriv; as an ordinary user the same holds without it). Skipped where setpriv cannot drop them."""
@@ -1186,10 +1206,10 @@ def test_permission_denied_one_line_without_root_override(reference, tmp_path):
     ro.chmod(0o555)
     try:
         before = _listing(tmp_path)
-        for name, (args, named) in cases.items():
-            r = _without_override(args, tmp_path)
-            lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-            assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, (name, r.stderr[-2000:])
+        results = _without_override([args for args, _ in cases.values()], tmp_path)
+        for (name, (_, named)), (rc, err) in zip(cases.items(), results):
+            lines = [ln for ln in err.splitlines() if ln.strip()]
+            assert rc == 2 and len(lines) == 1 and "Traceback" not in err, (name, err[-2000:])
             assert named in lines[0] and "permission denied" in lines[0].lower(), (name, lines[0])
         after = _listing(tmp_path)
         assert {k: v for k, v in after.items() if "MUJOCO_LOG" not in k} == before
