@@ -261,6 +261,22 @@ def test_summary_reader(text):
     _in_tmp("table.csv", text, read_summary)
 
 
+REFERENCE_HEADERS = ["platform.slope", "object.r_small", "object.material", "R", "R_max", "d_max", "d_rel",
+                     "t_quarter", "mass", "a0", "sample", "x", ""]  # fmt: skip
+
+
+@settings(SETTINGS, max_examples=100)
+@given(_csv_text(REFERENCE_HEADERS))
+@example("x\x01garbage;;\n\n")
+@example("a,b\n1,2\n")
+@example("R_max [mm]\n")
+def test_reference_reader(text):
+    """The paper's reference tables (sweeps/*.csv, and the copy a results folder keeps)."""
+    from pdm.io.tables import read_reference
+
+    _in_tmp("ref.csv", text, read_reference)
+
+
 # ------------------------------------------------------------------------------------------- manifest.json
 _FRESH: dict = {}
 

@@ -13,7 +13,7 @@ from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.params import field_info
-from ..core.units import parse_quantity, ureg
+from ..core.units import parse_quantity
 from .examples import shipped_table_specs
 from .files import read_text
 from .specs import load_spec
@@ -23,6 +23,7 @@ __all__ = ["compare", "read_reference"]
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[]+?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
 _SI = {"R": "m", "R_max": "m", "d_max": "m", "t_quarter": "s", "mass": "kg", "a0": "m/s^2"}
+_DIM = {"R": "length", "R_max": "length", "d_max": "length", "t_quarter": "time", "mass": "mass", "a0": "acceleration"}
 
 
 def read_reference(path: str | Path):
@@ -59,10 +60,14 @@ def read_reference(path: str | Path):
             elif unit == "%":
                 out[name] = vals.astype(float).to_numpy() / 100.0
             elif unit:
-                si = _SI.get(name)
-                if si is None:
+                dim = _DIM.get(name)
+                if dim is None:
                     raise ConfigError(f"{path}: {col}", unit, "unknown reference quantity")
-                out[name] = np.array([ureg().Quantity(float(v), unit).to(si).magnitude for v in vals])
+                try:  # the unit through the one quantity reader: a unit of the wrong dimension is one line
+                    scale = parse_quantity(f"1 {unit}", dim, f"{path}: {col}")
+                except ConfigError as e:
+                    raise ConfigError(f"{path}: {col}", unit, e.rule) from None
+                out[name] = vals.astype(float).to_numpy() * scale
             else:
                 out[name] = vals.astype(float).to_numpy()
         except ValueError as e:
