@@ -13,7 +13,7 @@ from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.params import field_info
-from ..core.units import parse_quantity, ureg
+from ..core.units import parse_quantity
 from .examples import shipped_table_specs
 from .files import read_text
 from .specs import load_spec
@@ -23,6 +23,7 @@ __all__ = ["compare", "read_reference"]
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[]+?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
 _SI = {"R": "m", "R_max": "m", "d_max": "m", "t_quarter": "s", "mass": "kg", "a0": "m/s^2"}
+_DIM = {"R": "length", "R_max": "length", "d_max": "length", "t_quarter": "time", "mass": "mass", "a0": "acceleration"}
 
 
 def read_reference(path: str | Path):
@@ -32,13 +33,21 @@ def read_reference(path: str | Path):
 
     import pandas as pd
 
-    raw = pd.read_csv(io.StringIO(read_text(path, "reference")), dtype=str, keep_default_na=False)
+    try:
+        raw = pd.read_csv(io.StringIO(read_text(path, "reference")), dtype=str, keep_default_na=False)
+    except (ValueError, pd.errors.ParserError):  # EmptyDataError is a ValueError
+        raise ConfigError("reference", str(path), "is not a CSV table with a header line") from None
+    if raw.empty:
+        raise ConfigError("reference", str(path), "has no rows under its header")
     out = {}
     for col in raw.columns:
         m = _HEADER.match(col)
         if m is None:
             raise ConfigError(f"{path}: {col}", col, "is not a column header like 'R_max [mm]'")
         name, unit = m.group("name").strip(), (m.group("unit") or "").strip()
+        if name not in config_paths() and name not in _SI and name != "d_rel":
+            known = [*_SI, "d_rel", "a parameter path"]
+            raise ConfigError(f"{path}: {col}", name, f"is not a reference column (one of {', '.join(known)})")
         vals = raw[col].str.strip()
         try:
             if name == "object.material":
@@ -51,10 +60,14 @@ def read_reference(path: str | Path):
             elif unit == "%":
                 out[name] = vals.astype(float).to_numpy() / 100.0
             elif unit:
-                si = _SI.get(name)
-                if si is None:
+                dim = _DIM.get(name)
+                if dim is None:
                     raise ConfigError(f"{path}: {col}", unit, "unknown reference quantity")
-                out[name] = np.array([ureg().Quantity(float(v), unit).to(si).magnitude for v in vals])
+                try:  # the unit through the one quantity reader: a unit of the wrong dimension is one line
+                    scale = parse_quantity(f"1 {unit}", dim, f"{path}: {col}")
+                except ConfigError as e:
+                    raise ConfigError(f"{path}: {col}", unit, e.rule) from None
+                out[name] = vals.astype(float).to_numpy() * scale
             else:
                 out[name] = vals.astype(float).to_numpy()
         except ValueError as e:
@@ -115,12 +128,15 @@ def compare(
         if not p.exists():
             raise ConfigError("compare", str(p), "does not exist")
     dirs = _result_dirs([p for p in paths if p not in specs])
+    named = {p.resolve() for p in paths}
     results = []
     for d in dirs:
         try:
             folder = read_folder(d)
         except ConfigError:
-            continue  # unfinished runs are not sources
+            if d.resolve() in named:  # a folder the user named: say what is wrong with it
+                raise
+            continue  # unfinished runs inside a folder of results are not sources
         man = folder["manifest"]
         results.append((man, folder["summary"]))
         if man.get("reference"):
