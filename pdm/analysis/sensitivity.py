@@ -29,15 +29,20 @@ WINDOW_OUTPUTS = ("R_max", "d_max", "d_rel")
 
 __all__ = [
     "DIFFERENTIABLE_OUTPUTS",
+    "MAX_IMPUTED_FRACTION",
+    "WINDOW_OUTPUTS",
     "base_point_sensitivity",
     "choose_paths",
+    "comparable_range",
     "derivative_columns",
     "global_design_size",
     "global_indices",
     "local_sensitivity",
+    "model_uses",
     "morris_indices",
     "path_table",
     "sobol_indices",
+    "swept_range",
 ]
 
 
@@ -98,7 +103,7 @@ def _analyse(func, X, names, outputs, analyze, keys):
         res = analyze(y)
         for j, name in enumerate(names):
             row = {"output": o, "parameter": name, **{k: float(res[k][j]) for k in keys}}
-            rows.append(row | {"n_replaced": n_bad, "n_model_runs": len(X)})
+            rows.append(row | {"n_replaced": n_bad, "n_model_runs": len(X), "imputed_fraction": n_bad / len(X)})
     return rows
 
 
@@ -112,7 +117,8 @@ def sobol_indices(func, problem: dict, n_base: int, seed: int = 0, outputs: Sequ
     """First-order and total Sobol indices with 95% bootstrap intervals, SALib's Saltelli scheme.
 
     ``func(X)`` maps the (N (D + 2), D) design (in ``problem``'s bounds) to a dict of output arrays (or one array).
-    Returns a list of rows {output, parameter, S1, S1_conf, ST, ST_conf, n_replaced, n_model_runs}.
+    Returns a list of rows {output, parameter, S1, S1_conf, ST, ST_conf, n_replaced, n_model_runs,
+    imputed_fraction} (n_replaced design points replaced by the mean; see :data:`MAX_IMPUTED_FRACTION`).
     """
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
@@ -204,68 +210,149 @@ TYPICAL_RANGES = {
     "contact.rolling_resistance": (0.0, 0.005, "typical c_rr of hard wheels on a hard surface, 0-0.005"),
     "object.axle_mass": (0.0, 0.05, "a light axle, 0-50 g"),
 }
-RELATIVE_RANGE = 0.1  # an unswept parameter with a non-zero base varies by +/- 10 %
+#: Every parameter with a non-zero base moves by +/- 10 % of its base (swept or not), so that the effects ranked
+#: side by side are comparable; a swept parameter's change over its whole swept range is reported beside it.
+RELATIVE_RANGE = 0.1
+RELATIVE_SOURCE = "base +/- 10 %"
+
+#: Above this fraction of design points replaced by the mean (window-limited, invalid or non-finite runs), an
+#: output's Sobol/Morris indices describe the imputation as much as the model: they are not reported.
+MAX_IMPUTED_FRACTION = 0.02
 
 
-def sensitivity_range(spec, path: str, base_value: float) -> tuple[float, float, str]:
-    """(low, high, where from) of the range a parameter's effect is measured over: its swept range when the spec
-    sweeps it, a stated typical range where its base is 0 (:data:`TYPICAL_RANGES`), else +/- 10 % of its base."""
-    for p in spec.parameters:
-        if p.path == path and p.values is None:
-            lo, hi = p.bounds()
-            return float(lo), float(hi), "swept range"
-        if p.path == path and not p.categorical:
-            return float(min(p.values)), float(max(p.values)), "swept values"
+def model_uses(path: str, model: str) -> bool:
+    """Whether ``model`` reads the parameter at ``path``: a section named after a model (``twin.``, ``penalty.``)
+    holds that model's own settings and no other model's; ``simulation.`` is the run's window, not physics."""
+    sec = path.partition(".")[0]
+    return sec not in _batch.MODELS or sec == model
+
+
+def comparable_range(path: str, base_value: float) -> tuple[float, float, str]:
+    """(low, high, where from) of the range a parameter's effect is ranked over: +/- 10 % of its base
+    (:data:`RELATIVE_RANGE`), or a stated typical range where its base is 0 (:data:`TYPICAL_RANGES`; a relative
+    range of 0 is empty)."""
     if base_value == 0 and path in TYPICAL_RANGES:
         lo, hi, why = TYPICAL_RANGES[path]
         return lo, hi, why
     if base_value == 0:
         return 0.0, 0.0, "base value 0 and no typical range"
     d = abs(base_value) * RELATIVE_RANGE
-    return base_value - d, base_value + d, "base +/- 10 %"
+    return base_value - d, base_value + d, RELATIVE_SOURCE
+
+
+def swept_range(spec, path: str) -> tuple[float, float] | None:
+    """(low, high) of a parameter's swept range (or values) in the spec; None when it is not swept."""
+    for p in spec.parameters:
+        if p.path == path and p.values is None:
+            lo, hi = p.bounds()
+            return float(lo), float(hi)
+        if p.path == path and not p.categorical and len(p.values) > 1:
+            return float(min(p.values)), float(max(p.values))
+    return None
+
+
+def sensitivity_range(spec, path: str, base_value: float) -> tuple[float, float, str]:
+    """The comparable range of :func:`comparable_range` (kept for callers of the older name; ``spec`` unused)."""
+    del spec
+    return comparable_range(path, base_value)
+
+
+def _end_values(spec, points: list[tuple[str, float]]):
+    """Every output at the base point with one parameter moved to a value: one batched evaluation of
+    ``[(path, value), ...]`` (row 0 is the base itself). Returns the :class:`~pdm.core.metrics.Metrics` arrays
+    (len(points) + 1,)."""
+    paths = sorted({p for p, _ in points})
+    cols = {p: np.full(len(points) + 1, float(np.asarray(get(spec.base, p)))) for p in paths}
+    for i, (p, v) in enumerate(points, start=1):
+        cols[p][i] = v
+    b, axes = batch(spec.base, cols)
+    return _batch.evaluate(b, axes, spec.model)
+
+
+def _change(m, o: str, i_lo: int, i_hi: int) -> tuple[float, float, str]:
+    """(output at the low end, at the high end, why the change is undefined or '') of rows i_lo, i_hi."""
+    y = np.asarray(getattr(m, o), dtype=float)
+    lo, hi = float(y[i_lo]), float(y[i_hi])
+    if o in WINDOW_OUTPUTS and (bool(m.window_limited[i_lo]) or bool(m.window_limited[i_hi])):
+        return lo, hi, "window-limited at an end"
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return lo, hi, "not finite at an end"
+    return lo, hi, ""
 
 
 def base_point_sensitivity(spec):
-    """Derivatives of every output w.r.t. every continuous physical parameter at the spec's base point.
+    """Derivatives of every output w.r.t. every continuous physical parameter the model uses at the spec's base
+    point, and the output's actual change over each parameter's range (evaluated at the range's end points, the
+    other parameters at their base).
 
     Rows: output, parameter, value (SI), grad (SI per SI), elasticity (NaN where the value or the output is 0),
-    range_low/range_high/range_source (see :func:`sensitivity_range`) and ``range_effect`` = grad x (high - low),
-    the output's change over that range in its SI unit -- defined at a base value of 0, so no parameter drops out
-    of a ranking."""
+    range_low/range_high/range_source (the comparable range, :func:`comparable_range`), y_base, y_low, y_high
+    (the output there), ``range_effect`` = y_high - y_low (the actual change in the output's SI unit; NaN with the
+    reason in ``range_note`` where an end is window-limited or not finite), ``linear_effect`` = grad x (high - low)
+    (the derivative's linear extrapolation, which overstates the change of a non-linear output), and for a swept
+    parameter ``swept_low``/``swept_high``/``swept_y_low``/``swept_y_high``/``swept_effect``/``swept_note``, the
+    same over its whole swept range (NaN when not swept)."""
     import pandas as pd
 
-    own = {"twin": "twin.", "penalty": "penalty."}
-    wrt = [
-        p
-        for p in leaf_paths()
-        if not p.startswith(("twin.", "simulation.", "penalty."))
-        or (own.get(spec.model) and p.startswith(own[spec.model]))
-    ]
+    wrt = [p for p in leaf_paths() if not p.startswith("simulation.") and model_uses(p, spec.model)]
     if spec.model == "twin":
         wrt = [p for p in wrt if p in ("platform.slope", "object.r_small", "object.r_big", "contact.mu_static")]
     b, axes = batch(spec.base, {"platform.slope": [float(spec.base.platform.slope)]})
     cols = local_sensitivity(b, axes, spec.model, DIFFERENTIABLE_OUTPUTS, wrt)
+    values = {w: float(np.asarray(get(spec.base, w))) for w in wrt}
+    ranges = {w: comparable_range(w, values[w]) for w in wrt}
+    sweeps = {w: r for w in wrt if (r := swept_range(spec, w)) is not None}
+    points, index = [], {}
+    for w in wrt:
+        lo, hi, _ = ranges[w]
+        index[w] = (len(points) + 1, len(points) + 2)
+        points += [(w, lo), (w, hi)]
+        if w in sweeps:
+            index["swept:" + w] = (len(points) + 1, len(points) + 2)
+            points += [(w, sweeps[w][0]), (w, sweeps[w][1])]
+    m = _end_values(spec, points)
     rows = []
     for o in DIFFERENTIABLE_OUTPUTS:
+        y0 = float(np.asarray(getattr(m, o), dtype=float)[0])
         for w in wrt:
             if f"grad.{o}.{w}" not in cols:
                 continue
-            value = float(np.asarray(get(spec.base, w)))
             grad = float(cols[f"grad.{o}.{w}"][0])
-            lo, hi, src = sensitivity_range(spec, w, value)
-            rows.append(
-                {
-                    "output": o,
-                    "parameter": w,
-                    "value": value,
-                    "grad": grad,
-                    "elasticity": float(cols[f"elasticity.{o}.{w}"][0]),
-                    "range_low": lo,
-                    "range_high": hi,
-                    "range_source": src,
-                    "range_effect": grad * (hi - lo),
+            lo, hi, src = ranges[w]
+            y_lo, y_hi, note = _change(m, o, *index[w])
+            row = {
+                "output": o,
+                "parameter": w,
+                "value": values[w],
+                "grad": grad,
+                "elasticity": float(cols[f"elasticity.{o}.{w}"][0]),
+                "range_low": lo,
+                "range_high": hi,
+                "range_source": src,
+                "y_base": y0,
+                "y_low": y_lo,
+                "y_high": y_hi,
+                "range_effect": np.nan if note else y_hi - y_lo,
+                "range_note": note,
+                "linear_effect": grad * (hi - lo),
+                "swept_low": np.nan,
+                "swept_high": np.nan,
+                "swept_y_low": np.nan,
+                "swept_y_high": np.nan,
+                "swept_effect": np.nan,
+                "swept_note": "",
+            }
+            if w in sweeps:
+                s_lo, s_hi, s_note = _change(m, o, *index["swept:" + w])
+                row |= {
+                    "swept_low": sweeps[w][0],
+                    "swept_high": sweeps[w][1],
+                    "swept_y_low": s_lo,
+                    "swept_y_high": s_hi,
+                    "swept_effect": np.nan if s_note else s_hi - s_lo,
+                    "swept_note": s_note,
                 }
-            )
+            rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -275,12 +362,15 @@ N_PATHS = 4
 
 def choose_paths(df, k: int = N_PATHS) -> list[int]:
     """A few combinations to draw: the extremes of t_quarter and of R_max among the rows that roll ('ok';
-    slipping rows only when none rolls)."""
+    slipping rows only when none rolls) and cover a half turn in their window (a window-limited row barely moves:
+    its path would be a dot on the figure)."""
     if "status" not in df:
         return []
     ok = df[df["status"] == "ok"]
     if ok.empty:
         ok = df[df["status"] == "slips"]
+    if "window_limited" in ok and not ok["window_limited"].astype(bool).all():
+        ok = ok[~ok["window_limited"].astype(bool)]
     if ok.empty:
         return []
     picks = []

@@ -33,10 +33,12 @@ def mpl():
     return plt
 
 
-def png_bytes(fig, dpi: int = 110) -> bytes:
-    """The figure as PNG bytes (closed afterwards), tagged as written by pdm-sim."""
+def png_bytes(fig, dpi: int = 110, tight: bool = True) -> bytes:
+    """The figure as PNG bytes (closed afterwards), tagged as written by pdm-sim. ``tight=False`` keeps the
+    figure's own size (width in inches x ``dpi`` pixels), so that the figures of one page share one width; lay the
+    figure out first (``tight_layout``)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", metadata=PNG_METADATA)
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight" if tight else None, metadata=PNG_METADATA)
     mpl().close(fig)
     return buf.getvalue()
 

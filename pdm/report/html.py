@@ -25,12 +25,14 @@ from __future__ import annotations
 import base64
 import html
 import math
+import textwrap
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from ..analysis.compare import compare_table, display_table
-from ..analysis.sensitivity import WINDOW_OUTPUTS
+from ..analysis.sensitivity import MAX_IMPUTED_FRACTION, WINDOW_OUTPUTS, model_uses
 from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
 from ..core.metrics import OUTPUT_DIMENSIONS, WINDOW_TOL
@@ -43,7 +45,7 @@ from ..io.store import read_folder
 from ..io.tables import read_reference
 from .figures import mpl, png_bytes
 
-__all__ = ["SHOW", "render", "write_report"]
+__all__ = ["SHOW", "colour_scale", "fmt", "ratio_unit", "render", "write_report"]
 
 #: Outputs shown in the report, in this order, with their labels (dimensions: core.metrics.OUTPUT_DIMENSIONS).
 SHOW = {
@@ -88,7 +90,9 @@ def _out_label(o: str) -> str:
 
 
 def fmt(v, digits: int = 4, scale: float = 1.0) -> str:
-    """A number for a table: ``digits`` significant figures, '' for NaN, 'inf' kept, round-off noise as 0."""
+    """A number for a table: ``digits`` significant figures in plain notation with thousands separators
+    (``1,560``, ``3.337``, ``0.0123``), scientific only below 1e-4 or from 1e9 on; '' for NaN, 'inf' kept,
+    round-off noise as 0, trailing zeros dropped (as ``%g`` does)."""
     try:
         v = float(v)
     except (TypeError, ValueError):
@@ -99,7 +103,28 @@ def fmt(v, digits: int = 4, scale: float = 1.0) -> str:
         return "inf" if v > 0 else "-inf"
     if abs(v) < 1e-12 * max(1.0, abs(scale)):
         return "0"
-    return f"{v:.{digits}g}"
+    if not 1e-4 <= abs(v) < 1e9:
+        return f"{v:.{digits}g}"
+    decimals = digits - 1 - math.floor(math.log10(abs(float(f"{v:.{digits}g}"))))
+    if decimals <= 0:
+        return f"{round(v, decimals):,.0f}"
+    text = f"{v:,.{decimals}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def ratio_unit(num: str, den: str) -> str:
+    """The unit of a derivative d(num)/d(den), readable: ``mm/deg``, ``mm/(kg/m^3)``, ``s`` per dimensionless is
+    ``s``, dimensionless per dimensionless ``''`` (dimensionless), ``1/deg``, ``(mm/s)/mm``."""
+    num, den = num or "", den or ""
+    if not den:
+        return num
+    if any(c in den for c in "/*^ "):
+        den = f"({den})"
+    if not num:
+        return f"1/{den}"
+    if any(c in num for c in "/ "):
+        num = f"({num})"
+    return f"{num}/{den}"
 
 
 class _Figures:
@@ -109,7 +134,8 @@ class _Figures:
         self.stem, self.items = stem, []
 
     def add(self, fig, name: str, caption: str):
-        self.items.append((f"{self.stem}_{name}.png", caption, png_bytes(fig, dpi=100)))
+        # No tight bounding box: every figure is exactly PAGE_PX wide (12 in at 100 dpi), the page's width.
+        self.items.append((f"{self.stem}_{name}.png", caption, png_bytes(fig, dpi=PAGE_PX // 12, tight=False)))
 
 
 def _grid(n: int, ncol: int = 3, w: float = 12.0, h: float = 3.4):
@@ -181,11 +207,129 @@ def _fig_reference(figs, df, ref, outputs, labels):
 
 
 # ------------------------------------------------------------------------------------------------ 2-D maps
-def _fig_maps(figs, df, outputs, x, y):
-    """Each output and its derivatives over the 2-D grid: slip region hatched, invalid grey, window-limited cells
-    (R_max, d_max) hatched apart, the no-slip boundary labelled on every panel."""
+def _edges(c: np.ndarray) -> np.ndarray:
+    """Cell edges (n + 1,) of cell centres ``c`` (n,): midpoints inside, half a cell beyond the outer centres (what
+    ``pcolormesh(shading='auto')`` draws), so that overlays cover exactly the cells the colours fill."""
+    c = np.asarray(c, dtype=float)
+    if len(c) == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = (c[1:] + c[:-1]) / 2
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
+def _cells(xe, ye, mask, **kw):
+    """A PolyCollection of the grid cells where ``mask`` (ny, nx) is true, on the cell edges ``xe``, ``ye``:
+    hatching drawn per cell covers every flagged cell whole and no other (a contour of 0/1 values through the
+    cell centres cuts cells in half and crosses boundaries drawn elsewhere)."""
+    from matplotlib.collections import PolyCollection
+
+    js, is_ = np.nonzero(mask)
+    verts = [[(xe[i], ye[j]), (xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1]), (xe[i], ye[j + 1])] for j, i in zip(js, is_)]
+    return PolyCollection(verts, **kw)
+
+
+def _cell_boundary(xe, ye, a_mask, b_mask) -> list:
+    """Line segments along the cell edges between a cell of ``a_mask`` and a neighbouring cell of ``b_mask``
+    (ny, nx): the boundary the grid resolves, on the same edges as the per-cell hatching."""
+    segs = []
+    ny, nx = a_mask.shape
+    for j in range(ny):
+        for i in range(nx - 1):
+            if (a_mask[j, i] and b_mask[j, i + 1]) or (b_mask[j, i] and a_mask[j, i + 1]):
+                segs.append([(xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])])
+    for j in range(ny - 1):
+        for i in range(nx):
+            if (a_mask[j, i] and b_mask[j + 1, i]) or (b_mask[j, i] and a_mask[j + 1, i]):
+                segs.append([(xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])])
+    return segs
+
+
+class ColourScale(NamedTuple):
+    """How one panel's values are coloured: ``kind`` linear | log | symlog | uniform, the matplotlib norm and
+    colour map, the colour-bar ticks (None: matplotlib's) and, for a uniform panel, the value to print."""
+
+    kind: str
+    norm: object
+    cmap: str
+    ticks: list | None
+    value: float | None
+
+
+UNIFORM_RTOL = 1e-3  # a panel whose values differ by less than this fraction of their magnitude is uniform
+LOG_DECADES = 2.0  # one-signed data spanning more than this many decades get a log scale, two-signed a symlog one
+ZERO_CHANGE = 1e-6  # a derivative worth less than this fraction of the output across its axis is shown as 0
+
+
+def colour_scale(v: np.ndarray, cmap: str = "viridis") -> ColourScale:
+    """The colour scale the values ``v`` (any shape, NaN ignored) need. One sign: a sequential map, linear, or
+    logarithmic in the magnitude when it spans more than :data:`LOG_DECADES` decades; both signs: a diverging
+    map centred on 0, linear, or symmetric-log with its linear part one decade wide and ticks only at 0 and at
+    decades (labels never overlap); (nearly) one value: ``uniform``, printed in the panel instead of a scale."""
     from matplotlib import colors
+
+    f = np.asarray(v, dtype=float)
+    f = f[np.isfinite(f)]
+    if not f.size:
+        return ColourScale("uniform", colors.Normalize(0, 1), cmap, None, float("nan"))
+    lo, hi = float(f.min()), float(f.max())
+    mag = max(abs(lo), abs(hi))
+    if mag == 0 or hi - lo <= UNIFORM_RTOL * mag:
+        return ColourScale("uniform", colors.Normalize(lo - 1, hi + 1), cmap, None, float(np.median(f)))
+    a = np.abs(f[f != 0])
+    small = float(np.percentile(a, 10)) if a.size else mag
+    if lo >= 0 or hi <= 0:
+        seq = cmap if cmap != "RdBu_r" else ("Reds" if lo >= 0 else "Blues_r")
+        if lo > 0 and math.log10(hi / lo) > LOG_DECADES:
+            return ColourScale("log", colors.LogNorm(lo, hi), seq, None, None)
+        return ColourScale("linear", colors.Normalize(lo, hi), seq, None, None)
+    div = "RdBu_r"
+    if math.log10(mag / small) <= LOG_DECADES:
+        return ColourScale("linear", colors.CenteredNorm(0.0, mag), div, None, None)
+    k0, k1 = math.floor(math.log10(small)), math.floor(math.log10(mag))
+    step = max(1, math.ceil((k1 - k0 + 1) / 3))  # at most ~3 decade ticks a side
+    dec = [10.0**k for k in range(k1, k0 - 1, -step)][::-1]
+    norm = colors.SymLogNorm(linthresh=10.0**k0, linscale=1.0, vmin=-mag, vmax=mag, base=10)
+    return ColourScale("symlog", norm, div, [-d for d in dec[::-1]] + [0.0] + dec, None)
+
+
+def _panel(fig, a, xe, ye, v, label, unit, cmap="viridis"):
+    """One map panel on the cell edges: colours on the scale :func:`colour_scale` picks, a colour bar (or, for a
+    uniform panel, its value printed in the panel). Returns the scale used."""
+    sc = colour_scale(v, cmap)
+    im = a.pcolormesh(xe, ye, np.ma.masked_invalid(v), shading="flat", cmap=sc.cmap, norm=sc.norm)
+    if sc.kind == "uniform":
+        text = "no finite values" if not np.isfinite(sc.value) else f"uniform: {fmt(sc.value, 3)} {unit}".strip()
+        a.text(
+            0.5,
+            0.5,
+            text,
+            transform=a.transAxes,
+            ha="center",
+            va="center",
+            fontsize=11,
+            bbox={"facecolor": "white", "edgecolor": "k", "alpha": 0.9},
+        )
+    else:
+        from matplotlib.ticker import FixedLocator, FuncFormatter
+
+        cb = fig.colorbar(im, ax=a, label=label)
+        if sc.ticks is not None:
+            cb.locator = FixedLocator(sc.ticks)
+        # Tick labels as the tables write numbers: no offset text ("1e-6" over the title), no "1.56e+03".
+        cb.formatter = FuncFormatter(lambda t, _pos: fmt(t, 3))
+        cb.update_ticks()
+    return sc
+
+
+def _fig_maps(figs, df, outputs, x, y):
+    """Each output and its derivatives over the 2-D grid, every overlay on the cell edges: slipping cells
+    hatched, invalid ones grey, window-limited cells (R_max, d_max) dotted and left out (their derivatives, and
+    those of their neighbours and of rows whose window ends inside the half turn, too), the no-slip boundary
+    along the cell edges between cells that roll and cells that slip."""
+    import matplotlib.patheffects as pe
+    from matplotlib.collections import LineCollection
     from matplotlib.patches import Patch
+    from scipy import ndimage
 
     plt = mpl()
     _, fx = _pdisp(x)
@@ -195,83 +339,99 @@ def _fig_maps(figs, df, outputs, x, y):
         return df.pivot_table(index=y, columns=x, values=col, aggfunc="first", dropna=False)
 
     status = df.pivot_table(index=y, columns=x, values="status", aggfunc="first")
-    xs, ys = status.columns.to_numpy() * fx, status.index.to_numpy() * fy
-    X, Y = np.meshgrid(xs, ys)
-    slips = (status.values == "slips").astype(float)
-    invalid = np.isin(status.values, ["invalid", "failed"]).astype(float)
-    limited = piv("window_limited").values.astype(float) if "window_limited" in df else np.zeros_like(slips)
-    margin = piv("slip_margin").values if "slip_margin" in df else None
+    xe = _edges(status.columns.to_numpy() * fx)
+    ye = _edges(status.index.to_numpy() * fy)
+    slips = status.values == "slips"
+    invalid = np.isin(status.values, ["invalid", "failed"])
+    rolls = status.values == "ok"
+    limited = piv("window_limited").values.astype(bool) if "window_limited" in df else np.zeros_like(slips)
+    # Derivatives of a window output follow the window, not the path, wherever the window ends inside the first
+    # half turn (d_max < d_max over the half turn, even above the 99 % that flags a row) and next to a flagged
+    # cell: masked there too (issue 22: a spurious band along the edge of the window-limited region).
+    partial = limited.copy()
+    if {"d_max", "d_max_half_turn"} <= set(df):
+        partial |= piv("d_max").values < piv("d_max_half_turn").values * (1 - 1e-9)
+    dmask = ndimage.binary_dilation(limited, structure=np.ones((3, 3), bool)) | partial
+    boundary = _cell_boundary(xe, ye, slips, rolls)
 
-    def overlay(a, o):
+    def overlay(a, o, window_mask, window_label):
         handles = []
         if slips.any():
-            a.contourf(X, Y, slips, levels=[0.5, 1.5], colors="none", hatches=["////"])
-            a.contour(X, Y, slips, levels=[0.5], colors="k", linewidths=0.0)
+            a.add_collection(_cells(xe, ye, slips, facecolors="none", edgecolors="k", linewidths=0, hatch="////"))
             handles.append(
                 Patch(facecolor="none", hatch="////", edgecolor="k", label="slips (rolling needs more friction)")
             )
         if invalid.any():
-            a.contourf(X, Y, invalid, levels=[0.5, 1.5], colors=["0.6"])
+            a.add_collection(_cells(xe, ye, invalid, facecolors="0.6", edgecolors="none"))
             handles.append(Patch(facecolor="0.6", label="invalid / failed"))
-        if o in WINDOW_OUTPUTS and limited.any():
-            a.contourf(X, Y, limited, levels=[0.5, 1.5], colors="none", hatches=["..."])
-            handles.append(Patch(facecolor="none", hatch="...", edgecolor="k", label="window < half turn (excluded)"))
-        if margin is not None and np.nanmin(margin) < 0 < np.nanmax(margin):
-            import matplotlib.patheffects as pe
-
-            cs = a.contour(X, Y, margin, levels=[0.0], colors="k", linewidths=1.8)
-            for c in getattr(cs, "collections", [cs]):
-                c.set_path_effects([pe.Stroke(linewidth=4, foreground="white"), pe.Normal()])
-            labels = a.clabel(cs, fmt={0.0: "no-slip boundary"}, fontsize=8, inline=True)
-            for t in labels:
-                t.set_bbox({"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 1})
-            handles.append(plt.Line2D([], [], color="k", lw=1.8, label="no-slip boundary (slip margin = 0)"))
+        if o in WINDOW_OUTPUTS and window_mask.any():
+            a.add_collection(_cells(xe, ye, window_mask, facecolors="none", edgecolors="k", linewidths=0, hatch="..."))
+            handles.append(Patch(facecolor="none", hatch="...", edgecolor="k", label=window_label))
+        if boundary:
+            lc = LineCollection(boundary, colors="k", linewidths=1.8)
+            lc.set_path_effects([pe.Stroke(linewidth=4, foreground="white"), pe.Normal()])
+            a.add_collection(lc)
+            handles.append(plt.Line2D([], [], color="k", lw=1.8, label="no-slip boundary (between cells)"))
+        a.set_xlim(xe[0], xe[-1])
+        a.set_ylim(ye[0], ye[-1])
         if handles:
             a.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.9)
 
     for o in outputs:
-        _, fo = _odisp(o)
+        uo, fo = _odisp(o)
         grads = [c for c in (f"grad.{o}.{x}", f"grad.{o}.{y}") if c in df]
         fig, axs = _grid(1 + len(grads), ncol=3, h=3.9)
         vals = piv(o).values * fo
-        shown = np.where((invalid > 0) | ((limited > 0) & (o in WINDOW_OUTPUTS)), np.nan, vals)
-        shown = np.where(np.isfinite(shown), shown, np.nan)
+        window = o in WINDOW_OUTPUTS
+        shown = np.where(invalid | (limited & window) | ~np.isfinite(vals), np.nan, vals)
         a = axs[0]
-        im = a.pcolormesh(X, Y, np.ma.masked_invalid(shown), shading="auto", cmap="viridis")
-        fig.colorbar(im, ax=a, label=_out_label(o))
-        overlay(a, o)
+        _panel(fig, a, xe, ye, shown, _out_label(o), uo)
+        overlay(a, o, limited, "window < half turn (excluded)")
         a.set_xlabel(_label(x))
         a.set_ylabel(_label(y))
         a.set_title(_out_label(o), fontsize=10)
+        scales = []
         for a, g in zip(axs[1:], grads):
             wrt = g.split(".", 2)[2]
             uw, fw = _pdisp(wrt)
-            uo, _ = _odisp(o)
             v = piv(g).values * fo / fw  # derivative in display units: (output unit) per (param unit)
-            v = np.where((invalid > 0) | ((limited > 0) & (o in WINDOW_OUTPUTS)) | ~np.isfinite(v), np.nan, v)
-            lim = float(np.nanmax(np.abs(v))) if np.isfinite(v).any() else 1.0
-            lim = lim or 1.0
-            small = float(np.nanpercentile(np.abs(v[np.isfinite(v)]), 10)) if np.isfinite(v).any() else lim
-            linthresh = max(small, lim * 1e-4)
-            norm = colors.SymLogNorm(linthresh=linthresh, vmin=-lim, vmax=lim, base=10)
-            im = a.pcolormesh(X, Y, np.ma.masked_invalid(v), shading="auto", cmap="RdBu_r", norm=norm)
-            fig.colorbar(im, ax=a, label=f"d {o} / d {wrt.split('.')[-1]} [{uo or '1'}/{uw or '1'}]")
-            overlay(a, o)
+            v = np.where(invalid | (dmask & window) | ~np.isfinite(v), np.nan, v)
+            # A derivative that moves the output by less than ZERO_CHANGE of its magnitude across the whole axis
+            # is round-off (1e-32 mm/deg, or 1e-6 at a tie of the maximum): shown as 0, not given decades of scale.
+            span = float(np.ptp(xe if wrt == x else ye))
+            ymag = float(np.nanmax(np.abs(shown))) if np.isfinite(shown).any() else 0.0
+            v = np.where(np.abs(v) * span <= ZERO_CHANGE * ymag, 0.0, v)
+            du = ratio_unit(uo, uw)
+            sc = _panel(fig, a, xe, ye, v, f"d {o} / d {wrt.split('.')[-1]} [{du or '1'}]", du, cmap="RdBu_r")
+            scales.append(f"{wrt.split('.')[-1]}: {sc.kind}")
+            overlay(a, o, dmask, "window < half turn, or next to it (excluded)")
             a.set_xlabel(_label(x))
             a.set_ylabel(_label(y))
             a.set_title(f"sensitivity of {o} to {wrt.split('.')[-1]}", fontsize=10)
         fig.tight_layout()
+        drawn = (
+            f"its value and its exact derivatives (forward-mode AD; colour scales: {', '.join(scales)}; a uniform "
+            "panel prints its value)"
+            if grads
+            else "its value"
+        )
         figs.add(
             fig,
             f"map_{o}",
-            f"Sensitivity map of {o}: its value and its exact derivatives (forward-mode AD, symmetric-log colour "
-            f"scale) over the {x} x {y} grid. Hatched ////: the object slips there; grey: invalid combinations"
+            f"Sensitivity map of {o}: {drawn} over the {x} x {y} grid, one cell per combination. "
+            "Hatched ////: the object slips there; grey: invalid combinations"
             + (
-                "; dotted: the window ends before a half turn (values describe the window, not the path)"
-                if o in WINDOW_OUTPUTS
+                "; dotted: the window ends before a half turn (values describe the window, not the path; the "
+                "derivatives are also left out next to those cells and wherever the window ends inside the half "
+                "turn)"
+                if window
                 else ""
             )
-            + "; black line: the no-slip boundary (slip margin = 0).",
+            + (
+                "; black line: the no-slip boundary, along the edges between cells that roll and cells that slip."
+                if boundary
+                else "."
+            ),
         )
 
 
@@ -307,37 +467,94 @@ def _fig_scatter(figs, df, outputs, params):
     )
 
 
+def _range_text(r) -> str:
+    """'2.43-2.97 deg' : a base-table row's comparable range in display units."""
+    up, fp = _pdisp(r.parameter)
+    return f"{fmt(r.range_low * fp, 3)}-{fmt(r.range_high * fp, 3)} {up}".strip()
+
+
+def _has_ends(base) -> bool:
+    """Whether a base-sensitivity table has the end-point evaluations (folders made since issue 22)."""
+    return {"y_low", "y_high", "y_base"} <= set(base)
+
+
 def _fig_tornado(figs, base, outputs):
-    """One panel per output: the change of the output over each parameter's range (swept range, a typical range
-    where the base is 0, else +/- 10 %), in the output's unit; every parameter listed."""
+    """One panel per output: the output at the low and the high end of each parameter's comparable range
+    (+/- 10 % of its base, or a stated typical range where the base is 0), relative to the base value -- actual
+    end-point evaluations, not derivative x range; each bar labelled with its range. Parameters that do not
+    change the output are listed under the panel instead of drawn as empty bars."""
     outs = [o for o in outputs if o in set(base["output"])]
-    if not outs:
+    if not outs or not _has_ends(base):
         return
     n_par = base["parameter"].nunique()
-    fig, axs = _grid(len(outs), ncol=3, h=0.32 * n_par + 1.8)
+    fig, axs = _grid(len(outs), ncol=3, h=0.34 * n_par + 2.2)
     for a, o in zip(axs, outs):
         unit, fo = _odisp(o)
         b = base[base["output"] == o].copy()
-        b["effect"] = b["range_effect"].astype(float).fillna(0.0) * fo
-        b = b.sort_values("effect", key=np.abs)
-        labels = [p.split(".")[-1] for p in b["parameter"]]
-        a.barh(labels, b["effect"], color=np.where(b["effect"] > 0, "tab:red", "tab:blue"))
+        lo = (b["y_low"].astype(float) - b["y_base"].astype(float)) * fo
+        hi = (b["y_high"].astype(float) - b["y_base"].astype(float)) * fo
+        b["lo"], b["hi"] = lo.fillna(0.0), hi.fillna(0.0)
+        b["size"] = (b["hi"] - b["lo"]).abs()
+        scale = float(b["size"].max()) or 1.0
+        none = b[b["size"] <= 1e-9 * scale]
+        b = b[b["size"] > 1e-9 * scale].sort_values("size")
+        labels = [f"{r.parameter.split('.')[-1]} {_range_text(r)}" for r in b.itertuples()]
+        y = np.arange(len(b))
+        limited = b["range_note"].fillna("").astype(bool).to_numpy() if "range_note" in b else np.zeros(len(b), bool)
+        hatch = ["//" if w else "" for w in limited]
+        a.barh(y, b["lo"], color="tab:blue", hatch=hatch, edgecolor="k", lw=0.3, label="at the low end")
+        a.barh(y, b["hi"], color="tab:red", hatch=hatch, edgecolor="k", lw=0.3, label="at the high end")
+        a.set_yticks(y, labels)
         a.axvline(0, color="k", lw=0.6)
-        a.set_title(f"{o}: change over each range", fontsize=10)
+        y0 = float(base.loc[base["output"] == o, "y_base"].iloc[0]) * fo
+        a.set_title(f"{o} (base {fmt(y0, 4)} {unit}".strip() + ")", fontsize=10)
         a.tick_params(axis="y", labelsize=8)
-        a.set_xlabel(f"change of {o} [{unit or '1'}]")
+        xlabel = f"change from the base [{unit or '1'}]"
+        if len(none):  # listed, not drawn as empty bars
+            names = ", ".join(p.split(".")[-1] for p in none["parameter"])
+            xlabel += "\n" + "\n".join(textwrap.wrap(f"no effect: {names}", 36))
+        a.set_xlabel(xlabel, fontsize=9)
+        a.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     figs.add(
         fig,
         "tornado",
-        "Tornado charts: the change of each output at the spec's base point when one parameter moves over its range "
-        "(derivative x range: the swept range; for an unswept parameter +/- 10 % of its base, or a stated typical "
-        "range where the base is 0, e.g. rolling resistance 0-0.005); longest bar = strongest driver.",
+        "Tornado charts: each output evaluated at the spec's base point with one parameter moved to the low (blue) "
+        "and the high (red) end of its range, minus the base value (actual evaluations, not derivative x range). "
+        "The ranges are comparable: +/- 10 % of every parameter's base, swept or not (a swept parameter's change "
+        "over its whole swept range is in the findings and the base-point table); a parameter whose base is 0 "
+        "(rolling resistance, axle mass) has no relative range and moves over the stated typical range printed "
+        "beside it. Hatched bars: an end of the range is window-limited (the value describes the window, not the "
+        "path). Longest bar = strongest driver; each bar's range is printed beside its name.",
     )
 
 
+def _sobol_reported(sob):
+    """(the rows of outputs whose indices are reported, {output: imputed fraction} of those that are not): an
+    output with more than MAX_IMPUTED_FRACTION of its design points replaced by the mean is not reported."""
+    frac = _imputed(sob)
+    over = {o: f for o, f in frac.items() if f > MAX_IMPUTED_FRACTION}
+    return sob[~sob["output"].isin(list(over))], over
+
+
+def _imputed(sob) -> dict:
+    """{output: fraction of its design points replaced by the mean} (folders made before the column existed:
+    n_replaced / n_model_runs)."""
+    out = {}
+    for o, s in sob.groupby("output", sort=False):
+        if "imputed_fraction" in s:
+            out[o] = float(s["imputed_fraction"].iloc[0])
+        else:
+            out[o] = float(s["n_replaced"].iloc[0]) / float(s["n_model_runs"].iloc[0])
+    return out
+
+
 def _fig_sobol(figs, sob, method):
+    sob, over = _sobol_reported(sob)
     outs = list(dict.fromkeys(sob["output"]))
+    if not outs:
+        return
+    frac = _imputed(sob)
     fig, axs = _grid(len(outs), ncol=3, h=3.3)
     for a, o in zip(axs, outs):
         s = sob[sob["output"] == o]
@@ -349,32 +566,54 @@ def _fig_sobol(figs, sob, method):
         else:
             a.bar(x, s["mu_star"], 0.6, yerr=s["mu_star_conf"], capsize=3, label="mu*")
         a.set_xticks(x, [p.split(".")[-1] for p in s["parameter"]], rotation=20, fontsize=9)
-        a.set_title(o, fontsize=11)
+        a.set_title(f"{o} (imputed {frac[o] * 100:.1f} %)", fontsize=11)
         a.legend(fontsize=8)
     fig.tight_layout()
+    left_out = (
+        f" Not drawn: {', '.join(over)}, whose design points were more than {MAX_IMPUTED_FRACTION * 100:g} % "
+        "imputed (see the findings)."
+        if over
+        else ""
+    )
     figs.add(
         fig,
         method,
-        "Global sensitivity over the sweep's ranges: Sobol first-order (alone) and total (with interactions) "
-        "indices with 95% bootstrap intervals (SALib)."
-        if method == "sobol"
-        else "Morris screening: mean absolute elementary effect mu* with its 95% interval (SALib).",
+        (
+            "Global sensitivity over the sweep's ranges: Sobol first-order (alone) and total (with interactions) "
+            "indices with 95% bootstrap intervals (SALib); each title gives the fraction of design points replaced "
+            "by the mean (imputed)."
+            if method == "sobol"
+            else "Morris screening: mean absolute elementary effect mu* with its 95% interval (SALib); each title "
+            "gives the fraction of design points replaced by the mean (imputed)."
+        )
+        + left_out,
     )
+
+
+VISIBLE_FRACTION = 0.02  # a path shorter than this fraction of the longest one would be a dot: not drawn
 
 
 def _fig_paths(figs, paths):
     plt = mpl()
-    fig, a = plt.subplots(figsize=(8, 6.5))
+    fig, a = plt.subplots(figsize=(12, 6.5))
     pcols = [c for c in paths.columns if c.startswith("param.")]
-    for s, g in paths.groupby("sample"):
+    groups = list(paths.groupby("sample"))
+    extent = {s: float(np.nanmax(np.hypot(g["x_mm"], g["y_mm"]))) for s, g in groups}
+    longest = max(extent.values(), default=0.0)
+    hidden = []
+    for s, g in groups:
         parts = []
         for c in pcols:
             unit, f = _pdisp(c[6:])
-            parts.append(f"{c[6:].split('.')[-1]} {float(g[c].iloc[0]) * f:.3g}{(' ' + unit) if unit else ''}")
+            parts.append(f"{c[6:].split('.')[-1]} {fmt(float(g[c].iloc[0]) * f, 3)}{(' ' + unit) if unit else ''}")
         status = str(g["status"].iloc[0]) if "status" in g else ""
         label = ", ".join(parts) or f"sample {s}"
         label += f" ({status})" if status and status != "ok" else ""
-        (line,) = a.plot(g["x_mm"], g["y_mm"], lw=1.5, label=label)
+        if not extent[s] > VISIBLE_FRACTION * longest:
+            hidden.append(f"{label}: moves {fmt(extent[s], 3)} mm")
+            continue
+        (line,) = a.plot(g["x_mm"], g["y_mm"], lw=1.8, label=label)
+        a.plot(g["x_mm"].iloc[-1], g["y_mm"].iloc[-1], "o", ms=5, color=line.get_color())
         R = float(g["R_mm"].iloc[0])
         if np.isfinite(R):
             phi = np.linspace(0, np.pi, 200)
@@ -383,9 +622,15 @@ def _fig_paths(figs, paths):
     a.invert_yaxis()
     a.set_xlabel("x [mm] (initial axle direction)")
     a.set_ylabel("y [mm] (down the slope)")
-    a.legend(fontsize=8)
-    a.set_title("Small wheel's path on the surface (dashed: eq. (7) circle)")
-    figs.add(fig, "paths", "The path on the surface for a few combinations that roll (extremes of t_quarter, R_max).")
+    a.legend(fontsize=8, loc="best")
+    a.set_title("Small wheel's path on the surface (dashed: eq. (7) circle; dot: end of the window)")
+    fig.tight_layout()
+    figs.add(
+        fig,
+        "paths",
+        "The path on the surface for a few combinations that roll and cover a half turn (extremes of t_quarter, "
+        "R_max)." + (f" Not drawn (too short to see at this scale): {'; '.join(hidden)}." if hidden else ""),
+    )
 
 
 _CSS = """
@@ -422,52 +667,105 @@ def _findings(df, base, sob, method, outputs) -> list[str]:
             )
         else:
             out.append("Every row covers its first half turn within simulation.duration (R_max, d_max saturated).")
-    if base is not None and len(base) and "range_effect" in base:
-        for o in outputs:
-            b = base[base["output"] == o].copy()
-            if not len(b):
-                continue
-            unit, f = _odisp(o)
-            b["abs"] = b["range_effect"].abs()
-            top = b.sort_values("abs", ascending=False).head(3)
-            parts = [
-                f"{r.parameter} ({r.range_effect * f:+.3g} {unit or ''} over {r.range_source})".replace(" )", ")")
-                for r in top.itertuples()
-            ]
-            out.append(f"At the base point, {o} is driven most by " + "; ".join(parts) + ".")
-    if sob is not None and len(sob) and method == "sobol":
-        for o in dict.fromkeys(sob["output"]):
-            s = sob[sob["output"] == o].sort_values("ST", ascending=False)
-            r = s.iloc[0]
-            note = ""
-            if o in WINDOW_OUTPUTS and "n_replaced" in s and int(s["n_replaced"].iloc[0]):
-                note = (
-                    f" ({int(s['n_replaced'].iloc[0]):,d} of {int(s['n_model_runs'].iloc[0]):,d} model runs were "
-                    "window-limited, invalid or non-finite and were replaced by the mean of the others)"
-                )
+    if base is not None and len(base) and _has_ends(base):
+        out += _effect_findings(base, outputs)
+    if sob is not None and len(sob):
+        reported, over = _sobol_reported(sob)
+        if over:
+            n_runs = int(sob["n_model_runs"].iloc[0])
+            parts = [f"{o} ({f * 100:.0f} % of {n_runs:,d})" for o, f in over.items()]
+            window = any(o in WINDOW_OUTPUTS for o in over)
             out.append(
-                f"Over the sweep's ranges, {r.parameter} explains {r.S1 * 100:.0f}% of the variance of {o} alone "
-                f"({r.ST * 100:.0f}% with interactions){note}."
+                f"Global ({method}) indices not reported for " + ", ".join(parts) + ": that share of the design "
+                "points was window-limited, invalid or not finite and would have been replaced by the mean, above "
+                f"the {MAX_IMPUTED_FRACTION * 100:g} % this report accepts -- the indices would describe the "
+                "imputation, not the model. "
+                + (
+                    "To get them, narrow the ranges to where the run covers a half turn (away from the small slopes "
+                    "and large small-wheel radii of the window-limited region) or lengthen simulation.duration."
+                    if window
+                    else "To get them, narrow the ranges to where every run is valid and finite."
+                )
             )
+        frac = _imputed(reported)
+        if method == "sobol":
+            for o in dict.fromkeys(reported["output"]):
+                s = reported[reported["output"] == o].sort_values("ST", ascending=False)
+                r = s.iloc[0]
+                out.append(
+                    f"Over the sweep's ranges, {r.parameter} explains {r.S1 * 100:.0f}% of the variance of {o} alone "
+                    f"({r.ST * 100:.0f}% with interactions; imputed {frac[o] * 100:.1f} % of "
+                    f"{int(r.n_model_runs):,d} runs)."
+                )
+    return out
+
+
+def _effect_findings(base, outputs) -> list[str]:
+    """The base point's strongest drivers of each output, as the output's actual change over each parameter's
+    comparable range (end points evaluated), and each swept parameter's change over its swept range."""
+    out = []
+    for o in outputs:
+        b = base[base["output"] == o].copy()
+        if not len(b):
+            continue
+        unit, f = _odisp(o)
+        y0 = float(b["y_base"].iloc[0]) * f
+        ok = b[np.isfinite(b["range_effect"].astype(float))].copy()
+        ok["abs"] = ok["range_effect"].abs()
+        top = ok[ok["abs"] > 0].sort_values("abs", ascending=False).head(3)
+        parts = [
+            f"{r.parameter} ({fmt(r.y_low * f, 4)} to {fmt(r.y_high * f, 4)} {unit} over {_range_text(r)}, "
+            f"{r.range_source})".replace(" ,", ",")
+            for r in top.itertuples()
+        ]
+        if parts:
+            out.append(
+                f"At the base point ({o} = {fmt(y0, 4)} {unit}), {o} changes most with ".replace(" )", ")")
+                + "; ".join(parts)
+                + "."
+            )
+        notes = b[b["range_note"].fillna("").astype(bool)] if "range_note" in b else b.iloc[:0]
+        if len(notes):
+            out.append(
+                f"Not ranked for {o}: "
+                + ", ".join(f"{r.parameter} ({r.range_note} of {_range_text(r)})" for r in notes.itertuples())
+                + "; within simulation.duration its change there cannot be stated."
+            )
+        if "swept_effect" in b:
+            for r in b[np.isfinite(b["swept_low"].astype(float))].itertuples():
+                up, fp = _pdisp(r.parameter)
+                rng = f"{fmt(r.swept_low * fp, 3)} to {fmt(r.swept_high * fp, 3)} {up}".strip()
+                if r.swept_note:
+                    out.append(f"Across its swept range ({rng}), {r.parameter} takes {o} to a {r.swept_note}.")
+                else:
+                    out.append(
+                        f"Across its swept range, other parameters at the base, {r.parameter} takes {o} from "
+                        f"{fmt(r.swept_y_low * f, 4)} {unit} at {fmt(r.swept_low * fp, 3)} {up} to "
+                        f"{fmt(r.swept_y_high * f, 4)} {unit} at {fmt(r.swept_high * fp, 3)} {up} "
+                        f"({fmt(r.swept_effect * f, 3)} {unit}).".replace("  ", " ")
+                    )
     return out
 
 
 # ------------------------------------------------------------------------------------------------ tables
-def _table(rows, header) -> str:
-    e = html.escape
+def _table(rows, header, raw_header: bool = False) -> str:
+    """An HTML table in a horizontally scrolling box; cells are HTML already, headers are escaped unless
+    ``raw_header`` (for line breaks between a name and its unit)."""
+    e = html.escape if not raw_header else (lambda t: t)
     head = "".join(f"<th>{e(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
     return f"<div class='scroll'><table><tr style='background:#eee'>{head}</tr>{body}</table></div>"
 
 
 def _settings_table(spec) -> str:
-
+    """The resolved inputs the spec's model uses (:func:`pdm.analysis.sensitivity.model_uses`: another model's
+    settings section is left out), in the paper's units."""
     e = html.escape
     inputs = resolved_inputs(spec.base)
     swept = {p.path: p for p in spec.parameters}
     rows = []
     for k, v in inputs.items():
-        if k.startswith("twin.") and spec.model != "twin":
+        if not model_uses(k, spec.model):
             continue
         unit, f = _pdisp(k)
         if k in swept:
@@ -485,59 +783,95 @@ def _settings_table(spec) -> str:
 
 def _base_table(base) -> str:
     e = html.escape
+    ends = _has_ends(base)
     rows = []
     for r in base.itertuples():
         up, fp = _pdisp(r.parameter)
         uo, fo = _odisp(r.output)
-        du = f"{uo or '1'}/{up or '1'}"
-        rows.append(
-            (
-                e(r.output),
-                e(r.parameter),
-                fmt(r.value * fp),
-                e(up),
-                fmt(r.grad * fo / fp),
-                e(du),
-                fmt(r.elasticity, 3),
-                f"{fmt(r.range_low * fp)} to {fmt(r.range_high * fp)} {e(up)}",
-                f"{fmt(r.range_effect * fo, 3)} {e(uo)}",
-            )
-        )
-    return _table(
-        rows,
-        ["output", "parameter", "base value", "unit", "derivative", "unit", "elasticity", "range", "change over range"],
-    )
+        row = [
+            e(r.output),
+            e(r.parameter),
+            f"{fmt(r.value * fp)} {e(up)}".strip(),
+            fmt(r.grad * fo / fp),
+            e(ratio_unit(uo, up)),
+            fmt(r.elasticity, 3),
+            _range_text(r),
+        ]
+        if ends:
+            note = r.range_note if isinstance(r.range_note, str) else ""
+            row += [
+                f"{fmt(r.y_low * fo)} / {fmt(r.y_high * fo)} {e(uo)}".strip(),
+                f"{fmt(r.range_effect * fo, 3)} {e(uo)}".strip() if not note else e(note),
+                f"{fmt(r.linear_effect * fo, 3)} {e(uo)}".strip(),
+            ]
+        else:
+            row.append(f"{fmt(r.range_effect * fo, 3)} {e(uo)}".strip())
+        rows.append(row)
+    header = ["output", "parameter", "base", "derivative", "unit", "elasticity", "range"]
+    header += ["output at low / high end", "change", "derivative x range"] if ends else ["derivative x range"]
+    return _table(rows, header)
 
 
 def _sobol_table(sob, method) -> str:
     keys = ("S1", "S1_conf", "ST", "ST_conf") if method == "sobol" else ("mu_star", "mu_star_conf", "sigma")
-    rows = [
-        (
-            html.escape(r["output"]),
-            html.escape(r["parameter"]),
-            *(fmt(r[k], 3) for k in keys),
-            str(int(r.get("n_replaced", 0))),
+    frac = _imputed(sob)
+    rows = []
+    for _, r in sob.iterrows():
+        f = frac[r["output"]]
+        cells = [fmt(r[k], 3) for k in keys]
+        if f > MAX_IMPUTED_FRACTION:
+            cells = [f"not reported (imputed &gt; {MAX_IMPUTED_FRACTION * 100:g} %)"] + [""] * (len(keys) - 1)
+        rows.append(
+            (
+                html.escape(r["output"]),
+                html.escape(r["parameter"]),
+                *cells,
+                f"{int(r.get('n_replaced', 0)):,d} ({f * 100:.1f} %)",
+            )
         )
-        for _, r in sob.iterrows()
-    ]
-    return _table(rows, ["output", "parameter", *keys, "runs replaced"])
+    return _table(rows, ["output", "parameter", *keys, "runs imputed"])
+
+
+SUMMARY_ROWS = 100  # rows of the summary table shown on the page (all of them are in summary.csv)
+SUMMARY_FLAGS = ("status", "reason", "window_limited", "slips")
+
+
+def summary_sample(df, k: int = SUMMARY_ROWS) -> np.ndarray:
+    """Row positions of a representative sample of ``k`` rows of a summary: every class of (status,
+    window_limited) gets rows in proportion to its size (at least one), spread evenly over the sample order, so
+    that a grid's table is not its first corner. Sorted; all rows when there are at most ``k``."""
+    n = len(df)
+    if n <= k:
+        return np.arange(n)
+    keys = [c for c in ("status", "window_limited") if c in df]
+    groups = df.groupby(keys, sort=False).indices if keys else {"all": np.arange(n)}
+    sizes = {g: len(ix) for g, ix in groups.items()}
+    take = {g: max(1, round(k * m / n)) for g, m in sizes.items()}
+    while sum(take.values()) > k:  # rounding and the minimum of one can overshoot
+        g = max(take, key=lambda q: take[q] - k * sizes[q] / n)
+        take[g] -= 1
+    picks = []
+    for g, ix in groups.items():
+        ix = np.sort(np.asarray(ix))
+        picks.append(ix[np.unique(np.linspace(0, len(ix) - 1, take[g]).round().astype(int))])
+    return np.sort(np.concatenate(picks))
 
 
 def _summary_table(df, spec) -> str:
-    head = df.head(100)
-    cols = [c for c in head.columns if not c.startswith(("grad.", "elasticity."))]
+    rows_at = summary_sample(df)
+    head = df.iloc[rows_at]
+    flags = [c for c in SUMMARY_FLAGS if c in head]
+    cols = flags + [c for c in head.columns if c not in flags and not c.startswith(("grad.", "elasticity."))]
     header, conv = [], []
     for c in cols:
         if c in spec.parameter_columns and c != "object.material":
             unit, f = _pdisp(c)
-            digits = 6
-        elif c in SHOW:
+        elif c in SHOW or c in OUTPUT_DIMENSIONS:
             unit, f = _odisp(c)
-            digits = 6
         else:
-            unit, f, digits = "", 1.0, 6
-        header.append(f"{c} [{unit}]" if unit else c)
-        conv.append((c, f, digits))
+            unit, f = "", 1.0
+        header.append(f"{c}<br>[{html.escape(unit)}]" if unit else c)
+        conv.append((c, f, 5))
     rows = []
     for _, r in head.iterrows():
         cells = []
@@ -550,7 +884,7 @@ def _summary_table(df, spec) -> str:
             else:
                 cells.append(html.escape(str(v)))
         rows.append(cells)
-    return _table(rows, header)
+    return _table(rows, header, raw_header=True)
 
 
 # ------------------------------------------------------------------------------------------------ render
@@ -642,12 +976,21 @@ def _html(man, spec, df, base, sob, method, figs, comparison_html, folder, resul
     if base is not None and len(base):
         parts.append(
             "<h2>Local sensitivity at the base point</h2><p class='note'>Derivatives in the paper's units; "
-            "the elasticity is blank where the base value is 0.</p>" + _base_table(base)
+            "the elasticity is blank where the base value is 0. The output at each end of the comparable range "
+            "(+/- 10 % of the base, or the stated typical range where the base is 0) is evaluated, not "
+            "extrapolated: the change is their difference, beside the derivative's linear estimate.</p>"
+            + _base_table(base)
         )
     parts.append(
-        f"<h2>Summary table</h2><p class='note'>First {min(n, 100):,d} of {n:,d} rows, in the paper's units (all of "
-        f"them, SI, with the derivative columns, in <code>summary.csv</code> / <code>summary.parquet</code>).</p>"
-        + _summary_table(df, spec)
+        f"<h2>Summary table</h2><p class='note'>{min(n, SUMMARY_ROWS):,d} of {n:,d} rows"
+        + (
+            ", a representative sample: every status and window class in proportion to its size, spread over the "
+            "sample order"
+            if n > SUMMARY_ROWS
+            else ""
+        )
+        + ", flags first, in the paper's units (all of them, SI, with the derivative columns, in "
+        "<code>summary.csv</code> / <code>summary.parquet</code>).</p>" + _summary_table(df, spec)
     )
     parts.append("</body></html>")
     return "\n".join(parts)
