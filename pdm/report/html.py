@@ -25,6 +25,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import re
 import textwrap
 from pathlib import Path
 from typing import NamedTuple
@@ -500,7 +501,7 @@ def _fig_tornado(figs, base, outputs):
         b = b[b["size"] > 1e-9 * scale].sort_values("size")
         labels = [f"{r.parameter.split('.')[-1]} {_range_text(r)}" for r in b.itertuples()]
         y = np.arange(len(b))
-        limited = b["range_note"].fillna("").astype(bool).to_numpy() if "range_note" in b else np.zeros(len(b), bool)
+        limited = np.array([bool(_note(v)) for v in b["range_note"]]) if "range_note" in b else np.zeros(len(b), bool)
         hatch = ["//" if w else "" for w in limited]
         a.barh(y, b["lo"], color="tab:blue", hatch=hatch, edgecolor="k", lw=0.3, label="at the low end")
         a.barh(y, b["hi"], color="tab:red", hatch=hatch, edgecolor="k", lw=0.3, label="at the high end")
@@ -601,6 +602,9 @@ def _fig_paths(figs, paths):
     extent = {s: float(np.nanmax(np.hypot(g["x_mm"], g["y_mm"]))) for s, g in groups}
     longest = max(extent.values(), default=0.0)
     hidden = []
+    # Paths of one radius lie on top of each other: each is drawn wider than the next (and earlier, below it), so
+    # that every path listed in the legend shows as a coloured band.
+    widths = iter(np.linspace(1.6 + 2.2 * (len(groups) - 1), 1.6, len(groups)))
     for s, g in groups:
         parts = []
         for c in pcols:
@@ -609,10 +613,11 @@ def _fig_paths(figs, paths):
         status = str(g["status"].iloc[0]) if "status" in g else ""
         label = ", ".join(parts) or f"sample {s}"
         label += f" ({status})" if status and status != "ok" else ""
+        lw = next(widths)
         if not extent[s] > VISIBLE_FRACTION * longest:
             hidden.append(f"{label}: moves {fmt(extent[s], 3)} mm")
             continue
-        (line,) = a.plot(g["x_mm"], g["y_mm"], lw=1.8, label=label)
+        (line,) = a.plot(g["x_mm"], g["y_mm"], lw=lw, label=label, solid_capstyle="butt")
         a.plot(g["x_mm"].iloc[-1], g["y_mm"].iloc[-1], "o", ms=5, color=line.get_color())
         R = float(g["R_mm"].iloc[0])
         if np.isfinite(R):
@@ -642,6 +647,7 @@ padding:2px 6px;text-align:right}th{background:#eee}figure{margin:1em 0}figcapti
 img{max-width:100%;height:auto}.note{color:#555;font-size:0.9em}.key{background:#f4f7ff;border-left:4px solid #36c;
 padding:0.5em 1em}.warn{background:#fff6e5;border-left:4px solid #e90;padding:0.5em 1em}
 .scroll{overflow-x:auto;max-width:100%}
+table.summary{font-size:0.75em}table.summary td{white-space:nowrap}table.summary th{vertical-align:bottom}
 """
 
 
@@ -689,7 +695,7 @@ def _findings(df, base, sob, method, outputs) -> list[str]:
             )
         frac = _imputed(reported)
         if method == "sobol":
-            for o in dict.fromkeys(reported["output"]):
+            for o in [o for o in dict.fromkeys(reported["output"]) if o in outputs]:
                 s = reported[reported["output"] == o].sort_values("ST", ascending=False)
                 r = s.iloc[0]
                 out.append(
@@ -698,6 +704,11 @@ def _findings(df, base, sob, method, outputs) -> list[str]:
                     f"{int(r.n_model_runs):,d} runs)."
                 )
     return out
+
+
+def _note(v) -> str:
+    """A note column's text ('' for an empty cell, which a CSV round trip turns into NaN)."""
+    return v if isinstance(v, str) else ""
 
 
 def _effect_findings(base, outputs) -> list[str]:
@@ -724,7 +735,7 @@ def _effect_findings(base, outputs) -> list[str]:
                 + "; ".join(parts)
                 + "."
             )
-        notes = b[b["range_note"].fillna("").astype(bool)] if "range_note" in b else b.iloc[:0]
+        notes = b[[bool(_note(v)) for v in b["range_note"]]] if "range_note" in b else b.iloc[:0]
         if len(notes):
             out.append(
                 f"Not ranked for {o}: "
@@ -735,8 +746,11 @@ def _effect_findings(base, outputs) -> list[str]:
             for r in b[np.isfinite(b["swept_low"].astype(float))].itertuples():
                 up, fp = _pdisp(r.parameter)
                 rng = f"{fmt(r.swept_low * fp, 3)} to {fmt(r.swept_high * fp, 3)} {up}".strip()
-                if r.swept_note:
-                    out.append(f"Across its swept range ({rng}), {r.parameter} takes {o} to a {r.swept_note}.")
+                if _note(r.swept_note):
+                    out.append(
+                        f"Across its swept range ({rng}), other parameters at the base, the change of {o} with "
+                        f"{r.parameter} cannot be stated: {_note(r.swept_note)}."
+                    )
                 else:
                     out.append(
                         f"Across its swept range, other parameters at the base, {r.parameter} takes {o} from "
@@ -748,13 +762,14 @@ def _effect_findings(base, outputs) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------------------ tables
-def _table(rows, header, raw_header: bool = False) -> str:
+def _table(rows, header, raw_header: bool = False, cls: str = "") -> str:
     """An HTML table in a horizontally scrolling box; cells are HTML already, headers are escaped unless
-    ``raw_header`` (for line breaks between a name and its unit)."""
+    ``raw_header`` (for line breaks between a name and its unit); ``cls`` a CSS class of the table."""
     e = html.escape if not raw_header else (lambda t: t)
     head = "".join(f"<th>{e(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<div class='scroll'><table><tr style='background:#eee'>{head}</tr>{body}</table></div>"
+    attr = f" class='{cls}'" if cls else ""
+    return f"<div class='scroll'><table{attr}><tr style='background:#eee'>{head}</tr>{body}</table></div>"
 
 
 def _settings_table(spec) -> str:
@@ -798,7 +813,7 @@ def _base_table(base) -> str:
             _range_text(r),
         ]
         if ends:
-            note = r.range_note if isinstance(r.range_note, str) else ""
+            note = _note(r.range_note)
             row += [
                 f"{fmt(r.y_low * fo)} / {fmt(r.y_high * fo)} {e(uo)}".strip(),
                 f"{fmt(r.range_effect * fo, 3)} {e(uo)}".strip() if not note else e(note),
@@ -870,8 +885,9 @@ def _summary_table(df, spec) -> str:
             unit, f = _odisp(c)
         else:
             unit, f = "", 1.0
-        header.append(f"{c}<br>[{html.escape(unit)}]" if unit else c)
-        conv.append((c, f, 5))
+        name = re.sub(r"([._])", r"\1<wbr>", html.escape(c))  # long names break at their dots and underscores
+        header.append(f"{name}<br>[{html.escape(unit)}]" if unit else name)
+        conv.append((c, f, 4))
     rows = []
     for _, r in head.iterrows():
         cells = []
@@ -884,7 +900,7 @@ def _summary_table(df, spec) -> str:
             else:
                 cells.append(html.escape(str(v)))
         rows.append(cells)
-    return _table(rows, header, raw_header=True)
+    return _table(rows, header, raw_header=True, cls="summary")
 
 
 # ------------------------------------------------------------------------------------------------ render
