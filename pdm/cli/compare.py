@@ -33,10 +33,23 @@ def register(sub):
     p.add_argument("--tol-r", default="5 mm", help="tolerance on R_max (default '5 mm')")
     p.add_argument("--out", metavar="FILE", help="also write the comparison (.md or .json)")
     p.add_argument("--overwrite", action="store_true", help="replace --out even if pdm-sim did not write it")
+    p.add_argument(
+        "--readme-table",
+        action="store_true",
+        help="print only the README's table of the paper's basic test (paper model, rolling model, twin, ADAMS)",
+    )
     p.set_defaults(func=cmd_compare)
 
 
 def cmd_compare(args) -> int:
+    if args.readme_table:
+        if args.paths or args.out:
+            raise UsageError("--readme-table: takes no DIR|SPEC and no --out (it prints the README's table)")
+        start_jax()
+        from ..report.basic_test import basic_test, basic_test_table
+
+        print(basic_test_table(basic_test()), end="")
+        return 0
     models = default_models() if args.models is None else [m.strip() for m in args.models.split(",") if m.strip()]
     for m in models:
         if m not in MODELS:
