@@ -16,6 +16,7 @@ from conftest import CONFIGS
 import pdm
 from pdm.analysis import sensitivity as _sensitivity
 from pdm.cli import main
+from pdm.report import html as _html
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -130,8 +131,9 @@ def test_report_of_a_1d_sweep(tmp_path, capsys):
     assert main(["report", str(out)]) == 0
     text = _check_html(out / "report.html", len(df))
     assert "1d_platform_slope" in text and (out / "report_1d_platform_slope.png").exists()
-    # numbers in the report come from the files: the first t_quarter of the summary appears in the table
-    assert f"{df['t_quarter'].iloc[0]:.6g}" in text
+    # numbers in the report come from the files: the first t_quarter of the summary appears in the table (to the
+    # summary table's significant figures, which let its 16 columns fit the page)
+    assert _html.fmt(df["t_quarter"].iloc[0], _html.SUMMARY_DIGITS) in text
 
 
 def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
@@ -153,6 +155,16 @@ def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
     for o in ("t_quarter", "R_max", "slip_margin"):
         assert (tmp_path / f"r_map_{o}.png").exists()
     assert "no-slip boundary" in text and "tornado" in text
+    from PIL import Image
+
+    widths = {f.name: Image.open(f).size[0] for f in tmp_path.glob("r_*.png")}
+    assert widths and set(widths.values()) == {_html.PAGE_PX}, widths  # every figure as wide as the page
+    settings = text.split("<h2>The object and the settings</h2>", 1)[1].split("<h2>", 1)[0]
+    assert "penalty." not in settings and "twin." not in settings  # a rolling report lists the rolling settings
+    assert "contact.rolling_resistance" in settings
+    summary = text.split("<h2>Summary table</h2>", 1)[1]
+    first = re.findall(r"<th>(.*?)</th>", summary)[:4]
+    assert first == ["status", "reason", "slips", "sample"], first  # the flags first (no window_limited output)
     import xarray as xr
 
     from pdm.io.store import _netcdf_engine
@@ -185,3 +197,147 @@ def test_report_screenshot_in_headless_chromium(tmp_path):
     img = Image.open(png).convert("L")
     assert img.size == (1200, 1600)
     assert np.asarray(img).std() > 10  # not a blank page
+
+
+# ------------------------------------------------------------------------------------ issue 22: honest numbers
+def test_fmt_plain_numbers_with_separators():
+    assert _html.fmt(1559.7) == "1,560"
+    assert _html.fmt(1559.7, 3) == "1,560"
+    assert _html.fmt(1234567.0, 4) == "1,235,000"
+    assert _html.fmt(3.3371, 4) == "3.337"
+    assert _html.fmt(0.012345, 3) == "0.0123"
+    assert _html.fmt(3.5, 6) == "3.5"  # trailing zeros dropped, as %g does
+    assert _html.fmt(-0.0407, 3) == "-0.0407"
+    assert _html.fmt(2e-5, 3) == "2e-05" and _html.fmt(3e9, 3) == "3e+09"
+    assert _html.fmt(float("nan")) == "" and _html.fmt(float("inf")) == "inf"
+    assert _html.fmt(99.96, 3) == "100"  # the rounding carries into the next decade
+
+
+def test_derivative_units_read_unambiguously():
+    assert _html.ratio_unit("mm", "kg/m^3") == "mm/(kg/m^3)"
+    assert _html.ratio_unit("s", "") == "s"  # s per dimensionless is s
+    assert _html.ratio_unit("", "") == ""  # dimensionless per dimensionless
+    assert _html.ratio_unit("", "deg") == "1/deg"
+    assert _html.ratio_unit("mm/s", "mm") == "(mm/s)/mm"
+    assert _html.ratio_unit("mm", "deg") == "mm/deg"
+
+
+def test_colour_scale_follows_the_sign_and_spread_of_the_data():
+    one_sign = _html.colour_scale(np.linspace(-0.0426, -0.0405, 50), "RdBu_r")
+    assert one_sign.kind == "linear" and one_sign.cmap == "Blues_r"
+    assert one_sign.norm.vmin == pytest.approx(-0.0426) and one_sign.norm.vmax == pytest.approx(-0.0405)
+    uniform = _html.colour_scale(np.full((4, 4), -0.041) + 1e-7 * np.arange(16).reshape(4, 4))
+    assert uniform.kind == "uniform" and uniform.value == pytest.approx(-0.041, rel=1e-4)
+    assert _html.colour_scale(np.logspace(-3, 2, 40)).kind == "log"
+    both = _html.colour_scale(np.linspace(-1.0, 2.0, 30), "RdBu_r")
+    assert both.kind == "linear" and both.cmap == "RdBu_r" and both.norm.vcenter == 0.0
+    wide = _html.colour_scale(np.concatenate([-np.logspace(-4, 0, 20), np.logspace(-4, 3, 20)]), "RdBu_r")
+    assert wide.kind == "symlog" and 0.0 in wide.ticks
+    # ticks at 0 and at decades only, at least one decade apart on the colour bar: labels cannot overlap
+    pos = np.sort(wide.norm(np.asarray(wide.ticks)))
+    assert np.min(np.diff(pos)) >= 0.9 / (np.log10(1e3 / 1e-4) * 2 + 2) - 1e-9
+    assert all(t == 0 or np.log10(abs(t)).is_integer() for t in wide.ticks)
+
+
+def test_slip_cells_hatched_whole_and_boundary_on_their_edges():
+    # a 5 x 5 grid whose lower-right corner slips: every slipping cell gets one whole-cell polygon and the
+    # boundary runs only along edges between a slipping and a rolling cell
+    xe, ye = _html._edges(np.linspace(150, 300, 5)), _html._edges(np.linspace(0.08, 0.16, 5))
+    assert xe[0] == pytest.approx(131.25) and xe[-1] == pytest.approx(318.75)  # half a cell beyond the centres
+    slips = np.zeros((5, 5), bool)
+    slips[:2, 2:] = True  # rows (mu) 0-1, columns (L0) 2-4
+    rolls = ~slips
+    coll = _html._cells(xe, ye, slips)
+    assert len(coll.get_paths()) == int(slips.sum()) == 6
+    corners = {tuple(np.round(v, 9)) for p in coll.get_paths() for v in p.vertices}
+    assert (round(xe[-1], 9), round(ye[0], 9)) in corners  # the outer half-cells are covered
+    segs = _html._cell_boundary(xe, ye, slips, rolls)
+    assert len(segs) == 2 + 3  # two vertical edges at x = xe[2], three horizontal at y = ye[2]
+    for (x0, y0), (x1, y1) in segs:
+        assert (x0 == x1 == xe[2] and y0 in ye[:3]) or (y0 == y1 == ye[2] and x0 in xe[2:])
+
+
+def test_derivatives_masked_at_and_beside_window_limited_cells():
+    limited = np.zeros((6, 6), bool)
+    limited[:, 0] = True
+    d_half = np.full((6, 6), 28.0)
+    d_max = d_half.copy()
+    d_max[:, 2] = 27.9  # the window ends inside the half turn (99.6 %, not flagged)
+    m = _html.derivative_mask(limited, d_max, d_half)
+    assert m[:, :3].all() and not m[:, 3:].any()
+    assert _html.derivative_mask(limited)[:, :2].all() and not _html.derivative_mask(limited)[:, 2:].any()
+
+
+def test_summary_sample_is_representative():
+    import pandas as pd
+
+    n = 3600
+    status = np.where(np.arange(n) % 60 >= 25, "slips", "ok")
+    limited = (np.arange(n) % 60 < 8) | (np.arange(n) < 400)
+    df = pd.DataFrame({"sample": np.arange(n), "status": status, "window_limited": limited})
+    idx = _html.summary_sample(df, 100)
+    assert len(idx) == 100 and np.all(np.diff(idx) > 0)
+    pick = df.iloc[idx]
+    for key, g in df.groupby(["status", "window_limited"]):
+        share = len(g) / n
+        got = ((pick["status"] == key[0]) & (pick["window_limited"] == key[1])).sum()
+        assert got >= 1 and abs(got - 100 * share) <= 1.5, (key, got, share)
+    assert idx.max() > 0.9 * n  # spread over the whole sweep, not its first rows
+    assert list(_html.summary_sample(df.head(30), 100)) == list(range(30))
+
+
+def test_sobol_indices_withheld_above_the_imputed_fraction():
+    import pandas as pd
+
+    rows = []
+    for o, bad in (("R_max", 3092), ("t_quarter", 0), ("slip_margin", 200)):
+        for p in ("platform.slope", "object.r_small"):
+            rows.append(
+                {"output": o, "parameter": p, "S1": 0.4, "S1_conf": 0.05, "ST": 0.85, "ST_conf": 0.1,
+                 "n_replaced": bad, "n_model_runs": 16384, "imputed_fraction": bad / 16384}
+            )  # fmt: skip
+    sob = pd.DataFrame(rows)
+    reported, over = _html._sobol_reported(sob)
+    assert set(over) == {"R_max"} and over["R_max"] == pytest.approx(0.1887, abs=1e-4)
+    assert set(reported["output"]) == {"t_quarter", "slip_margin"}  # 1.2 % imputed: reported, with the fraction
+    df = pd.DataFrame({"status": ["ok"] * 4})
+    text = " ".join(_html._findings(df, None, sob, "sobol", ["t_quarter", "R_max", "slip_margin"]))
+    assert "not reported for R_max (19 % of 16,384)" in text and "lengthen simulation.duration" in text
+    assert "variance of R_max" not in text
+    assert "variance of slip_margin alone (85% with interactions; imputed 1.2 % of 16,384 runs)" in text
+    table = _html._sobol_table(sob, "sobol")
+    assert "3,092 (18.9 %)" in table and "200 (1.2 %)" in table and "not reported" in table
+
+
+def test_base_point_effects_are_end_point_changes(basic, tmp_path):
+    from pdm.io.specs import load_spec
+
+    spec = load_spec(
+        _spec(
+            tmp_path,
+            name="ends",
+            parameters={"platform.slope": {"min": "1 deg", "max": "9 deg", "num": 3}},
+        )
+    )
+    b = _sensitivity.base_point_sensitivity(spec)
+    assert not b["parameter"].str.startswith(("penalty.", "twin.", "simulation.")).any()
+    t = b[b["output"] == "t_quarter"].set_index("parameter")
+    base_slope = float(spec.base.platform.slope)
+    s = t.loc["platform.slope"]
+    # the comparable range is +/- 10 % of the base for a swept parameter too; its swept range is reported beside
+    assert s.range_low == pytest.approx(0.9 * base_slope) and s.range_high == pytest.approx(1.1 * base_slope)
+    assert s.range_source == "base +/- 10 %"
+    for lo, hi, eff, y_lo, y_hi in (
+        (s.range_low, s.range_high, s.range_effect, s.y_low, s.y_high),
+        (s.swept_low, s.swept_high, s.swept_effect, s.swept_y_low, s.swept_y_high),
+    ):
+        m_lo = float(pdm.metrics(pdm.replace(spec.base, {"platform.slope": lo})).t_quarter)
+        m_hi = float(pdm.metrics(pdm.replace(spec.base, {"platform.slope": hi})).t_quarter)
+        assert y_lo == pytest.approx(m_lo, rel=1e-9) and y_hi == pytest.approx(m_hi, rel=1e-9)
+        assert eff == pytest.approx(m_hi - m_lo, rel=1e-9)
+    assert np.radians(1.0) == pytest.approx(s.swept_low) and np.radians(9.0) == pytest.approx(s.swept_high)
+    # over 1-9 deg the derivative's linear extrapolation overstates the change of this non-linear output
+    assert abs(s.grad * (s.swept_high - s.swept_low)) > 1.3 * abs(s.swept_effect)
+    assert np.isnan(t.loc["object.r_big", "swept_low"])  # not swept
+    crr = t.loc["contact.rolling_resistance"]
+    assert (crr.range_low, crr.range_high) == (0.0, 0.005) and crr.range_effect > 0

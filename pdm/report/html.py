@@ -46,7 +46,7 @@ from ..io.store import read_folder
 from ..io.tables import read_reference
 from .figures import mpl, png_bytes
 
-__all__ = ["SHOW", "colour_scale", "fmt", "ratio_unit", "render", "write_report"]
+__all__ = ["SHOW", "colour_scale", "derivative_mask", "fmt", "ratio_unit", "render", "summary_sample", "write_report"]
 
 #: Outputs shown in the report, in this order, with their labels (dimensions: core.metrics.OUTPUT_DIMENSIONS).
 SHOW = {
@@ -322,6 +322,22 @@ def _panel(fig, a, xe, ye, v, label, unit, cmap="viridis"):
     return sc
 
 
+def derivative_mask(limited: np.ndarray, d_max=None, d_max_half_turn=None) -> np.ndarray:
+    """Cells (ny, nx) whose derivatives of a window output (R_max, d_max, d_rel) are left out: the window-limited
+    cells ``limited``, their eight neighbours, and every cell whose window ends inside the first half turn
+    (``d_max`` < ``d_max_half_turn``, even above the 99 % that flags a row): there the maximum still grows with
+    the window, and its derivative follows the window, not the path (issue 22: a spurious band of ~1 mm/deg along
+    the edge of the window-limited region)."""
+    from scipy import ndimage
+
+    limited = np.asarray(limited, dtype=bool)
+    mask = ndimage.binary_dilation(limited, structure=np.ones((3, 3), bool)) | limited
+    if d_max is not None and d_max_half_turn is not None:
+        with np.errstate(invalid="ignore"):
+            mask |= np.asarray(d_max, float) < np.asarray(d_max_half_turn, float) * (1 - 1e-9)
+    return mask
+
+
 def _fig_maps(figs, df, outputs, x, y):
     """Each output and its derivatives over the 2-D grid, every overlay on the cell edges: slipping cells
     hatched, invalid ones grey, window-limited cells (R_max, d_max) dotted and left out (their derivatives, and
@@ -330,7 +346,6 @@ def _fig_maps(figs, df, outputs, x, y):
     import matplotlib.patheffects as pe
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Patch
-    from scipy import ndimage
 
     plt = mpl()
     _, fx = _pdisp(x)
@@ -346,13 +361,10 @@ def _fig_maps(figs, df, outputs, x, y):
     invalid = np.isin(status.values, ["invalid", "failed"])
     rolls = status.values == "ok"
     limited = piv("window_limited").values.astype(bool) if "window_limited" in df else np.zeros_like(slips)
-    # Derivatives of a window output follow the window, not the path, wherever the window ends inside the first
-    # half turn (d_max < d_max over the half turn, even above the 99 % that flags a row) and next to a flagged
-    # cell: masked there too (issue 22: a spurious band along the edge of the window-limited region).
-    partial = limited.copy()
     if {"d_max", "d_max_half_turn"} <= set(df):
-        partial |= piv("d_max").values < piv("d_max_half_turn").values * (1 - 1e-9)
-    dmask = ndimage.binary_dilation(limited, structure=np.ones((3, 3), bool)) | partial
+        dmask = derivative_mask(limited, piv("d_max").values, piv("d_max_half_turn").values)
+    else:
+        dmask = derivative_mask(limited)
     boundary = _cell_boundary(xe, ye, slips, rolls)
 
     def overlay(a, o, window_mask, window_label):
@@ -849,6 +861,7 @@ def _sobol_table(sob, method) -> str:
 
 SUMMARY_ROWS = 100  # rows of the summary table shown on the page (all of them are in summary.csv)
 SUMMARY_FLAGS = ("status", "reason", "window_limited", "slips")
+SUMMARY_DIGITS = 4  # significant figures in the summary table: 16 columns fit 1,200 px (6 need 1,298 px)
 
 
 def summary_sample(df, k: int = SUMMARY_ROWS) -> np.ndarray:
@@ -887,7 +900,7 @@ def _summary_table(df, spec) -> str:
             unit, f = "", 1.0
         name = re.sub(r"([._])", r"\1<wbr>", html.escape(c))  # long names break at their dots and underscores
         header.append(f"{name}<br>[{html.escape(unit)}]" if unit else name)
-        conv.append((c, f, 4))
+        conv.append((c, f, SUMMARY_DIGITS))
     rows = []
     for _, r in head.iterrows():
         cells = []
