@@ -251,12 +251,6 @@ def swept_range(spec, path: str) -> tuple[float, float] | None:
     return None
 
 
-def sensitivity_range(spec, path: str, base_value: float) -> tuple[float, float, str]:
-    """The comparable range of :func:`comparable_range` (kept for callers of the older name; ``spec`` unused)."""
-    del spec
-    return comparable_range(path, base_value)
-
-
 def _end_values(spec, points: list[tuple[str, float]]):
     """Every output at the base point with one parameter moved to a value: one batched evaluation of
     ``[(path, value), ...]`` (row 0 is the base itself). Returns the :class:`~pdm.core.metrics.Metrics` arrays

@@ -5,18 +5,28 @@ The report reads only the folder (:func:`pdm.io.store.read_folder`: the summary,
 spec as run and the reference table copied there); no number is retyped or recomputed, except the spec, which is
 rebuilt from the manifest. What it shows, for a person who thinks in mm, degrees and seconds:
 
-* the object and settings, in the paper's units with a unit column;
+* the object and the settings the model uses (another model's settings section is left out), in the paper's
+  units with a unit column;
 * plain-language findings, each computed from the files -- among them how many rows slip, and how many rows'
   window (``simulation.duration``) ends before the object has turned far enough for R_max/d_max to saturate
-  (``window_limited``: those rows are hatched on the R_max/d_max maps and left out of their statements);
+  (``window_limited``: those rows are dotted on the R_max/d_max maps and left out of their statements); the
+  strongest drivers stated as the output's actual change between the end points of each parameter's range, never
+  as derivative x range (a linear extrapolation of a non-linear output);
 * 1-D curves (a 1-D grid) with the paper's ADAMS values where the sweep is a paper table, or 2-D maps of each
-  output and its derivatives (a 2-D grid) with the slip region hatched, the invalid region grey, the no-slip
-  boundary drawn and labelled on every panel, derivatives on a symmetric-log diverging scale;
-* tornado charts ranked by the range-normalised effect (defined where a base value is 0, so no parameter drops
-  out), Sobol/Morris indices in rows of three, a few paths labelled with their parameters;
-* tables with a unit column and sensible significant figures (no NaN, no round-off noise).
+  output and its derivatives (a 2-D grid), every overlay on the cell edges: slipping cells hatched whole, the
+  no-slip boundary along the edges between cells that roll and cells that slip, invalid cells grey, derivatives
+  of window outputs also masked next to window-limited cells and wherever the window ends inside the half turn;
+  each panel's colour scale chosen by the data (:func:`colour_scale`: sequential for one sign, diverging for
+  two, log / symmetric-log only across decades; a uniform panel prints its value);
+* tornado charts of the end-point changes over comparable ranges (+/- 10 % of every base; a stated typical range
+  where the base is 0), each bar labelled with its range; Sobol/Morris indices in rows of three, withheld for an
+  output with more than :data:`~pdm.analysis.sensitivity.MAX_IMPUTED_FRACTION` of its design points imputed and
+  shown with the fraction otherwise; a few paths labelled with their parameters, every listed path visible;
+* every figure :data:`PAGE_PX` wide; tables with a unit column, derivative units that read unambiguously
+  (:func:`ratio_unit`), plain numbers with separators (:func:`fmt`), and a summary sample that represents the
+  sweep (:func:`summary_sample`) with its flags first, within a 1,280 px screen.
 
-One module (~650 lines): the figures and tables of one HTML page share its unit and masking conventions
+One module (~1,000 lines): the figures and tables of one HTML page share its unit and masking conventions
 (``SHOW``, the slip/window overlays); the generic figures are in :mod:`pdm.report.figures`.
 """
 
