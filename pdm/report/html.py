@@ -766,6 +766,8 @@ def _effect_findings(base, outputs) -> list[str]:
             )
         if "swept_effect" in b:
             for r in b[np.isfinite(b["swept_low"].astype(float))].itertuples():
+                if not _note(r.swept_note) and abs(r.swept_effect) <= 1e-12 * max(abs(r.swept_y_low), 1e-300):
+                    continue  # the output does not depend on it (mu_static and t_quarter): nothing to state
                 up, fp = _pdisp(r.parameter)
                 rng = f"{fmt(r.swept_low * fp, 3)} to {fmt(r.swept_high * fp, 3)} {up}".strip()
                 if _note(r.swept_note):
@@ -778,7 +780,7 @@ def _effect_findings(base, outputs) -> list[str]:
                         f"Across its swept range, other parameters at the base, {r.parameter} takes {o} from "
                         f"{fmt(r.swept_y_low * f, 4)} {unit} at {fmt(r.swept_low * fp, 3)} {up} to "
                         f"{fmt(r.swept_y_high * f, 4)} {unit} at {fmt(r.swept_high * fp, 3)} {up} "
-                        f"({fmt(r.swept_effect * f, 3)} {unit}).".replace("  ", " ")
+                        f"({fmt(r.swept_effect * f, 3)} {unit}).".replace("  ", " ").replace(" )", ")")
                     )
     return out
 
