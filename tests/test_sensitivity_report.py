@@ -341,3 +341,34 @@ def test_base_point_effects_are_end_point_changes(basic, tmp_path):
     assert np.isnan(t.loc["object.r_big", "swept_low"])  # not swept
     crr = t.loc["contact.rolling_resistance"]
     assert (crr.range_low, crr.range_high) == (0.0, 0.005) and crr.range_effect > 0
+
+
+def test_map_caption_promises_only_what_is_drawn():
+    """A 2-D grid without derivative columns gets value maps whose caption mentions no derivatives; with them,
+    the caption names each panel's colour scale; slip cells are hatched on a 5 x 5 grid."""
+    import pandas as pd
+
+    L, mu = np.meshgrid(np.linspace(0.15, 0.30, 5), np.linspace(0.08, 0.16, 5))
+    margin = mu.ravel() - 0.11
+    df = pd.DataFrame(
+        {
+            "object.axle_length": L.ravel(),
+            "contact.mu_static": mu.ravel(),
+            "t_quarter": 3.0 + L.ravel(),
+            "slip_margin": margin,
+            "status": np.where(margin < 0, "slips", "ok"),
+        }
+    )
+    figs = _html._Figures("r")
+    _html._fig_maps(figs, df, ["t_quarter"], "object.axle_length", "contact.mu_static")
+    ((_name, caption, png),) = figs.items
+    assert "derivative" not in caption and "its value over" in caption and "no-slip boundary" in caption
+    from PIL import Image
+
+    assert Image.open(io.BytesIO(png)).size[0] == _html.PAGE_PX
+    df["grad.t_quarter.object.axle_length"] = 1.0 + 0 * margin  # uniform: printed, not a colour bar
+    df["grad.t_quarter.contact.mu_static"] = 0.0 * margin
+    figs = _html._Figures("r")
+    _html._fig_maps(figs, df, ["t_quarter"], "object.axle_length", "contact.mu_static")
+    caption = figs.items[0][1]
+    assert "exact derivatives" in caption and "axle_length: uniform, mu_static: uniform" in caption

@@ -263,14 +263,28 @@ def _end_values(spec, points: list[tuple[str, float]]):
     return _batch.evaluate(b, axes, spec.model)
 
 
+WINDOW_SHARE = 0.1  # a window output's change is the window's when the runs fall short by 10 % of it or more
+
+
 def _change(m, o: str, i_lo: int, i_hi: int) -> tuple[float, float, str]:
-    """(output at the low end, at the high end, why the change is undefined or '') of rows i_lo, i_hi."""
+    """(output at the low end, at the high end, why the change is undefined or '') of rows i_lo, i_hi (row 0 is
+    the base). A window output's change is undefined where an end is window-limited, and also where the window
+    ends inside the half turn (d_max < d_max_half_turn, above the 99 % flag) at the base or an end by
+    :data:`WINDOW_SHARE` of the change or more: then the change is mostly the window's, not the path's."""
     y = np.asarray(getattr(m, o), dtype=float)
     lo, hi = float(y[i_lo]), float(y[i_hi])
     if o in WINDOW_OUTPUTS and (bool(m.window_limited[i_lo]) or bool(m.window_limited[i_hi])):
         return lo, hi, "window-limited at an end"
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return lo, hi, "not finite at an end"
+    if o in WINDOW_OUTPUTS:
+        rows = [0, i_lo, i_hi]
+        short = np.asarray(m.d_max_half_turn, float)[rows] - np.asarray(m.d_max, float)[rows]
+        if o == "d_rel":  # d_rel = d_max / R: its shortfall in its own (dimensionless) unit
+            short = short / np.asarray(m.R, float)[rows]
+        worst = float(np.max(short))
+        if hi != lo and worst > 0 and worst >= WINDOW_SHARE * abs(hi - lo):
+            return lo, hi, "window ends inside the half turn"
     return lo, hi, ""
 
 

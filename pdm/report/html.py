@@ -737,6 +737,16 @@ def _effect_findings(base, outputs) -> list[str]:
     """The base point's strongest drivers of each output, as the output's actual change over each parameter's
     comparable range (end points evaluated), and each swept parameter's change over its swept range."""
     out = []
+    if "swept_low" in base:
+        first = base.drop_duplicates("parameter")
+        outside = first[(first["value"] < first["swept_low"]) | (first["value"] > first["swept_high"])]
+        for r in outside.itertuples():
+            up, fp = _pdisp(r.parameter)
+            out.append(
+                f"The base point (the spec's base config) lies outside the swept range of {r.parameter}: "
+                f"{fmt(r.value * fp, 4)} {up} against {fmt(r.swept_low * fp, 3)} to {fmt(r.swept_high * fp, 3)} "
+                f"{up}; the base-point statements below are about that point.".replace("  ", " ").replace(" ;", ";")
+            )
     for o in outputs:
         b = base[base["output"] == o].copy()
         if not len(b):
