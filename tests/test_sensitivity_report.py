@@ -341,6 +341,13 @@ def test_base_point_effects_are_end_point_changes(basic, tmp_path):
     assert np.isnan(t.loc["object.r_big", "swept_low"])  # not swept
     crr = t.loc["contact.rolling_resistance"]
     assert (crr.range_low, crr.range_high) == (0.0, 0.005) and crr.range_effect > 0
+    # R_max at the basic test: the 6 s window ends just inside the half turn, so the 0.15 mm the slope seems to
+    # change it by is the window's (the half-turn value does not depend on the slope); L0's 170 mm is the path's
+    r = b[b["output"] == "R_max"].set_index("parameter")
+    assert r.loc["platform.slope", "range_note"] == "window ends inside the half turn"
+    assert np.isnan(r.loc["platform.slope", "range_effect"])
+    assert r.loc["object.axle_length", "range_effect"] == pytest.approx(0.170, abs=0.002)
+    assert r.loc["object.axle_length", "range_note"] == ""
 
 
 def test_map_caption_promises_only_what_is_drawn():
