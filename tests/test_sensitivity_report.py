@@ -309,6 +309,7 @@ def test_sobol_indices_withheld_above_the_imputed_fraction():
     assert "3,092 (18.9 %)" in table and "200 (1.2 %)" in table and "not reported" in table
 
 
+@pytest.mark.slow  # a Jacobian and an end-point batch at the base point: ~30-40 s of CPU with compilation
 def test_base_point_effects_are_end_point_changes(basic, tmp_path):
     from pdm.io.specs import load_spec
 
