@@ -537,7 +537,12 @@ def _fig_tornado(figs, base, outputs):
             names = ", ".join(p.split(".")[-1] for p in none["parameter"])
             xlabel += "\n" + "\n".join(textwrap.wrap(f"no effect: {names}", 36))
         a.set_xlabel(xlabel, fontsize=9)
-        a.legend(fontsize=7, loc="lower right")
+        from matplotlib.patches import Patch
+
+        handles = [Patch(color="tab:blue", label="at the low end"), Patch(color="tab:red", label="at the high end")]
+        if limited.any():
+            handles.append(Patch(facecolor="white", edgecolor="k", hatch="//", label="the window's change"))
+        a.legend(handles=handles, fontsize=7, loc="lower right")
     fig.tight_layout()
     figs.add(
         fig,
@@ -547,8 +552,8 @@ def _fig_tornado(figs, base, outputs):
         "The ranges are comparable: +/- 10 % of every parameter's base, swept or not (a swept parameter's change "
         "over its whole swept range is in the findings and the base-point table); a parameter whose base is 0 "
         "(rolling resistance, axle mass) has no relative range and moves over the stated typical range printed "
-        "beside it. Hatched bars: an end of the range is window-limited (the value describes the window, not the "
-        "path). Longest bar = strongest driver; each bar's range is printed beside its name.",
+        "beside it. Hatched bars: the change is the window's, not the path's (an end of the range is window-limited, "
+        "or the window ends inside the half turn by a tenth of the change or more). Longest bar = strongest driver; each bar's range is printed beside its name.",
     )
 
 
@@ -758,7 +763,7 @@ def _effect_findings(base, outputs) -> list[str]:
         top = ok[ok["abs"] > 0].sort_values("abs", ascending=False).head(3)
         parts = [
             f"{r.parameter} ({fmt(r.y_low * f, 4)} to {fmt(r.y_high * f, 4)} {unit} over {_range_text(r)}, "
-            f"{r.range_source})".replace(" ,", ",")
+            f"{r.range_source})".replace(" ,", ",").replace("  ", " ")
             for r in top.itertuples()
         ]
         if parts:
