@@ -605,3 +605,57 @@ def fit_spec(path, overrides=None):
     """Load a fit spec (``configs/fit_*.yaml``) and run it: a :class:`~pdm.inverse.fit.FitResult`."""
 
     return fit(_specs.load_fit_spec(path, overrides))
+
+
+# ------------------------------------------------------------------------------------------------- tolerances
+def run_tolerance(
+    tspec,
+    out: str | Path | None = None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    overwrite: bool = False,
+):
+    """Run a tolerance study (:mod:`pdm.sweep.tolerance`): its table (Monte Carlo, Saltelli, halving blocks)
+    through :func:`run_sweep` as a custom table -- chunked, resumable, a finished folder reported complete --,
+    then the tolerance stage (:func:`pdm.analysis.tolerance.analyse`) written by the store. Tolerances that make
+    more than ``max_invalid`` of the samples invalid are refused before anything is written. Returns
+    ``(out, summary DataFrame, info)``."""
+    import json
+
+    import pandas as pd
+
+    from .analysis import tolerance as _tol_analysis
+    from .sweep import tolerance as _tol
+
+    out = Path(out) if out is not None else Path("results") / tspec.sweep.name
+    cols = _tol.design_table(tspec)
+    _tol.check_invalid(tspec, cols)
+    df = run_sweep(
+        tspec.sweep,
+        out=out,
+        resume=resume,
+        scheduler=scheduler,
+        progress=progress,
+        table=pd.DataFrame(cols),
+        overwrite=overwrite,
+    )
+    with ResultsStore.reopen(out) as store:
+        info = store.manifest.get("tolerance_results") or {}
+        if not info.get("complete"):
+            bar = Progress(1, "tolerance stage (Jacobian, indices, path bands)", enabled=progress, unit="stage")
+            t0 = time.perf_counter()
+            res = _tol_analysis.analyse(tspec, df, cols)
+            bar.update(1)
+            bar.close()
+            store.write_csv("tolerance_stats.csv", res.stats)
+            store.write_csv("tolerance_yield.csv", res.yields)
+            store.write_csv("tolerance_shares.csv", res.shares)
+            store.write_csv("tolerance_halving.csv", res.halving)
+            store.write_parquet("tolerance_bands.parquet", res.bands)
+            store.write_parquet("tolerance_paths.parquet", res.paths)
+            info = {**res.info, "seconds": round(time.perf_counter() - t0, 3), "complete": True}
+            store.write_text("tolerance.json", json.dumps(info, indent=1, default=float))
+            store.manifest["tolerance_results"] = info
+            store.write_manifest(fsync=True)
+    return out, df, info

@@ -44,6 +44,7 @@ from ..core.units import DIMENSIONS
 from ..core.version import __version__
 from ..sweep.spec import FORMAT, SweepSpec, jsonable
 from .files import atomic_write, mark_own, mark_temp, own_temp, temp_name
+from .tolerance import TOLERANCE_FILES
 
 __all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "load_results", "read_folder"]
 
@@ -69,6 +70,7 @@ OWN_FILES = (
     "paths.parquet",
     "spec.yaml",
     "reference.csv",
+    *TOLERANCE_FILES,
 )
 
 
