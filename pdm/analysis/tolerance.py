@@ -176,9 +176,8 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
     outputs = [o for o in tspec.sweep.outputs if o in DIFFERENTIABLE_OUTPUTS and o in df]
     nominal, J, var_lin, shares_lin, lin_out = linearised(tspec, outputs, model)
     usable = (st_mc == "ok") | (st_mc == "slips")
-    nb, nax = batch(tspec.sweep.base, {tspec.paths[0]: [tspec.nominal[0]]})
-    nm = _batch.evaluate(nb, nax, model)
-    nominal_slips = bool(np.asarray(nm.slips)[0])
+    # the nominal point slips when its margin is negative (the Jacobian's values are the nominal metrics)
+    nominal_slips = bool(nominal.get("slip_margin", 1.0) < 0)
 
     stat_rows = []
     for i, o in enumerate(lin_out):

@@ -41,6 +41,7 @@ from ..io.outputs import check_file_target
 from ..io.specs import respec_from_manifest, spec_from_manifest
 from ..io.store import read_folder
 from ..io.tables import read_reference
+from ..io.tolerance import is_tolerance_folder
 from .figures import mpl, png_bytes
 
 __all__ = ["SHOW", "render", "write_report"]
@@ -562,6 +563,10 @@ def render(results: str | Path, stem: str = "report"):
     except ConfigError as e:
         raise ConfigError("report", str(results), f"is not a finished sweep folder ({e.rule})") from None
     man, df = folder["manifest"], folder["summary"]
+    if is_tolerance_folder(man):  # pdm-sim tolerance: its own page (pdm.report.tolerance)
+        from .tolerance import render_tolerance
+
+        return render_tolerance(results, folder, stem)
     spec = spec_from_manifest(man, results)
     base = folder.get("base_sensitivity")
     ref = read_reference(folder["reference_file"]) if "reference_file" in folder else None  # SI, plain names

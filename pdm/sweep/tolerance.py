@@ -433,7 +433,7 @@ def mc_scores(tspec: ToleranceSpec, n: int | None = None, seed: int | None = Non
     n = tspec.n_samples if n is None else n
     seed = tspec.sweep.seed if seed is None else seed
     eng = qmc.Sobol(len(tspec.tolerances), scramble=True, seed=seed)
-    m = int(math.ceil(math.log2(max(n, 2))))
+    m = (max(n, 2) - 1).bit_length()  # the smallest power of 2 >= n
     return eng.random_base2(m)[:n]
 
 

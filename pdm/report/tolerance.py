@@ -1,0 +1,317 @@
+"""The report of a tolerance folder (``pdm-sim report DIR`` on the output of ``pdm-sim tolerance``).
+
+Reads only the folder (:func:`pdm.io.tolerance.read_tolerance_folder`, the summary, the spec rebuilt from the
+manifest) and shows, in the paper's units (mm, deg, s):
+
+* the yield of the requirements with its 95 % interval, and how many samples were invalid or slip;
+* the path band: the small wheel's path about the nominal P with the p5-p95 and min-max envelopes, and the same
+  envelopes as the deviation from the nominal distance (the band is a few mm on a ~900 mm circle, invisible at
+  full scale), and R(t), the distance from the nominal P over time, with its bands;
+* a histogram of each main metric with the requirement's limits and the linearised normal density;
+* the ranking: each tolerance's share of each metric's variance (linearised and Sobol' total), and the yield each
+  halved tolerance would buy.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..core.metrics import OUTPUT_DIMENSIONS
+from ..core.units import display_unit
+from ..io.tolerance import read_tolerance_folder, tolerance_spec_from_manifest
+from .figures import mpl
+from .html import _CSS, GENERATOR, _Figures, _grid, _pdisp, _settings_table, _table, fmt
+
+__all__ = ["bands_figure", "render_tolerance"]
+
+MAIN = ("R_max", "d_rel", "t_quarter", "slip_margin")
+
+
+def _odisp(o: str):
+    return display_unit(OUTPUT_DIMENSIONS.get(o, "dimensionless"))
+
+
+def _olabel(o: str) -> str:
+    unit, _ = _odisp(o)
+    return f"{o} [{unit}]" if unit else o
+
+
+def bands_figure(bands, paths, R: float, title: str = "", axes=None):
+    """Three panels (path about P, its radial band, R(t) band) of one tolerance folder's bands; returns the
+    figure (or draws into ``axes``, three matplotlib axes). SI in, mm/s on the axes."""
+    plt = mpl()
+    if axes is None:
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+        fig.subplots_adjust(wspace=0.38)
+    else:
+        fig = None
+    ba = bands[bands["kind"] == "angle"]
+    bt = bands[bands["kind"] == "time"]
+    a = axes[0]
+    for _, g in paths[paths["sample"] >= 0].groupby("sample"):
+        a.plot(g["x"] * 1e3, g["y"] * 1e3, color="0.75", lw=0.5)
+    nom = paths[paths["sample"] < 0]
+    a.plot(nom["x"] * 1e3, nom["y"] * 1e3, color="k", lw=1.4, label="nominal")
+    phi = ba["x"].to_numpy()
+    for lo, hi, c, lab in (("min", "max", "#9ecae1", "min-max"), ("p5", "p95", "#3182bd", "p5-p95")):
+        rl, rh = ba[lo].to_numpy(), ba[hi].to_numpy()
+        xs = np.r_[-R + rl * np.cos(phi), (-R + rh * np.cos(phi))[::-1]] * 1e3
+        ys = np.r_[rl * np.sin(phi), (rh * np.sin(phi))[::-1]] * 1e3
+        a.fill(xs, ys, color=c, alpha=0.6, lw=0, label=lab)
+    a.plot([-R * 1e3], [0], "k+", ms=8)
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_xlabel("x [mm] (along the initial axle)")
+    a.set_ylabel("y [mm] (down the slope)")
+    a.legend(fontsize=7, loc="best")
+    a.set_title(f"{title}path band (+: nominal P)".strip(), fontsize=9)
+    a = axes[1]
+    deg = np.degrees(phi)
+    nomr = ba["nominal"].to_numpy()
+    a.fill_between(deg, (ba["min"] - nomr) * 1e3, (ba["max"] - nomr) * 1e3, color="#9ecae1", label="min-max")
+    a.fill_between(deg, (ba["p5"] - nomr) * 1e3, (ba["p95"] - nomr) * 1e3, color="#3182bd", label="p5-p95")
+    a.plot(deg, (ba["p50"] - nomr) * 1e3, color="w", lw=1, label="median")
+    a.axhline(0, color="k", lw=1)
+    a.set_xlabel("angle about the nominal P [deg]")
+    a.set_ylabel("distance from P - nominal [mm]")
+    a.legend(fontsize=7)
+    a.set_title(f"{title}band across the path".strip(), fontsize=9)
+    a = axes[2]
+    t = bt["x"].to_numpy()
+    a.fill_between(t, bt["min"] * 1e3, bt["max"] * 1e3, color="#fdae6b", label="min-max")
+    a.fill_between(t, bt["p5"] * 1e3, bt["p95"] * 1e3, color="#e6550d", label="p5-p95")
+    a.plot(t, bt["nominal"] * 1e3, color="k", lw=1.2, label="nominal")
+    a.set_xlabel("t [s]")
+    a.set_ylabel("R(t): distance from nominal P [mm]")
+    a.legend(fontsize=7)
+    a.set_title(f"{title}R(t) band".strip(), fontsize=9)
+    return fig
+
+
+def _fig_hist(figs, df, stats, reqs, n_mc):
+    outs = [o for o in MAIN if o in set(stats["output"])]
+    if not outs:
+        return
+    fig, axs = _grid(len(outs), ncol=min(4, len(outs)), h=3.0)
+    st = stats.set_index("output")
+    mc = df.iloc[:n_mc]
+    usable = mc["status"].isin(["ok", "slips"]).to_numpy()
+    for a, o in zip(axs, outs):
+        f = _odisp(o)[1]
+        y = mc[o].to_numpy(dtype=float)[usable]
+        y = y[np.isfinite(y)] * f
+        a.hist(y, bins=60, density=True, color="#6baed6", edgecolor="none", label="Monte Carlo")
+        mu, sd = st.loc[o, "nominal"] * f, st.loc[o, "std_lin"] * f
+        if np.isfinite(sd) and sd > 0:
+            xs = np.linspace(y.min(), y.max(), 200) if y.size else np.linspace(mu - 4 * sd, mu + 4 * sd, 200)
+            a.plot(
+                xs,
+                np.exp(-0.5 * ((xs - mu) / sd) ** 2) / (sd * math.sqrt(2 * math.pi)),
+                "k--",
+                lw=1,
+                label="linearised",
+            )
+        if y.size:
+            pad = 0.15 * max(float(np.ptp(y)), 1e-12)
+            a.set_xlim(y.min() - pad, y.max() + pad)
+        title = []
+        for r in reqs:
+            if r.metric == o:
+                title.append(r.text)
+                for v in (r.low, r.high):
+                    if np.isfinite(v):
+                        a.axvline(v * f, color="#d62728", lw=1.2)
+        a.set_title("requirement " + ", ".join(title) if title else "no requirement", fontsize=8)
+        a.set_xlabel(_olabel(o))
+        a.set_yticks([])
+        a.legend(fontsize=7)
+    figs.add(
+        fig,
+        "histograms",
+        "Each metric over the Monte Carlo samples (bars), the linearised normal (dashed) and "
+        "the requirement's limits (red).",
+    )
+
+
+def _fig_ranking(figs, shares, halving):
+    outs = [o for o in MAIN if o in set(shares["output"])]
+    n = len(outs) + (1 if len(halving) else 0)
+    if not n:
+        return
+    fig, axs = _grid(n, ncol=min(3, n), h=3.0)
+    for a, o in zip(axs, outs):
+        s = shares[shares["output"] == o].sort_values("share_lin")
+        yy = np.arange(len(s))
+        a.barh(yy - 0.2, s["share_lin"], height=0.4, color="#3182bd", label="linearised")
+        a.barh(yy + 0.2, s["sobol_total"], height=0.4, color="#e6550d", label="Sobol' total")
+        a.set_yticks(yy, [q.split(".")[-1] for q in s["parameter"]], fontsize=8)
+        a.set_xlim(0, 1.05)
+        a.set_title(f"share of var({o})", fontsize=9)
+        a.legend(fontsize=7, loc="lower right")
+    if len(halving):
+        a = axs[-1]
+        h = halving.sort_values("gain")
+        yy = np.arange(len(h))
+        a.barh(yy, h["gain"], xerr=1.96 * h["gain_se"], color="#31a354")
+        a.set_yticks(yy, [q.split(".")[-1] for q in h["parameter"]], fontsize=8)
+        a.set_title("yield gained by halving one tolerance", fontsize=9)
+        a.axvline(0, color="k", lw=0.8)
+    figs.add(
+        fig,
+        "ranking",
+        "Which tolerance matters: its share of each metric's variance (linearised J Sigma J^T "
+        "and SALib's Sobol' total index), and the yield bought by halving it (common random numbers, 95 % bars).",
+    )
+
+
+def _stats_table(stats) -> str:
+    rows = []
+    for r in stats.to_dict(orient="records"):
+        unit, f = _odisp(r["output"])
+        rows.append(
+            [
+                f"<b style='float:left'>{html.escape(r['output'])}</b>",
+                *(fmt(r[k] * f, 6) for k in ("nominal", "mean", "std", "std_lin", "p5", "p50", "p95", "min", "max")),
+                html.escape(unit),
+                html.escape(str(r.get("flag") or "") if isinstance(r.get("flag"), str) else ""),
+            ]
+        )
+    head = [
+        "metric",
+        "nominal",
+        "mean",
+        "std (MC)",
+        "std (linearised)",
+        "p5",
+        "p50",
+        "p95",
+        "min",
+        "max",
+        "unit",
+        "flag",
+    ]
+    return _table(rows, head)
+
+
+def _yield_table(y) -> str:
+    rows = [
+        [
+            html.escape(str(r["requirement"])),
+            fmt(r["yield"], 5),
+            f"{fmt(r['low'], 5)} - {fmt(r['high'], 5)}",
+            f"{int(r['k']):,d}",
+            f"{int(r['n']):,d}",
+        ]
+        for r in y.to_dict(orient="records")
+    ]
+    return _table(rows, ["requirement", "yield", "95 % interval (Wilson)", "meet it", "samples"])
+
+
+def _tol_table(tspec) -> str:
+    rows = []
+    for t in tspec.tolerances:
+        unit, f = _pdisp(t.path)
+        rows.append(
+            [
+                f"<b style='float:left'>{html.escape(t.path)}</b>",
+                fmt(t.nominal * f, 6),
+                html.escape(t.text),
+                fmt(t.std * f, 4),
+                html.escape(unit),
+            ]
+        )
+    return _table(rows, ["parameter", "nominal", "tolerance", "std", "unit"])
+
+
+def _shares_table(shares) -> str:
+    rows = []
+    for r in shares.sort_values(["output", "rank"]).to_dict(orient="records"):
+        rows.append(
+            [
+                html.escape(r["output"]),
+                html.escape(r["parameter"]),
+                str(r["rank"]),
+                fmt(r["share_lin"], 3),
+                fmt(r["sobol_total"], 3),
+                fmt(r["sobol_total_conf"], 2),
+            ]
+        )
+    return _table(rows, ["metric", "tolerance", "rank", "share (linearised)", "Sobol' total", "+-"])
+
+
+def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
+    """(HTML text, [(png name, caption, bytes)]) of a finished tolerance folder (``folder`` from
+    :func:`pdm.io.store.read_folder`)."""
+    results = Path(results)
+    man, df = folder["manifest"], folder["summary"]
+    tspec = tolerance_spec_from_manifest(man, results)
+    prod = read_tolerance_folder(results)
+    info = prod["info"]
+    figs = _Figures(stem)
+    if len(prod["bands"]):
+        fig = bands_figure(prod["bands"], prod["paths"], float(info["R_nominal"]))
+        figs.add(
+            fig,
+            "bands",
+            f"Path and R(t) bands of {tspec.n_paths} samples about the nominal path "
+            "(p5-p95 dark, min-max light; the grey lines are 64 of the sampled paths).",
+        )
+    _fig_hist(figs, df, prod["stats"], tspec.requirements, tspec.n_samples)
+    _fig_ranking(figs, prod["shares"], prod["halving"])
+    e = html.escape
+    c = info["counts"]
+    y0 = prod["yield"].iloc[0]
+    key = [
+        f"Yield ({e(str(y0['requirement']))}): <b>{fmt(y0['yield'], 4)}</b>, 95 % interval {fmt(y0['low'], 4)} - "
+        f"{fmt(y0['high'], 4)} over {int(y0['n']):,d} Monte Carlo samples.",
+        f"Samples: {c['ok']:,d} ok, {c['slips']:,d} slip, {c['invalid']:,d} invalid, {c['failed']:,d} failed "
+        "(slipping and invalid samples fail the yield; they are counted, not dropped).",
+    ]
+    if info.get("best_halving"):
+        b = info["best_halving"]
+        key.append(f"Halving the tolerance of <b>{e(b['parameter'])}</b> buys the most yield: {b['gain']:+.4f}.")
+    for r in prod["stats"].to_dict(orient="records"):
+        if r["output"] in MAIN:
+            unit, f = _odisp(r["output"])
+            key.append(
+                f"{e(r['output'])}: p5-p95 {fmt(r['p5'] * f, 5)} - {fmt(r['p95'] * f, 5)} {e(unit)} "
+                f"(std {fmt(r['std'] * f, 3)} Monte Carlo, {fmt(r['std_lin'] * f, 3)} linearised)"
+                + (f" -- {e(r['flag'])}" if isinstance(r.get("flag"), str) and r["flag"] else "")
+            )
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<meta name='generator' content='{GENERATOR}'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<title>pdm-sim tolerance report: {e(tspec.sweep.name)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>pdm-sim tolerance report: {e(tspec.sweep.name)}</h1>",
+        f"<p>{e(str(tspec.sweep.doc.get('description', '')))}</p>",
+        f"<p class='note'>model <b>{e(tspec.sweep.model)}</b>, {tspec.n_samples:,d} scrambled Sobol' samples (seed "
+        f"{tspec.sweep.seed}); results folder <code>{e(str(results))}</code>; spec hash "
+        f"{e(str(man.get('spec_hash', ''))[:12])}</p>",
+        "<div class='key'><b>The band the real objects fall in</b><ul>"
+        + "".join(f"<li>{k}</li>" for k in key)
+        + "</ul></div>",
+        "<h2>Tolerances</h2>" + _tol_table(tspec),
+        "<h2>Yield</h2>" + _yield_table(prod["yield"]),
+        "<h2>Figures</h2>",
+    ]
+    import base64
+
+    for fname, caption, data in figs.items:
+        b64 = base64.b64encode(data).decode()
+        parts.append(
+            f"<figure><img alt='{e(caption)}' src='data:image/png;base64,{b64}'>"
+            f"<figcaption>{e(caption)} (<code>{e(fname)}</code>)</figcaption></figure>"
+        )
+    parts += [
+        "<h2>Metrics: Monte Carlo beside the delta method</h2><p class='note'>Flagged where the linearised std differs "
+        "from the Monte Carlo one by more than 5 %, the mean moved by more than 0.25 std, or samples slip.</p>"
+        + _stats_table(prod["stats"]),
+        "<h2>Which tolerance matters</h2>" + _shares_table(prod["shares"]),
+        "<h2>The nominal object</h2>" + _settings_table(tspec.sweep),
+        "</body></html>",
+    ]
+    return "\n".join(parts), figs.items
