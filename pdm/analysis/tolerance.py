@@ -24,6 +24,7 @@ statistics (a slipping rigid-model row is still a number, an invalid one NaN), a
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -145,8 +146,8 @@ def bands(t, xy, xyn, R, n_angle: int = 181):
             rs[k] = np.interp(grid, phi[k, :m], r[k, :m], left=np.nan, right=np.nan)
     mn = _monotonic_len(phin)
     nom = np.interp(grid, phin[:mn], rn[:mn])
-    with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-        sup.filter(RuntimeWarning)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # an angle no sample reaches: all-NaN column, NaN band
         qa = np.nanpercentile(rs, [5, 50, 95], axis=0)
         lo, hi = np.nanmin(rs, axis=0), np.nanmax(rs, axis=0)
     over_angle = pd.DataFrame(
@@ -298,7 +299,7 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
             )
     shares = pd.DataFrame(share_rows)
     if len(shares):
-        shares["rank"] = shares.groupby("output")["share_lin"].rank(ascending=False, method="first").astype(int)
+        shares["rank"] = shares.groupby("output")["share_lin"].rank(ascending=False, method="first", na_option="bottom").astype(int)
 
     # halving: the first n_half Monte Carlo samples with one tolerance halved (common random numbers)
     half_rows = []

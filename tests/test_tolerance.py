@@ -1,0 +1,222 @@
+"""Fabrication tolerances (issue 19): the tolerances: block, its sampling, the tolerance command and its report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+from pdm.cli import main
+from pdm.core.errors import ConfigError
+from pdm.sweep import tolerance as tol
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = str(ROOT / "configs" / "paper_basic.yaml")
+
+
+def spec_doc(**kw):
+    doc = {
+        "name": "tol_test",
+        "base": BASE,
+        "model": "paper",
+        "tolerances": {
+            "object.r_small": "+/- 0.05 mm",
+            "object.r_big": {"distribution": "normal", "sigma": "0.02 mm"},
+            "object.axle_length": {"distribution": "triangular", "tolerance": "0.5 mm"},
+            "platform.slope": {"distribution": "truncnorm", "sigma": "0.05 deg", "tolerance": "0.1 deg"},
+        },
+        "requirements": {"R": "852 mm +/- 5 mm", "t_quarter": "< 3.2 s", "slip_margin": "> 0.1"},
+        "n_samples": 4096,
+        "n_paths": 8,
+        "sobol_base": 256,
+        "halving_rows": 1024,
+        "seed": 3,
+    }
+    doc.update(kw)
+    return doc
+
+
+def write(tmp_path, doc, name="tol.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return p
+
+
+def build(doc):
+    return tol.build_tolerance_spec(doc, root=ROOT, base_doc=yaml.safe_load(open(BASE)), materials={"steel": {}})
+
+
+def test_parse_and_marginals():
+    t = build(spec_doc())
+    assert t.paths == ("object.r_small", "object.r_big", "object.axle_length", "platform.slope")
+    assert t.tolerances[0].distribution == "uniform" and t.tolerances[0].half == pytest.approx(5e-5)
+    assert t.requirements[0].low == pytest.approx(0.847) and t.requirements[0].high == pytest.approx(0.857)
+    assert t.requirements[1].high == pytest.approx(3.2) and t.requirements[1].strict
+    cols = tol.design_table(t)
+    lay = t.layout
+    assert lay.total == 4096 + 256 * 6 + 4 * 1024 == len(cols["object.r_small"])
+    dev = {p: cols[p][: lay.n_mc] - t.nominal[i] for i, p in enumerate(t.paths)}
+    # each marginal is the stated distribution (Kolmogorov-Smirnov against scipy's)
+    for i, p in enumerate(t.paths):
+        assert stats.kstest(dev[p], t.tolerances[i].frozen().cdf).pvalue > 0.01, p
+    assert np.abs(dev["object.r_small"]).max() <= 5e-5
+    assert np.abs(dev["platform.slope"]).max() <= np.radians(0.1)
+    # the halving blocks are the first Monte Carlo rows with one deviation halved (common random numbers)
+    h = lay.half_rows(1)
+    np.testing.assert_allclose(cols["object.r_big"][h] - t.nominal[1], 0.5 * dev["object.r_big"][: lay.n_half])
+    np.testing.assert_array_equal(cols["object.r_small"][h], cols["object.r_small"][: lay.n_half])
+    # deterministic: the same spec gives the same table (what --resume relies on)
+    again = tol.design_table(build(spec_doc()))
+    for p in t.paths:
+        np.testing.assert_array_equal(cols[p], again[p])
+
+
+def test_correlation_through_the_copula():
+    doc = spec_doc(
+        tolerances={
+            "object.r_small": {"distribution": "normal", "sigma": "0.02 mm"},
+            "object.r_big": {"distribution": "normal", "sigma": "0.02 mm"},
+        },
+        correlation=[["object.r_small", "object.r_big", 0.8]],
+        requirements={},
+    )
+    t = build(doc)
+    cols = tol.design_table(t)
+    n = t.n_samples
+    r = np.corrcoef(cols["object.r_small"][:n], cols["object.r_big"][:n])[0, 1]
+    assert r == pytest.approx(0.8, abs=0.02)
+    assert np.std(cols["object.r_big"][:n]) == pytest.approx(2e-5, rel=0.03)
+    np.testing.assert_allclose(t.input_covariance(), 4e-10 * np.array([[1, 0.8], [0.8, 1]]))
+
+
+BAD = [
+    ({"tolerances": {"object.r_small": {"distribution": "normal", "sigma": "-0.02 mm"}}}, "must be positive"),
+    ({"tolerances": {"object.r_small": {"distribution": "normal", "sigma": "0 mm"}}}, "must be positive"),
+    ({"tolerances": {"object.r_small": {"distribution": "lognormal", "sigma": "1 mm"}}}, "must be one of"),
+    ({"tolerances": {"object.material": "+/- 1"}}, "categorical"),
+    ({"tolerances": {"simulation.n_frames": "+/- 1"}}, "static"),
+    ({"tolerances": {"object.r_smal": "+/- 1 mm"}}, "not a known parameter"),
+    ({"tolerances": {"object.r_small": "0.05 mm"}}, "'+/- X'"),
+    ({"tolerances": {"object.r_small": "+/- 0.05 kg"}}, "wrong dimension"),
+    ({"correlation": [["object.r_small", "object.r_big", 1.5]]}, "[-1, 1]"),
+    (
+        {
+            "correlation": [
+                ["object.r_small", "object.r_big", 0.9],
+                ["object.r_small", "object.axle_length", 0.9],
+                ["object.r_big", "object.axle_length", -0.9],
+            ]
+        },
+        "not positive semi-definite",
+    ),
+    ({"requirements": {"R_maxx": "< 1 m"}}, "is not a metric"),
+    ({"requirements": {"R_max": "about 1 m"}}, "must be 'X +/- Y'"),
+    ({"requirements": {"t_quarter": "< 4.5 mm"}}, "wrong dimension"),
+    ({"n_samples": 10**9}, "must be an integer from"),
+    ({"n_samples": 3000}, "power of 2"),
+    ({"tolerances": {"object.r_small": "+/- 10 mm"}}, "of the samples invalid"),
+    ({"method": "grid"}, "not used by a tolerance spec"),
+]
+
+
+@pytest.mark.parametrize(("change", "words"), BAD, ids=[w for _, w in BAD])
+def test_bad_input_one_line(tmp_path, capsys, change, words):
+    doc = spec_doc()
+    for k, v in change.items():
+        doc[k] = {**doc[k], **v} if k == "tolerances" else v
+    out = tmp_path / "out"
+    rc = main(["tolerance", str(write(tmp_path, doc)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and words in err, err
+    assert not out.exists()  # nothing written
+
+
+def test_invalid_fraction_named():
+    t = build(spec_doc(tolerances={"object.r_small": "+/- 10 mm"}))
+    bad = tol.invalid_fraction(t, tol.design_table(t))
+    # r_big = 37.5 mm must exceed r_small in U(20, 40) mm: 12.5 % of the samples break it
+    assert bad[0][0] == "object.r_small" and bad[0][1] == pytest.approx(0.125, abs=0.01)
+    with pytest.raises(ConfigError, match=r"12\.[0-9]% of the samples invalid"):
+        tol.check_invalid(t, tol.design_table(t))
+    ok = build(spec_doc(tolerances={"object.r_small": "+/- 10 mm"}, max_invalid=0.2))
+    assert tol.check_invalid(ok, tol.design_table(ok))[0][1] > 0.1  # allowed: counted as invalid rows
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    value=st.one_of(
+        st.text(max_size=30),
+        st.floats(allow_nan=True),
+        st.integers(),
+        st.none(),
+        st.lists(st.integers(), max_size=3),
+        st.dictionaries(st.sampled_from(["distribution", "sigma", "tolerance", "x"]), st.text(max_size=10), max_size=3),
+    ),
+    req=st.one_of(st.text(max_size=30), st.floats(), st.none()),
+)
+def test_reader_never_crashes(value, req):
+    """Whatever the file holds, the reader gives a spec or a one-line ConfigError."""
+    doc = spec_doc(tolerances={"object.r_small": value}, requirements={"R_max": req})
+    try:
+        build(doc)
+    except ConfigError as e:
+        assert "\n" not in str(e)
+
+
+def test_yield_interval():
+    k, n, y, lo, hi = __import__("pdm.analysis.tolerance", fromlist=["yield_of"]).yield_of(
+        np.r_[np.ones(95), np.zeros(5)]
+    )
+    assert (k, n, y) == (95, 100, 0.95)
+    assert lo == pytest.approx(0.8883, abs=1e-3) and hi == pytest.approx(0.9785, abs=1e-3)  # Wilson's 95 % interval
+
+
+def test_tolerance_command_end_to_end(tmp_path, capsys):
+    """Paper model (closed forms, fast): the command writes its products, a rerun is complete, the delta method
+    agrees with the Monte Carlo std for the (nearly linear) eq. (7) radius, and the report shows it all."""
+    import pandas as pd
+
+    spec = write(tmp_path, spec_doc())
+    out = tmp_path / "tol"
+    assert main(["tolerance", str(spec), "--out", str(out), "--no-progress"]) == 0
+    first = capsys.readouterr().out
+    assert "yield all" in first and "halving" in first
+    st_ = pd.read_csv(out / "tolerance_stats.csv").set_index("output")
+    # R = r_s L0 / (r_b - r_s): std by the delta method within 2 % of the Monte Carlo one
+    assert st_.loc["R", "std_lin"] == pytest.approx(st_.loc["R", "std"], rel=0.02)
+    sd = np.sqrt(
+        (142.0 * 5e-5 / np.sqrt(3)) ** 2 + (113.6 * 2e-5) ** 2 + (4.0 * 0.5e-3 / np.sqrt(6)) ** 2
+    )  # eq. (7)'s derivatives (docs/tolerances.md) times the deviations' std
+    assert st_.loc["R", "std"] == pytest.approx(sd, rel=0.03)
+    y = pd.read_csv(out / "tolerance_yield.csv")
+    assert y["requirement"].iloc[0] == "all" and 0 < y["yield"].iloc[0] < 1
+    assert y["low"].iloc[0] <= y["yield"].iloc[0] <= y["high"].iloc[0]
+    sh = pd.read_csv(out / "tolerance_shares.csv")
+    r = sh[sh["output"] == "R"].set_index("parameter")
+    assert r["share_lin"].sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(r["sobol_total"], r["share_lin"], atol=0.08)  # SALib agrees on a near-linear output
+    assert r["rank"].idxmin() == "object.r_small"
+    h = pd.read_csv(out / "tolerance_halving.csv")
+    assert set(h["parameter"]) == set(r.index) and (h["gain"] >= -3 * h["gain_se"] - 1e-12).all()
+    bands = pd.read_parquet(out / "tolerance_bands.parquet")
+    bt = bands[bands["kind"] == "time"]
+    assert (bt["min"] <= bt["p5"] + 1e-12).all() and (bt["p5"] <= bt["p95"] + 1e-12).all()
+    assert (bt["p95"] <= bt["max"] + 1e-12).all()
+    # rerun: reported complete, nothing recomputed
+    assert main(["tolerance", str(spec), "--out", str(out), "--no-progress"]) == 0
+    assert "already complete" in capsys.readouterr().out
+    # --tolerance changes the spec: the folder refuses to mix results
+    rc = main(["tolerance", str(spec), "--out", str(out), "--tolerance", "object.r_big=+/- 0.01 mm", "--no-progress"])
+    assert rc == 2 and "differs" in capsys.readouterr().err
+    assert main(["report", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    for words in ("tolerance report", "Yield", "95 % interval", "Which tolerance matters", "Path and R(t) bands"):
+        assert words in page, words
+    for png in ("report_bands.png", "report_histograms.png", "report_ranking.png"):
+        assert (out / png).stat().st_size > 10_000
