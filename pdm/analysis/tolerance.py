@@ -31,6 +31,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
+from ..core.geometry import path_radius
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, STATUS, distance_from_P
 from ..core.params import batch, replace
 from ..models import batch as _batch
@@ -38,6 +39,8 @@ from ..sweep.tolerance import ToleranceSpec, salib_problem
 
 __all__ = ["ToleranceResult", "analyse", "bands", "linearised", "trajectories", "yield_of"]
 
+#: (R_max - R_nominal) / R_nominal: d_rel measured from the designed P (a row of the statistics, not a metric).
+APPARENT = "d_rel_from_nominal_P"
 #: |std_lin / std_mc - 1| above this flags a metric as non-linear over its tolerance band.
 LINEAR_TOL = 0.05
 CONFIDENCE = 0.95
@@ -108,8 +111,6 @@ def trajectories(tspec: ToleranceSpec, cols: Mapping[str, np.ndarray], rows: np.
         trn = _batch.simulate(replace(base, {}), model)
         t = np.asarray(trn.t)
         xy, xyn = np.asarray(tr.small_center)[..., :2], np.asarray(trn.small_center)[..., :2]
-    from ..core.geometry import path_radius
-
     R = float(path_radius(base.object))
     return t, xy, xyn, R
 
@@ -223,6 +224,21 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
                 "flag": "; ".join(flags),
             }
         )
+    if "R_max" in lin_out:
+        # What an experiment that measures from the *designed* P reports: (R_max - R_nominal) / R_nominal. Unlike
+        # d_rel, each object's own R does not cancel, so the radius tolerances show in full (docs/tolerances.md).
+        R0 = float(nominal["R"]) if "R" in nominal else float(path_radius(tspec.sweep.base.object))
+        r = next(x for x in stat_rows if x["output"] == "R_max")
+        stat_rows.append(
+            {
+                **{k: (r[k] - R0) / R0 for k in ("nominal", "mean", "p5", "p50", "p95", "min", "max")},
+                **{k: r[k] / R0 for k in ("std", "std_lin")},
+                "output": APPARENT,
+                "std_ratio": r["std_ratio"],
+                "n": r["n"],
+                "flag": r["flag"],
+            }
+        )
     stats = pd.DataFrame(stat_rows)
 
     # yield: status ok and every requirement
@@ -299,7 +315,9 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
             )
     shares = pd.DataFrame(share_rows)
     if len(shares):
-        shares["rank"] = shares.groupby("output")["share_lin"].rank(ascending=False, method="first", na_option="bottom").astype(int)
+        shares["rank"] = (
+            shares.groupby("output")["share_lin"].rank(ascending=False, method="first", na_option="bottom").astype(int)
+        )
 
     # halving: the first n_half Monte Carlo samples with one tolerance halved (common random numbers)
     half_rows = []

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.tolerance import APPARENT
 from ..core.metrics import OUTPUT_DIMENSIONS
 from ..core.units import display_unit
 from ..io.tolerance import read_tolerance_folder, tolerance_spec_from_manifest
@@ -29,6 +30,8 @@ from .html import _CSS, GENERATOR, _Figures, _grid, _pdisp, _settings_table, _ta
 __all__ = ["bands_figure", "render_tolerance"]
 
 MAIN = ("R_max", "d_rel", "t_quarter", "slip_margin")
+#: Rows of the statistics shown with the main metrics in the key findings.
+KEY_ROWS = (*MAIN, APPARENT)
 
 
 def _odisp(o: str):
@@ -274,7 +277,7 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
         b = info["best_halving"]
         key.append(f"Halving the tolerance of <b>{e(b['parameter'])}</b> buys the most yield: {b['gain']:+.4f}.")
     for r in prod["stats"].to_dict(orient="records"):
-        if r["output"] in MAIN:
+        if r["output"] in KEY_ROWS:
             unit, f = _odisp(r["output"])
             key.append(
                 f"{e(r['output'])}: p5-p95 {fmt(r['p5'] * f, 5)} - {fmt(r['p95'] * f, 5)} {e(unit)} "
