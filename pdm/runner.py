@@ -38,6 +38,7 @@ from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
 from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe_flags
 from .core.params import Params, batch, replace
+from .core.params import get as get_path
 from .inverse.fit import fit
 from .io import specs as _specs
 from .io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, new_manifest
@@ -659,3 +660,97 @@ def run_tolerance(
             store.manifest["tolerance_results"] = info
             store.write_manifest(fsync=True)
     return out, df, info
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustReport:
+    """The robust stage of a design: the nominal and the robust design (free path -> SI), each one's yield on the
+    same independent Monte Carlo check (another seed than the gradient's; ``(k, n, yield, low, high)``), their
+    path bands (DataFrames of :func:`pdm.analysis.tolerance.bands`, with the sampled paths) and the optimiser's
+    result."""
+
+    nominal: dict
+    robust: dict
+    yield_nominal: tuple
+    yield_robust: tuple
+    bands_nominal: Any
+    bands_robust: Any
+    paths_nominal: Any
+    paths_robust: Any
+    R_nominal: float
+    R_robust: float
+    optimiser: Any
+
+    def to_json(self) -> dict:
+        keys = ("k", "n", "yield", "low", "high")
+        return {
+            "nominal": self.nominal,
+            "robust": self.robust,
+            "yield_nominal": dict(zip(keys, self.yield_nominal)),
+            "yield_robust": dict(zip(keys, self.yield_robust)),
+            "smoothed_yield": {"start": self.optimiser.smoothed_start, "end": self.optimiser.smoothed_end},
+            "iterations": self.optimiser.iterations,
+            "message": self.optimiser.message,
+        }
+
+
+def check_yield(tspec, seed: int | None = None):
+    """Yield ``(k, n, yield, low, high)`` of ``tspec``'s requirements on ``tspec.n_samples`` fresh scrambled
+    Sobol' samples (``seed``, default the spec's), through the batch engine; slipping and invalid rows fail."""
+    from .analysis.tolerance import yield_of
+    from .sweep import tolerance as _tol
+
+    dev = _tol.deviations(tspec, _tol.mc_scores(tspec, tspec.n_samples, tspec.sweep.seed if seed is None else seed))
+    cols = {p: tspec.nominal[i] + dev[:, i] for i, p in enumerate(tspec.paths)}
+    m = _batch.evaluate(*batch(tspec.sweep.base, cols), tspec.sweep.model)
+    ok = np.asarray(m.status) == 0
+    for r in tspec.requirements:
+        ok = ok & r.holds(getattr(m, r.metric))
+    return yield_of(ok)
+
+
+def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None = None) -> RobustReport:
+    """The robust stage (:mod:`pdm.inverse.robust`) from a nominal design's free values: gradient ascent of the
+    smoothed CRN yield, then both designs checked on ``plan.tspec.n_samples`` independent samples (seed + 1000)
+    and their path bands."""
+    import pandas as pd
+
+    from .analysis import tolerance as _tol_analysis
+    from .inverse.robust import robust_yield
+    from .sweep import tolerance as _tol
+
+    tn = _tol.at_point(plan.tspec, nominal_values)
+    start = {p: float(get_path(tn.sweep.base, p)) for p in plan.bounds}
+    bar = Progress(1, "robust design (smoothed CRN yield, L-BFGS-B)", enabled=progress, unit="stage")
+    res = robust_yield(tn, plan.bounds, start, tn.sweep.model, plan.n_gradient, plan.seed + 1)
+    bar.update(1)
+    bar.close()
+    tr = _tol.at_point(tn, res.values)
+    check_seed = plan.seed + 1000  # independent of the gradient's samples (seed + 1)
+    out = {}
+    for key, ts in (("nominal", tn), ("robust", tr)):
+        y = check_yield(ts, check_seed)
+        t, xy, xyn, R = _tol_analysis.trajectories(ts, _tol.design_table(ts), np.arange(ts.n_paths), ts.sweep.model)
+        keep = np.arange(min(32, xy.shape[0]))
+        paths = pd.DataFrame(
+            {
+                "sample": np.repeat(np.r_[-1, keep], t.size),
+                "t": np.tile(t, keep.size + 1),
+                "x": np.concatenate([xyn[:, 0], *(xy[k, :, 0] for k in keep)]),
+                "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
+            }
+        )
+        out[key] = (y, _tol_analysis.bands(t, xy, xyn, R), paths, R)
+    return RobustReport(
+        {**dict(nominal_values), **start},
+        res.values,
+        out["nominal"][0],
+        out["robust"][0],
+        out["nominal"][1],
+        out["robust"][1],
+        out["nominal"][2],
+        out["robust"][2],
+        out["nominal"][3],
+        out["robust"][3],
+        res,
+    )

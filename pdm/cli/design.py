@@ -13,8 +13,11 @@ from ..io.config import load_config
 from ..io.files import atomic_write
 from ..io.outputs import claim_folder
 from ..io.specs import load_design_spec
+from ..io.tolerance import load_robust
 from ..report.figures import design_figure
 from ..report.fit import fmt
+from ..report.tolerance import robust_figure
+from ..runner import run_robust
 from .common import check_output_path, free_from_flags, start_jax
 
 __all__ = ["register"]
@@ -39,6 +42,18 @@ def print_human(d):
             print(f"twin check   {t['target']}: error {100 * t['error']:.3g}% ({'ok' if t['met'] else 'OFF'})")
     else:
         print(f"twin check   skipped ({tc.get('reason')})")
+
+
+def print_robust(rep):
+    for name, vals, y in (("nominal", rep.nominal, rep.yield_nominal), ("robust", rep.robust, rep.yield_robust)):
+        shown = ", ".join(f"{p} {fmt(p, field_info(p).get('dim', 'dimensionless'), v, 6)}" for p, v in vals.items())
+        print(
+            f"robust       {name}: yield {y[2]:.4f} (95 % interval {y[3]:.4f}-{y[4]:.4f}, {y[1]:,d} fresh samples); {shown}"
+        )
+    r = rep.optimiser
+    print(
+        f"robust       smoothed CRN yield {r.smoothed_start:.4f} -> {r.smoothed_end:.4f} in {r.iterations} L-BFGS-B iterations"
+    )
 
 
 def register(sub):
@@ -116,20 +131,27 @@ def cmd_design(args) -> int:
             tolerance=args.tolerance or "0.1%",
             twin_check=not args.no_twin,
         )
+    robust = load_robust(args.spec, args.overrides) if args.spec else None  # the robust: block (tolerances)
     if args.out:
         claim_folder(args.out, "design", args.overwrite)
     start_jax()
     d = design(problem)
+    rep = run_robust(robust, d.values) if robust is not None and d.feasible else None
+    doc = {**d.to_json(), **({"robust": rep.to_json()} if rep is not None else {})}
     if args.out:
         atomic_write(
             Path(args.out) / "design.json",
-            json.dumps({"producer": "pdm-sim", **d.to_json()}, indent=2, allow_nan=False) + "\n",
+            json.dumps({"producer": "pdm-sim", **doc}, indent=2, allow_nan=False) + "\n",
         )
         atomic_write(Path(args.out) / "design.png", design_figure(d))
+        if rep is not None:
+            atomic_write(Path(args.out) / "design_robust.png", robust_figure(rep))
     if args.plot:
         atomic_write(args.plot, design_figure(d))
     if args.json:
-        print(json.dumps(d.to_json(), indent=2, allow_nan=False))
+        print(json.dumps(doc, indent=2, allow_nan=False))
     else:
         print_human(d)
+        if rep is not None:
+            print_robust(rep)
     return 0 if d.feasible else 1

@@ -495,6 +495,7 @@ SPEC_KEYS = (
     "optimizer",
     "twin_check",
     "outer_iterations",
+    "robust",  # the robust stage under tolerances (pdm.inverse.robust; read by pdm.io.tolerance.load_robust)
 )
 
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
+from typing import NamedTuple
 
 from ..core.errors import ConfigError
+from ..core.names import did_you_mean
 from ..sweep.spec import check_size
 from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
 from .config import load_materials, parse_overrides
@@ -20,7 +22,9 @@ from .specs import memory_budget
 
 __all__ = [
     "TOLERANCE_FILES",
+    "RobustPlan",
     "is_tolerance_folder",
+    "load_robust",
     "load_tolerance_spec",
     "read_tolerance_folder",
     "tolerance_spec_from_manifest",
@@ -110,3 +114,90 @@ def read_tolerance_folder(results: str | Path) -> dict:
         else:
             out["info"] = json.loads(p.read_text())
     return out
+
+
+ROBUST_KEYS = ("tolerances", "correlation", "requirements", "free", "n_gradient", "n_check", "n_paths", "seed")
+
+
+class RobustPlan(NamedTuple):
+    """The ``robust:`` block of a design spec: the tolerances about the nominal design (a
+    :class:`~pdm.sweep.tolerance.ToleranceSpec` whose ``n_samples`` is the check's size), the bounds of the
+    parameters the robust stage may move (path -> (low, high), SI), the gradient's sample count and seed."""
+
+    tspec: ToleranceSpec
+    bounds: dict
+    n_gradient: int
+    seed: int
+
+
+def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
+    """The ``robust:`` block of a design spec (None when it has none), validated like a tolerance spec (one-line
+    :class:`~pdm.ConfigError`): the base config and the spec's ``set:`` are the design's."""
+    from ..core.params import field_info
+    from ..core.units import parse_quantity
+    from ..sweep.tolerance import _int
+
+    path = Path(path)
+    doc = read_yaml(path, "spec")
+    block = doc.get("robust") if isinstance(doc, Mapping) else None
+    if block is None:
+        return None
+    if not isinstance(block, Mapping):
+        raise ConfigError("robust", block, "must be a mapping (tolerances, requirements, free, ...)")
+    for k in block:
+        if k not in ROBUST_KEYS:
+            raise ConfigError(f"robust.{k}", block[k], f"is not a robust key{did_you_mean(str(k), ROBUST_KEYS)}")
+    if not block.get("requirements"):
+        raise ConfigError("robust.requirements", block.get("requirements"), "must state what the yield counts")
+    sets = dict(parse_overrides(doc.get("set") or {}))
+    sets.update(parse_overrides(overrides))
+    n_check = block.get("n_check", 1 << 17)
+    tdoc = {
+        "name": path.stem,
+        "base": doc.get("base"),
+        "model": doc.get("model", "rolling"),
+        "parameters": {k: {"value": v} for k, v in sets.items()},
+        "tolerances": block.get("tolerances"),
+        "correlation": block.get("correlation"),
+        "requirements": block.get("requirements"),
+        "n_samples": n_check,
+        "n_paths": block.get("n_paths", 128),
+        "sobol_base": 0,
+        "halving_rows": 0,
+        "seed": block.get("seed", 0),
+    }
+    root = path.resolve().parent
+    base_path = (root / str(tdoc["base"])).resolve() if tdoc["base"] else None
+    if base_path is not None and not base_path.is_file():
+        raise ConfigError("base", tdoc["base"], f"file does not exist ({base_path})")
+    try:
+        tspec = build_tolerance_spec(
+            tdoc,
+            root=root,
+            base_doc=read_yaml(base_path, "base") if base_path else None,
+            base_path=base_path,
+            materials=load_materials(base_path.parent if base_path else root),
+            source=path,
+        )
+    except ConfigError as e:
+        field = f"robust.{e.field}" if e.field.startswith(("tolerances", "correlation", "requirements")) else e.field
+        raise ConfigError(field, e.value, e.rule) from None
+    free = block.get("free") or {}
+    if not isinstance(free, Mapping) or not free:
+        raise ConfigError("robust.free", free, "must map the parameters the robust stage may move to [low, high]")
+    bounds = {}
+    for p, b in free.items():
+        f = f"robust.free.{p}"
+        try:
+            dim = field_info(str(p))["dim"]
+        except KeyError:
+            raise ConfigError(f, b, "is not a continuous parameter") from None
+        if not isinstance(b, list) or len(b) != 2:
+            raise ConfigError(f, b, "must be [low, high]")
+        lo, hi = (parse_quantity(v, dim, f) for v in b)
+        if not lo < hi:
+            raise ConfigError(f, b, "low must be below high")
+        bounds[str(p)] = (lo, hi)
+    n_grad = _int("robust.n_gradient", block.get("n_gradient", 1024), 16, 1 << 16)
+    check_size(tspec.sweep, memory_budget())
+    return RobustPlan(tspec, bounds, n_grad, int(tspec.sweep.seed))

@@ -318,3 +318,20 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
         "</body></html>",
     ]
     return "\n".join(parts), figs.items
+
+
+def robust_figure(rep) -> bytes:
+    """PNG: the nominal and the robust design's bands, one row each (a :class:`pdm.runner.RobustReport`)."""
+    from .figures import png_bytes
+
+    plt = mpl()
+    fig, axs = plt.subplots(2, 3, figsize=(12, 7.4))
+    fig.subplots_adjust(wspace=0.38, hspace=0.45)
+    for row, (name, b, p, R, y) in enumerate(
+        (
+            ("nominal", rep.bands_nominal, rep.paths_nominal, rep.R_nominal, rep.yield_nominal),
+            ("robust", rep.bands_robust, rep.paths_robust, rep.R_robust, rep.yield_robust),
+        )
+    ):
+        bands_figure(b, p, R, title=f"{name} (yield {y[2]:.3f}): ", axes=axs[row])
+    return png_bytes(fig, dpi=100)

@@ -496,3 +496,23 @@ def check_invalid(tspec: ToleranceSpec, cols: Mapping[str, np.ndarray]) -> list[
             "(max_invalid:)",
         )
     return bad
+
+
+def at_point(tspec: ToleranceSpec, values: Mapping[str, float]) -> ToleranceSpec:
+    """The same tolerances about another design point: ``values`` (path -> SI) replace base parameters, and the
+    tolerances' nominal values follow (a robust design's candidate, or the nominal design's result)."""
+    from ..core.params import replace
+
+    base = replace(tspec.sweep.base, {k: float(v) for k, v in values.items()})
+    tols = tuple(dataclasses.replace(t, nominal=float(get(base, t.path))) for t in tspec.tolerances)
+    sweep = dataclasses.replace(
+        tspec.sweep,
+        base=base,
+        parameters=tuple(
+            dataclasses.replace(
+                p, low=p.low - tspec.nominal[i] + tols[i].nominal, high=p.high - tspec.nominal[i] + tols[i].nominal
+            )
+            for i, p in enumerate(tspec.sweep.parameters)
+        ),
+    )
+    return dataclasses.replace(tspec, sweep=sweep, tolerances=tols)

@@ -1,0 +1,138 @@
+"""Robust design under fabrication tolerances: maximise the yield by gradients (pure numerics).
+
+The yield is a probability, a step function of every sample: its Monte Carlo estimate has no useful gradient.
+What is differentiated here is a *smoothed* Monte Carlo yield with common random numbers: ``n`` deviation
+samples are drawn once (scrambled Sobol', the spec's copula and marginals: :func:`pdm.sweep.tolerance.deviations`)
+and held fixed while the design moves, and each requirement's indicator is replaced by a product of logistic
+steps of width ``smooth`` x its half-width,
+
+    Y_s(x) = 1/n sum_k prod_req sigma((y_k(x) - low) / h) sigma((high - y_k(x)) / h),   y_k(x) = f(x + dev_k),
+
+which is differentiable (reverse mode through the batch engine's traced call, :func:`pdm.models.batch.evaluate`)
+and, with the samples fixed, a smooth deterministic function that L-BFGS-B (scipy, with the free parameters'
+bounds) can climb. The alternative, the linearised variance (``J Sigma J^T``, a Gaussian yield), needs second
+derivatives of the model and is exact only while the metric is linear over the band; the smoothed CRN yield works
+for any requirement (one-sided, several at once, slip) and its bias (the logistic width) vanishes at the optimum
+when the band is well inside the corridor. The result is then *checked* by an independent Monte Carlo with
+another seed (the runner: :func:`pdm.runner.run_robust`), never trusted on the optimiser's own samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..core.params import get, no_validation, replace
+from ..models.batch import evaluate
+from ..sweep.tolerance import Requirement, ToleranceSpec, deviations, mc_scores
+
+__all__ = ["RobustResult", "robust_yield", "smoothed_yield"]
+
+DEFAULT_GRADIENT_SAMPLES = 1024
+SMOOTH = 0.1
+
+
+class RobustResult(NamedTuple):
+    """The robust design: ``values`` (free path -> SI), the smoothed yield at the start and at the end, the
+    optimiser's iteration count and message."""
+
+    values: dict
+    start: dict
+    smoothed_start: float
+    smoothed_end: float
+    iterations: int
+    message: str
+
+
+def _traced_batch(base, cols: Mapping[str, object]):
+    """A batch whose columns may be tracers (``core.params.batch`` converts to NumPy)."""
+    params = replace(base, dict(cols))
+    with no_validation():
+        axes = jax.tree_util.tree_map(lambda _: None, base)
+        axes = replace(axes, dict.fromkeys(cols, 0))
+    return params, axes
+
+
+def _indicator(req: Requirement, y, smooth: float):
+    finite = jnp.isfinite(y)
+    y = jnp.where(finite, y, 0.0)
+    two = np.isfinite(req.low) and np.isfinite(req.high)
+    scale = 0.5 * (req.high - req.low) if two else max(abs(req.low if np.isfinite(req.low) else req.high), 1e-3)
+    h = smooth * scale
+    s = jnp.ones_like(y)
+    if np.isfinite(req.low):
+        s = s * jax.nn.sigmoid((y - req.low) / h)
+    if np.isfinite(req.high):
+        s = s * jax.nn.sigmoid((req.high - y) / h)
+    return jnp.where(finite, s, 0.0)
+
+
+def smoothed_yield(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray, model: str, smooth: float = SMOOTH):
+    """``f(x)``: the smoothed yield (scalar) of the design with free parameters ``x`` (SI, order ``free``) over
+    the fixed deviations ``dev`` (n, D). Pure JAX, differentiable."""
+    base = tspec.sweep.base
+    dev = jnp.asarray(dev)
+
+    def f(x):
+        cols = {}
+        for p in free:
+            cols[p] = jnp.full(dev.shape[0], x[free.index(p)])
+        for i, p in enumerate(tspec.paths):
+            centre = cols[p] if p in cols else jnp.full(dev.shape[0], float(get(base, p)))
+            cols[p] = centre + dev[:, i]
+        b, ax = _traced_batch(base, cols)
+        m = evaluate(b, ax, model)
+        ok = (m.status == 0).astype(float)
+        s = ok
+        for r in tspec.requirements:
+            s = s * _indicator(r, getattr(m, r.metric), smooth)
+        return jnp.mean(s)
+
+    return f
+
+
+def robust_yield(
+    tspec: ToleranceSpec,
+    bounds: Mapping[str, tuple[float, float]],
+    start: Mapping[str, float],
+    model: str = "rolling",
+    n: int = DEFAULT_GRADIENT_SAMPLES,
+    seed: int = 0,
+    smooth: float = SMOOTH,
+    max_iter: int = 60,
+) -> RobustResult:
+    """Maximise the smoothed CRN yield over the free parameters (``bounds`` path -> (low, high), SI) from
+    ``start`` (path -> SI; the nominal design), by L-BFGS-B on the unit box with the exact gradient."""
+    from scipy.optimize import minimize
+
+    free = tuple(bounds)
+    lo = np.array([bounds[p][0] for p in free])
+    hi = np.array([bounds[p][1] for p in free])
+    x0 = np.clip(np.array([start[p] for p in free], dtype=float), lo, hi)
+    dev = deviations(tspec, mc_scores(tspec, n, seed))
+    f = smoothed_yield(tspec, free, dev, model, smooth)
+    vg = jax.jit(jax.value_and_grad(lambda t: -f(jnp.asarray(lo) + t * jnp.asarray(hi - lo))))
+
+    def fun(t):
+        v, g = vg(jnp.asarray(t))
+        v, g = float(v), np.asarray(g, dtype=float)
+        if not np.isfinite(v) or not np.all(np.isfinite(g)):
+            return 1.0, np.zeros_like(g)
+        return v, g
+
+    t0 = (x0 - lo) / (hi - lo)
+    y0 = -fun(t0)[0]
+    res = minimize(fun, t0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(free), options={"maxiter": max_iter})
+    x = lo + np.asarray(res.x) * (hi - lo)
+    return RobustResult(
+        {p: float(v) for p, v in zip(free, x)},
+        {p: float(v) for p, v in zip(free, x0)},
+        float(y0),
+        float(-res.fun),
+        int(res.nit),
+        str(res.message),
+    )
