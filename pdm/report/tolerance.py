@@ -334,4 +334,9 @@ def robust_figure(rep) -> bytes:
         )
     ):
         bands_figure(b, p, R, title=f"{name} (yield {y[2]:.3f}): ", axes=axs[row])
+    for j in (1, 2):  # one scale per column: the bands compare at a glance
+        lo = min(axs[0, j].get_ylim()[0], axs[1, j].get_ylim()[0])
+        hi = max(axs[0, j].get_ylim()[1], axs[1, j].get_ylim()[1])
+        for row in (0, 1):
+            axs[row, j].set_ylim(lo, hi)
     return png_bytes(fig, dpi=100)
