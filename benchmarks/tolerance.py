@@ -82,7 +82,7 @@ def bench_linear():
     out = {}
     for name, flags in (("IT7", None), ("IT9", IT9)):
         tspec = load_tolerance_spec(SPEC, None, flags)
-        nominal, J, var, shares, outs = A.linearised(tspec, ("R_max", "d_rel", "t_quarter"), "rolling")
+        _, _, var, _, outs = A.linearised(tspec, ("R_max", "d_rel", "t_quarter"), "rolling")
         dev = T.deviations(tspec, T.mc_scores(tspec))
         cols = {p: tspec.nominal[i] + dev[:, i] for i, p in enumerate(tspec.paths)}
         m = pdm.evaluate(*pdm.batch(tspec.sweep.base, cols), "rolling")

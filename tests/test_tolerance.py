@@ -13,6 +13,7 @@ from scipy import stats
 
 from pdm.cli import main
 from pdm.core.errors import ConfigError
+from pdm.io.tolerance import load_tolerance_spec
 from pdm.sweep import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -220,3 +221,55 @@ def test_tolerance_command_end_to_end(tmp_path, capsys):
         assert words in page, words
     for png in ("report_bands.png", "report_histograms.png", "report_ranking.png"):
         assert (out / png).stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_docs_numbers_basic_object():
+    """docs/tolerances.md's table (IT7 / IT9 wheels): the linearised stds from the engine's Jacobian, and the
+    README's R_max p5-p95 from a smaller Monte Carlo through the engine."""
+    import pdm
+    from pdm.analysis import tolerance as A
+
+    spec = ROOT / "sweeps" / "tolerance_basic.yaml"
+    it9 = {"object.r_small": "+/- 0.026 mm", "object.r_big": "+/- 0.026 mm"}
+    for flags, std_rmax in ((None, 1.596e-3), (it9, 2.962e-3)):
+        t = load_tolerance_spec(spec, None, flags)
+        var = A.linearised(t, ("R_max",), "rolling")[2]
+        assert np.sqrt(var[0]) == pytest.approx(std_rmax, rel=2e-3)
+        assert np.sqrt(var[0]) / 0.852 == pytest.approx({1.596e-3: 0.00187, 2.962e-3: 0.00348}[std_rmax], rel=5e-3)
+    t = load_tolerance_spec(spec)
+    dev = tol.deviations(t, tol.mc_scores(t, 1 << 14))
+    cols = {p: t.nominal[i] + dev[:, i] for i, p in enumerate(t.paths)}
+    m = pdm.evaluate(*pdm.batch(t.sweep.base, cols), "rolling")
+    p5, p95 = np.percentile(m.R_max, [5, 95])
+    assert p5 == pytest.approx(0.8773, abs=2e-4) and p95 == pytest.approx(0.8826, abs=2e-4)
+
+
+def test_robust_design_paper_model(tmp_path):
+    """The robust stage on the paper model (closed forms, fast): a compact nominal design of R = 1000 mm misses the
+    +-10 mm corridor often; the gradient design meets it on fresh samples."""
+    from pdm.io.tolerance import RobustPlan
+    from pdm.runner import run_robust
+
+    doc = spec_doc(
+        tolerances={
+            "object.r_small": "+/- 0.05 mm",
+            "object.r_big": "+/- 0.05 mm",
+            "object.axle_length": "+/- 0.5 mm",
+            "platform.slope": "+/- 0.1 deg",
+        },
+        requirements={"R_max": "1000 mm +/- 10 mm"},
+        n_samples=8192,
+        n_paths=4,
+        sobol_base=0,
+        halving_rows=0,
+        parameters={"object.axle_length": {"value": "100 mm"}},
+    )
+    t = build(doc)
+    nominal = {"object.r_small": 1.0 * 0.0375 / (0.1 + 1.0)}  # eq. (7) solved for R = 1 m
+    bounds = {"object.r_small": (0.025, 0.036), "object.r_big": (0.036, 0.05), "object.axle_length": (0.1, 0.6)}
+    rep = run_robust(RobustPlan(t, bounds, 256, 7), nominal, progress=False)
+    assert rep.yield_nominal[2] < 0.6
+    assert rep.yield_robust[2] >= 0.95 and rep.yield_robust[3] > 0.9  # its lower bound too
+    assert rep.optimiser.smoothed_end > rep.optimiser.smoothed_start
+    assert len(rep.bands_robust) and len(rep.paths_nominal)
