@@ -413,6 +413,10 @@ def run_sweep(
         }
     )
     custom = table is not None
+    if not custom and "tolerances" in (spec.doc or {}):
+        raise UsageError(
+            f"{spec.name}: is a tolerance spec: run it with pdm-sim tolerance (its table is not a sweep's)"
+        )
     if custom:
         missing = [c for c in spec.numeric_columns if c not in table]
         if missing:

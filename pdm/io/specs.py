@@ -64,6 +64,10 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
         source = Path(spec)
         doc = read_yaml(source, "spec", "a YAML mapping (name, base, method, parameters, ...)")
         root = source.resolve().parent
+        if isinstance(doc, Mapping) and "tolerances" in doc:  # a tolerance spec: the sweep that runs its table
+            from .tolerance import load_tolerance_spec
+
+            return load_tolerance_spec(source, overrides).sweep
     else:
         doc = spec
         root = Path(base_dir or ".").resolve()
