@@ -273,3 +273,42 @@ def test_robust_design_paper_model(tmp_path):
     assert rep.yield_robust[2] >= 0.95 and rep.yield_robust[3] > 0.9  # its lower bound too
     assert rep.optimiser.smoothed_end > rep.optimiser.smoothed_start
     assert len(rep.bands_robust) and len(rep.paths_nominal)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    free=st.one_of(
+        st.none(),
+        st.text(max_size=10),
+        st.dictionaries(
+            st.sampled_from(["object.r_big", "object.material", "nope", "simulation.n_frames"]),
+            st.one_of(st.lists(st.text(max_size=8), max_size=3), st.text(max_size=8), st.integers()),
+            max_size=2,
+        ),
+    ),
+    extra=st.dictionaries(
+        st.sampled_from(["n_gradient", "seed", "n_check", "bogus"]), st.integers(-5, 10**9), max_size=2
+    ),
+)
+def test_robust_block_reader_never_crashes(tmp_path_factory, free, extra):
+    """The robust: block of a design spec: a plan or a one-line ConfigError, whatever the file holds."""
+    from pdm.io.tolerance import load_robust
+
+    doc = {
+        "base": BASE,
+        "free": {"object.r_small": {"bounds": ["25 mm", "36 mm"]}},
+        "targets": [{"name": "R_max", "value": "1000 mm"}],
+        "robust": {
+            "tolerances": {"object.r_small": "+/- 0.05 mm"},
+            "requirements": {"R_max": "1 m +/- 10 mm"},
+            "free": free,
+            **extra,
+        },
+    }
+    p = write(tmp_path_factory.mktemp("robust"), doc)
+    try:
+        plan = load_robust(p)
+    except ConfigError as e:
+        assert "\n" not in str(e)
+    else:
+        assert plan is not None and plan.bounds
