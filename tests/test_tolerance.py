@@ -312,3 +312,36 @@ def test_robust_block_reader_never_crashes(tmp_path_factory, free, extra):
         assert "\n" not in str(e)
     else:
         assert plan is not None and plan.bounds
+
+
+def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
+    """Samples in the invalid or the slipping region are rows with their status, counted in tolerance.json and
+    the report, and fail the yield; the statistics say the slip region was crossed."""
+    import json
+
+    import pandas as pd
+
+    doc = spec_doc(
+        tolerances={"object.r_small": "+/- 10 mm", "platform.slope": "+/- 1 deg"},
+        parameters={"contact.mu_static": {"value": 0.02}, "contact.mu_dynamic": {"value": 0.01}},
+        requirements={"R": "> 0 mm"},
+        max_invalid=0.2,
+        n_samples=2048,
+        sobol_base=0,
+        halving_rows=0,
+        n_paths=0,
+    )
+    out = tmp_path / "tol"
+    assert main(["tolerance", str(write(tmp_path, doc)), "--out", str(out), "--no-progress"]) == 0
+    info = json.loads((out / "tolerance.json").read_text())
+    c = info["counts"]
+    assert c["invalid"] == pytest.approx(0.125 * 2048, rel=0.1)  # r_small >= r_big in 1/8 of U(20, 40) mm
+    assert c["slips"] > 0 and c["ok"] > 0 and sum(c.values()) == 2048
+    y = pd.read_csv(out / "tolerance_yield.csv").iloc[0]
+    assert y["k"] == c["ok"]  # every ok sample meets R > 0: the yield is exactly the ok fraction
+    flags = pd.read_csv(out / "tolerance_stats.csv").set_index("output")["flag"]
+    assert "slip region crossed" in flags["R"]
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert len(summary) == 2048 and (summary["status"] == "invalid").sum() == c["invalid"]  # nothing dropped
+    assert main(["report", str(out)]) == 0
+    assert f"{c['slips']:,d} slip" in (out / "report.html").read_text()

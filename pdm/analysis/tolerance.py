@@ -338,7 +338,7 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
                     "n": int(diff.size),
                 }
             )
-    halving = pd.DataFrame(half_rows)
+    halving = pd.DataFrame(half_rows, columns=["parameter", "yield_base", "yield_halved", "gain", "gain_se", "n"])
     if len(halving):
         halving = halving.sort_values("gain", ascending=False, kind="stable").reset_index(drop=True)
 
