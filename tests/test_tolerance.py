@@ -345,3 +345,33 @@ def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
     assert len(summary) == 2048 and (summary["status"] == "invalid").sum() == c["invalid"]  # nothing dropped
     assert main(["report", str(out)]) == 0
     assert f"{c['slips']:,d} slip" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
+    """A tolerance study is resumable like a sweep: kill -9 mid-run, --resume, the same bytes as one run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    doc = spec_doc(n_samples=256, sobol_base=0, halving_rows=0, n_paths=0, chunk_size=8)
+    spec = write(tmp_path, doc)
+    assert main(["tolerance", str(spec), "--out", str(tmp_path / "ref"), "--no-progress"]) == 0
+    out = tmp_path / "run"
+    env = dict(os.environ, PDM_SWEEP_THROTTLE="0.05", PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "pdm.cli", "tolerance", str(spec), "--out", str(out), "--no-progress", "--resume"]
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while len(list((out / "chunks").glob("chunk-*.parquet")) if (out / "chunks").is_dir() else []) < 3:
+        assert p.poll() is None, p.stderr.read().decode()[-2000:]
+        assert time.monotonic() - t0 < 120, "too slow to reach the kill point"
+        time.sleep(0.01)
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    assert not (out / "tolerance_stats.csv").exists()
+    assert main(["tolerance", str(spec), "--out", str(out), "--no-progress"]) == 2  # unfinished: needs --resume
+    assert main(["tolerance", str(spec), "--out", str(out), "--no-progress", "--resume"]) == 0
+    for name in ("summary.csv", "tolerance_stats.csv", "tolerance_yield.csv"):
+        assert (out / name).read_bytes() == (tmp_path / "ref" / name).read_bytes(), name
