@@ -669,9 +669,9 @@ def run_tolerance(
 @dataclasses.dataclass(frozen=True)
 class RobustReport:
     """The robust stage of a design: the nominal and the robust design (free path -> SI), each one's yield on the
-    same independent Monte Carlo check (another seed than the gradient's; ``(k, n, yield, low, high)``), their
-    path bands (DataFrames of :func:`pdm.analysis.tolerance.bands`, with the sampled paths) and the optimiser's
-    result."""
+    same independent Monte Carlo check (another seed than the gradient's; ``(k, n, yield, low, high)``) and the
+    p95 of |metric - centre| of its two-sided requirement (SI; NaN without one), their path bands (DataFrames of
+    :func:`pdm.analysis.tolerance.bands`, with the sampled paths) and the optimiser's result."""
 
     nominal: dict
     robust: dict
@@ -684,33 +684,56 @@ class RobustReport:
     R_nominal: float
     R_robust: float
     optimiser: Any
+    p95_nominal: float = float("nan")
+    p95_robust: float = float("nan")
 
     def to_json(self) -> dict:
         keys = ("k", "n", "yield", "low", "high")
+
+        def num(v):
+            return float(v) if math.isfinite(v) else None
+
         return {
+            "objective": self.optimiser.objective,
             "nominal": self.nominal,
             "robust": self.robust,
             "yield_nominal": dict(zip(keys, self.yield_nominal)),
             "yield_robust": dict(zip(keys, self.yield_robust)),
-            "smoothed_yield": {"start": self.optimiser.smoothed_start, "end": self.optimiser.smoothed_end},
+            "p95_deviation_nominal": num(self.p95_nominal),
+            "p95_deviation_robust": num(self.p95_robust),
+            "objective_on_gradient_samples": {
+                "start": self.optimiser.smoothed_start,
+                "end": self.optimiser.smoothed_end,
+            },
             "iterations": self.optimiser.iterations,
             "message": self.optimiser.message,
         }
 
 
 def check_yield(tspec, seed: int | None = None):
-    """Yield ``(k, n, yield, low, high)`` of ``tspec``'s requirements on ``tspec.n_samples`` fresh scrambled
-    Sobol' samples (``seed``, default the spec's), through the batch engine; slipping and invalid rows fail."""
+    """``((k, n, yield, low, high), p95)``: the yield of ``tspec``'s requirements on ``tspec.n_samples`` fresh
+    scrambled Sobol' samples (``seed``, default the spec's) through the batch engine (slipping and invalid rows
+    fail), and the p95 of |metric - centre| of its two-sided requirement (those rows as infinitely far; NaN when
+    there is no single two-sided requirement)."""
     from .analysis.tolerance import yield_of
+    from .inverse.robust import quantile_metric
     from .sweep import tolerance as _tol
 
     dev = _tol.deviations(tspec, _tol.mc_scores(tspec, tspec.n_samples, tspec.sweep.seed if seed is None else seed))
     cols = {p: tspec.nominal[i] + dev[:, i] for i, p in enumerate(tspec.paths)}
     m = _batch.evaluate(*batch(tspec.sweep.base, cols), tspec.sweep.model)
     ok = np.asarray(m.status) == 0
+    p95 = float("nan")
+    try:
+        req = quantile_metric(tspec)
+        y = np.asarray(getattr(m, req.metric), dtype=float)
+        d = np.where(ok & np.isfinite(y), np.abs(y - 0.5 * (req.low + req.high)), np.inf)
+        p95 = float(np.percentile(d, 95))
+    except ValueError:
+        pass
     for r in tspec.requirements:
         ok = ok & r.holds(getattr(m, r.metric))
-    return yield_of(ok)
+    return yield_of(ok), p95
 
 
 def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None = None) -> RobustReport:
@@ -725,15 +748,17 @@ def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None 
 
     tn = _tol.at_point(plan.tspec, nominal_values)
     start = {p: float(get_path(tn.sweep.base, p)) for p in plan.bounds}
-    bar = Progress(1, "robust design (smoothed CRN yield, L-BFGS-B)", enabled=progress, unit="stage")
-    res = robust_yield(tn, plan.bounds, start, tn.sweep.model, plan.n_gradient, plan.seed + 1)
+    bar = Progress(
+        1, f"robust design ({plan.objective}, common random numbers, L-BFGS-B)", enabled=progress, unit="stage"
+    )
+    res = robust_yield(tn, plan.bounds, start, tn.sweep.model, plan.n_gradient, plan.seed + 1, objective=plan.objective)
     bar.update(1)
     bar.close()
     tr = _tol.at_point(tn, res.values)
     check_seed = plan.seed + 1000  # independent of the gradient's samples (seed + 1)
     out = {}
     for key, ts in (("nominal", tn), ("robust", tr)):
-        y = check_yield(ts, check_seed)
+        y, p95 = check_yield(ts, check_seed)
         t, xy, xyn, R = _tol_analysis.trajectories(ts, _tol.design_table(ts), np.arange(ts.n_paths), ts.sweep.model)
         keep = np.arange(min(32, xy.shape[0]))
         paths = pd.DataFrame(
@@ -744,7 +769,7 @@ def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None 
                 "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
             }
         )
-        out[key] = (y, _tol_analysis.bands(t, xy, xyn, R), paths, R)
+        out[key] = (y, _tol_analysis.bands(t, xy, xyn, R), paths, R, p95)
     return RobustReport(
         {**dict(nominal_values), **start},
         res.values,
@@ -757,4 +782,6 @@ def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None 
         out["nominal"][3],
         out["robust"][3],
         res,
+        out["nominal"][4],
+        out["robust"][4],
     )

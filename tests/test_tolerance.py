@@ -245,9 +245,10 @@ def test_docs_numbers_basic_object():
     assert p5 == pytest.approx(0.8773, abs=2e-4) and p95 == pytest.approx(0.8826, abs=2e-4)
 
 
-def test_robust_design_paper_model(tmp_path):
+@pytest.mark.parametrize("objective", ["yield", "p95"])
+def test_robust_design_paper_model(tmp_path, objective):
     """The robust stage on the paper model (closed forms, fast): a compact nominal design of R = 1000 mm misses the
-    +-10 mm corridor often; the gradient design meets it on fresh samples."""
+    +-10 mm corridor often; the gradient design (either objective) meets it on fresh samples."""
     from pdm.io.tolerance import RobustPlan
     from pdm.runner import run_robust
 
@@ -268,10 +269,12 @@ def test_robust_design_paper_model(tmp_path):
     t = build(doc)
     nominal = {"object.r_small": 1.0 * 0.0375 / (0.1 + 1.0)}  # eq. (7) solved for R = 1 m
     bounds = {"object.r_small": (0.025, 0.036), "object.r_big": (0.036, 0.05), "object.axle_length": (0.1, 0.6)}
-    rep = run_robust(RobustPlan(t, bounds, 256, 7), nominal, progress=False)
+    rep = run_robust(RobustPlan(t, bounds, 256, 7, objective), nominal, progress=False)
     assert rep.yield_nominal[2] < 0.6
+    assert rep.p95_robust < 0.5 * rep.p95_nominal and rep.p95_robust < 0.01  # inside the +-10 mm corridor
     assert rep.yield_robust[2] >= 0.95 and rep.yield_robust[3] > 0.9  # its lower bound too
-    assert rep.optimiser.smoothed_end > rep.optimiser.smoothed_start
+    r = rep.optimiser  # the objective on the gradient's own samples: yield up, p95 down
+    assert (r.smoothed_end > r.smoothed_start) if objective == "yield" else (r.smoothed_end < r.smoothed_start)
     assert len(rep.bands_robust) and len(rep.paths_nominal)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +52,13 @@ def print_robust(rep):
             f"robust       {name}: yield {y[2]:.4f} (95 % interval {y[3]:.4f}-{y[4]:.4f}, {y[1]:,d} fresh samples); {shown}"
         )
     r = rep.optimiser
-    print(
-        f"robust       smoothed CRN yield {r.smoothed_start:.4f} -> {r.smoothed_end:.4f} in {r.iterations} L-BFGS-B iterations"
-    )
+    what = "smoothed CRN yield" if r.objective == "yield" else "p95 of the deviation [SI] on the CRN samples"
+    print(f"robust       {what} {r.smoothed_start:.4g} -> {r.smoothed_end:.4g} in {r.iterations} L-BFGS-B iterations")
+    if math.isfinite(rep.p95_nominal):
+        print(
+            f"robust       p95 of the deviation on fresh samples [SI]: nominal {rep.p95_nominal:.4g}, "
+            f"robust {rep.p95_robust:.4g}"
+        )
 
 
 def register(sub):

@@ -30,15 +30,18 @@ from ..core.params import get, no_validation, replace
 from ..models.batch import evaluate
 from ..sweep.tolerance import Requirement, ToleranceSpec, deviations, mc_scores
 
-__all__ = ["RobustResult", "robust_yield", "smoothed_yield"]
+__all__ = ["OBJECTIVES", "RobustResult", "quantile_metric", "robust_yield", "smoothed_yield"]
 
 DEFAULT_GRADIENT_SAMPLES = 1024
 SMOOTH = 0.1
+#: ``yield``: maximise the smoothed yield; ``p95``: minimise the 95th percentile of |metric - centre| over the CRN
+#: samples (the metric and centre of the one two-sided requirement, e.g. ``R_max: 1000 mm +/- 10 mm``).
+OBJECTIVES = ("yield", "p95")
 
 
 class RobustResult(NamedTuple):
-    """The robust design: ``values`` (free path -> SI), the smoothed yield at the start and at the end, the
-    optimiser's iteration count and message."""
+    """The robust design: ``values`` (free path -> SI), the objective (smoothed yield, or p95 of the deviation in
+    SI) on the gradient's samples at the start and at the end, the optimiser's iteration count and message."""
 
     values: dict
     start: dict
@@ -46,6 +49,7 @@ class RobustResult(NamedTuple):
     smoothed_end: float
     iterations: int
     message: str
+    objective: str = "yield"
 
 
 def _traced_batch(base, cols: Mapping[str, object]):
@@ -95,6 +99,36 @@ def smoothed_yield(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray,
     return f
 
 
+def quantile_metric(tspec: ToleranceSpec) -> Requirement:
+    """The two-sided requirement whose deviation from its centre the ``p95`` objective minimises."""
+    two = [r for r in tspec.requirements if np.isfinite(r.low) and np.isfinite(r.high)]
+    if len(two) != 1:
+        raise ValueError("the p95 objective needs exactly one two-sided requirement (e.g. R_max: 1000 mm +/- 10 mm)")
+    return two[0]
+
+
+def p95_deviation(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray, model: str, q: float = 95.0):
+    """``f(x)``: the ``q``-th percentile of |metric - centre| over the fixed deviations (rows that are not status
+    ok count as 10 x the half-width: a slipping object is off the corridor). Pure JAX, differentiable a.e."""
+    req = quantile_metric(tspec)
+    centre, half = 0.5 * (req.low + req.high), 0.5 * (req.high - req.low)
+    base = tspec.sweep.base
+    dev = jnp.asarray(dev)
+
+    def f(x):
+        cols = {p: jnp.full(dev.shape[0], x[free.index(p)]) for p in free}
+        for i, p in enumerate(tspec.paths):
+            centre_p = cols[p] if p in cols else jnp.full(dev.shape[0], float(get(base, p)))
+            cols[p] = centre_p + dev[:, i]
+        m = evaluate(*_traced_batch(base, cols), model)
+        y = getattr(m, req.metric)
+        ok = (m.status == 0) & jnp.isfinite(y)
+        d = jnp.where(ok, jnp.abs(jnp.where(ok, y, centre) - centre), 10.0 * half)
+        return jnp.percentile(d, q)
+
+    return f
+
+
 def robust_yield(
     tspec: ToleranceSpec,
     bounds: Mapping[str, tuple[float, float]],
@@ -104,8 +138,10 @@ def robust_yield(
     seed: int = 0,
     smooth: float = SMOOTH,
     max_iter: int = 60,
+    objective: str = "yield",
 ) -> RobustResult:
-    """Maximise the smoothed CRN yield over the free parameters (``bounds`` path -> (low, high), SI) from
+    """Maximise the smoothed CRN yield (``objective`` 'yield') or minimise the p95 of the deviation from the
+    two-sided requirement's centre ('p95') over the free parameters (``bounds`` path -> (low, high), SI) from
     ``start`` (path -> SI; the nominal design), by L-BFGS-B on the unit box with the exact gradient."""
     from scipy.optimize import minimize
 
@@ -114,8 +150,18 @@ def robust_yield(
     hi = np.array([bounds[p][1] for p in free])
     x0 = np.clip(np.array([start[p] for p in free], dtype=float), lo, hi)
     dev = deviations(tspec, mc_scores(tspec, n, seed))
-    f = smoothed_yield(tspec, free, dev, model, smooth)
-    vg = jax.jit(jax.value_and_grad(lambda t: -f(jnp.asarray(lo) + t * jnp.asarray(hi - lo))))
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if objective == "yield":
+        f = smoothed_yield(tspec, free, dev, model, smooth)
+        sign = -1.0  # maximise
+    else:
+        req = quantile_metric(tspec)
+        scale = 0.5 * (req.high - req.low)  # the objective in half-widths: O(1) for the optimiser
+        g = p95_deviation(tspec, free, dev, model)
+        f = lambda x: g(x) / scale  # noqa: E731
+        sign = 1.0
+    vg = jax.jit(jax.value_and_grad(lambda t: sign * f(jnp.asarray(lo) + t * jnp.asarray(hi - lo))))
 
     def fun(t):
         v, g = vg(jnp.asarray(t))
@@ -125,14 +171,16 @@ def robust_yield(
         return v, g
 
     t0 = (x0 - lo) / (hi - lo)
-    y0 = -fun(t0)[0]
+    y0 = fun(t0)[0]
     res = minimize(fun, t0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(free), options={"maxiter": max_iter})
     x = lo + np.asarray(res.x) * (hi - lo)
+    unit = 1.0 if objective == "yield" else 0.5 * (quantile_metric(tspec).high - quantile_metric(tspec).low)
     return RobustResult(
         {p: float(v) for p, v in zip(free, x)},
         {p: float(v) for p, v in zip(free, x0)},
-        float(y0),
-        float(-res.fun),
+        float(sign * y0 * unit),
+        float(sign * res.fun * unit),
         int(res.nit),
         str(res.message),
+        objective,
     )

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
+from ..inverse.robust import OBJECTIVES, quantile_metric
 from ..sweep.spec import check_size
 from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
 from .config import load_materials, parse_overrides
@@ -116,7 +117,17 @@ def read_tolerance_folder(results: str | Path) -> dict:
     return out
 
 
-ROBUST_KEYS = ("tolerances", "correlation", "requirements", "free", "n_gradient", "n_check", "n_paths", "seed")
+ROBUST_KEYS = (
+    "objective",
+    "tolerances",
+    "correlation",
+    "requirements",
+    "free",
+    "n_gradient",
+    "n_check",
+    "n_paths",
+    "seed",
+)
 
 
 class RobustPlan(NamedTuple):
@@ -128,6 +139,7 @@ class RobustPlan(NamedTuple):
     bounds: dict
     n_gradient: int
     seed: int
+    objective: str = "yield"
 
 
 def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
@@ -199,5 +211,17 @@ def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
             raise ConfigError(f, b, "low must be below high")
         bounds[str(p)] = (lo, hi)
     n_grad = _int("robust.n_gradient", block.get("n_gradient", 1024), 16, 1 << 16)
+    objective = block.get("objective", "yield")
+    if objective not in OBJECTIVES:
+        raise ConfigError(
+            "robust.objective",
+            objective,
+            f"must be one of {', '.join(OBJECTIVES)}{did_you_mean(str(objective), OBJECTIVES)}",
+        )
+    if objective == "p95":
+        try:
+            quantile_metric(tspec)
+        except ValueError as e:
+            raise ConfigError("robust.requirements", block.get("requirements"), str(e)) from None
     check_size(tspec.sweep, memory_budget())
-    return RobustPlan(tspec, bounds, n_grad, int(tspec.sweep.seed))
+    return RobustPlan(tspec, bounds, n_grad, int(tspec.sweep.seed), objective)
