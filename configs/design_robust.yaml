@@ -16,6 +16,7 @@ constraints:
   safety: 1.5
 twin_check: false
 robust:
+  objective: yield               # or p95: minimise the p95 of |R_max - 1000 mm| instead
   tolerances:
     object.r_small: +/- 0.05 mm
     object.r_big: +/- 0.05 mm

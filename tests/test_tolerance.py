@@ -215,6 +215,9 @@ def test_tolerance_command_end_to_end(tmp_path, capsys):
     # --tolerance changes the spec: the folder refuses to mix results
     rc = main(["tolerance", str(spec), "--out", str(out), "--tolerance", "object.r_big=+/- 0.01 mm", "--no-progress"])
     assert rc == 2 and "differs" in capsys.readouterr().err
+    assert main(["tolerance", str(spec), "--out", str(out), "--no-progress", "--json"]) == 0
+    doc = __import__("json").loads(capsys.readouterr().out.strip().splitlines()[-1])  # strict JSON: no NaN
+    assert doc["yield"][0]["k"] == int(y["k"].iloc[0]) and doc["info"]["counts"]["ok"] > 0
     assert main(["report", str(out)]) == 0
     page = (out / "report.html").read_text()
     for words in ("tolerance report", "Yield", "95 % interval", "Which tolerance matters", "Path and R(t) bands"):

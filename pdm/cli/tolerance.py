@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -44,6 +45,23 @@ def register(sub):
     p.set_defaults(func=cmd_tolerance)
 
 
+def _finite(x):
+    """JSON-able with non-finite numbers as null (SI values; a NaN is "undefined", never a number)."""
+    if isinstance(x, dict):
+        return {str(k): _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    if isinstance(x, bool | str) or x is None:
+        return x
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if not math.isfinite(v):
+        return None
+    return int(v) if isinstance(x, int) or (hasattr(x, "dtype") and x.dtype.kind in "iu") else v
+
+
 def cmd_tolerance(args) -> int:
     tspec = load_tolerance_spec(args.spec, args.overrides, parse_tolerance_flags(args.tolerances))
     _parse_scheduler(args.scheduler)
@@ -69,7 +87,7 @@ def cmd_tolerance(args) -> int:
             "yield": prod["yield"].to_dict(orient="records"),
             "halving": prod["halving"].to_dict(orient="records"),
         }
-        print(json.dumps(doc, default=float))
+        print(json.dumps(_finite(doc), allow_nan=False))
         return 0
     done = " (already complete: nothing recomputed)" if df.attrs.get("pdm_state") == "complete" else ""
     c = info["counts"]

@@ -13,8 +13,11 @@ and, with the samples fixed, a smooth deterministic function that L-BFGS-B (scip
 bounds) can climb. The alternative, the linearised variance (``J Sigma J^T``, a Gaussian yield), needs second
 derivatives of the model and is exact only while the metric is linear over the band; the smoothed CRN yield works
 for any requirement (one-sided, several at once, slip) and its bias (the logistic width) vanishes at the optimum
-when the band is well inside the corridor. The result is then *checked* by an independent Monte Carlo with
-another seed (the runner: :func:`pdm.runner.run_robust`), never trusted on the optimiser's own samples.
+when the band is well inside the corridor. The other objective, ``p95``, minimises the 95th percentile of
+|metric - centre| of the one two-sided requirement over the same fixed samples (``jnp.percentile``: piecewise
+linear in the sorted values, differentiable almost everywhere). Either result is then *checked* by an independent
+Monte Carlo with another seed (the runner: :func:`pdm.runner.run_robust`), never trusted on the optimiser's own
+samples.
 """
 
 from __future__ import annotations
