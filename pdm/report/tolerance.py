@@ -145,6 +145,7 @@ def _fig_ranking(figs, shares, halving):
     if not n:
         return
     fig, axs = _grid(n, ncol=min(3, n), h=3.0)
+    fig.subplots_adjust(hspace=0.45, wspace=0.35)  # room for the parameter names and the titles
     for a, o in zip(axs, outs):
         s = shares[shares["output"] == o].sort_values("share_lin")
         yy = np.arange(len(s))
