@@ -55,6 +55,7 @@ from .files import (
     sign_beside,
     temp_name,
 )
+from .tolerance import TOLERANCE_FILES
 
 __all__ = ["OUTPUT_UNITS", "ResultsStore", "Sink", "free_space", "load_results", "read_folder"]
 
@@ -82,6 +83,7 @@ OWN_FILES = (
     "reference.csv",
     "spec.pdm-sim.yaml",
     "reference.pdm-sim.csv",
+    *TOLERANCE_FILES,
 )
 COPIES = ("spec.yaml", "reference.csv")  # copies of the user's files: never written over a file of theirs
 

@@ -1,0 +1,227 @@
+"""Tolerance specs and folders: the file side of :mod:`pdm.sweep.tolerance`.
+
+:func:`load_tolerance_spec` reads a tolerance spec (strict YAML), its base config and the materials table, and
+validates it; :func:`tolerance_spec_from_manifest` rebuilds it from a results folder's manifest alone;
+:func:`read_tolerance_folder` reads what ``pdm-sim report`` shows of a finished tolerance folder.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import NamedTuple
+
+from ..core.errors import ConfigError
+from ..core.names import did_you_mean
+from ..inverse.robust import OBJECTIVES, quantile_metric
+from ..sweep.spec import check_size
+from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
+from .config import load_materials, parse_overrides
+from .files import read_yaml
+from .specs import memory_budget
+
+__all__ = [
+    "TOLERANCE_FILES",
+    "RobustPlan",
+    "is_tolerance_folder",
+    "load_robust",
+    "load_tolerance_spec",
+    "read_tolerance_folder",
+    "tolerance_spec_from_manifest",
+]
+
+#: The tolerance stage's products in a results folder (written through :class:`pdm.io.store.ResultsStore`).
+TOLERANCE_FILES = (
+    "tolerance_stats.csv",
+    "tolerance_yield.csv",
+    "tolerance_shares.csv",
+    "tolerance_halving.csv",
+    "tolerance_bands.parquet",
+    "tolerance_paths.parquet",
+    "tolerance.json",
+)
+
+
+def load_tolerance_spec(spec, overrides=None, tolerance_flags=None) -> ToleranceSpec:
+    """Read and validate a tolerance spec (a YAML path); ``overrides`` as ``--set``; ``tolerance_flags`` a mapping
+    path -> tolerance (``--tolerance``). Every error is a one-line :class:`~pdm.ConfigError`; the table's size is
+    bounded against the memory budget before anything is allocated."""
+    source = Path(spec)
+    doc = read_yaml(source, "spec", "a YAML mapping (base, tolerances, requirements, ...)")
+    root = source.resolve().parent
+    if not isinstance(doc, Mapping):
+        raise ConfigError("spec", doc, "must be a YAML mapping (base, tolerances, requirements, ...)")
+    base_path, base_doc = None, None
+    if doc.get("base") is not None:
+        if not isinstance(doc["base"], str):
+            raise ConfigError("base", doc["base"], "must be a config path (relative to the spec)")
+        base_path = (root / doc["base"]).resolve()
+        if not base_path.is_file():
+            raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
+        base_doc = read_yaml(base_path, "base", "a YAML mapping of sections")
+    if not tolerance_flags and not is_tolerance_doc(doc):
+        raise ConfigError("spec", str(source), "has no tolerances: block (or give --tolerance PATH=VALUE)")
+    out = build_tolerance_spec(
+        doc,
+        parse_overrides(overrides),
+        dict(tolerance_flags or {}),
+        root=root,
+        base_doc=base_doc,
+        base_path=base_path,
+        materials=load_materials(base_path.parent if base_path else root),
+        source=source,
+    )
+    check_size(out.sweep, memory_budget())
+    return out
+
+
+def is_tolerance_folder(man: Mapping) -> bool:
+    return is_tolerance_doc(man.get("spec") or {})
+
+
+def tolerance_spec_from_manifest(man: Mapping, results: str | Path) -> ToleranceSpec:
+    """The tolerance spec of a results folder, rebuilt from its manifest alone (the spec as run, with the
+    ``--tolerance`` flags already merged into its ``tolerances:``)."""
+    doc = dict(man.get("spec") or {})
+    return build_tolerance_spec(
+        doc,
+        None,
+        None,
+        root=Path(man.get("spec_dir") or results),
+        base_doc=man.get("base_doc") or None,
+        base_path=Path(man["base_file"]) if man.get("base_file") else None,
+        materials=man.get("materials_table") or {},
+        source=Path(man["spec_file"]) if man.get("spec_file") else None,
+    )
+
+
+def read_tolerance_folder(results: str | Path) -> dict:
+    """The tolerance products of a finished folder: DataFrames ``stats``, ``yield``, ``shares``, ``halving``,
+    ``bands``, ``paths`` and the ``info`` mapping (``tolerance.json``). A missing product is a one-line error."""
+    import pandas as pd
+
+    results = Path(results)
+    out = {}
+    for name in TOLERANCE_FILES:
+        p = results / name
+        if not p.is_file():
+            raise ConfigError("results", str(results), f"has no {name}: the tolerance stage did not finish (--resume)")
+        key = name.split(".")[0].removeprefix("tolerance_")
+        if name.endswith(".csv"):
+            out[key] = pd.read_csv(p)
+        elif name.endswith(".parquet"):
+            out[key] = pd.read_parquet(p)
+        else:
+            out["info"] = json.loads(p.read_text())
+    return out
+
+
+ROBUST_KEYS = (
+    "objective",
+    "tolerances",
+    "correlation",
+    "requirements",
+    "free",
+    "n_gradient",
+    "n_check",
+    "n_paths",
+    "seed",
+)
+
+
+class RobustPlan(NamedTuple):
+    """The ``robust:`` block of a design spec: the tolerances about the nominal design (a
+    :class:`~pdm.sweep.tolerance.ToleranceSpec` whose ``n_samples`` is the check's size), the bounds of the
+    parameters the robust stage may move (path -> (low, high), SI), the gradient's sample count and seed."""
+
+    tspec: ToleranceSpec
+    bounds: dict
+    n_gradient: int
+    seed: int
+    objective: str = "yield"
+
+
+def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
+    """The ``robust:`` block of a design spec (None when it has none), validated like a tolerance spec (one-line
+    :class:`~pdm.ConfigError`): the base config and the spec's ``set:`` are the design's."""
+    from ..core.params import field_info
+    from ..core.units import parse_quantity
+    from ..sweep.tolerance import _int
+
+    path = Path(path)
+    doc = read_yaml(path, "spec")
+    block = doc.get("robust") if isinstance(doc, Mapping) else None
+    if block is None:
+        return None
+    if not isinstance(block, Mapping):
+        raise ConfigError("robust", block, "must be a mapping (tolerances, requirements, free, ...)")
+    for k in block:
+        if k not in ROBUST_KEYS:
+            raise ConfigError(f"robust.{k}", block[k], f"is not a robust key{did_you_mean(str(k), ROBUST_KEYS)}")
+    if not block.get("requirements"):
+        raise ConfigError("robust.requirements", block.get("requirements"), "must state what the yield counts")
+    sets = dict(parse_overrides(doc.get("set") or {}))
+    sets.update(parse_overrides(overrides))
+    n_check = block.get("n_check", 1 << 17)
+    tdoc = {
+        "name": path.stem,
+        "base": doc.get("base"),
+        "model": doc.get("model", "rolling"),
+        "parameters": {k: {"value": v} for k, v in sets.items()},
+        "tolerances": block.get("tolerances"),
+        "correlation": block.get("correlation"),
+        "requirements": block.get("requirements"),
+        "n_samples": n_check,
+        "n_paths": block.get("n_paths", 128),
+        "sobol_base": 0,
+        "halving_rows": 0,
+        "seed": block.get("seed", 0),
+    }
+    root = path.resolve().parent
+    base_path = (root / str(tdoc["base"])).resolve() if tdoc["base"] else None
+    if base_path is not None and not base_path.is_file():
+        raise ConfigError("base", tdoc["base"], f"file does not exist ({base_path})")
+    try:
+        tspec = build_tolerance_spec(
+            tdoc,
+            root=root,
+            base_doc=read_yaml(base_path, "base") if base_path else None,
+            base_path=base_path,
+            materials=load_materials(base_path.parent if base_path else root),
+            source=path,
+        )
+    except ConfigError as e:
+        field = f"robust.{e.field}" if e.field.startswith(("tolerances", "correlation", "requirements")) else e.field
+        raise ConfigError(field, e.value, e.rule) from None
+    free = block.get("free") or {}
+    if not isinstance(free, Mapping) or not free:
+        raise ConfigError("robust.free", free, "must map the parameters the robust stage may move to [low, high]")
+    bounds = {}
+    for p, b in free.items():
+        f = f"robust.free.{p}"
+        try:
+            dim = field_info(str(p))["dim"]
+        except KeyError:
+            raise ConfigError(f, b, "is not a continuous parameter") from None
+        if not isinstance(b, list) or len(b) != 2:
+            raise ConfigError(f, b, "must be [low, high]")
+        lo, hi = (parse_quantity(v, dim, f) for v in b)
+        if not lo < hi:
+            raise ConfigError(f, b, "low must be below high")
+        bounds[str(p)] = (lo, hi)
+    n_grad = _int("robust.n_gradient", block.get("n_gradient", 1024), 16, 1 << 16)
+    objective = block.get("objective", "yield")
+    if objective not in OBJECTIVES:
+        raise ConfigError(
+            "robust.objective",
+            objective,
+            f"must be one of {', '.join(OBJECTIVES)}{did_you_mean(str(objective), OBJECTIVES)}",
+        )
+    if objective == "p95":
+        try:
+            quantile_metric(tspec)
+        except ValueError as e:
+            raise ConfigError("robust.requirements", block.get("requirements"), str(e)) from None
+    check_size(tspec.sweep, memory_budget())
+    return RobustPlan(tspec, bounds, n_grad, int(tspec.sweep.seed), objective)
