@@ -1,0 +1,240 @@
+"""A simulated run rendered as a video for people and for tests (MuJoCo's own offscreen ``mujoco.Renderer``),
+with the rig's ArUco markers textured on the platform and on the wheels' outer faces, seen from the rig's camera.
+
+``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default set here when unset: Mesa's software rasteriser on
+machines without a GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``). It must be set before
+the first renderer is made in the process.
+
+The object's pose per frame comes from any model's :class:`~pdm.Trajectory` (the wheel centres give the axle;
+the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small): so the twin and
+the rigid models render alike. :func:`render_run` returns the ground truth (small wheel centre, heading per frame)
+that the tracking tests and benchmarks compare with.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from ..core.params import Params
+from ..io.video import write_video
+from ..models.twin.mjcf import model_fields, object_layout
+from ..vision.camera import look_at
+from ..vision.detect import marker_image
+from ..vision.rig import CameraModel, CameraPose, Rig, Target
+
+__all__ = ["GroundTruth", "default_pose", "render_frames", "render_run", "target_geometry"]
+
+MARGIN = 0.25  # white paper around each platform marker, a fraction of its side (the detector needs a quiet zone)
+FACE_MARGIN = 0.1  # the same around a wheel-face target (the face is only a little larger than the marker)
+
+
+class GroundTruth(NamedTuple):
+    """Per rendered frame (F,): ``t`` [s] after the release (the lead-in is t < 0), the small wheel centre ``xy``
+    (F, 2) [m] and the ``heading`` [rad] in the surface frame; ``seconds`` of rendering."""
+
+    t: np.ndarray
+    xy: np.ndarray
+    heading: np.ndarray
+    seconds: float
+
+
+def target_geometry(p: Params, traj) -> dict:
+    """Height above the surface and inward offset (surface-projected, to the wheel centre) of the outer-face
+    centres [m] at the release, for a rig file: ``{"small": (height, offset), "big": (height, offset),
+    "axle_length": L0}``."""
+    sc, bc = np.asarray(traj.small_center)[0], np.asarray(traj.big_center)[0]
+    e = (bc - sc) / np.linalg.norm(bc - sc)
+    hb = 0.5 * float(p.object.wheel_width)
+    off = hb * float(np.hypot(e[0], e[1]))
+    return {
+        "small": (float(sc[2] - hb * e[2]), off),
+        "big": (float(bc[2] + hb * e[2]), off),
+        "axle_length": float(np.hypot(*(bc - sc)[:2])),
+    }
+
+
+def default_pose(traj, elevation=np.radians(45.0), yaw=np.radians(-30.0), distance=None) -> CameraPose:
+    """An oblique camera looking at the middle of the run's path: from ``elevation`` above the surface, ``yaw``
+    from the up-slope direction (-y) towards -x, at ``distance`` [m] (default: the path's extent)."""
+    pts = np.concatenate([np.asarray(traj.small_center)[:, :2], np.asarray(traj.big_center)[:, :2]])
+    lo, hi = pts.min(0), pts.max(0)
+    c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
+    d = float(distance if distance is not None else 1.2 * max(hi - lo) + 0.4)
+    direction = np.array([-np.sin(yaw) * np.cos(elevation), -np.cos(yaw) * np.cos(elevation), np.sin(elevation)])
+    return CameraPose(tuple(c + d * direction), tuple(c))
+
+
+def _quat(R):
+    import mujoco
+
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, float).ravel())
+    return q
+
+
+def _f(x) -> str:
+    return repr(float(x))
+
+
+def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> str:
+    fl = {k: np.asarray(v, float) for k, v in model_fields(p).items()}
+    sz, pos = fl["geom_size"], fl["geom_pos"]
+    lay = object_layout(p)
+    xs, xb = float(lay["x_small"]), float(lay["x_big"])
+    hb = 0.5 * float(p.object.wheel_width)
+    R, _ = look_at(pose.position, pose.look_at)
+    right, up = R[0], -R[1]
+    L = rig.render.light
+    assets, geoms = [], []
+    for m in rig.markers:
+        f = tex / f"m{m.id}.png"
+        assets.append(f'<texture name="t{m.id}" type="2d" file="{f}"/><material name="m{m.id}" texture="t{m.id}"/>')
+        h = 0.5 * m.size * (1 + 2 * MARGIN)
+        geoms.append(
+            f'<geom type="plane" size="{_f(h)} {_f(h)} 0.01" pos="{_f(m.center[0])} {_f(m.center[1])} 0.0002" '
+            f'material="m{m.id}"/>'
+        )
+    faces = []
+    for t, x, sign in ((rig.target("small"), xs - hb, -1), (rig.target("big"), xb + hb, 1)):
+        if t is None:
+            continue
+        f = tex / f"m{t.id}.png"
+        assets.append(f'<texture name="t{t.id}" type="2d" file="{f}"/><material name="m{t.id}" texture="t{t.id}"/>')
+        faces.append(
+            f'<geom type="plane" size="{_f(0.5 * t.size * (1 + 2 * FACE_MARGIN))} {_f(0.5 * t.size * (1 + 2 * FACE_MARGIN))} 0.01" pos="{_f(x + sign * 3e-4)} 0 0" '
+            f'zaxis="{sign} 0 0" material="m{t.id}" contype="0" conaffinity="0"/>'
+        )
+    nl = "\n    "
+    return f"""<mujoco model="pdm_render">
+  <visual>
+    <global offwidth="{cam.width}" offheight="{cam.height}"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="{_f(0.3 * L)} {_f(0.3 * L)} {_f(0.3 * L)}" specular="0 0 0"/>
+    <quality shadowsize="0"/>
+  </visual>
+  <asset>
+    {nl.join(assets)}
+  </asset>
+  <worldbody>
+    <light directional="true" pos="0.3 -0.5 3" dir="-0.1 0.2 -1" diffuse="{_f(L)} {_f(L)} {_f(L)}" specular="0 0 0"/>
+    <geom name="platform" type="plane" size="4 4 0.1" rgba="0.78 0.78 0.75 1"/>
+    {nl.join(geoms)}
+    <body name="object" mocap="true">
+      <geom type="cylinder" size="{_f(sz[1, 0])} {_f(sz[1, 1])}" pos="{_f(pos[1, 0])} 0 0" zaxis="1 0 0" rgba="0.92 0.92 0.9 1" contype="0" conaffinity="0"/>
+      <geom type="cylinder" size="{_f(sz[2, 0])} {_f(sz[2, 1])}" pos="{_f(pos[2, 0])} 0 0" zaxis="1 0 0" rgba="0.92 0.92 0.9 1" contype="0" conaffinity="0"/>
+      <geom type="capsule" size="{_f(sz[3, 0])} {_f(sz[3, 1])}" pos="{_f(pos[3, 0])} 0 0" zaxis="1 0 0" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
+      {nl.join(faces)}
+    </body>
+    <camera name="cam" pos="{" ".join(repr(float(v)) for v in pose.position)}"
+            xyaxes="{" ".join(repr(float(v)) for v in right)} {" ".join(repr(float(v)) for v in up)}"
+            fovy="{_f(np.degrees(cam.fovy))}"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _poses(p: Params, traj, times):
+    """Body (mocap) position and quaternion per time [s] (clamped to the run), small centre xy, heading."""
+    t = np.asarray(traj.t)
+    sc, bc = np.asarray(traj.small_center), np.asarray(traj.big_center)
+    tc = np.clip(times, t[0], t[-1])
+    s = np.stack([np.interp(tc, t, sc[:, k]) for k in range(3)], 1)
+    b = np.stack([np.interp(tc, t, bc[:, k]) for k in range(3)], 1)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(sc, axis=0), axis=1))])
+    spin = -np.interp(tc, t, arc) / float(p.object.r_small)
+    x_s = float(object_layout(p)["x_small"])
+    pos, quat = [], []
+    for i in range(len(times)):
+        e = (b[i] - s[i]) / np.linalg.norm(b[i] - s[i])
+        y = np.cross([0.0, 0.0, 1.0], e)
+        y /= np.linalg.norm(y)
+        z = np.cross(e, y)
+        c, sn = np.cos(spin[i]), np.sin(spin[i])
+        R = np.stack([e, y, z], axis=1) @ np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
+        pos.append(s[i] - x_s * e)
+        quat.append(_quat(R))
+    heading = np.arctan2(b[:, 1] - s[:, 1], b[:, 0] - s[:, 0])
+    return np.array(pos), np.array(quat), s[:, :2], np.unwrap(heading)
+
+
+def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0):
+    """(iterator of RGB uint8 (h, w, 3) frames, GroundTruth without ``seconds``) of a run: ``rig.render.lead_in`` s
+    at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    rs = rig.render
+    dur = float(np.asarray(traj.t)[-1])
+    n_lead = round(rs.lead_in * rs.fps)
+    times = (np.arange(n_lead + int(np.floor(dur * rs.fps + 1e-9)) + 1) - n_lead) / rs.fps
+    sub = (np.arange(rs.blur) / rs.blur - 0.5 * (rs.blur - 1) / rs.blur) * (0.5 / rs.fps)  # shutter: half a frame
+    _, _, xy, heading = _poses(p, traj, np.maximum(times, 0.0))
+    truth = GroundTruth(times, xy, heading, 0.0)
+
+    def frames():
+        import cv2
+
+        with tempfile.TemporaryDirectory() as tmp:
+            tex = Path(tmp)
+            for m in rig.markers:
+                cv2.imwrite(str(tex / f"m{m.id}.png"), marker_image(rig.dictionary, m.id, 240, MARGIN))
+            for t in rig.targets:
+                cv2.imwrite(str(tex / f"m{t.id}.png"), marker_image(rig.dictionary, t.id, 240, FACE_MARGIN))
+            model = mujoco.MjModel.from_xml_string(_xml(p, rig, cam, pose, tex))
+            data = mujoco.MjData(model)
+            rng = np.random.default_rng(seed)
+            with mujoco.Renderer(model, height=cam.height, width=cam.width) as r:
+                for t0 in times:
+                    ts = np.maximum(t0 + sub, 0.0)
+                    pos, quat, _, _ = _poses(p, traj, ts)
+                    acc = np.zeros((cam.height, cam.width, 3))
+                    for k in range(len(ts)):
+                        data.mocap_pos[0], data.mocap_quat[0] = pos[k], quat[k]
+                        mujoco.mj_kinematics(model, data)
+                        mujoco.mj_camlight(model, data)  # cameras and lights: not part of mj_kinematics
+                        r.update_scene(data, camera="cam")
+                        acc += r.render()
+                    img = acc / len(ts)
+                    if rs.noise > 0:
+                        img = img + rng.normal(0.0, rs.noise, img.shape)
+                    yield np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+    return frames(), truth
+
+
+def render_run(
+    p: Params,
+    traj,
+    rig: Rig,
+    out: str | Path,
+    cam: CameraModel,
+    pose: CameraPose,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> GroundTruth:
+    """Render a run to an H.264 MP4 at ``out`` (written atomically) and return its ground truth."""
+    start = time.perf_counter()
+    frames, truth = render_frames(p, traj, rig, cam, pose, seed)
+
+    def counted():
+        for i, f in enumerate(frames):
+            if progress is not None:
+                progress(i)
+            yield f
+
+    write_video(out, counted(), rig.render.fps, rig.render.crf)
+    return truth._replace(seconds=time.perf_counter() - start)
+
+
+def target_rig(rig: Rig, p: Params, traj) -> Rig:
+    """``rig`` with its object targets' heights, offsets and L0 set from the object of ``p`` (what a user measures
+    on the real object; used where a run is rendered and tracked at known parameters)."""
+    g = target_geometry(p, traj)
+    targets = tuple(Target(t.id, t.size, t.wheel, *g[t.wheel]) for t in rig.targets)
+    return rig._replace(targets=targets, axle_length=g["axle_length"])

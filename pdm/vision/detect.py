@@ -1,0 +1,65 @@
+"""ArUco detection on grey images (OpenCV's ``cv2.aruco.ArucoDetector``, subpixel corner refinement)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+__all__ = ["Detections", "aruco_dictionary", "detect", "make_detector", "marker_image", "square_center"]
+
+
+class Detections(NamedTuple):
+    """One frame's markers: ``t`` [s] (the container's time stamp), ``ids`` (k,) int, ``corners`` (k, 4, 2) pixels
+    in ArUco's order (top-left, top-right, bottom-right, bottom-left of the marker's image)."""
+
+    t: float
+    ids: np.ndarray
+    corners: np.ndarray
+
+    def find(self, marker_id: int) -> np.ndarray | None:
+        k = np.flatnonzero(self.ids == marker_id)
+        return self.corners[k[0]] if len(k) else None
+
+
+def aruco_dictionary(name: str):
+    """``cv2.aruco`` predefined dictionary by name ('DICT_4X4_50', ...). Raises KeyError for an unknown name."""
+    if not name.startswith("DICT_") or not hasattr(cv2.aruco, name):
+        raise KeyError(name)
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+
+
+def marker_image(dictionary: str, marker_id: int, pixels: int, margin: float = 0.0) -> np.ndarray:
+    """uint8 (n, n) image of one marker (black square ``pixels`` wide) with a white ``margin`` (fraction of the
+    side) on each side: what is printed (rig sheet) and textured (renderer)."""
+    img = cv2.aruco.generateImageMarker(aruco_dictionary(dictionary), int(marker_id), int(pixels), borderBits=1)
+    pad = round(margin * pixels)
+    return cv2.copyMakeBorder(img, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255) if pad else img
+
+
+def make_detector(dictionary: str):
+    """An ArucoDetector with subpixel corner refinement (corners to ~0.1 px on sharp images)."""
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    params.cornerRefinementWinSize = 3
+    return cv2.aruco.ArucoDetector(aruco_dictionary(dictionary), params)
+
+
+def detect(detector, gray: np.ndarray, t: float) -> Detections:
+    """Markers in one grey (h, w) uint8 image."""
+    corners, ids, _ = detector.detectMarkers(gray)
+    if ids is None or len(ids) == 0:
+        return Detections(float(t), np.zeros(0, int), np.zeros((0, 4, 2)))
+    return Detections(float(t), ids.reshape(-1).astype(int), np.asarray(corners, float).reshape(-1, 4, 2))
+
+
+def square_center(corners: np.ndarray) -> np.ndarray:
+    """Image of a square's centre from its 4 ideal (undistorted) corners (..., 4, 2): the diagonals' intersection,
+    which perspective preserves (the corners' mean does not)."""
+    c = np.asarray(corners, float)
+    h = np.concatenate([c, np.ones((*c.shape[:-1], 1))], axis=-1)
+    l1 = np.cross(h[..., 0, :], h[..., 2, :])
+    l2 = np.cross(h[..., 1, :], h[..., 3, :])
+    p = np.cross(l1, l2)
+    return p[..., :2] / p[..., 2:3]

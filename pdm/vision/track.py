@@ -1,0 +1,280 @@
+"""A clip's detections -> the camera's pose and the small wheel's centre and the axle's heading per frame.
+
+1. Camera pose from the platform markers: ``cv2.solvePnP`` on every corner of up to ``POSE_FRAMES`` frames at
+   once (a fixed camera), refined by Levenberg-Marquardt (``solvePnPRefineLM``); a frame whose markers reproject
+   worse than ``MOVE_PX`` (and 5x the median) under that pose shows a camera that moved: refused, or with
+   ``per_frame`` a pose solved for every frame.
+2. Each object target's centre: the diagonals' intersection of its undistorted corners, its viewing ray
+   intersected with the plane at the target's height (not a floor homography, which is off by the height's
+   parallax). The face's normal (the axle's direction) from the target's own pose (``SOLVEPNP_IPPE_SQUARE``).
+3. The axle's heading from the two face centres where both are seen (both lie on the axle line), else from the
+   visible face's normal; the small wheel's centre from its own target, else from the big one minus L0 along the
+   axle. A frame where no target is seen is a gap (counted, never filled).
+4. sigma: the reprojection residual of the target's and the platform's points [px] at the point's distance.
+5. Release: the start of motion (displacement over max(1 mm, 6 x the rest noise)), refined by fitting
+   sqrt(displacement) linear in time (uniform acceleration from rest) over the first 1-30 mm.
+
+Output frame (docs/fit_design.md, ``pdm-sim fit``): origin at the small wheel's centre at rest, x along the
+initial axle, y down the slope, t = 0 at the release.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from ..core.errors import ConfigError
+from .camera import camera_center, project, rays_to_plane, undistort
+from .detect import Detections, square_center
+from .rig import CameraModel, Rig
+
+__all__ = ["CameraFit", "Track", "camera_pose", "track"]
+
+POSE_FRAMES = 60  # frames pooled for a fixed camera's pose (evenly spread over the clip)
+MOVE_PX = 2.0  # a frame's platform reprojection rms above this (and 5x the median) means the camera moved
+CORNER_PX = 0.1  # floor on the corner noise [px] (subpixel refinement's accuracy on sharp images)
+
+
+class CameraFit(NamedTuple):
+    """The camera's pose: ``R`` (F, 3, 3), ``t`` (F, 3) per frame (all equal for a fixed camera), the platform
+    points' reprojection rms per frame ``rms`` (F,) px (NaN: too few markers), ``moving``: the camera moved."""
+
+    R: np.ndarray
+    t: np.ndarray
+    rms: np.ndarray
+    moving: bool
+    per_frame: bool
+
+
+class Track(NamedTuple):
+    """One tracked clip. Per written frame (n,): ``t`` [s] after the release, ``xy`` (n, 2) [m] of the small wheel
+    centre and ``heading`` [rad] in the output frame, ``sigma_xy`` [m], ``sigma_heading`` [rad], ``both`` (both
+    targets seen), ``frame`` (index in the clip), ``xy_surface`` (n, 2) [m] and ``heading_surface`` [rad] in the
+    rig's surface frame. Totals: ``frames`` scanned, ``gaps`` (frames without a target, after the release),
+    ``t_release`` [s] in the clip's time, ``camera``."""
+
+    t: np.ndarray
+    xy: np.ndarray
+    heading: np.ndarray
+    sigma_xy: np.ndarray
+    sigma_heading: np.ndarray
+    both: np.ndarray
+    frame: np.ndarray
+    xy_surface: np.ndarray
+    heading_surface: np.ndarray
+    frames: int
+    gaps: int
+    t_release: float
+    camera: CameraFit
+
+
+def _platform_points(det: Detections, rig: Rig):
+    obj, img = [], []
+    for m in rig.markers:
+        c = det.find(m.id)
+        if c is not None:
+            obj.append(m.corners())
+            img.append(c)
+    if not obj:
+        return np.zeros((0, 3)), np.zeros((0, 2)), 0
+    return np.concatenate(obj), np.concatenate(img), len(obj)
+
+
+def _rms(obj, img, cam, R, t) -> float:
+    return float(np.sqrt(np.mean(np.sum((project(obj, cam, R, t) - img) ** 2, axis=1))))
+
+
+def _solve(obj, img, cam, guess=None):
+    if guess is None:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, flags=cv2.SOLVEPNP_SQPNP)
+    else:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, *guess, useExtrinsicGuess=True)
+    rvec, tvec = cv2.solvePnPRefineLM(obj, img, cam.K, cam.dist, rvec, tvec)
+    return rvec, tvec
+
+
+def camera_pose(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, per_frame: bool = False):
+    """The camera's pose over the clip (see the module docstring). Raises ConfigError (one line naming ``source``)
+    when no platform marker is found or four are never seen together, or when the camera moves and not
+    ``per_frame``."""
+    pts = [_platform_points(d, rig) for d in dets]
+    counts = np.array([p[2] for p in pts])
+    ids = ", ".join(str(i) for i in rig.marker_ids)
+    if counts.size == 0 or counts.max() == 0:
+        raise ConfigError(source, f"{len(dets)} frames", f"no platform markers found (expected ArUco IDs {ids})")
+    if counts.max() < 4:
+        raise ConfigError(
+            source,
+            f"{len(dets)} frames",
+            f"fewer than four platform markers ever visible together (at most {counts.max()} of IDs {ids})",
+        )
+    good = np.flatnonzero(counts >= 4)
+    pick = good[np.linspace(0, len(good) - 1, min(POSE_FRAMES, len(good))).round().astype(int)]
+    guess = _solve(pts[good[0]][0], pts[good[0]][1], cam)
+    obj = np.concatenate([pts[i][0] for i in pick])
+    img = np.concatenate([pts[i][1] for i in pick])
+    rvec, tvec = _solve(obj, img, cam, guess)
+    R0, t0 = cv2.Rodrigues(rvec)[0], tvec.reshape(3)
+    n = len(dets)
+    rms = np.full(n, np.nan)
+    for i in good:
+        rms[i] = _rms(pts[i][0], pts[i][1], cam, R0, t0)
+    med = float(np.nanmedian(rms))
+    moving = bool(np.nanmax(rms) > max(MOVE_PX, 5.0 * med))
+    Rs, ts = np.repeat(R0[None], n, 0), np.repeat(t0[None], n, 0)
+    if moving and not per_frame:
+        worst = int(np.nanargmax(rms))
+        raise ConfigError(
+            source,
+            f"frame {worst}",
+            f"the camera moves during the clip (platform markers reproject {rms[worst]:.1f} px off the fixed pose, "
+            f"median {med:.2f} px); fix the camera or track per frame",
+        )
+    if per_frame:
+        for i in range(n):
+            if counts[i] >= 4:
+                rv, tv = _solve(pts[i][0], pts[i][1], cam, (rvec, tvec))
+                Rs[i], ts[i] = cv2.Rodrigues(rv)[0], tv.reshape(3)
+                rms[i] = _rms(pts[i][0], pts[i][1], cam, Rs[i], ts[i])
+            else:
+                Rs[i], ts[i] = np.nan, np.nan
+    return CameraFit(Rs, ts, rms, moving, per_frame)
+
+
+def _target(corners, tgt, cam, R, t):
+    """(face centre (3,), outward normal (3,), residual px, distance m) of one target seen in one frame."""
+    ideal = undistort(corners, cam)
+    centre = rays_to_plane(square_center(ideal)[None], cam, R, t, tgt.height)[0]
+    h = 0.5 * tgt.size
+    sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+    n_out, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+        sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
+    )
+    best = None
+    for k in range(n_out):
+        Rm = cv2.Rodrigues(rvecs[k])[0]
+        normal = R.T @ Rm[:, 2]  # ArUco's z-axis leaves the marker's face towards the viewer
+        err = float(np.ravel(errs)[k]) if errs is not None else 0.0
+        # the face's normal lies along the axle, nearly in the surface plane: of IPPE's two mirror solutions,
+        # take the flatter one unless it fits clearly worse
+        score = abs(normal[2]) + (1.0 if best is not None and err > 2.0 * best[2] + 0.5 else 0.0)
+        if best is None or score < best[0]:
+            best = (score, normal, err)
+    dist = float(np.linalg.norm(centre - camera_center(R, t)))
+    return centre, best[1], max(best[2], CORNER_PX), dist
+
+
+def _unit_xy(v):
+    v = np.asarray(v, float)[:2]
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else np.full(2, np.nan)
+
+
+def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, per_frame: bool = False) -> Track:
+    """Track a clip (module docstring). ``dets``: per frame, in time order. Raises ConfigError (one line naming
+    ``source``) on missing platform markers, a moving camera, object targets never found, no motion, or too few
+    tracked frames after the release."""
+    camfit = camera_pose(dets, rig, cam, source, per_frame)
+    small, big = rig.target("small"), rig.target("big")
+    f = float(cam.K[1, 1])
+    rows = []
+    for i, d in enumerate(dets):
+        R, t = camfit.R[i], camfit.t[i]
+        if not np.all(np.isfinite(R)):
+            continue
+        p_rms = camfit.rms[i] if np.isfinite(camfit.rms[i]) else float(np.nanmedian(camfit.rms))
+        seen = {}
+        for tgt in (small, big):
+            if tgt is None:
+                continue
+            c = d.find(tgt.id)
+            if c is not None:
+                seen[tgt.wheel] = (tgt, *_target(c, tgt, cam, R, t))
+        if not seen:
+            continue
+        if "small" in seen and "big" in seen:
+            e = _unit_xy(seen["big"][1] - seen["small"][1])
+        elif "small" in seen:
+            e = -_unit_xy(seen["small"][2])
+        else:
+            e = _unit_xy(seen["big"][2])
+        if not np.all(np.isfinite(e)):
+            continue
+        sig = {}
+        for w, (tgt, centre, _n, res, dist) in seen.items():
+            ray = centre - camera_center(R, t)
+            grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
+            sig[w] = float(np.hypot(res, p_rms) * dist / f / grazing)
+        if "small" in seen:
+            xy = seen["small"][1][:2] + small.offset * e
+            s_xy = sig["small"]
+        else:
+            xy = seen["big"][1][:2] - (big.offset + rig.axle_length) * e
+        if "small" in seen and "big" in seen:
+            s_h = float(np.hypot(sig["small"], sig["big"]) / rig.axle_length)
+        else:
+            w = "small" if "small" in seen else "big"
+            tgt, _c, _n, res, dist = seen[w]
+            s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
+            if w == "big":
+                s_xy = float(np.hypot(sig["big"], rig.axle_length * s_h))
+        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, len(seen) == 2))
+    if not rows:
+        ids = ", ".join(str(t.id) for t in rig.targets)
+        raise ConfigError(source, f"{len(dets)} frames", f"object targets never found (expected ArUco IDs {ids})")
+    a = np.array(rows, dtype=float)
+    frame, tt, xy, head = a[:, 0].astype(int), a[:, 1], a[:, 2:4], np.unwrap(a[:, 4])
+    t_rel, p0, h0, first = _release(tt, xy, head, source)
+    keep = tt >= first
+    gaps = int(np.sum([1 for i in range(len(dets)) if dets[i].t >= first]) - np.sum(keep))
+    c, s = np.cos(-h0), np.sin(-h0)
+    rot = np.array([[c, -s], [s, c]])
+    out_xy = (xy[keep] - p0) @ rot.T
+    return Track(
+        t=tt[keep] - t_rel,
+        xy=out_xy,
+        heading=head[keep] - h0,
+        sigma_xy=a[keep, 5],
+        sigma_heading=a[keep, 6],
+        both=a[keep, 7] > 0,
+        frame=frame[keep],
+        xy_surface=xy[keep],
+        heading_surface=head[keep],
+        frames=len(dets),
+        gaps=gaps,
+        t_release=float(t_rel),
+        camera=camfit,
+    )
+
+
+def _release(t, xy, head, source):
+    """(t_release, rest position (2,), rest heading, first kept time) from the start of motion."""
+    n0 = min(5, len(t))
+    p0 = np.median(xy[:n0], axis=0)
+    noise = max(float(np.std(np.linalg.norm(xy[:n0] - p0, axis=1))), 5e-5)
+    disp = np.linalg.norm(xy - p0, axis=1)
+    moving = np.flatnonzero(disp > max(1e-3, 6.0 * noise))
+    if len(moving) == 0:
+        raise ConfigError(source, f"{len(t)} tracked frames", "the object never moves (no release found)")
+    k = int(moving[0])
+    rest = slice(0, max(k, 1))
+    p0 = np.median(xy[rest], axis=0)
+    h0 = float(np.median(head[rest]))
+    disp = np.linalg.norm(xy - p0, axis=1)
+    sel = np.flatnonzero((disp > max(1e-3, 6.0 * noise)) & (disp < 0.03) & (np.arange(len(t)) < k + 60))
+    t_rel = float(t[k - 1]) if k > 0 else float(t[0])
+    if len(sel) >= 3:
+        slope, icpt = np.polyfit(t[sel], np.sqrt(disp[sel]), 1)
+        if slope > 0:
+            lo = float(t[k - 1]) if k > 0 else -np.inf
+            t_rel = float(np.clip(-icpt / slope, lo, t[k]))
+    first = t_rel
+    after = t >= first
+    if int(np.sum(after)) < 10:
+        raise ConfigError(
+            source, f"{int(np.sum(after))} frames", "the clip is shorter than the fit needs (10 tracked frames after the release)"
+        )
+    return t_rel, p0, h0, first
