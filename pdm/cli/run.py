@@ -7,10 +7,13 @@ import json
 from ..core.errors import UsageError
 from ..core.units import display_unit
 from ..io.config import load_config
+from ..io.examples import examples_root
 from ..io.files import atomic_write
 from ..io.outputs import trajectory_csv
+from ..io.rig import load_rig
 from ..models.batch import MODELS, simulate
 from ..report.figures import run_figure
+from ..report.rendering import render_run
 from ..report.snapshots import render_snapshots
 from ..runner import run_one
 from .common import check_output_path, start_jax
@@ -27,6 +30,8 @@ def register(sub):
     p.add_argument("--plot", metavar="FILE.png", help="path on the surface, theta(t), V(theta) vs (54)")
     p.add_argument("--trajectory", metavar="FILE.csv", help="t, x, y [mm] of the small wheel centre, heading")
     p.add_argument("--snapshots", metavar="FILE.png", help="six snapshots of the object on the incline")
+    p.add_argument("--video", metavar="FILE.mp4", help="render the run (MuJoCo offscreen, the rig's markers)")
+    p.add_argument("--rig", metavar="RIG.yaml", help="--video: rig and camera (default: the shipped rigs/basic.yaml)")
     p.add_argument("--overwrite", action="store_true", help="replace output files that pdm-sim did not write")
     p.set_defaults(func=cmd_run)
 
@@ -69,10 +74,18 @@ def cmd_run(args) -> int:
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     check_output_path(args.snapshots, (".png",), "--snapshots", args.overwrite)
     check_output_path(args.trajectory, (".csv",), "--trajectory", args.overwrite)
+    check_output_path(args.video, (".mp4",), "--video", args.overwrite)
+    if args.rig and not args.video:
+        raise UsageError("--rig: only with --video")
+    rig = load_rig(args.rig or examples_root() / "rigs" / "basic.yaml") if args.video else None
+    if rig is not None and (rig.camera is None or rig.pose is None):
+        raise UsageError(
+            f"--rig: {rig.source}: --video needs the rig's camera with width, height, fovy, position, look_at"
+        )
     params = load_config(args.config, args.overrides)
     start_jax()
     res = run_one(params, args.model)
-    if args.plot or args.trajectory or args.snapshots:
+    if args.plot or args.trajectory or args.snapshots or args.video:
         traj = simulate(params, args.model)
         if args.trajectory:
             atomic_write(args.trajectory, trajectory_csv(traj))
@@ -80,11 +93,13 @@ def cmd_run(args) -> int:
             atomic_write(args.plot, run_figure(params, args.model, traj, res))
         if args.snapshots:
             render_snapshots(params, traj, args.snapshots)
+        if args.video:
+            render_run(params, traj, rig, args.video, rig.camera, rig.pose)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:
         _print_human(res)
-        for path in (args.plot, args.trajectory, args.snapshots):
+        for path in (args.plot, args.trajectory, args.snapshots, args.video):
             if path:
                 print(f"wrote {path}")
     return 0

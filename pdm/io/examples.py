@@ -15,7 +15,7 @@ from ..core.errors import UsageError
 
 __all__ = ["FOLDERS", "copy_examples", "examples_root", "list_examples"]
 
-FOLDERS = ("configs", "sweeps")
+FOLDERS = ("configs", "sweeps", "rigs", "videos")
 
 
 def examples_root() -> Path:
@@ -35,7 +35,7 @@ def list_examples() -> list[str]:
     out = []
     for f in FOLDERS:
         for p in sorted((root / f).rglob("*")):
-            if p.is_file() and p.suffix in (".yaml", ".yml", ".csv") and "__pycache__" not in p.parts:
+            if p.is_file() and p.suffix in (".yaml", ".yml", ".csv", ".mp4") and "__pycache__" not in p.parts:
                 out.append(str(p.relative_to(root)))
     return out
 

@@ -7,6 +7,8 @@ the right dimension). ``#`` starts a comment line; blank lines are skipped.
   centre projected on the surface, default unit mm; origin at its start, x along the initial axle towards the big
   wheel, y down the slope), optional ``heading`` (the axle's heading, default unit deg) and optional ``weight``
   (a dimensionless per-frame weight, default 1). ``pdm-sim run --trajectory`` writes exactly this format.
+  ``pdm-sim track`` adds ``sigma_xy`` (default unit mm) and ``sigma_heading`` (deg), each frame's standard
+  deviation; without a ``weight`` column the frames are then weighted by (median sigma_xy / sigma_xy)^2.
 * **Summary table** -- one row per run: its settings by dotted path (``platform.slope [deg]``,
   ``object.r_small [mm]``, or ``object.material``), the measured metrics (``t_quarter [s]``, ``R_max [mm]``,
   ``d_max``, ``d_rel``, ``R``, ``a0``; a blank cell means "not measured"), optional ``sigma_<metric>`` columns
@@ -53,6 +55,8 @@ _TRACK_COLUMNS = {  # name -> (dimension, default unit)
     "y": ("length", "mm"),
     "heading": ("angle", "deg"),
     "weight": ("dimensionless", ""),
+    "sigma_xy": ("length", "mm"),
+    "sigma_heading": ("angle", "deg"),
 }
 _TRACK_REQUIRED = ("t", "x", "y")
 _LABEL_COLUMNS = ("run", "name", "label")
@@ -155,7 +159,15 @@ def read_trajectory(path: str | Path, min_points: int = 5) -> TrackedRun:
         raise ConfigError(
             f"{fname} line {rows[i][0]}", rows[i][1][cols["t"][0]], "time must increase strictly from row to row"
         )
+    for k in ("sigma_xy", "sigma_heading"):
+        if k in data and np.any(data[k] <= 0):
+            i = int(np.argmax(data[k] <= 0))
+            raise ConfigError(f"{fname} line {rows[i][0]}", data[k][i], f"column {k!r} must be positive")
     w = data.get("weight", np.ones_like(t))
+    if "sigma_xy" in data and "weight" not in data:
+        # per-frame position sigmas (pdm-sim track) weight the frames relative to each other; the fit's noise
+        # level (known or estimated) stays the scale
+        w = (np.median(data["sigma_xy"]) / data["sigma_xy"]) ** 2
     if np.any(w < 0):
         i = int(np.argmax(w < 0))
         raise ConfigError(f"{fname} line {rows[i][0]}", w[i], "column 'weight' must be >= 0")

@@ -145,7 +145,12 @@ def load_rig(path: str | Path) -> Rig:
     path = Path(path)
     f = path.name
     doc = read_yaml(path, f)
-    _keys(doc, ("dictionary", "axle_length", "platform", "targets", "camera", "render"), ("dictionary", "platform", "targets", "axle_length"), f)
+    _keys(
+        doc,
+        ("dictionary", "axle_length", "platform", "targets", "camera", "render"),
+        ("dictionary", "platform", "targets", "axle_length"),
+        f,
+    )
     name = doc["dictionary"]
     try:
         aruco_dictionary(str(name))

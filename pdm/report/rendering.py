@@ -60,9 +60,10 @@ def target_geometry(p: Params, traj) -> dict:
     }
 
 
-def default_pose(traj, elevation=np.radians(45.0), yaw=np.radians(-30.0), distance=None) -> CameraPose:
+def default_pose(traj, elevation: float = 0.785, yaw: float = -0.524, distance=None) -> CameraPose:
     """An oblique camera looking at the middle of the run's path: from ``elevation`` above the surface, ``yaw``
-    from the up-slope direction (-y) towards -x, at ``distance`` [m] (default: the path's extent)."""
+    from the up-slope direction (-y) towards -x (both rad; defaults 45 and -30 deg), at ``distance`` [m] (default:
+    the path's extent)."""
     pts = np.concatenate([np.asarray(traj.small_center)[:, :2], np.asarray(traj.big_center)[:, :2]])
     lo, hi = pts.min(0), pts.max(0)
     c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
@@ -115,14 +116,14 @@ def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> 
     return f"""<mujoco model="pdm_render">
   <visual>
     <global offwidth="{cam.width}" offheight="{cam.height}"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="{_f(0.3 * L)} {_f(0.3 * L)} {_f(0.3 * L)}" specular="0 0 0"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="{_f(0.6 * L)} {_f(0.6 * L)} {_f(0.6 * L)}" specular="0 0 0"/>
     <quality shadowsize="0"/>
   </visual>
   <asset>
     {nl.join(assets)}
   </asset>
   <worldbody>
-    <light directional="true" pos="0.3 -0.5 3" dir="-0.1 0.2 -1" diffuse="{_f(L)} {_f(L)} {_f(L)}" specular="0 0 0"/>
+    <light directional="true" pos="0.3 -0.5 3" dir="0.3 0.4 -1" diffuse="{_f(0.6 * L)} {_f(0.6 * L)} {_f(0.6 * L)}" specular="0 0 0"/>
     <geom name="platform" type="plane" size="4 4 0.1" rgba="0.78 0.78 0.75 1"/>
     {nl.join(geoms)}
     <body name="object" mocap="true">

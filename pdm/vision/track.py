@@ -34,7 +34,7 @@ from .rig import CameraModel, Rig
 __all__ = ["CameraFit", "Track", "camera_pose", "track"]
 
 POSE_FRAMES = 60  # frames pooled for a fixed camera's pose (evenly spread over the clip)
-MOVE_PX = 2.0  # a frame's platform reprojection rms above this (and 5x the median) means the camera moved
+MOVE_PX = 1.0  # a frame's platform rms under the fixed pose above this (and 4x its own pose's) = a moving camera
 CORNER_PX = 0.1  # floor on the corner noise [px] (subpixel refinement's accuracy on sharp images)
 
 
@@ -87,11 +87,15 @@ def _rms(obj, img, cam, R, t) -> float:
     return float(np.sqrt(np.mean(np.sum((project(obj, cam, R, t) - img) ** 2, axis=1))))
 
 
+def _pose(rt):
+    return cv2.Rodrigues(rt[0])[0], rt[1].reshape(3)
+
+
 def _solve(obj, img, cam, guess=None):
     if guess is None:
-        ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, flags=cv2.SOLVEPNP_SQPNP)
+        _ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, flags=cv2.SOLVEPNP_SQPNP)
     else:
-        ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, *guess, useExtrinsicGuess=True)
+        _ok, rvec, tvec = cv2.solvePnP(obj, img, cam.K, cam.dist, *guess, useExtrinsicGuess=True)
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, cam.K, cam.dist, rvec, tvec)
     return rvec, tvec
 
@@ -122,8 +126,11 @@ def camera_pose(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: 
     rms = np.full(n, np.nan)
     for i in good:
         rms[i] = _rms(pts[i][0], pts[i][1], cam, R0, t0)
-    med = float(np.nanmedian(rms))
-    moving = bool(np.nanmax(rms) > max(MOVE_PX, 5.0 * med))
+    # a frame's own pose fits its corners as well as the noise allows: the fixed pose fitting a frame much worse
+    # than that means the camera moved
+    own = [_rms(pts[i][0], pts[i][1], cam, *_pose(_solve(pts[i][0], pts[i][1], cam, (rvec, tvec)))) for i in pick]
+    med = float(np.median(own))
+    moving = bool(np.nanmax(rms) > max(MOVE_PX, 4.0 * med))
     Rs, ts = np.repeat(R0[None], n, 0), np.repeat(t0[None], n, 0)
     if moving and not per_frame:
         worst = int(np.nanargmax(rms))
@@ -131,7 +138,7 @@ def camera_pose(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: 
             source,
             f"frame {worst}",
             f"the camera moves during the clip (platform markers reproject {rms[worst]:.1f} px off the fixed pose, "
-            f"median {med:.2f} px); fix the camera or track per frame",
+            f"{med:.2f} px off their own); fix the camera or track with --per-frame",
         )
     if per_frame:
         for i in range(n):
@@ -150,7 +157,7 @@ def _target(corners, tgt, cam, R, t):
     centre = rays_to_plane(square_center(ideal)[None], cam, R, t, tgt.height)[0]
     h = 0.5 * tgt.size
     sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
-    n_out, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+    n_out, rvecs, _tvecs, errs = cv2.solvePnPGeneric(
         sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
     )
     best = None
@@ -204,7 +211,7 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
         if not np.all(np.isfinite(e)):
             continue
         sig = {}
-        for w, (tgt, centre, _n, res, dist) in seen.items():
+        for w, (_tgt, centre, _n, res, dist) in seen.items():
             ray = centre - camera_center(R, t)
             grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
             sig[w] = float(np.hypot(res, p_rms) * dist / f / grazing)
@@ -275,6 +282,8 @@ def _release(t, xy, head, source):
     after = t >= first
     if int(np.sum(after)) < 10:
         raise ConfigError(
-            source, f"{int(np.sum(after))} frames", "the clip is shorter than the fit needs (10 tracked frames after the release)"
+            source,
+            f"{int(np.sum(after))} frames",
+            "the clip is shorter than the fit needs (10 tracked frames after the release)",
         )
     return t_rel, p0, h0, first

@@ -1,0 +1,200 @@
+"""Tracking (pdm.vision, pdm.io.rig/video, pdm-sim track): geometry on exact synthetic detections, the rig
+file's rules and every bad input of issue 18 through the CLI (one line, exit 2, nothing written)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdm.cli import main
+from pdm.io.rig import load_rig
+from pdm.vision.camera import look_at, project, rays_to_plane
+from pdm.vision.detect import Detections, square_center
+from pdm.vision.rig import intrinsics_from_fov
+from pdm.vision.track import track
+
+ROOT = Path(__file__).resolve().parents[1]
+RIG = ROOT / "rigs" / "basic.yaml"
+
+
+def _face_corners(centre, normal, size, spin):
+    """3-D corners of a square target on a face (normal along the axle), rotated by the wheel's spin."""
+    n = normal / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    u = np.cos(spin) * a + np.sin(spin) * b
+    v = np.cross(n, u)
+    h = size / 2
+    return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
+
+
+def _synthetic_clip(rig, cam, R, t, n=60, noise_px=0.0, seed=0, hide_big=False):
+    """Detections of an object rolling on a circle (heading 0 -> 60 deg) after 10 frames at rest."""
+    rng = np.random.default_rng(seed)
+    small, big = rig.target("small"), rig.target("big")
+    R0 = 0.852
+    dets, truth = [], []
+    for k in range(n):
+        tt = k / 30.0 - 10 / 30.0
+        th = 0.0 if tt <= 0 else np.radians(60.0) * min(1.0, (tt / 1.6) ** 2)
+        e = np.array([np.cos(th), np.sin(th), 0.0])
+        sc = np.array([-R0 + R0 * np.cos(th), R0 * np.sin(th)])  # small centre on the surface
+        fs = np.array([*(sc - small.offset * e[:2]), small.height])
+        fb = np.array([*(sc + (rig.axle_length + big.offset) * e[:2]), big.height])
+        ids, corners = [], []
+        for m in rig.markers:
+            ids.append(m.id)
+            corners.append(project(m.corners(), cam, R, t))
+        spin = -th * R0 / 0.03
+        ids.append(small.id)
+        corners.append(project(_face_corners(fs, -e, small.size, spin), cam, R, t))
+        if not hide_big:
+            ids.append(big.id)
+            corners.append(project(_face_corners(fb, e, big.size, spin), cam, R, t))
+        c = np.array(corners) + rng.normal(0, noise_px, (len(ids), 4, 2))
+        dets.append(Detections(tt, np.array(ids), c))
+        truth.append((tt, *sc, th))
+    return dets, np.array(truth)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    rig = load_rig(RIG)
+    cam = intrinsics_from_fov(1280, 720, np.radians(40))
+    R, t = look_at((-0.8, -0.55, 0.85), (0.0, 0.3, 0.0))
+    return rig, cam, R, t
+
+
+def test_rays_to_plane_inverts_projection(setup):
+    _rig, cam, R, t = setup
+    pts = np.array([[0.1, 0.2, 0.03], [-0.3, 0.5, 0.0], [0.2, -0.1, 0.04]])
+    uv = project(pts, cam, R, t)
+    back = rays_to_plane(uv, cam, R, t, pts[:, 2])
+    np.testing.assert_allclose(back, pts, atol=1e-9)
+
+
+def test_square_center_is_the_projected_centre(setup):
+    _rig, cam, R, t = setup
+    c = np.array([0.05, 0.3, 0.03])
+    corners = _face_corners(c, np.array([-1.0, -0.3, 0.0]), 0.04, 0.7)
+    got = square_center(project(corners, cam, R, t))
+    np.testing.assert_allclose(got, project(c[None], cam, R, t)[0], atol=1e-6)
+    assert np.abs(project(corners, cam, R, t).mean(0) - got).max() > 1e-3  # the corners' mean is not the centre
+
+
+def test_track_recovers_the_path_from_exact_detections(setup):
+    rig, cam, R, t = setup
+    dets, truth = _synthetic_clip(rig, cam, R, t)
+    tr = track(dets, rig, cam, "synthetic")
+    assert not tr.camera.moving and np.nanmax(tr.camera.rms) < 1e-6
+    i = tr.frame
+    np.testing.assert_allclose(tr.xy_surface, truth[i, 1:3], atol=1e-7)
+    np.testing.assert_allclose(tr.heading, truth[i, 3], atol=1e-7)
+    np.testing.assert_allclose(tr.xy, truth[i, 1:3], atol=1e-7)  # the synthetic start is the rig's origin
+    assert abs(tr.t_release) < 1 / 30 + 1e-9 and tr.gaps == 0 and tr.both.all()
+
+
+def test_track_with_one_target_and_noise(setup):
+    rig, cam, R, t = setup
+    dets, truth = _synthetic_clip(rig, cam, R, t, noise_px=0.1, hide_big=True)
+    tr = track(dets, rig, cam, "synthetic")
+    err = np.linalg.norm(tr.xy_surface - truth[tr.frame, 1:3], axis=1)
+    assert np.sqrt(np.mean(err**2)) < 1e-3  # 0.1 px corner noise: well under a millimetre
+    assert not tr.both.any()
+    assert np.all(tr.sigma_xy > 0) and np.all(np.isfinite(tr.sigma_heading))
+
+
+def test_moving_camera_is_refused_or_tracked_per_frame(setup):
+    rig, cam, R, t = setup
+    dets, _ = _synthetic_clip(rig, cam, R, t)
+    R2, t2 = look_at((-0.75, -0.55, 0.85), (0.0, 0.3, 0.0))
+    moved, _ = _synthetic_clip(rig, cam, R2, t2)
+    clip = dets[:30] + moved[30:]
+    from pdm.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="camera moves"):
+        track(clip, rig, cam, "moving.mp4")
+    tr = track(clip, rig, cam, "moving.mp4", per_frame=True)
+    assert tr.camera.moving and len(tr.t) > 20
+
+
+@pytest.mark.parametrize(
+    "old,new,needle",
+    [
+        ("{id: 1, size", "{id: 0, size", "duplicate ArUco ID"),
+        ("center: [400 mm, 300 mm]", "center: [410 mm, -140 mm]", "overlaps"),
+        ("{id: 0, size: 60 mm", "{id: 0, size: 60", "unit"),
+        ("DICT_4X4_50", "DICT_NOPE", "dictionary"),
+    ],
+)
+def test_bad_rig_files(tmp_path, capsys, old, new, needle):
+    bad = tmp_path / "rig.yaml"
+    bad.write_text(RIG.read_text().replace(old, new, 1))
+    out = tmp_path / "run.csv"
+    video = tmp_path / "v.mp4"
+    video.write_bytes(b"\0" * 10)
+    assert main(["track", str(video), "--rig", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "rig.yaml" in err
+    assert not out.exists()
+
+
+def test_rig_sizes_are_parsed_with_units():
+    rig = load_rig(RIG)
+    assert rig.markers[0].size == pytest.approx(0.06) and rig.target("small").height == pytest.approx(0.02998)
+    assert len(rig.markers) >= 4 and rig.camera.width == 1280
+
+
+@pytest.mark.parametrize("kind", ["empty", "garbage", "missing", "photos_without_times"])
+def test_bad_videos(tmp_path, capsys, kind):
+    video = tmp_path / "v.mp4"
+    if kind == "empty":
+        video.write_bytes(b"")
+    elif kind == "garbage":
+        video.write_bytes(b"this is not a video" * 50)
+    elif kind == "photos_without_times":
+        import cv2
+
+        video = tmp_path / "photos"
+        video.mkdir()
+        cv2.imwrite(str(video / "a.png"), np.zeros((720, 1280), np.uint8))
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(RIG), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "error" in err and video.name in err
+    assert not out.exists()
+
+
+def _clip(tmp_path, frames, size=(1280, 720)):
+    from pdm.io.video import write_video
+
+    path = tmp_path / "c.mp4"
+    write_video(path, (np.full((size[1], size[0], 3), v, np.uint8) for v in frames), 30)
+    return path
+
+
+def test_video_round_trip_and_time_stamps(tmp_path):
+    from pdm.io.video import probe, read_frames
+
+    path = _clip(tmp_path, [0, 60, 120, 180, 240], (64, 48))
+    info = probe(path)
+    assert (info.width, info.height) == (64, 48)
+    got = list(read_frames(path))
+    assert len(got) == 5
+    np.testing.assert_allclose([t for t, _ in got], np.arange(5) / 30, atol=1e-6)
+    assert abs(float(got[2][1].mean()) - 120) < 3
+
+
+def test_resolution_mismatch_and_no_markers(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    small = _clip(tmp_path, [128] * 3, (64, 48))
+    assert main(["track", str(small), "--rig", str(RIG), "--out", str(out)]) == 2
+    assert "another resolution" in capsys.readouterr().err
+    blank = _clip(tmp_path, [128] * 3)
+    assert main(["track", str(blank), "--rig", str(RIG), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "no platform markers found" in err and "3 frames" in err and "0, 1, 2" in err
+    assert not out.exists()
