@@ -14,11 +14,11 @@ import sys
 
 from ..core.errors import ConfigError, UsageError, one_line
 from ..core.version import __version__
-from . import compare, design, examples, fit, report, run, sensitivity, sweep, track
+from . import compare, design, examples, fit, report, rig, run, sensitivity, sweep, track
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (run, sweep, sensitivity, report, compare, fit, design, examples, track)
+_COMMANDS = (run, sweep, sensitivity, report, compare, fit, design, examples, track, rig)
 
 
 class _Parser(argparse.ArgumentParser):

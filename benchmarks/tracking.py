@@ -1,0 +1,214 @@
+"""Camera -> tracked run -> fit, closed loop (issue 18; recorded in benchmarks/README.md, not run in CI).
+
+Each clip: hidden slope and small-wheel radius, a run of the MuJoCo twin (native) under contact settings other
+than the defaults (``fit_coverage.WORLDS``), rendered by ``pdm.report.rendering`` with the shipped rig
+(``rigs/basic.yaml``, its targets' heights set from the hidden object) from a random oblique camera (1280 x 720,
+30 fps, 1-2 m away, 25-70 deg elevation, random yaw, the platform's markers filling ~70 % of the frame width,
+random light and sensor noise, H.264), tracked by ``pdm.io.tracking.track_file`` and fitted with the rolling model
+(free: slope, r_small and the release time).
+
+    nice -n 5 python benchmarks/tracking.py --clips 30 [--duration 2.5] [--seed 0] [--no-fit] [--json]
+
+Prints one line per clip and a summary; ``--json`` prints one JSON object as the last line: rms position error
+[mm] and heading error [deg] against the renderer's ground truth, the fraction of frames after the release that
+were tracked, tracking frames/s, render seconds per frame (and per 6 s clip at 30 fps), and the fit's coverage
+and median half-width (relative) of the 95 % intervals of the slope and r_small.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from fit_coverage import WORLDS  # noqa: E402
+
+HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
+    "platform.slope": ((math.radians(2.0), math.radians(3.5)), ("1 deg", "5 deg"), 180 / math.pi, "deg"),
+    "object.r_small": ((0.028, 0.032), ("25 mm", "35 mm"), 1e3, "mm"),
+}
+
+
+def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
+    import pdm
+    from pdm.io.rig import load_rig
+    from pdm.report.rendering import render_run, target_rig
+    from pdm.vision.camera import look_at
+    from pdm.vision.rig import CameraPose, intrinsics_from_fov
+
+    truth = {k: float(rng.uniform(*v[0])) for k, v in HIDDEN.items()}
+    world = WORLDS[i % len(WORLDS)]
+    p = pdm.replace(base, {**truth, **world, "twin.backend": "mujoco"})
+    p = pdm.replace(p, {"simulation.duration": duration, "simulation.n_frames": round(duration / 0.005) + 1})
+    traj = pdm.simulate(p, "twin")
+    rig = target_rig(load_rig(ROOT / "rigs" / "basic.yaml"), p, traj)
+    elev = math.radians(rng.uniform(25, 70))
+    yaw = rng.uniform(-math.pi, math.pi)
+    dist = float(rng.uniform(1.0, 2.0))
+    centre = np.array([0.0, 0.3, 0.0])  # the middle of the rig's platform markers
+    d = np.array([math.sin(yaw) * math.cos(elev), -math.cos(yaw) * math.cos(elev), math.sin(elev)])
+    pose = CameraPose(tuple(centre + dist * d), tuple(centre))
+    half_w = 0.5 * 0.95 / 0.7  # the markers' ~0.95 m span over 70 % of the width
+    fovy = 2 * math.atan(half_w / dist * height / width)
+    cam = intrinsics_from_fov(width, height, fovy)
+    render = rig.render._replace(noise=float(rng.uniform(0.5, 3.0)), light=float(rng.uniform(0.5, 1.0)))
+    rig = rig._replace(camera=cam, pose=pose, render=render)
+    # the rig file the tracker reads: the shipped one with this object's target heights and this camera
+    rig_file = tmp / f"rig{i}.yaml"
+    rig_file.write_text(_rig_yaml(rig))
+    video = tmp / f"clip{i}.mp4"
+    gt = render_run(p, traj, rig, video, cam, pose, seed=i)
+    R, t = look_at(pose.position, pose.look_at)
+    return {
+        "truth": truth,
+        "world": world,
+        "video": video,
+        "rig_file": rig_file,
+        "gt": gt,
+        "camera": {"elevation_deg": math.degrees(elev), "yaw_deg": math.degrees(yaw), "distance_m": dist},
+        "render": render._asdict(),
+        "fovy_deg": math.degrees(fovy),
+    }
+
+
+def _rig_yaml(rig) -> str:
+    mm = lambda v: f"{v * 1e3:.6f} mm"  # noqa: E731
+    lines = [f"dictionary: {rig.dictionary}", f"axle_length: {mm(rig.axle_length)}", "platform:"]
+    for m in rig.markers:
+        lines.append(f"  - {{id: {m.id}, size: {mm(m.size)}, center: [{mm(m.center[0])}, {mm(m.center[1])}]}}")
+    lines.append("targets:")
+    for t in rig.targets:
+        lines.append(
+            f"  - {{id: {t.id}, wheel: {t.wheel}, size: {mm(t.size)}, height: {mm(t.height)}, offset: {mm(t.offset)}}}"
+        )
+    c = rig.camera
+    lines += ["camera:", f"  width: {c.width}", f"  height: {c.height}", f"  fovy: {math.degrees(c.fovy)!r} deg"]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--clips", type=int, default=30)
+    ap.add_argument("--duration", type=float, default=2.5, help="seconds of the run after the release")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-fit", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    import pdm
+
+    pdm.setup_jax()
+    from _machine import machine
+
+    from pdm.inverse.fit import fit
+    from pdm.io.specs import build_fit_problem
+    from pdm.io.tracking import track_file, tracked_csv
+
+    base = pdm.load_config(ROOT / "configs" / "paper_basic.yaml")
+    rng = np.random.default_rng(args.seed)
+    recs = []
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = Path(tmpd)
+        for i in range(args.clips):
+            clip = make_clip(rng, i, tmp, base, args.duration)
+            gt = clip["gt"]
+            ts = time.perf_counter()
+            try:
+                tr = track_file(str(clip["video"]), str(clip["rig_file"]), progress=False)
+            except Exception as e:  # a clip the tracker refuses is a data point, not a crash
+                recs.append({"i": i, "error": str(e), "render_s": gt.seconds, "frames": len(gt.t)})
+                print(f"[{i + 1}] refused: {e}", file=sys.stderr)
+                continue
+            track_s = time.perf_counter() - ts
+            err = np.linalg.norm(tr.xy_surface - gt.xy[tr.frame], axis=1)
+            dh = tr.heading_surface - gt.heading[tr.frame]
+            dh -= 2 * np.pi * np.round(dh / (2 * np.pi))
+            after = int(np.sum(gt.t >= 0))
+            rec = {
+                "i": i,
+                "truth": clip["truth"],
+                "world": clip["world"],
+                "camera": clip["camera"],
+                "render": clip["render"],
+                "frames": len(gt.t),
+                "render_s": gt.seconds,
+                "track_fps": len(gt.t) / track_s,
+                "tracked_fraction": len(tr.t) / after,
+                "both_fraction": float(np.mean(tr.both)),
+                "rms_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
+                "rms_heading_deg": float(np.degrees(np.sqrt(np.mean(dh**2)))),
+                "release_error_ms": float((tr.t_release - (-gt.t[0] + 0.0)) * 1e3) if gt.t[0] < 0 else None,
+            }
+            if not args.no_fit:
+                csv = tmp / f"run{i}.csv"
+                csv.write_text(tracked_csv(tr, str(clip["video"])))
+                free = {
+                    k: {"initial": f"{v[2] * (v[0][0] + v[0][1]) / 2:.6g} {v[3]}", "bounds": list(v[1])}
+                    for k, v in HIDDEN.items()
+                }
+                entry = {"file": str(csv), "label": "run", "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]}}
+                fs = time.perf_counter()
+                try:
+                    res = fit(build_fit_problem(base, [entry], free))
+                    rec["fit"] = {
+                        k: {"value": res.values[k], "ci95": list(res.ci95[k]), "truth": clip["truth"][k]}
+                        for k in HIDDEN
+                    }
+                    rec["fit_s"] = time.perf_counter() - fs
+                except Exception as e:
+                    rec["fit_error"] = str(e)
+            recs.append(rec)
+            f = rec.get("fit", {})
+            print(
+                f"[{i + 1}/{args.clips}] rms {rec['rms_mm']:.2f} mm, heading {rec['rms_heading_deg']:.2f} deg, "
+                f"tracked {rec['tracked_fraction']:.1%}, {rec['track_fps']:.0f} fps, render {rec['render_s']:.0f} s; "
+                + " ".join(
+                    f"{k.split('.')[-1]} {(v['value'] - v['truth']) / v['truth']:+.2%}"
+                    f"{'' if v['ci95'][0] <= v['truth'] <= v['ci95'][1] else ' (missed)'}"
+                    for k, v in f.items()
+                ),
+                file=sys.stderr,
+                flush=True,
+            )
+    ok = [r for r in recs if "rms_mm" in r]
+    summary = {
+        "clips": len(recs),
+        "tracked_clips": len(ok),
+        "duration_s": args.duration,
+        "rms_mm_median": float(np.median([r["rms_mm"] for r in ok])) if ok else None,
+        "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
+        "rms_heading_deg_median": float(np.median([r["rms_heading_deg"] for r in ok])) if ok else None,
+        "tracked_fraction_median": float(np.median([r["tracked_fraction"] for r in ok])) if ok else None,
+        "track_fps_median": float(np.median([r["track_fps"] for r in ok])) if ok else None,
+        "render_s_per_frame_median": float(np.median([r["render_s"] / r["frames"] for r in recs])),
+    }
+    summary["render_s_6s_clip"] = summary["render_s_per_frame_median"] * 181
+    for k in HIDDEN:
+        fits = [r["fit"][k] for r in ok if "fit" in r]
+        if fits:
+            summary[f"coverage_{k}"] = float(np.mean([f["ci95"][0] <= f["truth"] <= f["ci95"][1] for f in fits]))
+            summary[f"half_width_rel_{k}"] = float(
+                np.median([(f["ci95"][1] - f["ci95"][0]) / 2 / f["truth"] for f in fits])
+            )
+            summary[f"error_rel_median_{k}"] = float(np.median([abs(f["value"] - f["truth"]) / f["truth"] for f in fits]))
+    summary["machine"] = machine()
+    for k, v in summary.items():
+        if k != "machine":
+            print(f"{k:32s} {v}")
+    if args.json:
+        print(json.dumps({"summary": summary, "clips": recs}, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
