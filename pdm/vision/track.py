@@ -11,8 +11,8 @@
    visible face's normal; the small wheel's centre from its own target, else from the big one minus L0 along the
    axle. A frame where no target is seen is a gap (counted, never filled).
 4. sigma: the reprojection residual of the target's and the platform's points [px] at the point's distance.
-5. Release: the start of motion (displacement over max(1 mm, 6 x the rest noise)), refined by fitting
-   sqrt(displacement) linear in time (uniform acceleration from rest) over the first 1-30 mm.
+5. Release: the start of motion (displacement over max(1 mm, 6 x the rest noise)), refined by a least-squares
+   fit of uniform acceleration from rest, d = a/2 (t - t0)^2, over the first 50 mm.
 
 Output frame (docs/fit_design.md, ``pdm-sim fit``): origin at the small wheel's centre at rest, x along the
 initial axle, y down the slope, t = 0 at the release.
@@ -258,7 +258,12 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
 
 
 def _release(t, xy, head, source):
-    """(t_release, rest position (2,), rest heading, first kept time) from the start of motion."""
+    """(t_release, rest position (2,), rest heading, first kept time) from the start of motion.
+
+    The onset: the first frame displaced by more than max(1 mm, 6 x the rest noise) from the first frames' median.
+    The release time: least squares of d(t) = a/2 (t - t0)^2 (uniform acceleration from rest, d = 0 before t0)
+    over the frames up to 50 mm of displacement, t0 on a grid of 1/20 frame between the clip's start and the onset.
+    """
     n0 = min(5, len(t))
     p0 = np.median(xy[:n0], axis=0)
     noise = max(float(np.std(np.linalg.norm(xy[:n0] - p0, axis=1))), 5e-5)
@@ -271,13 +276,16 @@ def _release(t, xy, head, source):
     p0 = np.median(xy[rest], axis=0)
     h0 = float(np.median(head[rest]))
     disp = np.linalg.norm(xy - p0, axis=1)
-    sel = np.flatnonzero((disp > max(1e-3, 6.0 * noise)) & (disp < 0.03) & (np.arange(len(t)) < k + 60))
-    t_rel = float(t[k - 1]) if k > 0 else float(t[0])
-    if len(sel) >= 3:
-        slope, icpt = np.polyfit(t[sel], np.sqrt(disp[sel]), 1)
-        if slope > 0:
-            lo = float(t[k - 1]) if k > 0 else -np.inf
-            t_rel = float(np.clip(-icpt / slope, lo, t[k]))
+    sel = np.flatnonzero((disp < 0.05) & (np.arange(len(t)) <= k + 90))
+    t_rel = float(t[max(k - 1, 0)])
+    if len(sel) >= 4 and k > 0:
+        ts, ds = t[sel], disp[sel]
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        grid = np.arange(float(t[0]), float(t[k]) + 1e-12, dt / 20.0)
+        q = 0.5 * np.maximum(ts[None, :] - grid[:, None], 0.0) ** 2  # (G, S)
+        a = np.sum(q * ds, axis=1) / np.maximum(np.sum(q * q, axis=1), 1e-30)
+        cost = np.sum((a[:, None] * q - ds) ** 2, axis=1)
+        t_rel = float(grid[int(np.argmin(cost))])
     first = t_rel
     after = t >= first
     if int(np.sum(after)) < 10:
