@@ -3,7 +3,7 @@
 Each clip: hidden slope and small-wheel radius, a run of the MuJoCo twin (native) under contact settings other
 than the defaults (``fit_coverage.WORLDS``), rendered by ``pdm.report.rendering`` with the shipped rig
 (``rigs/basic.yaml``, its targets' heights set from the hidden object) from a random oblique camera (1280 x 720,
-30 fps, 1-2 m away, 25-70 deg elevation, random yaw, the platform's markers filling ~70 % of the frame width,
+30 fps, 1-2 m away, 25-70 deg elevation, random yaw, the platform's markers filling half the frame width,
 random light and sensor noise, H.264), tracked by ``pdm.io.tracking.track_file`` and fitted with the rolling model
 (free: slope, r_small and the release time).
 
@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import pdm.report.rendering  # noqa: E402, F401  (sets MUJOCO_GL=egl before anything imports mujoco)
 from fit_coverage import WORLDS  # noqa: E402
 
 HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
@@ -58,7 +59,7 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
     centre = np.array([0.0, 0.3, 0.0])  # the middle of the rig's platform markers
     d = np.array([math.sin(yaw) * math.cos(elev), -math.cos(yaw) * math.cos(elev), math.sin(elev)])
     pose = CameraPose(tuple(centre + dist * d), tuple(centre))
-    half_w = 0.5 * 0.95 / 0.7  # the markers' ~0.95 m span over 70 % of the width
+    half_w = 0.5 * 0.95 / 0.5  # the markers' ~0.95 m span over half the width (issue 18: >= 50 %)
     fovy = 2 * math.atan(half_w / dist * height / width)
     cam = intrinsics_from_fov(width, height, fovy)
     render = rig.render._replace(noise=float(rng.uniform(0.5, 3.0)), light=float(rng.uniform(0.5, 1.0)))

@@ -198,3 +198,94 @@ def test_resolution_mismatch_and_no_markers(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no platform markers found" in err and "3 frames" in err and "0, 1, 2" in err
     assert not out.exists()
+
+
+# --- synthetic clips drawn with OpenCV (no renderer): every refusal of issue 18 through the CLI ----------------
+
+
+def _draw(canvas, img, corners_uv):
+    """Warp a marker image (with its white border) onto ``canvas`` at the projected outer corners (4, 2)."""
+    import cv2
+
+    h, w = img.shape
+    src = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
+    H = cv2.getPerspectiveTransform(src, np.float32(corners_uv))
+    warped = cv2.warpPerspective(img, H, canvas.shape[::-1], flags=cv2.INTER_AREA, borderValue=0)
+    mask = cv2.warpPerspective(np.full_like(img, 255), H, canvas.shape[::-1], flags=cv2.INTER_NEAREST)
+    canvas[mask > 0] = warped[mask > 0]
+
+
+def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=None, size=(1280, 720)):
+    """(video path, rig path): markers drawn by homography from the shipped rig's camera pose; the object's small
+    target slides down the slope after 10 frames. ``move_at``: the camera shifts by 5 cm from that frame on."""
+    import cv2
+
+    from pdm.io.video import write_video
+    from pdm.vision.detect import marker_image
+
+    rig = load_rig(RIG)
+    cam = intrinsics_from_fov(size[0], size[1], np.radians(40))
+    text = RIG.read_text().replace("width: 1280", f"width: {size[0]}").replace("height: 720", f"height: {size[1]}")
+    rig_file = tmp_path / "rig.yaml"
+    rig_file.write_text(text)
+    small = rig.target("small")
+    frames = []
+    for k in range(n_frames):
+        pos = np.array(rig.pose.position) + ([0.05, 0, 0] if move_at is not None and k >= move_at else 0.0)
+        R, t = look_at(pos, rig.pose.look_at)
+        canvas = np.full((size[1], size[0]), 200, np.uint8)
+        for m in rig.markers[:markers]:
+            c = m.corners()
+            outer = c.mean(0) + 1.5 * (c - c.mean(0))  # the printed sheet: 25 % white border each side
+            _draw(canvas, marker_image(rig.dictionary, m.id, 120, 0.25), project(outer, cam, R, t))
+        if targets:
+            tt = max(0, k - 10) / 30.0
+            y = 0.5 * 0.3 * tt**2
+            centre = np.array([-small.offset, y, small.height])
+            sq = _face_corners(centre, np.array([-1.0, 0.0, 0.0]), small.size * 1.2, 0.0)
+            _draw(canvas, marker_image(rig.dictionary, small.id, 120, 0.1), project(sq, cam, R, t))
+        frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
+    video = tmp_path / "clip.mp4"
+    write_video(video, frames, 30, crf=10)
+    return video, rig_file
+
+
+def test_synthetic_clip_is_tracked_through_the_cli(tmp_path, capsys):
+    video, rig_file = _write_synthetic(tmp_path)
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out), "--json"]) == 0
+    import json
+
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["gaps"] == 0 and summary["written"] >= 28
+    from pdm.io.measurements import read_trajectory
+
+    run = read_trajectory(out)
+    assert abs(summary["t_release"] - 10 / 30) < 1 / 30
+    # y of a uniform 0.3 m/s^2 slide from the true release (frame 10), at the clip's times of the written rows
+    t_clip = run.t + summary["t_release"]
+    truth = 0.5 * 0.3 * np.clip(t_clip - 10 / 30, 0, None) ** 2
+    err = np.hypot(run.xy[:, 0], run.xy[:, 1] - truth)
+    assert np.sqrt(np.mean(err**2)) < 1e-3 and err.max() < 2.5e-3  # a 27 px target after H.264: ~1 mm
+    # a second run refuses nothing and writes the same file (pdm-sim's own output)
+    before = out.read_bytes()
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out)]) == 0
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "kw,needle",
+    [
+        ({"markers": 3}, "fewer than four platform markers ever visible together"),
+        ({"targets": False}, "object targets never found"),
+        ({"move_at": 20}, "camera moves"),
+        ({"n_frames": 16}, "shorter than the fit needs"),
+    ],
+)
+def test_synthetic_refusals(tmp_path, capsys, kw, needle):
+    video, rig_file = _write_synthetic(tmp_path, **kw)
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "clip.mp4" in err, err
+    assert not out.exists()

@@ -13,7 +13,9 @@ from ..vision.track import Track, track
 from .rig import load_rig
 from .video import probe, read_frames
 
-__all__ = ["track_file", "tracked_csv"]
+__all__ = ["LONG_CLIP", "track_file", "tracked_csv"]
+
+LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
 
 
 def tracked_csv(tr: Track, source: str) -> str:
@@ -47,7 +49,9 @@ def track_file(video: str, rig_path: str, per_frame: bool = False, progress: boo
         )
     det = make_detector(rig.dictionary)
     dets = []
-    with tqdm(total=info.frames or None, desc="track", unit="frame", file=sys.stderr, disable=not progress) as bar:
+    long_clip = not info.frames or info.frames >= LONG_CLIP
+    bar_off = not (progress and long_clip)
+    with tqdm(total=info.frames or None, desc="track", unit="frame", file=sys.stderr, disable=bar_off) as bar:
         for t, gray in read_frames(video):
             dets.append(detect(det, gray, t))
             bar.update(1)

@@ -1,9 +1,9 @@
 """A simulated run rendered as a video for people and for tests (MuJoCo's own offscreen ``mujoco.Renderer``),
 with the rig's ArUco markers textured on the platform and on the wheels' outer faces, seen from the rig's camera.
 
-``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default set here when unset: Mesa's software rasteriser on
-machines without a GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``). It must be set before
-the first renderer is made in the process.
+``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default this module sets when unset: Mesa's software
+rasteriser on machines without a GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``). MuJoCo
+reads it when ``mujoco`` is first imported: import this module (or set the variable) before.
 
 The object's pose per frame comes from any model's :class:`~pdm.Trajectory` (the wheel centres give the axle;
 the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small): so the twin and
@@ -14,6 +14,10 @@ that the tracking tests and benchmarks compare with.
 from __future__ import annotations
 
 import os
+
+# MuJoCo picks its OpenGL backend when it is first imported: headless EGL unless the user chose (before importing
+# mujoco, or by importing this module first).
+os.environ.setdefault("MUJOCO_GL", "egl")
 import tempfile
 import time
 from collections.abc import Callable
@@ -167,7 +171,6 @@ def _poses(p: Params, traj, times):
 def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0):
     """(iterator of RGB uint8 (h, w, 3) frames, GroundTruth without ``seconds``) of a run: ``rig.render.lead_in`` s
     at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
     rs = rig.render

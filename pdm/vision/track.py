@@ -15,7 +15,8 @@
    fit of uniform acceleration from rest, d = a/2 (t - t0)^2, over the first 50 mm.
 
 Output frame (docs/fit_design.md, ``pdm-sim fit``): origin at the small wheel's centre at rest, x along the
-initial axle, y down the slope, t = 0 at the release.
+rig's x-axis (the initial axle, by the rig's convention), y down the slope, t = 0 at the release; the heading
+counted from its value at rest.
 """
 
 from __future__ import annotations
@@ -237,9 +238,10 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
     t_rel, p0, h0, first = _release(tt, xy, head, source)
     keep = tt >= first
     gaps = int(np.sum([1 for i in range(len(dets)) if dets[i].t >= first]) - np.sum(keep))
-    c, s = np.cos(-h0), np.sin(-h0)
-    rot = np.array([[c, -s], [s, c]])
-    out_xy = (xy[keep] - p0) @ rot.T
+    # The rig's x-axis is the initial axle by convention (the object is laid along it): positions are shifted to the
+    # rest position but not turned by the measured rest heading, which from one small target's tilt carries a bias
+    # of ~1 deg (a 1 deg turn moves a point 150 mm away by 2.6 mm). The heading column is counted from rest.
+    out_xy = xy[keep] - p0
     return Track(
         t=tt[keep] - t_rel,
         xy=out_xy,
