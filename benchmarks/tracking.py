@@ -31,8 +31,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import pdm.report.rendering  # noqa: E402, F401  (sets MUJOCO_GL=egl before anything imports mujoco)
 from fit_coverage import WORLDS  # noqa: E402
+
+import pdm.report.rendering  # noqa: E402, F401  (sets MUJOCO_GL=egl before anything imports mujoco)
 
 HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
     "platform.slope": ((math.radians(2.0), math.radians(3.5)), ("1 deg", "5 deg"), 180 / math.pi, "deg"),
@@ -44,7 +45,6 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
     import pdm
     from pdm.io.rig import load_rig
     from pdm.report.rendering import render_run, target_rig
-    from pdm.vision.camera import look_at
     from pdm.vision.rig import CameraPose, intrinsics_from_fov
 
     truth = {k: float(rng.uniform(*v[0])) for k, v in HIDDEN.items()}
@@ -69,7 +69,6 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
     rig_file.write_text(_rig_yaml(rig))
     video = tmp / f"clip{i}.mp4"
     gt = render_run(p, traj, rig, video, cam, pose, seed=i)
-    R, t = look_at(pose.position, pose.look_at)
     return {
         "truth": truth,
         "world": world,
@@ -95,6 +94,13 @@ def _rig_yaml(rig) -> str:
     c = rig.camera
     lines += ["camera:", f"  width: {c.width}", f"  height: {c.height}", f"  fovy: {math.degrees(c.fovy)!r} deg"]
     return "\n".join(lines) + "\n"
+
+
+def _rms_where(err, tr, which):
+    """rms [mm] of the frames whose small-wheel centre came from the small target ('small') or from the big one
+    alone ('big': L0 along the axle from it), None when there are none."""
+    sel = tr.from_big if which == "big" else ~tr.from_big
+    return float(np.sqrt(np.mean(err[sel] ** 2)) * 1e3) if sel.any() else None
 
 
 def main(argv=None) -> int:
@@ -146,6 +152,9 @@ def main(argv=None) -> int:
                 "track_fps": len(gt.t) / track_s,
                 "tracked_fraction": len(tr.t) / after,
                 "both_fraction": float(np.mean(tr.both)),
+                "small_seen_fraction": float(np.mean(~tr.from_big)),
+                "rms_mm_small_seen": _rms_where(err, tr, "small"),
+                "rms_mm_big_only": _rms_where(err, tr, "big"),
                 "rms_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
                 "rms_heading_deg": float(np.degrees(np.sqrt(np.mean(dh**2)))),
                 "release_error_ms": float((tr.t_release - (-gt.t[0] + 0.0)) * 1e3) if gt.t[0] < 0 else None,
@@ -157,7 +166,11 @@ def main(argv=None) -> int:
                     k: {"initial": f"{v[2] * (v[0][0] + v[0][1]) / 2:.6g} {v[3]}", "bounds": list(v[1])}
                     for k, v in HIDDEN.items()
                 }
-                entry = {"file": str(csv), "label": "run", "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]}}
+                entry = {
+                    "file": str(csv),
+                    "label": "run",
+                    "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]},
+                }
                 fs = time.perf_counter()
                 try:
                     res = fit(build_fit_problem(base, [entry], free))
@@ -201,7 +214,9 @@ def main(argv=None) -> int:
             summary[f"half_width_rel_{k}"] = float(
                 np.median([(f["ci95"][1] - f["ci95"][0]) / 2 / f["truth"] for f in fits])
             )
-            summary[f"error_rel_median_{k}"] = float(np.median([abs(f["value"] - f["truth"]) / f["truth"] for f in fits]))
+            summary[f"error_rel_median_{k}"] = float(
+                np.median([abs(f["value"] - f["truth"]) / f["truth"] for f in fits])
+            )
     summary["machine"] = machine()
     for k, v in summary.items():
         if k != "machine":

@@ -53,7 +53,8 @@ class CameraFit(NamedTuple):
 class Track(NamedTuple):
     """One tracked clip. Per written frame (n,): ``t`` [s] after the release, ``xy`` (n, 2) [m] of the small wheel
     centre and ``heading`` [rad] in the output frame, ``sigma_xy`` [m], ``sigma_heading`` [rad], ``both`` (both
-    targets seen), ``frame`` (index in the clip), ``xy_surface`` (n, 2) [m] and ``heading_surface`` [rad] in the
+    targets seen), ``from_big`` (only the big wheel's target seen: the small centre is L0 along the axle from
+    it), ``frame`` (index in the clip), ``xy_surface`` (n, 2) [m] and ``heading_surface`` [rad] in the
     rig's surface frame. Totals: ``frames`` scanned, ``gaps`` (frames without a target, after the release),
     ``t_release`` [s] in the clip's time, ``camera``."""
 
@@ -63,6 +64,7 @@ class Track(NamedTuple):
     sigma_xy: np.ndarray
     sigma_heading: np.ndarray
     both: np.ndarray
+    from_big: np.ndarray
     frame: np.ndarray
     xy_surface: np.ndarray
     heading_surface: np.ndarray
@@ -229,7 +231,7 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
             s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
             if w == "big":
                 s_xy = float(np.hypot(sig["big"], rig.axle_length * s_h))
-        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, len(seen) == 2))
+        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, len(seen) == 2, "small" not in seen))
     if not rows:
         ids = ", ".join(str(t.id) for t in rig.targets)
         raise ConfigError(source, f"{len(dets)} frames", f"object targets never found (expected ArUco IDs {ids})")
@@ -249,6 +251,7 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
         sigma_xy=a[keep, 5],
         sigma_heading=a[keep, 6],
         both=a[keep, 7] > 0,
+        from_big=a[keep, 8] > 0,
         frame=frame[keep],
         xy_surface=xy[keep],
         heading_surface=head[keep],
