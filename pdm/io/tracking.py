@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..vision.detect import detect, make_detector
+from ..vision.detect import detect, detect_near, make_detector, merge
 from ..vision.track import Track, track
 from .rig import load_rig
 from .video import probe, read_frames
@@ -16,6 +16,23 @@ from .video import probe, read_frames
 __all__ = ["LONG_CLIP", "track_file", "tracked_csv"]
 
 LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
+ROI_HALF, ROI_SCALE = 160, 3  # px, x: the second look for the wheels' targets, around where they were last seen
+
+
+def _project_origin(d, rig, origin):
+    """Image position of the rig's origin (where the object rests at the release) from this frame's platform
+    markers, or None with fewer than four."""
+    import cv2
+
+    obj = [m.corners() for m in rig.markers if d.find(m.id) is not None]
+    if len(obj) < 4:
+        return None
+    img = np.concatenate([d.find(m.id) for m in rig.markers if d.find(m.id) is not None])
+    ok, rvec, tvec = cv2.solvePnP(np.concatenate(obj), img, rig.camera.K, rig.camera.dist, flags=cv2.SOLVEPNP_SQPNP)
+    if not ok:
+        return None
+    uv, _ = cv2.projectPoints(origin, rvec, tvec, rig.camera.K, rig.camera.dist)
+    return uv.reshape(2)
 
 
 def tracked_csv(tr: Track, source: str) -> str:
@@ -49,10 +66,21 @@ def track_file(video: str, rig_path: str, per_frame: bool = False, progress: boo
         )
     det = make_detector(rig.dictionary)
     dets = []
+    target_ids = [t.id for t in rig.targets]
+    last = None  # image position of the last target seen: the object moves a few pixels a frame
+    origin = np.array([[0.0, 0.0, np.mean([t.height for t in rig.targets])]])
     long_clip = not info.frames or info.frames >= LONG_CLIP
     bar_off = not (progress and long_clip)
     with tqdm(total=info.frames or None, desc="track", unit="frame", file=sys.stderr, disable=bar_off) as bar:
         for t, gray in read_frames(video):
-            dets.append(detect(det, gray, t))
+            d = detect(det, gray, t)
+            if not all(i in d.ids for i in target_ids):
+                centre = last if last is not None else _project_origin(d, rig, origin)
+                if centre is not None:
+                    d = merge(d, detect_near(det, gray, centre, ROI_HALF, ROI_SCALE, t))
+            seen = [d.find(i) for i in target_ids if d.find(i) is not None]
+            if seen:
+                last = np.mean([c.mean(axis=0) for c in seen], axis=0)
+            dets.append(d)
             bar.update(1)
     return track(dets, rig, rig.camera, str(video), per_frame)

@@ -7,7 +7,16 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-__all__ = ["Detections", "aruco_dictionary", "detect", "make_detector", "marker_image", "square_center"]
+__all__ = [
+    "Detections",
+    "aruco_dictionary",
+    "detect",
+    "detect_near",
+    "make_detector",
+    "marker_image",
+    "merge",
+    "square_center",
+]
 
 
 class Detections(NamedTuple):
@@ -63,3 +72,27 @@ def square_center(corners: np.ndarray) -> np.ndarray:
     l2 = np.cross(h[..., 1, :], h[..., 3, :])
     p = np.cross(l1, l2)
     return p[..., :2] / p[..., 2:3]
+
+
+def detect_near(detector, gray: np.ndarray, centre, half: int, scale: int, t: float) -> Detections:
+    """Markers in the square of side 2 ``half`` px about ``centre`` (u, v), searched at ``scale`` x (cubic
+    upsampling): the wheels' targets are 15-30 px wide at 1-2 m, where ArUco's full-frame pass misses many; at
+    3x their cells are ~10 px. Corners are mapped back to the full image."""
+    h, w = gray.shape
+    u0, v0 = (int(np.round(c)) - half for c in centre)
+    x0, y0, x1, y1 = max(u0, 0), max(v0, 0), min(u0 + 2 * half, w), min(v0 + 2 * half, h)
+    if x1 - x0 < 8 or y1 - y0 < 8:
+        return Detections(float(t), np.zeros(0, int), np.zeros((0, 4, 2)))
+    crop = cv2.resize(gray[y0:y1, x0:x1], None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+    d = detect(detector, crop, t)
+    # pixel centres: full-image coordinate u = (u' + 0.5) / scale - 0.5 + x0
+    corners = (d.corners + 0.5) / scale - 0.5 + np.array([x0, y0])
+    return Detections(d.t, d.ids, corners)
+
+
+def merge(a: Detections, b: Detections) -> Detections:
+    """``a`` with the markers of ``b`` that ``a`` lacks."""
+    new = ~np.isin(b.ids, a.ids)
+    if not new.any():
+        return a
+    return Detections(a.t, np.concatenate([a.ids, b.ids[new]]), np.concatenate([a.corners, b.corners[new]]))
