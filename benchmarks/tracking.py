@@ -7,7 +7,8 @@ than the defaults (``fit_coverage.WORLDS``), rendered by ``pdm.report.rendering`
 random light and sensor noise, H.264), tracked by ``pdm.io.tracking.track_file`` and fitted with the rolling model
 (free: slope, r_small and the release time).
 
-    nice -n 5 python benchmarks/tracking.py --clips 30 [--duration 2.5] [--seed 0] [--no-fit] [--json]
+    nice -n 5 python benchmarks/tracking.py --clips 30 [--duration 2.5] [--yaw-range 180] [--seed 0] [--no-fit]
+        [--frames DIR] [--json]
 
 Prints one line per clip and a summary; ``--json`` prints one JSON object as the last line: rms position error
 [mm] and heading error [deg] against the renderer's ground truth, the fraction of frames after the release that
@@ -41,7 +42,10 @@ HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
 }
 
 
-def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
+FACE_YAW = math.radians(-65.0)  # camera yaw looking along the small wheel's outer-face normal mid-run (heading ~25 deg)
+
+
+def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_range=math.pi):
     import pdm
     from pdm.io.rig import load_rig
     from pdm.report.rendering import render_run, target_rig
@@ -54,7 +58,7 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720):
     traj = pdm.simulate(p, "twin")
     rig = target_rig(load_rig(ROOT / "rigs" / "basic.yaml"), p, traj)
     elev = math.radians(rng.uniform(25, 70))
-    yaw = rng.uniform(-math.pi, math.pi)
+    yaw = FACE_YAW + rng.uniform(-yaw_range, yaw_range)
     dist = float(rng.uniform(1.0, 2.0))
     centre = np.array([0.0, 0.3, 0.0])  # the middle of the rig's platform markers
     d = np.array([math.sin(yaw) * math.cos(elev), -math.cos(yaw) * math.cos(elev), math.sin(elev)])
@@ -109,7 +113,14 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=2.5, help="seconds of the run after the release")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-fit", action="store_true")
+    ap.add_argument(
+        "--yaw-range",
+        type=float,
+        default=180.0,
+        help="camera yaw uniform within +/- this many deg of the small wheel's face normal (default 180: any yaw)",
+    )
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--frames", metavar="DIR", help="save each clip's middle frame here as PNG (to look at)")
     args = ap.parse_args(argv)
 
     import pdm
@@ -127,8 +138,19 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
         for i in range(args.clips):
-            clip = make_clip(rng, i, tmp, base, args.duration)
+            clip = make_clip(rng, i, tmp, base, args.duration, yaw_range=math.radians(args.yaw_range))
             gt = clip["gt"]
+            if args.frames:
+                import cv2
+
+                from pdm.io.video import read_frames
+
+                mid = len(gt.t) // 2
+                for k, (_t, g) in enumerate(read_frames(clip["video"])):
+                    if k == mid:
+                        Path(args.frames).mkdir(parents=True, exist_ok=True)
+                        cv2.imwrite(str(Path(args.frames) / f"clip{i}.png"), g)
+                        break
             ts = time.perf_counter()
             try:
                 tr = track_file(str(clip["video"]), str(clip["rig_file"]), progress=False)
@@ -199,6 +221,7 @@ def main(argv=None) -> int:
         "clips": len(recs),
         "tracked_clips": len(ok),
         "duration_s": args.duration,
+        "yaw_range_deg": args.yaw_range,
         "rms_mm_median": float(np.median([r["rms_mm"] for r in ok])) if ok else None,
         "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
         "rms_heading_deg_median": float(np.median([r["rms_heading_deg"] for r in ok])) if ok else None,
