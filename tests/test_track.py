@@ -289,3 +289,48 @@ def test_synthetic_refusals(tmp_path, capsys, kw, needle):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err and "clip.mp4" in err, err
     assert not out.exists()
+
+
+# --- the rig reader on generated input (hypothesis): a Rig or a one-line ConfigError, nothing else -------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_RIG_SCALARS = st.one_of(
+    st.integers(-5, 2000),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(["60 mm", "60", "-1 mm", "1e9 m", "nan mm", "40 deg", "", "DICT_4X4_50", "small", "big"]),
+    st.none(),
+    st.booleans(),
+)
+_RIG_VALUES = st.recursive(_RIG_SCALARS, lambda v: st.lists(v, max_size=4) | st.dictionaries(st.sampled_from(
+    ["id", "size", "center", "wheel", "height", "offset", "width", "height", "fovy", "fx", "x"]), v, max_size=4), max_leaves=10)  # fmt: skip
+
+
+@settings(derandomize=True, max_examples=150, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(
+    key=st.sampled_from(["dictionary", "axle_length", "platform", "targets", "camera", "render", "extra"]),
+    value=_RIG_VALUES,
+)
+def test_rig_reader_never_crashes(tmp_path, key, value):
+    import yaml
+
+    from pdm.core.errors import ConfigError
+
+    doc = yaml.safe_load(RIG.read_text())
+    doc[key] = value
+    f = tmp_path / "rig.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    try:
+        load_rig(f)
+    except ConfigError as e:
+        assert "\n" not in str(e) and "rig.yaml" in str(e)
+
+
+def test_examples_ship_the_rig_and_the_clip(tmp_path, capsys):
+    assert main(["examples", str(tmp_path / "ex")]) == 0
+    assert (tmp_path / "ex" / "rigs" / "basic.yaml").is_file()
+    clip = tmp_path / "ex" / "videos" / "basic.mp4"
+    assert clip.is_file() and clip.stat().st_size < 4 << 20  # a few MB at most (issue 18)
+    assert load_rig(tmp_path / "ex" / "rigs" / "basic.yaml").marker_ids == load_rig(RIG).marker_ids
