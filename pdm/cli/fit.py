@@ -25,6 +25,8 @@ def register(sub):
     p = sub.add_parser("fit", help="fit model parameters to tracked trajectories or summary tables")
     p.add_argument("spec", nargs="?", help="fit spec YAML (configs/fit_*.yaml); or use --data/--base/--free")
     p.add_argument("--data", action="append", default=[], metavar="FILE.csv", help="tracked run or summary CSV")
+    p.add_argument("--video", metavar="VIDEO", help="track this clip first (pdm-sim track) and fit its run; with --rig")
+    p.add_argument("--rig", metavar="RIG.yaml", help="--video: the rig file")
     p.add_argument("--base", metavar="CONFIG", help="base config with the fixed parameters")
     p.add_argument("--model", default=None, help="rolling | twin | paper (default rolling)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
@@ -73,9 +75,32 @@ def _problem_from_flags(args):
     )
 
 
+def _tracked_video(args, tmp: str):
+    """--video/--rig: track the clip into a CSV in ``tmp`` and add it to --data (docs/tracking.md)."""
+    from ..io.tracking import track_file, tracked_csv
+
+    if not args.rig:
+        raise UsageError("--video: give the rig file with --rig RIG.yaml")
+    if args.spec:
+        raise UsageError("--video: use --data/--base/--free, not a SPEC.yaml")
+    tr = track_file(args.video, args.rig, progress=not args.json)
+    csv = Path(tmp) / (Path(args.video).stem + "_tracked.csv")
+    csv.write_text(tracked_csv(tr, args.video))
+    args.data = [*args.data, str(csv)]
+
+
 def cmd_fit(args) -> int:
     if args.max_iter is not None and not 1 <= args.max_iter <= 100_000:
         raise UsageError(f"--max-iter: {args.max_iter}: must be from 1 to 100000")
+    if args.rig and not args.video:
+        raise UsageError("--rig: only with --video")
+    if args.video:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            _tracked_video(args, tmp)
+            args.video = None
+            return cmd_fit(args)
     start_jax()
     if args.spec:
         if args.data or args.free or args.base or args.bounds or args.noise or args.no_time_offset:

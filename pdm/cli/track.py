@@ -21,6 +21,7 @@ def register(sub):
     p.add_argument("--rig", required=True, metavar="RIG.yaml", help="rig file (markers, targets, camera)")
     p.add_argument("--out", required=True, metavar="RUN.csv", help="tracked-run CSV (t, x, y, heading, sigma)")
     p.add_argument("--per-frame", action="store_true", help="a moving camera: solve its pose in every frame")
+    p.add_argument("--overlay", metavar="FILE.png|mp4", help="the tracking drawn on the clip (PNG: the middle frame)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object")
     p.add_argument("--overwrite", action="store_true", help="replace an output file pdm-sim did not write")
     p.set_defaults(func=cmd_track)
@@ -28,10 +29,25 @@ def register(sub):
 
 def cmd_track(args) -> int:
     check_output_path(args.out, (".csv",), "--out", args.overwrite)
+    check_output_path(args.overlay, (".png", ".mp4"), "--overlay", args.overwrite)
     tr = track_file(args.video, args.rig, args.per_frame, progress=not args.json)
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
     atomic_write(args.out, tracked_csv(tr, args.video))
+    if args.overlay:
+        from ..io.rig import load_rig
+        from ..io.video import probe, write_video
+        from ..report.overlay import overlay_frames
+
+        rig = load_rig(args.rig)
+        if args.overlay.lower().endswith(".png"):
+            import cv2
+
+            frame = next(overlay_frames(args.video, tr, rig, only=int(tr.frame[len(tr.frame) // 2])))
+            _ok, png = cv2.imencode(".png", frame[:, :, ::-1])
+            atomic_write(args.overlay, png.tobytes())
+        else:
+            write_video(args.overlay, overlay_frames(args.video, tr, rig), probe(args.video).fps or 30.0)
     summary = {
         "frames": tr.frames,
         "written": len(tr.t),
@@ -50,4 +66,6 @@ def cmd_track(args) -> int:
             f"(not filled); camera reprojection {summary['camera_rms_px']:.2f} px; median sigma "
             f"{summary['sigma_xy_median'] * 1e3:.2f} mm\nwrote {args.out}"
         )
+        if args.overlay:
+            print(f"wrote {args.overlay}")
     return 0
