@@ -334,3 +334,43 @@ def test_examples_ship_the_rig_and_the_clip(tmp_path, capsys):
     clip = tmp_path / "ex" / "videos" / "basic.mp4"
     assert clip.is_file() and clip.stat().st_size < 4 << 20  # a few MB at most (issue 18)
     assert load_rig(tmp_path / "ex" / "rigs" / "basic.yaml").marker_ids == load_rig(RIG).marker_ids
+
+
+def test_calibrate_from_a_charuco_clip(tmp_path, capsys):
+    """Views of a 7x5 ChArUco board (30/22 mm) drawn by homography from a known ideal camera: the calibration
+    recovers its focal length and centre; too few views are refused with one line."""
+    import cv2
+
+    from pdm.io.rig import load_camera
+    from pdm.io.video import write_video
+    from pdm.vision.calibrate import Board, make_board
+
+    board = Board((7, 5), 0.03, 0.022)
+    ppm = 4000  # board image pixels per metre
+    img = make_board(board).generateImage((int(0.21 * ppm), int(0.15 * ppm)))
+    cam = intrinsics_from_fov(640, 480, np.radians(50))
+    centre = np.array([0.105, 0.075, 0.0])
+    frames = []
+    for k in range(12):
+        a = 2 * np.pi * k / 12
+        # the board's own frame (OpenCV: x right, y down the printed image, z into the board): seen from -z
+        pos = centre + np.array([0.22 * np.cos(a), 0.18 * np.sin(a), -0.30 - 0.06 * np.sin(2 * a)])
+        R, t = look_at(pos, centre + [0.01 * np.cos(3 * a), 0.01 * np.sin(3 * a), 0])
+        h, w = img.shape
+        world = np.array([[0, 0, 0], [w / ppm, 0, 0], [w / ppm, h / ppm, 0], [0, h / ppm, 0]])
+        canvas = np.full((480, 640), 255, np.uint8)
+        _draw(canvas, img, project(world, cam, R, t))
+        frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
+    clip = tmp_path / "board.mp4"
+    write_video(clip, frames, 5, crf=10)
+    out = tmp_path / "camera.yaml"
+    assert main(["track", "--calibrate", str(clip), "--out", str(out)]) == 0
+    assert "reprojection error" in capsys.readouterr().out
+    got = load_camera(out)
+    assert abs(got.K[0, 0] / cam.K[0, 0] - 1) < 0.02 and abs(got.K[1, 1] / cam.K[1, 1] - 1) < 0.02
+    assert np.abs(got.K[:2, 2] - cam.K[:2, 2]).max() < 8
+    few = tmp_path / "few.mp4"
+    write_video(few, frames[:3], 5, crf=10)
+    assert main(["track", "--calibrate", str(few), "--out", str(tmp_path / "c2.yaml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "needs 5 views" in err and not (tmp_path / "c2.yaml").exists()

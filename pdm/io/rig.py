@@ -116,14 +116,14 @@ def camera_yaml(cam: CameraModel, rms: float | None = None) -> str:
         "# camera intrinsics (pixels) and OpenCV distortion [k1, k2, p1, p2, k3], written by pdm-sim track --calibrate",
         f"width: {cam.width}",
         f"height: {cam.height}",
-        f"fx: {K[0, 0]!r}",
-        f"fy: {K[1, 1]!r}",
-        f"cx: {K[0, 2]!r}",
-        f"cy: {K[1, 2]!r}",
+        f"fx: {float(K[0, 0])!r}",
+        f"fy: {float(K[1, 1])!r}",
+        f"cx: {float(K[0, 2])!r}",
+        f"cy: {float(K[1, 2])!r}",
         f"distortion: [{', '.join(repr(float(x)) for x in cam.dist)}]",
     ]
     if rms is not None:
-        lines.append(f"rms: {rms!r}  # reprojection error of the calibration [px]")
+        lines.append(f"rms: {float(rms)!r}  # reprojection error of the calibration [px]")
     return "\n".join(lines) + "\n"
 
 
