@@ -355,7 +355,7 @@ def test_calibrate_from_a_charuco_clip(tmp_path, capsys):
         a = 2 * np.pi * k / 12
         # the board's own frame (OpenCV: x right, y down the printed image, z into the board): seen from -z
         pos = centre + np.array([0.22 * np.cos(a), 0.18 * np.sin(a), -0.30 - 0.06 * np.sin(2 * a)])
-        R, t = look_at(pos, centre + [0.01 * np.cos(3 * a), 0.01 * np.sin(3 * a), 0])
+        R, t = look_at(pos, centre + np.array([0.01 * np.cos(3 * a), 0.01 * np.sin(3 * a), 0.0]))
         h, w = img.shape
         world = np.array([[0, 0, 0], [w / ppm, 0, 0], [w / ppm, h / ppm, 0], [0, h / ppm, 0]])
         canvas = np.full((480, 640), 255, np.uint8)
