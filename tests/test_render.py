@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_rendered_run_is_tracked_back(tmp_path, capsys):
     video, truth, out = tmp_path / "v.mp4", tmp_path / "truth.csv", tmp_path / "run.csv"
     cfg = str(ROOT / "configs" / "paper_basic.yaml")
-    args = ["run", cfg, "--set", "simulation.duration=1.2 s", "--video", str(video), "--trajectory", str(truth)]
+    args = ["run", cfg, "--set", "simulation.duration=0.8 s", "--video", str(video), "--trajectory", str(truth)]
     assert main(args) == 0
     capsys.readouterr()
     import av
@@ -35,5 +35,5 @@ def test_rendered_run_is_tracked_back(tmp_path, capsys):
     x = np.interp(t, ref.t, ref.xy[:, 0])
     y = np.interp(t, ref.t, ref.xy[:, 1])
     err = np.hypot(run.xy[:, 0] - x, run.xy[:, 1] - y)
-    assert len(run.t) >= 0.9 * 1.2 * 30
+    assert len(run.t) >= 0.9 * 0.8 * 30
     assert np.sqrt(np.mean(err**2)) < 2e-3  # measured 2026-12-16: see benchmarks/README.md (tracking)

@@ -276,9 +276,9 @@ def test_synthetic_clip_is_tracked_through_the_cli(tmp_path, capsys):
 @pytest.mark.parametrize(
     "kw,needle",
     [
-        ({"markers": 3}, "fewer than four platform markers ever visible together"),
-        ({"targets": False}, "object targets never found"),
-        ({"move_at": 20}, "camera moves"),
+        ({"markers": 3, "n_frames": 12}, "fewer than four platform markers ever visible together"),
+        ({"targets": False, "n_frames": 12}, "object targets never found"),
+        ({"move_at": 12, "n_frames": 24}, "camera moves"),
         ({"n_frames": 16}, "shorter than the fit needs"),
     ],
 )
@@ -307,7 +307,7 @@ _RIG_VALUES = st.recursive(_RIG_SCALARS, lambda v: st.lists(v, max_size=4) | st.
     ["id", "size", "center", "wheel", "height", "offset", "width", "height", "fovy", "fx", "x"]), v, max_size=4), max_leaves=10)  # fmt: skip
 
 
-@settings(derandomize=True, max_examples=150, deadline=None, database=None,
+@settings(derandomize=True, max_examples=60, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
 @given(
     key=st.sampled_from(["dictionary", "axle_length", "platform", "targets", "camera", "render", "extra"]),

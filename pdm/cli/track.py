@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 
@@ -76,6 +77,13 @@ def cmd_track(args) -> int:
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
     atomic_write(args.out, tracked_csv(tr, args.video))
+    after = tr.frames - int(tr.frame.min())  # frames from the release on
+    if len(tr.t) < 0.5 * after:
+        print(
+            f"pdm-sim track: warning: only {len(tr.t)} of {after} frames after the release were tracked: the wheels' "
+            "face targets need the camera near the axle's direction and below ~50 deg elevation (docs/tracking.md)",
+            file=sys.stderr,
+        )
     if args.overlay:
         from ..io.rig import load_rig
         from ..io.video import probe, write_video
