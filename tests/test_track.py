@@ -374,3 +374,12 @@ def test_calibrate_from_a_charuco_clip(tmp_path, capsys):
     assert main(["track", "--calibrate", str(few), "--out", str(tmp_path / "c2.yaml")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "needs 5 views" in err and not (tmp_path / "c2.yaml").exists()
+
+
+def test_fit_video_needs_a_rig(tmp_path, capsys):
+    clip = ROOT / "videos" / "basic.mp4"
+    assert main(["fit", "--video", str(clip), "--base", str(ROOT / "configs" / "paper_basic.yaml"), "--free",
+                 "platform.slope"]) == 2  # fmt: skip
+    assert "--rig" in capsys.readouterr().err
+    assert main(["track", str(clip), "--out", str(tmp_path / "r.csv")]) == 2
+    assert "--rig" in capsys.readouterr().err and not (tmp_path / "r.csv").exists()
