@@ -1,7 +1,7 @@
 """``pdm-sim``: the command line, a thin layer of argparse over the Python API.
 
 One module per subcommand (``run``, ``sweep``, ``sensitivity``/``report``, ``compare``, ``fit``, ``design``,
-``examples``), each with ``register(subparsers)``. This package is the only place that makes the process-wide JAX
+``examples``, ``track``, ``rig``), each with ``register(subparsers)``. This package is the only place that makes the process-wide JAX
 settings (:func:`pdm.setup_jax`). Bad input -> one line on stderr (field, value, rule), exit code 2, nothing
 written; stdout carries the result only.
 """
