@@ -99,7 +99,7 @@ def cmd_fit(args) -> int:
 
         with tempfile.TemporaryDirectory() as tmp:
             _tracked_video(args, tmp)
-            args.video = None
+            args.video = args.rig = None
             return cmd_fit(args)
     start_jax()
     if args.spec:
