@@ -31,16 +31,24 @@ def _face_corners(centre, normal, size, spin):
     return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
 
 
+def _tilt(rig):
+    """The axle's tilt implied by the rig's target heights (both faces' centres lie on the axle line)."""
+    s, b = rig.target("small"), rig.target("big")
+    return np.arctan2(b.height - s.height, rig.axle_length + s.offset + b.offset)
+
+
 def _synthetic_clip(rig, cam, R, t, n=60, noise_px=0.0, seed=0, hide_big=False):
     """Detections of an object rolling on a circle (heading 0 -> 60 deg) after 10 frames at rest."""
     rng = np.random.default_rng(seed)
     small, big = rig.target("small"), rig.target("big")
+    alpha = _tilt(rig)
     R0 = 0.852
     dets, truth = [], []
     for k in range(n):
         tt = k / 30.0 - 10 / 30.0
         th = 0.0 if tt <= 0 else np.radians(60.0) * min(1.0, (tt / 1.6) ** 2)
         e = np.array([np.cos(th), np.sin(th), 0.0])
+        e3 = np.array([np.cos(alpha) * np.cos(th), np.cos(alpha) * np.sin(th), np.sin(alpha)])  # the tilted axle
         sc = np.array([-R0 + R0 * np.cos(th), R0 * np.sin(th)])  # small centre on the surface
         fs = np.array([*(sc - small.offset * e[:2]), small.height])
         fb = np.array([*(sc + (rig.axle_length + big.offset) * e[:2]), big.height])
@@ -50,10 +58,10 @@ def _synthetic_clip(rig, cam, R, t, n=60, noise_px=0.0, seed=0, hide_big=False):
             corners.append(project(m.corners(), cam, R, t))
         spin = -th * R0 / 0.03
         ids.append(small.id)
-        corners.append(project(_face_corners(fs, -e, small.size, spin), cam, R, t))
+        corners.append(project(_face_corners(fs, -e3, small.size, spin), cam, R, t))
         if not hide_big:
             ids.append(big.id)
-            corners.append(project(_face_corners(fb, e, big.size, spin), cam, R, t))
+            corners.append(project(_face_corners(fb, e3, big.size, spin), cam, R, t))
         c = np.array(corners) + rng.normal(0, noise_px, (len(ids), 4, 2))
         dets.append(Detections(tt, np.array(ids), c))
         truth.append((tt, *sc, th))
@@ -242,7 +250,8 @@ def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=Non
             tt = max(0, k - 10) / 30.0
             y = 0.5 * 0.3 * tt**2
             centre = np.array([-small.offset, y, small.height])
-            sq = _face_corners(centre, np.array([-1.0, 0.0, 0.0]), small.size * 1.2, 0.0)
+            a = _tilt(rig)
+            sq = _face_corners(centre, -np.array([np.cos(a), 0.0, np.sin(a)]), small.size * 1.2, 0.0)
             _draw(canvas, marker_image(rig.dictionary, small.id, 120, 0.1), project(sq, cam, R, t))
         frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
     video = tmp_path / "clip.mp4"

@@ -6,7 +6,8 @@
    ``per_frame`` a pose solved for every frame.
 2. Each object target's centre: the diagonals' intersection of its undistorted corners, its viewing ray
    intersected with the plane at the target's height (not a floor homography, which is off by the height's
-   parallax). The face's normal (the axle's direction) from the target's own pose (``SOLVEPNP_IPPE_SQUARE``).
+   parallax). The face's normal (the axle's direction) from the target's own pose (``SOLVEPNP_IPPE_SQUARE``),
+   then refined by a least-squares fit of the square on its face (centre on that plane, heading, spin).
 3. The axle's heading from the two face centres where both are seen (both lie on the axle line), else from the
    visible face's normal; the small wheel's centre from its own target, else from the big one minus L0 along the
    axle. A frame where no target is seen is a gap (counted, never filled).
@@ -154,8 +155,29 @@ def camera_pose(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: 
     return CameraFit(Rs, ts, rms, moving, per_frame)
 
 
-def _target(corners, tgt, cam, R, t):
-    """(face centre (3,), outward normal (3,), residual px, distance m) of one target seen in one frame."""
+def _face_corners(centre, psi, spin, alpha, outward, half):
+    """World corners (4, 3) of a face square: axle heading ``psi``, tilt ``alpha`` (rising towards the big wheel),
+    outward normal ``outward`` * e (e the axle's direction; -1 small face, +1 big face), rotated by ``spin``."""
+    e = np.array([np.cos(alpha) * np.cos(psi), np.cos(alpha) * np.sin(psi), np.sin(alpha)])
+    n = outward * e
+    u0 = np.array([-np.sin(psi), np.cos(psi), 0.0])  # horizontal, across the axle
+    v0 = np.cross(n, u0)
+    u = np.cos(spin) * u0 + np.sin(spin) * v0
+    v = np.cross(n, u)  # ArUco's frame: x = u, y = v, z = u x v = n, the face's outward normal
+    return centre + half * np.array([-u + v, u + v, u - v, -u - v])
+
+
+def _target(corners, tgt, cam, R, t, alpha):
+    """(face centre (3,), axle direction (2,) on the surface, residual px, distance m) of one target in one frame.
+
+    Start: the centre from the viewing ray of the diagonals' intersection meeting the plane z = height, the
+    normal from the square's own pose (IPPE, the flatter of its two mirror solutions). Then a 4-parameter least
+    squares over the 8 corner coordinates -- centre (x, y) on that plane, the axle's heading and the spin -- with
+    the face's normal along the axle (tilt ``alpha`` known from the rig's heights): far better conditioned than
+    the free 6-DOF pose of a 20-30 px square.
+    """
+    from scipy.optimize import least_squares
+
     ideal = undistort(corners, cam)
     centre = rays_to_plane(square_center(ideal)[None], cam, R, t, tgt.height)[0]
     h = 0.5 * tgt.size
@@ -166,15 +188,35 @@ def _target(corners, tgt, cam, R, t):
     best = None
     for k in range(n_out):
         Rm = cv2.Rodrigues(rvecs[k])[0]
-        normal = R.T @ Rm[:, 2]  # ArUco's z-axis leaves the marker's face towards the viewer
+        normal, xaxis = R.T @ Rm[:, 2], R.T @ Rm[:, 0]  # ArUco's z-axis leaves the face towards the viewer
         err = float(np.ravel(errs)[k]) if errs is not None else 0.0
-        # the face's normal lies along the axle, nearly in the surface plane: of IPPE's two mirror solutions,
-        # take the flatter one unless it fits clearly worse
         score = abs(normal[2]) + (1.0 if best is not None and err > 2.0 * best[2] + 0.5 else 0.0)
         if best is None or score < best[0]:
-            best = (score, normal, err)
+            best = (score, normal, err, xaxis)
+    if not np.all(np.isfinite(centre)):
+        return None
+    outward = -1.0 if tgt.wheel == "small" else 1.0
+    e0 = outward * best[1]
+    psi0 = float(np.arctan2(e0[1], e0[0]))
+    u0 = np.array([-np.sin(psi0), np.cos(psi0), 0.0])
+    n0 = outward * np.array([np.cos(psi0), np.sin(psi0), 0.0])
+    spin0 = float(np.arctan2(best[3] @ np.cross(n0, u0), best[3] @ u0))
+    rvec = cv2.Rodrigues(R)[0]
+
+    def resid(x):
+        pts = _face_corners(np.array([x[0], x[1], tgt.height]), x[2], x[3], alpha, outward, h)
+        uv, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), rvec, t, cam.K, cam.dist)
+        return (uv.reshape(-1, 2) - corners).ravel()
+
+    # two starts (IPPE's spin guess and a quarter turn on: the spin of a square is ambiguous), keep the better fit
+    sol = min(
+        (least_squares(resid, [centre[0], centre[1], psi0, spin0 + k * np.pi / 2], method="lm") for k in range(4)),
+        key=lambda r: r.cost,
+    )
+    centre = np.array([sol.x[0], sol.x[1], tgt.height])
+    rms = float(np.sqrt(np.mean(sol.fun.reshape(-1, 2) ** 2 * 2)))  # per corner, px
     dist = float(np.linalg.norm(centre - camera_center(R, t)))
-    return centre, best[1], max(best[2], CORNER_PX), dist
+    return centre, np.array([np.cos(sol.x[2]), np.sin(sol.x[2])]), max(rms, CORNER_PX), dist
 
 
 def _unit_xy(v):
@@ -190,6 +232,10 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
     camfit = camera_pose(dets, rig, cam, source, per_frame)
     small, big = rig.target("small"), rig.target("big")
     f = float(cam.K[1, 1])
+    # the axle's tilt from the two targets' heights (both on the axle line, L0 + offsets apart on the surface)
+    alpha = 0.0
+    if small is not None and big is not None:
+        alpha = float(np.arctan2(big.height - small.height, rig.axle_length + small.offset + big.offset))
     rows = []
     for i, d in enumerate(dets):
         R, t = camfit.R[i], camfit.t[i]
@@ -202,15 +248,17 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
                 continue
             c = d.find(tgt.id)
             if c is not None:
-                seen[tgt.wheel] = (tgt, *_target(c, tgt, cam, R, t))
+                got = _target(c, tgt, cam, R, t, alpha)
+                if got is not None:
+                    seen[tgt.wheel] = (tgt, *got)
         if not seen:
             continue
         if "small" in seen and "big" in seen:
             e = _unit_xy(seen["big"][1] - seen["small"][1])
         elif "small" in seen:
-            e = -_unit_xy(seen["small"][2])
+            e = seen["small"][2]
         else:
-            e = _unit_xy(seen["big"][2])
+            e = seen["big"][2]
         if not np.all(np.isfinite(e)):
             continue
         sig = {}
