@@ -208,11 +208,13 @@ def _target(corners, tgt, cam, R, t, alpha):
         uv, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), rvec, t, cam.K, cam.dist)
         return (uv.reshape(-1, 2) - corners).ravel()
 
-    # two starts (IPPE's spin guess and a quarter turn on: the spin of a square is ambiguous), keep the better fit
-    sol = min(
-        (least_squares(resid, [centre[0], centre[1], psi0, spin0 + k * np.pi / 2], method="lm") for k in range(4)),
-        key=lambda r: r.cost,
-    )
+    # start from IPPE's spin; where that fit is poor (> 0.5 px rms: a wrong mirror solution), also from the other
+    # three quarter turns (a square's spin is ambiguous by 90 deg) and keep the best
+    sol = least_squares(resid, [centre[0], centre[1], psi0, spin0], method="lm")
+    if np.sqrt(2 * sol.cost / 4) > 0.5:
+        for k in (1, 2, 3):
+            alt = least_squares(resid, [centre[0], centre[1], psi0, spin0 + k * np.pi / 2], method="lm")
+            sol = alt if alt.cost < sol.cost else sol
     centre = np.array([sol.x[0], sol.x[1], tgt.height])
     rms = float(np.sqrt(np.mean(sol.fun.reshape(-1, 2) ** 2 * 2)))  # per corner, px
     dist = float(np.linalg.norm(centre - camera_center(R, t)))
