@@ -392,3 +392,24 @@ def test_fit_video_needs_a_rig(tmp_path, capsys):
     assert "--rig" in capsys.readouterr().err
     assert main(["track", str(clip), "--out", str(tmp_path / "r.csv")]) == 2
     assert "--rig" in capsys.readouterr().err and not (tmp_path / "r.csv").exists()
+
+
+def test_benchmark_readme_quotes_the_recorded_tracking_runs():
+    """benchmarks/README.md's issue-18 numbers are those of the recorded benchmark runs (benchmarks/tracking_*.json)."""
+    import json
+
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+
+    def summary(name):
+        return json.loads((ROOT / "benchmarks" / name).read_text().strip().splitlines()[-1])["summary"]
+
+    s = summary("tracking_yaw45.json")
+    assert f"median {s['rms_mm_median']:.2f} mm" in text
+    assert f"median {s['rms_heading_deg_median']:.2f} deg" in text
+    assert f"slope {s['half_width_rel_platform.slope'] * 100:.2f} %" in text
+    assert f"r_small {s['half_width_rel_object.r_small'] * 100:.2f} %" in text
+    assert f"median {s['track_fps_median']:.0f} frames/s" in text
+    r = summary("tracking_yaw45_refined.json")
+    assert f"median {r['rms_mm_median']:.2f} mm" in text and f"median {r['rms_heading_deg_median']:.2f} deg" in text
+    a = summary("tracking_anyyaw.json")
+    assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
