@@ -413,3 +413,27 @@ def test_benchmark_readme_quotes_the_recorded_tracking_runs():
     assert f"median {r['rms_mm_median']:.2f} mm" in text and f"median {r['rms_heading_deg_median']:.2f} deg" in text
     a = summary("tracking_anyyaw.json")
     assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
+
+
+def test_photo_folder_with_times(tmp_path, capsys):
+    """A folder of photos (the paper's snapshots, say) with times.csv tracks like the clip it came from."""
+    import cv2
+
+    from pdm.io.video import read_frames
+
+    video, rig_file = _write_synthetic(tmp_path)
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    lines = ["file,t [ms]"]
+    for k, (t, g) in enumerate(read_frames(video)):
+        cv2.imwrite(str(photos / f"img{k:03d}.png"), g)
+        lines.append(f"img{k:03d}.png,{t * 1e3:.3f}")
+    (photos / "times.csv").write_text("\n".join(lines) + "\n")
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(a)]) == 0
+    assert main(["track", str(photos), "--rig", str(rig_file), "--out", str(b)]) == 0
+    from pdm.io.measurements import read_trajectory
+
+    ra, rb = read_trajectory(a), read_trajectory(b)
+    np.testing.assert_allclose(rb.xy, ra.xy, atol=1e-9)
+    np.testing.assert_allclose(rb.t, ra.t, atol=1e-5)  # the times file holds microseconds
