@@ -34,8 +34,6 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from fit_coverage import WORLDS  # noqa: E402
 
-import pdm.report.rendering  # noqa: E402, F401  (sets MUJOCO_GL=egl before anything imports mujoco)
-
 HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
     "platform.slope": ((math.radians(2.0), math.radians(3.5)), ("1 deg", "5 deg"), 180 / math.pi, "deg"),
     "object.r_small": ((0.028, 0.032), ("25 mm", "35 mm"), 1e3, "mm"),

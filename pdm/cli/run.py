@@ -13,7 +13,6 @@ from ..io.outputs import trajectory_csv
 from ..io.rig import load_rig
 from ..models.batch import MODELS, simulate
 from ..report.figures import run_figure
-from ..report.rendering import render_run
 from ..report.snapshots import render_snapshots
 from ..runner import run_one
 from .common import check_output_path, start_jax
@@ -78,6 +77,8 @@ def cmd_run(args) -> int:
     if args.rig and not args.video:
         raise UsageError("--rig: only with --video")
     rig = load_rig(args.rig or examples_root() / "rigs" / "basic.yaml") if args.video else None
+    if args.video:
+        from ..report.rendering import render_run
     if rig is not None and (rig.camera is None or rig.pose is None):
         raise UsageError(
             f"--rig: {rig.source}: --video needs the rig's camera with width, height, fovy, position, look_at"

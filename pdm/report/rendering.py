@@ -1,9 +1,9 @@
 """A simulated run rendered as a video for people and for tests (MuJoCo's own offscreen ``mujoco.Renderer``),
 with the rig's ArUco markers textured on the platform and on the wheels' outer faces, seen from the rig's camera.
 
-``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default this module sets when unset: Mesa's software
-rasteriser on machines without a GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``). MuJoCo
-reads it when ``mujoco`` is first imported: import this module (or set the variable) before.
+``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default: Mesa's software rasteriser on machines without a
+GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``), tried in that order. The GL context is made
+here (:class:`_Offscreen`), so it does not matter whether ``mujoco`` was imported before.
 
 The object's pose per frame comes from any model's :class:`~pdm.Trajectory` (the wheel centres give the axle;
 the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small): so the twin and
@@ -14,10 +14,6 @@ that the tracking tests and benchmarks compare with.
 from __future__ import annotations
 
 import os
-
-# MuJoCo picks its OpenGL backend when it is first imported: headless EGL unless the user chose (before importing
-# mujoco, or by importing this module first).
-os.environ.setdefault("MUJOCO_GL", "egl")
 import tempfile
 import time
 from collections.abc import Callable
@@ -168,6 +164,55 @@ def _poses(p: Params, traj, times):
     return np.array(pos), np.array(quat), s[:, :2], np.unwrap(heading)
 
 
+class _Offscreen:
+    """MuJoCo's offscreen rendering with a headless GL context made here (EGL, else OSMesa; ``MUJOCO_GL`` first
+    when it names one of them), not through ``mujoco.Renderer``, whose backend is fixed when ``mujoco`` is first
+    imported: a process that imported mujoco before (the twin, a test run) still renders."""
+
+    def __init__(self, model, width: int, height: int):
+        import mujoco
+
+        env = os.environ.get("MUJOCO_GL", "").lower()
+        order = [env] if env in ("egl", "osmesa") else []
+        order += [b for b in ("egl", "osmesa") if b not in order]
+        self.ctx, errors = None, []
+        for backend in order:
+            try:
+                mod = __import__(f"mujoco.{backend}", fromlist=["GLContext"])
+                self.ctx = mod.GLContext(width, height)
+                self.ctx.make_current()
+                break
+            except Exception as e:  # a missing library: try the next backend
+                errors.append(f"{backend}: {type(e).__name__}")
+                self.ctx = None
+        if self.ctx is None:
+            raise RuntimeError(f"no headless OpenGL for MuJoCo ({'; '.join(errors)}): install libegl1 or libosmesa6")
+        self.model, self.w, self.h = model, width, height
+        self.scene = mujoco.MjvScene(model, maxgeom=1000)
+        self.opt, self.pert, self.cam = mujoco.MjvOption(), mujoco.MjvPerturb(), mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.cam.fixedcamid = model.camera("cam").id
+        self.con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.buf = np.empty((height, width, 3), np.uint8)
+
+    def render(self, data) -> np.ndarray:
+        import mujoco
+
+        mujoco.mjv_updateScene(self.model, data, self.opt, self.pert, self.cam, mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        mujoco.mjr_render(self.rect, self.scene, self.con)
+        mujoco.mjr_readPixels(self.buf, None, self.rect, self.con)
+        return np.flipud(self.buf)  # OpenGL's rows run bottom-up
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.con.free()
+        self.ctx.free()
+
+
 def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0):
     """(iterator of RGB uint8 (h, w, 3) frames, GroundTruth without ``seconds``) of a run: ``rig.render.lead_in`` s
     at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light)."""
@@ -193,7 +238,7 @@ def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose,
             model = mujoco.MjModel.from_xml_string(_xml(p, rig, cam, pose, tex))
             data = mujoco.MjData(model)
             rng = np.random.default_rng(seed)
-            with mujoco.Renderer(model, height=cam.height, width=cam.width) as r:
+            with _Offscreen(model, cam.width, cam.height) as r:
                 for t0 in times:
                     ts = np.maximum(t0 + sub, 0.0)
                     pos, quat, _, _ = _poses(p, traj, ts)
@@ -202,8 +247,7 @@ def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose,
                         data.mocap_pos[0], data.mocap_quat[0] = pos[k], quat[k]
                         mujoco.mj_kinematics(model, data)
                         mujoco.mj_camlight(model, data)  # cameras and lights: not part of mj_kinematics
-                        r.update_scene(data, camera="cam")
-                        acc += r.render()
+                        acc += r.render(data)
                     img = acc / len(ts)
                     if rs.noise > 0:
                         img = img + rng.normal(0.0, rs.noise, img.shape)
