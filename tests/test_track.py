@@ -411,6 +411,13 @@ def test_benchmark_readme_quotes_the_recorded_tracking_runs():
     assert f"median {s['track_fps_median']:.0f} frames/s" in text
     r = summary("tracking_yaw45_refined.json")
     assert f"median {r['rms_mm_median']:.2f} mm" in text and f"median {r['rms_heading_deg_median']:.2f} deg" in text
+    f = summary("tracking_yaw45_refined_fit.json")
+    assert f"median {f['track_fps_median']:.0f} frames/s" in text
+    assert (
+        f"slope {f['half_width_rel_platform.slope'] * 100:.2f} %, r_small {f['half_width_rel_object.r_small'] * 100:.2f} %"
+        in text
+    )
+    assert f["coverage_platform.slope"] == f["coverage_object.r_small"] == 1.0 and f["tracked_clips"] == 4
     a = summary("tracking_anyyaw.json")
     assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
 
