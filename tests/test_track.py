@@ -1,0 +1,446 @@
+"""Tracking (pdm.vision, pdm.io.rig/video, pdm-sim track): geometry on exact synthetic detections, the rig
+file's rules and every bad input of issue 18 through the CLI (one line, exit 2, nothing written)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdm.cli import main
+from pdm.io.rig import load_rig
+from pdm.vision.camera import look_at, project, rays_to_plane
+from pdm.vision.detect import Detections, square_center
+from pdm.vision.rig import intrinsics_from_fov
+from pdm.vision.track import track
+
+ROOT = Path(__file__).resolve().parents[1]
+RIG = ROOT / "rigs" / "basic.yaml"
+
+
+def _face_corners(centre, normal, size, spin):
+    """3-D corners of a square target on a face (normal along the axle), rotated by the wheel's spin."""
+    n = normal / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    u = np.cos(spin) * a + np.sin(spin) * b
+    v = np.cross(n, u)
+    h = size / 2
+    return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
+
+
+def _tilt(rig):
+    """The axle's tilt implied by the rig's target heights (both faces' centres lie on the axle line)."""
+    s, b = rig.target("small"), rig.target("big")
+    return np.arctan2(b.height - s.height, rig.axle_length + s.offset + b.offset)
+
+
+def _synthetic_clip(rig, cam, R, t, n=60, noise_px=0.0, seed=0, hide_big=False):
+    """Detections of an object rolling on a circle (heading 0 -> 60 deg) after 10 frames at rest."""
+    rng = np.random.default_rng(seed)
+    small, big = rig.target("small"), rig.target("big")
+    alpha = _tilt(rig)
+    R0 = 0.852
+    dets, truth = [], []
+    for k in range(n):
+        tt = k / 30.0 - 10 / 30.0
+        th = 0.0 if tt <= 0 else np.radians(60.0) * min(1.0, (tt / 1.6) ** 2)
+        e = np.array([np.cos(th), np.sin(th), 0.0])
+        e3 = np.array([np.cos(alpha) * np.cos(th), np.cos(alpha) * np.sin(th), np.sin(alpha)])  # the tilted axle
+        sc = np.array([-R0 + R0 * np.cos(th), R0 * np.sin(th)])  # small centre on the surface
+        fs = np.array([*(sc - small.offset * e[:2]), small.height])
+        fb = np.array([*(sc + (rig.axle_length + big.offset) * e[:2]), big.height])
+        ids, corners = [], []
+        for m in rig.markers:
+            ids.append(m.id)
+            corners.append(project(m.corners(), cam, R, t))
+        spin = -th * R0 / 0.03
+        ids.append(small.id)
+        corners.append(project(_face_corners(fs, -e3, small.size, spin), cam, R, t))
+        if not hide_big:
+            ids.append(big.id)
+            corners.append(project(_face_corners(fb, e3, big.size, spin), cam, R, t))
+        c = np.array(corners) + rng.normal(0, noise_px, (len(ids), 4, 2))
+        dets.append(Detections(tt, np.array(ids), c))
+        truth.append((tt, *sc, th))
+    return dets, np.array(truth)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    rig = load_rig(RIG)
+    cam = intrinsics_from_fov(1280, 720, np.radians(40))
+    R, t = look_at((-0.8, -0.55, 0.85), (0.0, 0.3, 0.0))
+    return rig, cam, R, t
+
+
+def test_rays_to_plane_inverts_projection(setup):
+    _rig, cam, R, t = setup
+    pts = np.array([[0.1, 0.2, 0.03], [-0.3, 0.5, 0.0], [0.2, -0.1, 0.04]])
+    uv = project(pts, cam, R, t)
+    back = rays_to_plane(uv, cam, R, t, pts[:, 2])
+    np.testing.assert_allclose(back, pts, atol=1e-9)
+
+
+def test_square_center_is_the_projected_centre(setup):
+    _rig, cam, R, t = setup
+    c = np.array([0.05, 0.3, 0.03])
+    corners = _face_corners(c, np.array([-1.0, -0.3, 0.0]), 0.04, 0.7)
+    got = square_center(project(corners, cam, R, t))
+    np.testing.assert_allclose(got, project(c[None], cam, R, t)[0], atol=1e-6)
+    assert np.abs(project(corners, cam, R, t).mean(0) - got).max() > 1e-3  # the corners' mean is not the centre
+
+
+def test_track_recovers_the_path_from_exact_detections(setup):
+    rig, cam, R, t = setup
+    dets, truth = _synthetic_clip(rig, cam, R, t)
+    tr = track(dets, rig, cam, "synthetic")
+    assert not tr.camera.moving and np.nanmax(tr.camera.rms) < 1e-6
+    i = tr.frame
+    np.testing.assert_allclose(tr.xy_surface, truth[i, 1:3], atol=1e-7)
+    np.testing.assert_allclose(tr.heading, truth[i, 3], atol=1e-7)
+    np.testing.assert_allclose(tr.xy, truth[i, 1:3], atol=1e-7)  # the synthetic start is the rig's origin
+    assert abs(tr.t_release) < 1 / 30 + 1e-9 and tr.gaps == 0 and tr.both.all()
+
+
+def test_track_with_one_target_and_noise(setup):
+    rig, cam, R, t = setup
+    dets, truth = _synthetic_clip(rig, cam, R, t, noise_px=0.1, hide_big=True)
+    tr = track(dets, rig, cam, "synthetic")
+    err = np.linalg.norm(tr.xy_surface - truth[tr.frame, 1:3], axis=1)
+    assert np.sqrt(np.mean(err**2)) < 1e-3  # 0.1 px corner noise: well under a millimetre
+    assert not tr.both.any()
+    assert np.all(tr.sigma_xy > 0) and np.all(np.isfinite(tr.sigma_heading))
+
+
+def test_moving_camera_is_refused_or_tracked_per_frame(setup):
+    rig, cam, R, t = setup
+    dets, _ = _synthetic_clip(rig, cam, R, t)
+    R2, t2 = look_at((-0.75, -0.55, 0.85), (0.0, 0.3, 0.0))
+    moved, _ = _synthetic_clip(rig, cam, R2, t2)
+    clip = dets[:30] + moved[30:]
+    from pdm.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="camera moves"):
+        track(clip, rig, cam, "moving.mp4")
+    tr = track(clip, rig, cam, "moving.mp4", per_frame=True)
+    assert tr.camera.moving and len(tr.t) > 20
+
+
+@pytest.mark.parametrize(
+    "old,new,needle",
+    [
+        ("{id: 1, size", "{id: 0, size", "duplicate ArUco ID"),
+        ("center: [400 mm, 300 mm]", "center: [410 mm, -140 mm]", "overlaps"),
+        ("{id: 0, size: 60 mm", "{id: 0, size: 60", "unit"),
+        ("DICT_4X4_50", "DICT_NOPE", "dictionary"),
+    ],
+)
+def test_bad_rig_files(tmp_path, capsys, old, new, needle):
+    bad = tmp_path / "rig.yaml"
+    bad.write_text(RIG.read_text().replace(old, new, 1))
+    out = tmp_path / "run.csv"
+    video = tmp_path / "v.mp4"
+    video.write_bytes(b"\0" * 10)
+    assert main(["track", str(video), "--rig", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "rig.yaml" in err
+    assert not out.exists()
+
+
+def test_rig_sizes_are_parsed_with_units():
+    rig = load_rig(RIG)
+    assert rig.markers[0].size == pytest.approx(0.06) and rig.target("small").height == pytest.approx(0.02998)
+    assert len(rig.markers) >= 4 and rig.camera.width == 1280
+
+
+@pytest.mark.parametrize("kind", ["empty", "garbage", "missing", "photos_without_times"])
+def test_bad_videos(tmp_path, capsys, kind):
+    video = tmp_path / "v.mp4"
+    if kind == "empty":
+        video.write_bytes(b"")
+    elif kind == "garbage":
+        video.write_bytes(b"this is not a video" * 50)
+    elif kind == "photos_without_times":
+        import cv2
+
+        video = tmp_path / "photos"
+        video.mkdir()
+        cv2.imwrite(str(video / "a.png"), np.zeros((720, 1280), np.uint8))
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(RIG), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "error" in err and video.name in err
+    assert not out.exists()
+
+
+def _clip(tmp_path, frames, size=(1280, 720)):
+    from pdm.io.video import write_video
+
+    path = tmp_path / "c.mp4"
+    write_video(path, (np.full((size[1], size[0], 3), v, np.uint8) for v in frames), 30)
+    return path
+
+
+def test_video_round_trip_and_time_stamps(tmp_path):
+    from pdm.io.video import probe, read_frames
+
+    path = _clip(tmp_path, [0, 60, 120, 180, 240], (64, 48))
+    info = probe(path)
+    assert (info.width, info.height) == (64, 48)
+    got = list(read_frames(path))
+    assert len(got) == 5
+    np.testing.assert_allclose([t for t, _ in got], np.arange(5) / 30, atol=1e-6)
+    assert abs(float(got[2][1].mean()) - 120) < 3
+
+
+def test_resolution_mismatch_and_no_markers(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    small = _clip(tmp_path, [128] * 3, (64, 48))
+    assert main(["track", str(small), "--rig", str(RIG), "--out", str(out)]) == 2
+    assert "another resolution" in capsys.readouterr().err
+    blank = _clip(tmp_path, [128] * 3)
+    assert main(["track", str(blank), "--rig", str(RIG), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "no platform markers found" in err and "3 frames" in err and "0, 1, 2" in err
+    assert not out.exists()
+
+
+# --- synthetic clips drawn with OpenCV (no renderer): every refusal of issue 18 through the CLI ----------------
+
+
+def _draw(canvas, img, corners_uv):
+    """Warp a marker image (with its white border) onto ``canvas`` at the projected outer corners (4, 2)."""
+    import cv2
+
+    h, w = img.shape
+    src = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
+    H = cv2.getPerspectiveTransform(src, np.float32(corners_uv))
+    warped = cv2.warpPerspective(img, H, canvas.shape[::-1], flags=cv2.INTER_AREA, borderValue=0)
+    mask = cv2.warpPerspective(np.full_like(img, 255), H, canvas.shape[::-1], flags=cv2.INTER_NEAREST)
+    canvas[mask > 0] = warped[mask > 0]
+
+
+def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=None, size=(1280, 720)):
+    """(video path, rig path): markers drawn by homography from the shipped rig's camera pose; the object's small
+    target slides down the slope after 10 frames. ``move_at``: the camera shifts by 5 cm from that frame on."""
+    import cv2
+
+    from pdm.io.video import write_video
+    from pdm.vision.detect import marker_image
+
+    rig = load_rig(RIG)
+    cam = intrinsics_from_fov(size[0], size[1], np.radians(40))
+    text = RIG.read_text().replace("width: 1280", f"width: {size[0]}").replace("height: 720", f"height: {size[1]}")
+    rig_file = tmp_path / "rig.yaml"
+    rig_file.write_text(text)
+    small = rig.target("small")
+    frames = []
+    for k in range(n_frames):
+        pos = np.array(rig.pose.position) + ([0.05, 0, 0] if move_at is not None and k >= move_at else 0.0)
+        R, t = look_at(pos, rig.pose.look_at)
+        canvas = np.full((size[1], size[0]), 200, np.uint8)
+        for m in rig.markers[:markers]:
+            c = m.corners()
+            outer = c.mean(0) + 1.5 * (c - c.mean(0))  # the printed sheet: 25 % white border each side
+            _draw(canvas, marker_image(rig.dictionary, m.id, 120, 0.25), project(outer, cam, R, t))
+        if targets:
+            tt = max(0, k - 10) / 30.0
+            y = 0.5 * 0.3 * tt**2
+            centre = np.array([-small.offset, y, small.height])
+            a = _tilt(rig)
+            sq = _face_corners(centre, -np.array([np.cos(a), 0.0, np.sin(a)]), small.size * 1.2, 0.0)
+            _draw(canvas, marker_image(rig.dictionary, small.id, 120, 0.1), project(sq, cam, R, t))
+        frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
+    video = tmp_path / "clip.mp4"
+    write_video(video, frames, 30, crf=10)
+    return video, rig_file
+
+
+def test_synthetic_clip_is_tracked_through_the_cli(tmp_path, capsys):
+    video, rig_file = _write_synthetic(tmp_path)
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out), "--json"]) == 0
+    import json
+
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["gaps"] == 0 and summary["written"] >= 28
+    from pdm.io.measurements import read_trajectory
+
+    run = read_trajectory(out)
+    assert abs(summary["t_release"] - 10 / 30) < 1 / 30
+    # y of a uniform 0.3 m/s^2 slide from the true release (frame 10), at the clip's times of the written rows
+    t_clip = run.t + summary["t_release"]
+    truth = 0.5 * 0.3 * np.clip(t_clip - 10 / 30, 0, None) ** 2
+    err = np.hypot(run.xy[:, 0], run.xy[:, 1] - truth)
+    assert np.sqrt(np.mean(err**2)) < 1e-3 and err.max() < 2.5e-3  # a 27 px target after H.264: ~1 mm
+    # a second run refuses nothing and writes the same file (pdm-sim's own output)
+    before = out.read_bytes()
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out)]) == 0
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "kw,needle",
+    [
+        ({"markers": 3, "n_frames": 12}, "fewer than four platform markers ever visible together"),
+        ({"targets": False, "n_frames": 12}, "object targets never found"),
+        ({"move_at": 12, "n_frames": 24}, "camera moves"),
+        ({"n_frames": 16}, "shorter than the fit needs"),
+    ],
+)
+def test_synthetic_refusals(tmp_path, capsys, kw, needle):
+    video, rig_file = _write_synthetic(tmp_path, **kw)
+    out = tmp_path / "run.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "clip.mp4" in err, err
+    assert not out.exists()
+
+
+# --- the rig reader on generated input (hypothesis): a Rig or a one-line ConfigError, nothing else -------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_RIG_SCALARS = st.one_of(
+    st.integers(-5, 2000),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(["60 mm", "60", "-1 mm", "1e9 m", "nan mm", "40 deg", "", "DICT_4X4_50", "small", "big"]),
+    st.none(),
+    st.booleans(),
+)
+_RIG_VALUES = st.recursive(_RIG_SCALARS, lambda v: st.lists(v, max_size=4) | st.dictionaries(st.sampled_from(
+    ["id", "size", "center", "wheel", "height", "offset", "width", "height", "fovy", "fx", "x"]), v, max_size=4), max_leaves=10)  # fmt: skip
+
+
+@settings(derandomize=True, max_examples=60, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(
+    key=st.sampled_from(["dictionary", "axle_length", "platform", "targets", "camera", "render", "extra"]),
+    value=_RIG_VALUES,
+)
+def test_rig_reader_never_crashes(tmp_path, key, value):
+    import yaml
+
+    from pdm.core.errors import ConfigError
+
+    doc = yaml.safe_load(RIG.read_text())
+    doc[key] = value
+    f = tmp_path / "rig.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    try:
+        load_rig(f)
+    except ConfigError as e:
+        assert "\n" not in str(e) and "rig.yaml" in str(e)
+
+
+def test_examples_ship_the_rig_and_the_clip(tmp_path, capsys):
+    assert main(["examples", str(tmp_path / "ex")]) == 0
+    assert (tmp_path / "ex" / "rigs" / "basic.yaml").is_file()
+    clip = tmp_path / "ex" / "videos" / "basic.mp4"
+    assert clip.is_file() and clip.stat().st_size < 4 << 20  # a few MB at most (issue 18)
+    assert load_rig(tmp_path / "ex" / "rigs" / "basic.yaml").marker_ids == load_rig(RIG).marker_ids
+
+
+def test_calibrate_from_a_charuco_clip(tmp_path, capsys):
+    """Views of a 7x5 ChArUco board (30/22 mm) drawn by homography from a known ideal camera: the calibration
+    recovers its focal length and centre; too few views are refused with one line."""
+    import cv2
+
+    from pdm.io.rig import load_camera
+    from pdm.io.video import write_video
+    from pdm.vision.calibrate import Board, make_board
+
+    board = Board((7, 5), 0.03, 0.022)
+    ppm = 4000  # board image pixels per metre
+    img = make_board(board).generateImage((int(0.21 * ppm), int(0.15 * ppm)))
+    cam = intrinsics_from_fov(640, 480, np.radians(50))
+    centre = np.array([0.105, 0.075, 0.0])
+    frames = []
+    for k in range(12):
+        a = 2 * np.pi * k / 12
+        # the board's own frame (OpenCV: x right, y down the printed image, z into the board): seen from -z
+        pos = centre + np.array([0.22 * np.cos(a), 0.18 * np.sin(a), -0.30 - 0.06 * np.sin(2 * a)])
+        R, t = look_at(pos, centre + np.array([0.01 * np.cos(3 * a), 0.01 * np.sin(3 * a), 0.0]))
+        h, w = img.shape
+        world = np.array([[0, 0, 0], [w / ppm, 0, 0], [w / ppm, h / ppm, 0], [0, h / ppm, 0]])
+        canvas = np.full((480, 640), 255, np.uint8)
+        _draw(canvas, img, project(world, cam, R, t))
+        frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
+    clip = tmp_path / "board.mp4"
+    write_video(clip, frames, 5, crf=10)
+    out = tmp_path / "camera.yaml"
+    assert main(["track", "--calibrate", str(clip), "--out", str(out)]) == 0
+    assert "reprojection error" in capsys.readouterr().out
+    got = load_camera(out)
+    assert abs(got.K[0, 0] / cam.K[0, 0] - 1) < 0.02 and abs(got.K[1, 1] / cam.K[1, 1] - 1) < 0.02
+    assert np.abs(got.K[:2, 2] - cam.K[:2, 2]).max() < 8
+    few = tmp_path / "few.mp4"
+    write_video(few, frames[:3], 5, crf=10)
+    assert main(["track", "--calibrate", str(few), "--out", str(tmp_path / "c2.yaml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "needs 5 views" in err and not (tmp_path / "c2.yaml").exists()
+
+
+def test_fit_video_needs_a_rig(tmp_path, capsys):
+    clip = ROOT / "videos" / "basic.mp4"
+    assert main(["fit", "--video", str(clip), "--base", str(ROOT / "configs" / "paper_basic.yaml"), "--free",
+                 "platform.slope"]) == 2  # fmt: skip
+    assert "--rig" in capsys.readouterr().err
+    assert main(["track", str(clip), "--out", str(tmp_path / "r.csv")]) == 2
+    assert "--rig" in capsys.readouterr().err and not (tmp_path / "r.csv").exists()
+
+
+def test_benchmark_readme_quotes_the_recorded_tracking_runs():
+    """benchmarks/README.md's issue-18 numbers are those of the recorded benchmark runs (benchmarks/tracking_*.json)."""
+    import json
+
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+
+    def summary(name):
+        return json.loads((ROOT / "benchmarks" / name).read_text().strip().splitlines()[-1])["summary"]
+
+    s = summary("tracking_yaw45.json")
+    assert f"median {s['rms_mm_median']:.2f} mm" in text
+    assert f"median {s['rms_heading_deg_median']:.2f} deg" in text
+    assert f"slope {s['half_width_rel_platform.slope'] * 100:.2f} %" in text
+    assert f"r_small {s['half_width_rel_object.r_small'] * 100:.2f} %" in text
+    assert f"median {s['track_fps_median']:.0f} frames/s" in text
+    r = summary("tracking_yaw45_refined.json")
+    assert f"median {r['rms_mm_median']:.2f} mm" in text and f"median {r['rms_heading_deg_median']:.2f} deg" in text
+    f = summary("tracking_yaw45_refined_fit.json")
+    assert f"median {f['track_fps_median']:.0f} frames/s" in text
+    assert (
+        f"slope {f['half_width_rel_platform.slope'] * 100:.2f} %, r_small {f['half_width_rel_object.r_small'] * 100:.2f} %"
+        in text
+    )
+    assert f["coverage_platform.slope"] == f["coverage_object.r_small"] == 1.0 and f["tracked_clips"] == 4
+    a = summary("tracking_anyyaw.json")
+    assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
+
+
+def test_photo_folder_with_times(tmp_path, capsys):
+    """A folder of photos (the paper's snapshots, say) with times.csv tracks like the clip it came from."""
+    import cv2
+
+    from pdm.io.video import read_frames
+
+    video, rig_file = _write_synthetic(tmp_path)
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    lines = ["file,t [ms]"]
+    for k, (t, g) in enumerate(read_frames(video)):
+        cv2.imwrite(str(photos / f"img{k:03d}.png"), g)
+        lines.append(f"img{k:03d}.png,{t * 1e3:.3f}")
+    (photos / "times.csv").write_text("\n".join(lines) + "\n")
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["track", str(video), "--rig", str(rig_file), "--out", str(a)]) == 0
+    assert main(["track", str(photos), "--rig", str(rig_file), "--out", str(b)]) == 0
+    from pdm.io.measurements import read_trajectory
+
+    ra, rb = read_trajectory(a), read_trajectory(b)
+    np.testing.assert_allclose(rb.xy, ra.xy, atol=1e-9)
+    np.testing.assert_allclose(rb.t, ra.t, atol=1e-5)  # the times file holds microseconds
