@@ -20,7 +20,7 @@ import numpy as np
 from .errors import ConfigError
 from .names import did_you_mean
 from .params import Params, field_info, leaf_paths, replace
-from .units import parse_quantity
+from .units import parse_number, parse_quantity
 
 __all__ = [
     "MATERIAL_FIELDS",
@@ -75,6 +75,8 @@ def parse_value(path: str, raw):
     if info["static"]:
         kind = info["kind"]
         if kind == "int":
+            if isinstance(raw, str):
+                raw = parse_number(raw, path)  # '1_000', '1,000': refused with the grammar's hint
             if isinstance(raw, bool) or not isinstance(raw, int | float) or raw != raw or abs(raw) > 2**62:
                 raise ConfigError(path, raw, "must be an integer")
             if int(raw) != raw:

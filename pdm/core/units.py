@@ -1,27 +1,56 @@
 """Unit strings in, SI floats out; SI in, the paper's units out.
 
 Configs are written in the paper's units with explicit unit strings ("30 mm", "2.7 deg", "7975 kg/m^3");
-everything inside the package is SI (m, kg, s, rad, N). Parsing and dimension checks are pint's; this module
-turns pint's exceptions into one-line :class:`~pdm.core.errors.ConfigError` s and holds the one table of display
-units (:data:`DISPLAY`) that reports, tables and messages use.
+everything inside the package is SI (m, kg, s, rad, N). This module is the one reader of numbers and quantities
+from text (configs, ``--set``, specs and their grid values, CSV headers and cells, ``--target``) and holds the one
+table of display units (:data:`DISPLAY`) that reports, tables and messages use.
+
+The grammar of a quantity is strict, because pint's expression parser is not: it multiplies juxtaposed numbers
+(``7 975`` -> 6825), drops commas (``2,7`` -> 27) and the unicode minus, and evaluates arithmetic. So the number is
+read here and pint sees the unit alone::
+
+    quantity := [sign] decimal [unit]          sign    := '+' | '-' | U+2212 (the minus sign of PDFs)
+    decimal  := digits ['.' [digits]] | '.' digits,  then optionally  ('e' | 'E') [sign] digits   (ASCII digits)
+    unit     := names joined by spaces, '*', '/', parentheses; numbers only as exponents (m^3, m**3, s^-1)
+
+Everything else is refused with one line and a hint: a decimal comma (``'2,7 deg': decimal comma -- write 2.7
+deg``), digit groups (``7 975``, ``7_975``, ``7'975``), thin or non-breaking spaces, non-ASCII digits, arithmetic,
+a repeated unit (``deg deg``), an angle that is not a plain angle (``deg^2``, ``deg/s``), a coefficient given an
+angle (``0.6 rad``).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-
-import pint
+import re
+import unicodedata
+from typing import TYPE_CHECKING
 
 from .errors import ConfigError
 
-__all__ = ["DIMENSIONS", "DISPLAY", "display", "display_unit", "format_quantity", "parse_quantity", "ureg"]
+if TYPE_CHECKING:  # pint costs ~0.2-0.7 s to import: only the readers load it (``pdm-sim --help`` never does)
+    import pint
 
-MAX_TEXT = 200  # characters: a longer "quantity" is refused before pint sees it
+__all__ = [
+    "DIMENSIONS",
+    "DISPLAY",
+    "display",
+    "display_unit",
+    "format_quantity",
+    "parse_number",
+    "parse_quantity",
+    "parse_unit",
+    "ureg",
+]
+
+MAX_TEXT = 200  # characters: a longer "quantity" is refused before anything parses it
 
 
 @functools.cache
 def ureg() -> pint.UnitRegistry:
+    import pint
+
     return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
 
 
@@ -54,6 +83,16 @@ DISPLAY = {
 }
 
 _ANGLE_UNITS = {"radian", "degree", "arcminute", "arcsecond", "turn", "milliradian", "microradian", "gradian"}
+_RATIO_UNITS = {"percent", "permille", "ppm"}  # what a coefficient may carry besides nothing
+
+_MINUS = "\u2212"
+_NUMBER = re.compile(r"[+\-\u2212]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+\-\u2212]?[0-9]+)?")
+_UNIT_TOKEN = re.compile(
+    r"(?P<space>[ \t]+)|(?P<name>[A-Za-z_%\u00b5\u03bc\u00b0\u2126]+)|(?P<op>\*\*|[*/^()])|(?P<num>[0-9]+)"
+)
+_OK_NON_ASCII = {_MINUS, "\u00b5", "\u03bc", "\u00b0", "\u2126"}  # minus, micro (two spellings), degree, ohm
+_DASHES = {"\u2010", "\u2011", "\u2012", "\u2013", "\u2014", "\u2015", "\ufe63", "\uff0d"}
+_SUPERSCRIPTS = {"\u00b2": "2", "\u00b3": "3", "\u00b9": "1", "\u207b": "-"}
 
 
 def display_unit(dimension: str) -> tuple[str, float]:
@@ -72,18 +111,212 @@ def format_quantity(value_si: float, dimension: str, digits: int = 4) -> str:
     return f"{value_si * scale:.{digits}g} {unit}".strip()
 
 
-def _percent_hint(q) -> str:
-    grade = float(q.to("").magnitude)
-    return f" (a {grade * 100:g}% grade is {math.degrees(math.atan(grade)):.3g} deg)"
+def _codepoint(c: str) -> str:
+    return f"U+{ord(c):04X}"
+
+
+def _check_characters(text: str, field: str, raw) -> None:
+    """Refuse characters that change or hide the meaning of a number, each with its own hint."""
+    for i, c in enumerate(text):
+        if c.isascii() or c in _OK_NON_ASCII:
+            if c in "\t\n\r\v\f" and not c == "\t":
+                raise ConfigError(field, raw, f"control character {c!r} in a quantity")
+            continue
+        if unicodedata.category(c) == "Nd" or unicodedata.digit(c, None) is not None:
+            ascii_form = "".join(
+                str(unicodedata.digit(d)) if unicodedata.digit(d, None) is not None else d for d in text
+            )
+            if c in _SUPERSCRIPTS:
+                raise ConfigError(field, raw, f"superscript {c!r} -- write ^{_SUPERSCRIPTS[c]} (e.g. kg/m^3)")
+            hint = ascii_form if ascii_form.isascii() else "ASCII digits 0-9"
+            raise ConfigError(field, raw, f"non-ASCII digit {c!r} ({_codepoint(c)}) -- write {hint}")
+        if c.isspace() or unicodedata.category(c) in ("Zs", "Cf"):
+            between_digits = 0 < i < len(text) - 1 and text[i - 1].isdigit() and text[i + 1].isdigit()
+            if between_digits:
+                raise ConfigError(field, raw, f"digit groups ({_codepoint(c)} space) -- write {_ungroup(text)}")
+            raise ConfigError(field, raw, f"thin or non-breaking space ({_codepoint(c)}) -- use a plain space")
+        if c in _DASHES:
+            raise ConfigError(field, raw, f"{c!r} ({_codepoint(c)}) is not a minus sign -- write -")
+        if c in _SUPERSCRIPTS:
+            raise ConfigError(field, raw, f"superscript {c!r} -- write ^{_SUPERSCRIPTS[c]} (e.g. kg/m^3)")
+        raise ConfigError(field, raw, f"character {c!r} ({_codepoint(c)}) does not belong in a quantity")
+
+
+_GROUPED = re.compile(r"^([+\-\u2212]?[0-9]{1,3})((?:[ _'\u00a0\u2009\u202f\u2007][0-9]{3})+)(?![0-9])")
+
+
+def _ungroup(text: str) -> str:
+    """``'7 975 kg/m^3'`` -> ``'7975 kg/m^3'`` (for the hint only)."""
+    m = _GROUPED.match(text)
+    if m is None:
+        return "one number without separators"
+    rest = text[m.end() :]
+    if re.match(r",[0-9]", rest):  # '7 975,5': groups and a decimal comma
+        rest = "." + rest[1:]
+    return m.group(1) + re.sub(r"[^0-9]", "", m.group(2)) + rest
+
+
+def _split(text: str, field: str, raw, example: str) -> tuple[float, str]:
+    """``'-2.7 deg'`` -> (-2.7, 'deg'): the number read by the grammar above, the unit text left for pint."""
+    _check_characters(text, field, raw)
+    m = _NUMBER.match(text)
+    if m is None:
+        low = text.lower().lstrip("+-" + _MINUS)
+        if low.startswith(("nan", "inf")):
+            raise ConfigError(field, raw, "must be finite")
+        raise ConfigError(field, raw, f"is not a quantity: it must start with a number (e.g. '{example}')")
+    num, rest = m.group(0), text[m.end() :]
+    if re.match(r"[ _'][0-9]", rest):
+        if _GROUPED.match(text):
+            raise ConfigError(field, raw, f"digit groups -- write {_ungroup(text)}")
+        raise ConfigError(field, raw, f"holds more than one number -- write one number and one unit (e.g. '{example}')")
+    if rest.startswith(",") and rest[1:2].isdigit():
+        after = re.match(r",([0-9]+)", rest).group(1)
+        tail = rest[1 + len(after) :]
+        if "." in num or "e" in num.lower() or tail.startswith(","):
+            if _GROUPED.match(text.replace(",", " ")) and "." not in num:
+                raise ConfigError(field, raw, f"digit groups -- write {_ungroup(text.replace(',', ' '))}")
+            raise ConfigError(field, raw, f"a comma is not part of a number -- write one number (e.g. '{example}')")
+        fixed = f"{num}.{after}{tail}"
+        if len(after) == 3 and num.lstrip("+-" + _MINUS) not in ("0", ""):
+            raise ConfigError(field, raw, f"decimal comma or digit group -- write {fixed} or {num}{after}{tail}")
+        raise ConfigError(field, raw, f"decimal comma -- write {fixed}")
+    value = float(num.replace(_MINUS, "-"))
+    return value, rest.strip()
+
+
+def _check_unit_text(unit: str, field: str, raw, example: str) -> None:
+    """Numbers only as exponents, no operator first, no repeated unit, nothing pint would silently drop."""
+    pos, prev, names = 0, None, []
+    while pos < len(unit):
+        m = _UNIT_TOKEN.match(unit, pos)
+        if m is None:
+            c = unit[pos]
+            if c in "+-" and prev in ("^", "**") and unit[pos + 1 : pos + 2].isdigit():
+                pos += 1  # a negative exponent: s^-1
+                continue
+            if c in "+-,":
+                raise ConfigError(
+                    field, raw, f"arithmetic is not a quantity -- write one number and one unit (e.g. '{example}')"
+                )
+            raise ConfigError(field, raw, f"character {c!r} does not belong in a unit (e.g. '{example}')")
+        kind, tok = m.lastgroup, m.group(0)
+        pos = m.end()
+        if kind == "space":
+            continue
+        if kind == "num" and prev not in ("^", "**"):
+            raise ConfigError(
+                field,
+                raw,
+                f"a number inside the unit (arithmetic?) -- write one number and one unit (e.g. '{example}')",
+            )
+        if kind == "op" and tok in ("*", "/", "^", "**") and prev is None:
+            raise ConfigError(
+                field, raw, f"arithmetic is not a quantity -- write one number and one unit (e.g. '{example}')"
+            )
+        if kind == "name":
+            if tok in names:
+                raise ConfigError(field, raw, f"repeated unit {tok!r} -- write the unit once")
+            names.append(tok)
+        prev = tok if kind == "op" else kind
+    if unit and not names:
+        raise ConfigError(field, raw, f"has no unit name after the number (e.g. '{example}')")
+
+
+def _units(unit: str, field: str, raw, example: str):
+    _check_unit_text(unit, field, raw, example)
+    try:
+        return ureg().parse_units(unit)
+    except Exception:
+        raise ConfigError(field, raw, f"is not a quantity pint can parse (expected e.g. '{example}')") from None
+
+
+def _to_si(q, dimension: str, field: str, raw) -> float:
+    """A pint quantity of an already checked unit text -> SI float, with the rules of ``dimension``."""
+    dim, si, example = DIMENSIONS[dimension]
+    items = dict(q.unit_items())
+    angle_like = {n for n in items if n in _ANGLE_UNITS}
+    try:
+        if dimension == "angle":
+            if set(items) == {"percent"}:
+                grade = float(q.to("").magnitude)
+                hint = f" (a {grade * 100:g}% grade is {math.degrees(math.atan(grade)):.3g} deg)"
+                raise ConfigError(field, raw, "must be an angle, not a grade" + hint)
+            if not items or not angle_like:
+                if q.dimensionless:
+                    raise ConfigError(field, raw, f"needs an angle unit like '{example}'")
+                raise ConfigError(field, raw, f"must be an angle (e.g. '{example}'), got {q.dimensionality}")
+            if len(items) != 1 or next(iter(items.values())) != 1:
+                raise ConfigError(field, raw, f"must be a plain angle like '{example}', not {q.units:~}")
+            return float(q.to("rad").magnitude)
+        if dimension == "dimensionless":
+            if angle_like:
+                raise ConfigError(field, raw, "is a coefficient (a plain number), not an angle")
+            if not q.dimensionless:
+                raise ConfigError(field, raw, f"must be dimensionless, got {q.dimensionality}")
+            if not set(items) <= _RATIO_UNITS:
+                raise ConfigError(field, raw, "must be a plain number or a percentage (e.g. '0.6' or '5 %')")
+            return float(q.to("").magnitude)
+        if angle_like or set(items) & _RATIO_UNITS:
+            raise ConfigError(field, raw, f"must be a plain {dimension} (e.g. '{example}'), not {q.units:~}")
+        if not q.check(dim):
+            raise ConfigError(
+                field, raw, f"has the wrong dimension {q.dimensionality}: expected {dim} (e.g. '{example}')"
+            )
+        return float(q.to(si).magnitude)
+    except ConfigError:
+        raise
+    except Exception:  # pint conversion errors, overflow
+        raise ConfigError(field, raw, f"is not a usable quantity (expected e.g. '{example}')") from None
+
+
+def parse_number(text, field: str) -> float:
+    """A plain number (``'-2.7'``, ``'1e-3'``, ``'−4'``; the grammar above without a unit) -> float.
+
+    For CSV cells, whose unit is in the header. Refuses what :func:`parse_quantity` refuses (decimal commas, digit
+    groups, non-ASCII digits, ...) and anything after the number; NaN and infinities are not numbers here.
+    """
+    if isinstance(text, bool) or not isinstance(text, str | int | float):
+        raise ConfigError(field, text, "must be a number")
+    if isinstance(text, int | float):
+        out = float(text)
+    else:
+        if len(text) > MAX_TEXT:
+            raise ConfigError(field, text, f"is not a number (longer than {MAX_TEXT} characters)")
+        s = text.strip()
+        out, rest = _split(s, field, text, "2.7")
+        if rest:
+            raise ConfigError(field, text, "must be a plain number (the unit belongs in the column header)")
+    if not math.isfinite(out):
+        raise ConfigError(field, text, "must be finite")
+    return out
+
+
+def parse_unit(unit: str, dimension: str, field: str) -> float:
+    """The SI value of one ``unit`` (``'mm'`` -> 0.001) for a quantity of ``dimension``: a CSV header's unit.
+
+    The same rules as :func:`parse_quantity` (``'deg^2'`` is not an angle unit, ``'rad'`` not a coefficient's)."""
+    if not isinstance(unit, str) or len(unit) > MAX_TEXT:
+        raise ConfigError(field, unit, "is not a unit")
+    text = unit.strip()
+    example = DIMENSIONS[dimension][2]
+    _check_characters(text, field, unit)
+    if dimension == "dimensionless" and text == "":
+        return 1.0
+    if _NUMBER.match(text):
+        raise ConfigError(field, unit, f"a unit holds no number (e.g. '{example.split(' ', 1)[-1]}')")
+    q = ureg().Quantity(1.0, _units(text, field, unit, example))
+    return _to_si(q, dimension, field, unit)
 
 
 def parse_quantity(value, dimension: str, field: str) -> float:
     """Parse ``value`` (a unit string, or a plain number for dimensionless fields) to SI.
 
-    Angles need an angle unit: "2.7" could be degrees or radians, and "5 %" is a grade, not an angle (refused with
-    the conversion as a hint). Returns a finite Python float in the SI unit of ``DIMENSIONS[dimension]``.
+    The strict grammar of the module docstring: one number, then one unit expression. Angles need an angle unit
+    and must be plain angles ("2.7" could be degrees or radians; "5 %" is a grade, refused with the conversion as
+    a hint); a coefficient takes no angle. Returns a finite Python float in the SI unit of ``DIMENSIONS[dimension]``.
     """
-    dim, si, example = DIMENSIONS[dimension]
+    _, _, example = DIMENSIONS[dimension]
     if isinstance(value, bool):
         raise ConfigError(field, value, f"must be a quantity like '{example}'")
     if isinstance(value, int | float):
@@ -93,36 +326,17 @@ def parse_quantity(value, dimension: str, field: str) -> float:
     elif isinstance(value, str):
         if len(value) > MAX_TEXT:
             raise ConfigError(field, value, f"is not a quantity (longer than {MAX_TEXT} characters)")
-        try:
-            q = ureg().Quantity(value.strip())
-        except Exception:
-            raise ConfigError(field, value, f"is not a quantity pint can parse (expected e.g. '{example}')") from None
-        if not isinstance(q, pint.Quantity):  # a bare number in a string
-            q = ureg().Quantity(float(q), "")
-        try:
+        number, unit = _split(value.strip(), field, value, example)
+        if not math.isfinite(number):
+            raise ConfigError(field, value, "must be finite")
+        if unit == "":
             if dimension == "angle":
-                units = {name for name, _ in q.unit_items()}
-                if str(q.units) == "percent":
-                    raise ConfigError(field, value, "must be an angle, not a grade" + _percent_hint(q))
-                if q.dimensionless and (str(q.units) == "dimensionless" or not units <= _ANGLE_UNITS):
-                    raise ConfigError(field, value, f"needs an angle unit like '{example}'")
-                if not q.check(""):
-                    raise ConfigError(field, value, f"must be an angle (e.g. '{example}'), got {q.dimensionality}")
-                out = float(q.to("rad").magnitude)
-            elif dimension == "dimensionless":
-                if not q.dimensionless:
-                    raise ConfigError(field, value, f"must be dimensionless, got {q.dimensionality}")
-                out = float(q.to("").magnitude)
-            else:
-                if not q.check(dim):
-                    raise ConfigError(
-                        field, value, f"has the wrong dimension {q.dimensionality}: expected {dim} (e.g. '{example}')"
-                    )
-                out = float(q.to(si).magnitude)
-        except ConfigError:
-            raise
-        except Exception:  # pint conversion errors, overflow
-            raise ConfigError(field, value, f"is not a usable quantity (expected e.g. '{example}')") from None
+                raise ConfigError(field, value, f"needs an angle unit like '{example}'")
+            if dimension != "dimensionless":
+                raise ConfigError(field, value, f"needs a unit like '{example}' (SI is not assumed)")
+            out = number
+        else:
+            out = _to_si(ureg().Quantity(number, _units(unit, field, value, example)), dimension, field, value)
     else:
         raise ConfigError(field, value, f"must be a quantity like '{example}'")
     if not math.isfinite(out):

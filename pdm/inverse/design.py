@@ -39,7 +39,7 @@ from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
 from ..core.names import did_you_mean
 from ..core.params import Params, batch, field_info, get, replace
-from ..core.units import parse_quantity, ureg
+from ..core.units import parse_quantity
 from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
 from .free import FreeParam, Transform, dx_dz, make_free, to_x
 from .optimize import Optimizer, minimize
@@ -509,13 +509,9 @@ def _rel(raw, field) -> float:
 
 
 def _accel(raw, field) -> float:
-    try:
-        q = ureg().Quantity(raw) if isinstance(raw, str) else None
-    except Exception:
-        q = None
-    if q is None or not hasattr(q, "check") or not q.check("[length] / [time] ** 2"):
+    if not isinstance(raw, str):
         raise ConfigError(field, raw, "must be an acceleration like '0.1 m/s^2'")
-    return float(q.to("m/s^2").magnitude)
+    return parse_quantity(raw, "acceleration", field)
 
 
 def parse_target(spec, tol: float, field: str) -> Target:

@@ -15,6 +15,7 @@ from typing import Any
 from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, resolve
 from ..core.errors import ConfigError
 from ..core.params import Params
+from ..core.units import parse_number
 from .files import load_yaml, read_yaml
 
 __all__ = ["load_config", "load_materials", "materials_file", "parse_overrides"]
@@ -71,6 +72,14 @@ def parse_overrides(items: Iterable[str] | Mapping[str, Any] | None) -> dict[str
             v = value
         if isinstance(v, Mapping | list):
             raise ConfigError(f"--set {path.strip()}", value, "must be a single value")
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            # YAML 1.1 reads '1_000' and '1:30' (base 60) and '0x10' as ints and '.inf' as a float: a number
+            # typed on the command line stays a number only when it is a plain decimal (core.units' grammar);
+            # anything else stays text, so the quantity reader refuses it with its hint
+            try:
+                parse_number(value, f"--set {path.strip()}")
+            except ConfigError:
+                v = value.strip()
         out[path.strip()] = value.strip() if v is None else v
     return out
 

@@ -20,7 +20,6 @@ points, units of the wrong dimension.
 from __future__ import annotations
 
 import csv
-import math
 import re
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from ..core.data import MEASURABLE, SummaryTable, TrackedRun
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
 from ..core.params import field_info
-from ..core.units import parse_quantity
+from ..core.units import parse_number, parse_unit
 from .config import load_materials
 from .files import read_text
 
@@ -61,10 +60,8 @@ _HEADER = re.compile(r"^\s*([^\[\(]+?)\s*(?:[\[\(]\s*(.*?)\s*[\]\)])?\s*$")
 
 def _scale(dimension: str, unit: str, field: str) -> float:
     """SI value of one ``unit`` for a column of ``dimension`` (raises ConfigError naming ``field``)."""
-    if dimension == "dimensionless" and unit == "":
-        return 1.0
     try:
-        return parse_quantity(f"1 {unit}", dimension, field)
+        return parse_unit(unit, dimension, field)
     except ConfigError as e:
         raise ConfigError(field, unit, e.rule.replace("needs an angle unit", "must be an angle unit")) from None
 
@@ -93,21 +90,14 @@ def _split_header(cell: str, fname: str) -> tuple[str, str | None]:
 
 
 def _number(raw: str, where: str, column: str) -> float:
+    """A cell: a plain number by core.units' grammar (no decimal comma, digit groups, unicode digits, NaN)."""
     try:
-        v = float(raw)
-    except ValueError:
-        raise ConfigError(where, raw, f"column {column!r} must be a number") from None
-    if not math.isfinite(v):
-        raise ConfigError(where, raw, f"column {column!r} must be a finite number (NaN/inf are not data)")
-    return v
-
-
-def _is_number(raw: str) -> bool:
-    try:
-        float(raw)
-    except ValueError:
-        return False
-    return True
+        return parse_number(raw, where)
+    except ConfigError as e:
+        if e.rule == "must be finite":
+            raise ConfigError(where, raw, f"column {column!r} must be a finite number (NaN/inf are not data)") from None
+        hint = f" ({e.rule})" if " -- " in e.rule else ""  # decimal comma, digit groups, ...: the grammar's hint
+        raise ConfigError(where, raw, f"column {column!r} must be a number{hint}") from None
 
 
 def sniff_kind(path: str | Path) -> str:
@@ -240,7 +230,7 @@ def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
             dim, scale = spec
             if scale is None:
                 try:
-                    value = parse_value(name, float(raw) if dim == "dimensionless" and _is_number(raw) else raw)
+                    value = parse_value(name, raw)  # a unit string, or a plain number for a coefficient
                 except ConfigError as e:
                     raise ConfigError(where, raw, f"{name} {e.rule}") from None
             else:

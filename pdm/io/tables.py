@@ -13,7 +13,7 @@ from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.params import field_info
-from ..core.units import parse_quantity, ureg
+from ..core.units import parse_number, parse_quantity, parse_unit
 from .examples import shipped_table_specs
 from .files import read_text
 from .specs import load_spec
@@ -22,7 +22,14 @@ from .store import read_folder
 __all__ = ["compare", "read_reference"]
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[]+?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
-_SI = {"R": "m", "R_max": "m", "d_max": "m", "t_quarter": "s", "mass": "kg", "a0": "m/s^2"}
+_SI = {
+    "R": "length",
+    "R_max": "length",
+    "d_max": "length",
+    "t_quarter": "time",
+    "mass": "mass",
+    "a0": "acceleration",
+}  # dimension
 
 
 def read_reference(path: str | Path):
@@ -45,18 +52,21 @@ def read_reference(path: str | Path):
                 out[name] = vals.to_numpy(dtype=object)
             elif name in config_paths():
                 dim = field_info(name)["dim"]
-                out[name] = np.array(
-                    [parse_quantity(f"{v} {unit}".strip() if unit else float(v), dim, name) for v in vals]
-                )
+                if unit:
+                    scale = parse_unit(unit, dim, f"{path}: {col}")
+                    out[name] = np.array([parse_number(v, f"{path}: {col}") * scale for v in vals])
+                else:
+                    out[name] = np.array([parse_quantity(parse_number(v, f"{path}: {col}"), dim, name) for v in vals])
             elif unit == "%":
-                out[name] = vals.astype(float).to_numpy() / 100.0
+                out[name] = np.array([parse_number(v, f"{path}: {col}") / 100.0 for v in vals])
             elif unit:
                 si = _SI.get(name)
                 if si is None:
                     raise ConfigError(f"{path}: {col}", unit, "unknown reference quantity")
-                out[name] = np.array([ureg().Quantity(float(v), unit).to(si).magnitude for v in vals])
+                scale = parse_unit(unit, _SI[name], f"{path}: {col}")
+                out[name] = np.array([parse_number(v, f"{path}: {col}") * scale for v in vals])
             else:
-                out[name] = vals.astype(float).to_numpy()
+                out[name] = np.array([parse_number(v, f"{path}: {col}") for v in vals])
         except ValueError as e:
             if isinstance(e, ConfigError):
                 raise
