@@ -1,7 +1,7 @@
 """``pdm-sim``: the command line, a thin layer of argparse over the Python API.
 
 One module per subcommand (``run``, ``sweep``, ``sensitivity``/``report``, ``compare``, ``fit``, ``design``,
-``examples``), each with ``register(subparsers)``. This package is the only place that makes the process-wide JAX
+``examples``), each with ``register(subparsers)``, listed in :data:`COMMANDS` and imported only when used. This package is the only place that makes the process-wide JAX
 settings (:func:`pdm.setup_jax`). Bad input -> one line on stderr (field, value, rule), exit code 2, nothing
 written; stdout carries the result only.
 """
@@ -9,16 +9,28 @@ written; stdout carries the result only.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 
 from ..core.errors import ConfigError, UsageError, one_line
 from ..core.version import __version__
-from . import compare, design, examples, fit, report, run, sensitivity, sweep
 
-__all__ = ["build_parser", "main"]
+__all__ = ["COMMANDS", "build_parser", "main"]
 
-_COMMANDS = (run, sweep, sensitivity, report, compare, fit, design, examples)
+#: The subcommands, in the order ``--help`` lists them: name -> (module under pdm.cli, one-line help). A module has
+#: ``register(subparsers)``. Adding a subcommand is one line here; its module is imported only when that command
+#: is used, so ``pdm-sim --help`` and an argument error never load JAX, MuJoCo, pandas or matplotlib.
+COMMANDS = {
+    "run": ("run", "simulate one object (paper model, rolling model or twin)"),
+    "sweep": ("sweep", "run a parameter sweep from a YAML spec (chunked, resumable, Dask-ready)"),
+    "sensitivity": ("sensitivity", "a sweep plus its local (AD) and global (Sobol/Morris) sensitivity"),
+    "report": ("report", "an HTML report (figures embedded) of a results folder"),
+    "compare": ("compare", "the paper's Tables 1-3 beside the paper model, the rolling model and the twin"),
+    "fit": ("fit", "fit model parameters to tracked trajectories or summary tables"),
+    "design": ("design", "inverse design: parameters whose motion meets targets"),
+    "examples": ("examples", "list the shipped configs and sweep specs, or copy them into a folder"),
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -29,21 +41,35 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _chosen(argv) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option), if it is one of ours."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else None
+    return None
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser; with ``argv`` only the named subcommand's module is imported and registered in full (the others
+    appear in ``--help`` by name and help line); without, every subcommand is registered."""
     parser = _Parser(
         prog="pdm-sim", description="Passive dynamic manipulation of a two-wheel object on an incline, simulated."
     )
 
     parser.add_argument("--version", action="version", version=f"pdm-sim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for mod in _COMMANDS:
-        mod.register(sub)
+    chosen = _chosen(argv) if argv is not None else None
+    for name, (module, help_line) in COMMANDS.items():
+        if argv is None or name == chosen:
+            importlib.import_module(f".{module}", __name__).register(sub)
+        else:
+            sub.add_parser(name, help=help_line, add_help=False)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except (ConfigError, UsageError) as e:

@@ -7,7 +7,6 @@ from typing import Any
 
 from ..core.errors import UsageError
 from ..core.jaxsetup import setup_jax
-from ..io.outputs import check_file_target
 
 __all__ = ["check_output_path", "free_from_flags", "start_jax"]
 
@@ -22,6 +21,8 @@ def check_output_path(path: str | None, suffixes: tuple[str, ...], flag: str, ov
     write (unless ``overwrite``)."""
     if path is None:
         return
+    from ..io.outputs import check_file_target
+
     if not path.lower().endswith(suffixes):
         raise UsageError(f"{flag}: {path!r}: must end with {' or '.join(suffixes)}")
     parent = Path(path).resolve().parent

@@ -5,10 +5,6 @@ from __future__ import annotations
 import json
 
 from ..core.errors import UsageError
-from ..core.units import parse_quantity
-from ..io.files import atomic_write
-from ..io.tables import compare, default_models
-from ..models.batch import MODELS
 from .common import check_output_path, start_jax
 
 __all__ = ["register"]
@@ -37,6 +33,11 @@ def register(sub):
 
 
 def cmd_compare(args) -> int:
+    from ..core.units import parse_quantity
+    from ..io.files import atomic_write
+    from ..io.tables import compare, default_models
+    from ..models.batch import MODELS
+
     models = default_models() if args.models is None else [m.strip() for m in args.models.split(",") if m.strip()]
     for m in models:
         if m not in MODELS:

@@ -7,20 +7,15 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import UsageError
-from ..core.params import field_info
-from ..inverse.design import build_design, design
-from ..io.config import load_config
-from ..io.files import atomic_write
-from ..io.outputs import claim_folder
-from ..io.specs import load_design_spec
-from ..report.figures import design_figure
-from ..report.fit import fmt
 from .common import check_output_path, free_from_flags, start_jax
 
 __all__ = ["register"]
 
 
 def print_human(d):
+    from ..core.params import field_info
+    from ..report.fit import fmt
+
     print(f"model        {d.model}")
     print(f"status       {d.message}")
     for n, v in d.values.items():
@@ -68,6 +63,13 @@ def register(sub):
 
 
 def cmd_design(args) -> int:
+    from ..inverse.design import build_design, design
+    from ..io.config import load_config
+    from ..io.files import atomic_write
+    from ..io.outputs import claim_folder
+    from ..io.specs import load_design_spec
+    from ..report.figures import design_figure
+
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     if args.spec:
         # The spec states targets, free parameters, tolerance and constraints: flags that would silently lose

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from ..io.examples import copy_examples, examples_root, list_examples
-
 __all__ = ["register"]
 
 
@@ -15,6 +13,8 @@ def register(sub):
 
 
 def cmd_examples(args) -> int:
+    from ..io.examples import copy_examples, examples_root, list_examples
+
     if args.dest is None:
         print(f"# shipped with pdm-sim ({examples_root()}); copy them with: pdm-sim examples DIR")
         for rel in list_examples():

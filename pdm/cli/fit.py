@@ -9,13 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError, UsageError
-from ..inverse.fit import fit
-from ..io.config import load_config
-from ..io.files import atomic_write
-from ..io.measurements import read_data, sniff_kind
-from ..io.outputs import claim_folder
-from ..io.specs import build_fit_problem, load_fit_spec
-from ..report.fit import print_human, render
 from .common import free_from_flags, start_jax
 
 __all__ = ["register"]
@@ -46,6 +39,10 @@ def register(sub):
 
 
 def _problem_from_flags(args):
+    from ..io.config import load_config
+    from ..io.measurements import read_data, sniff_kind
+    from ..io.specs import build_fit_problem
+
     if not args.data:
         raise UsageError("fit: give a SPEC.yaml or --data FILE.csv (with --base and --free)")
     if not args.free:
@@ -74,6 +71,12 @@ def _problem_from_flags(args):
 
 
 def cmd_fit(args) -> int:
+    from ..inverse.fit import fit
+    from ..io.files import atomic_write
+    from ..io.outputs import claim_folder
+    from ..io.specs import load_fit_spec
+    from ..report.fit import print_human, render
+
     if args.max_iter is not None and not 1 <= args.max_iter <= 100_000:
         raise UsageError(f"--max-iter: {args.max_iter}: must be from 1 to 100000")
     start_jax()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from ..report.html import write_report
 from .common import start_jax
 
 __all__ = ["register"]
@@ -17,6 +16,8 @@ def register(sub):
 
 
 def cmd_report(args) -> int:
+    from ..report.html import write_report
+
     start_jax()
     path = write_report(args.results, args.out, overwrite=args.overwrite)
     print(f"wrote {path}")

@@ -5,15 +5,10 @@ from __future__ import annotations
 import json
 
 from ..core.errors import UsageError
-from ..core.units import display_unit
-from ..io.config import load_config
-from ..io.files import atomic_write
-from ..io.outputs import trajectory_csv
-from ..models.batch import MODELS, simulate
-from ..report.figures import run_figure
-from ..report.snapshots import render_snapshots
-from ..runner import run_one
 from .common import check_output_path, start_jax
+
+# The heavy modules (JAX, MuJoCo, matplotlib behind them) are imported inside cmd_run: `pdm-sim run --help` and
+# an argument error answer without loading them.
 
 __all__ = ["register"]
 
@@ -32,6 +27,8 @@ def register(sub):
 
 
 def _print_human(res: dict):
+    from ..core.units import display_unit
+
     p = res["params"]
     mm, mm_k = display_unit("length")
     deg, deg_k = display_unit("angle")
@@ -64,6 +61,14 @@ def _print_human(res: dict):
 
 
 def cmd_run(args) -> int:
+    from ..io.config import load_config
+    from ..io.files import atomic_write
+    from ..io.outputs import trajectory_csv
+    from ..models.batch import MODELS, simulate
+    from ..report.figures import run_figure
+    from ..report.snapshots import render_snapshots
+    from ..runner import run_one
+
     if args.model not in MODELS:
         raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(MODELS)}")
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)

@@ -3,7 +3,6 @@ derivatives (what ``pdm-sim report`` draws)."""
 
 from __future__ import annotations
 
-from ..runner import _parse_scheduler, run_sensitivity
 from .common import start_jax
 from .sweep import add_run_flags
 
@@ -17,6 +16,8 @@ def register(sub):
 
 
 def cmd_sensitivity(args) -> int:
+    from ..runner import _parse_scheduler, run_sensitivity
+
     _parse_scheduler(args.scheduler)
     start_jax()
     out = run_sensitivity(

@@ -7,10 +7,6 @@ import math
 import time
 from pathlib import Path
 
-from ..core.metrics import STATUS
-from ..io.specs import load_spec
-from ..io.store import ResultsStore
-from ..runner import _parse_scheduler, run_sensitivity_stage, run_sweep
 from .common import start_jax
 
 __all__ = ["add_run_flags", "register"]
@@ -47,6 +43,11 @@ def register(sub):
 
 
 def cmd_sweep(args) -> int:
+    from ..core.metrics import STATUS
+    from ..io.specs import load_spec
+    from ..io.store import ResultsStore
+    from ..runner import _parse_scheduler, run_sensitivity_stage, run_sweep
+
     spec = load_spec(args.spec, args.overrides)
     _parse_scheduler(args.scheduler)
     out = Path(args.out) if args.out else Path("results") / spec.name

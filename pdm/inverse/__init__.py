@@ -2,8 +2,15 @@
 (``design``). The functions live in those modules (``pdm.inverse.fit.fit``, ``pdm.inverse.design.design``; both
 re-exported by ``pdm``)."""
 
-from .design import Design as Design
-from .design import DesignProblem as DesignProblem
-from .fit import FitProblem as FitProblem
-from .fit import FitResult as FitResult
-from .optimize import Optimizer as Optimizer
+from ..core.lazy import lazy_exports
+
+#: Exported name -> defining module, imported on first use (pdm.core.lazy: `import pdm` stays light).
+_EXPORTS = {
+    "Design": ".design",
+    "DesignProblem": ".design",
+    "FitProblem": ".fit",
+    "FitResult": ".fit",
+    "Optimizer": ".optimize",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -1,9 +1,16 @@
 """The fidelity levels (paper, rolling, twin) behind one interface, and the one batch engine."""
 
-from .batch import ANALYTIC_MODELS as ANALYTIC_MODELS
-from .batch import MODELS as MODELS
-from .batch import evaluate as evaluate
-from .batch import jacobian as jacobian
-from .batch import metrics as metrics
-from .batch import simulate as simulate
-from .batch import state_at as state_at
+from ..core.lazy import lazy_exports
+
+#: Exported name -> defining module, imported on first use (pdm.core.lazy: `import pdm` stays light).
+_EXPORTS = {
+    "ANALYTIC_MODELS": ".batch",
+    "MODELS": ".batch",
+    "evaluate": ".batch",
+    "jacobian": ".batch",
+    "metrics": ".batch",
+    "simulate": ".batch",
+    "state_at": ".batch",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

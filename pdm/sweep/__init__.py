@@ -1,9 +1,16 @@
 """Sweep specs (validated mappings) and their expansion into combinations: pure, no file access."""
 
-from .expand import expand_spec as expand_spec
-from .expand import from_unit as from_unit
-from .expand import salib_problem as salib_problem
-from .expand import sample_table as sample_table
-from .spec import ParamSpec as ParamSpec
-from .spec import SweepSpec as SweepSpec
-from .spec import build_spec as build_spec
+from ..core.lazy import lazy_exports
+
+#: Exported name -> defining module, imported on first use (pdm.core.lazy: `import pdm` stays light).
+_EXPORTS = {
+    "expand_spec": ".expand",
+    "from_unit": ".expand",
+    "salib_problem": ".expand",
+    "sample_table": ".expand",
+    "ParamSpec": ".spec",
+    "SweepSpec": ".spec",
+    "build_spec": ".spec",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -5,8 +5,15 @@ trajectory, slip and metrics (pure JAX); ``mjx`` -- the MJX backend (vmapped, fo
 ``native`` -- native MuJoCo (``mujoco.batch``, fast on CPU). Batches run through :mod:`pdm.models.batch`.
 """
 
-from .analysis import TwinRecord as TwinRecord
-from .analysis import TwinSlip as TwinSlip
-from .analysis import analyse as analyse
-from .mjcf import build_mjcf as build_mjcf
-from .mjcf import model_fields as model_fields
+from ...core.lazy import lazy_exports
+
+#: Exported name -> defining module, imported on first use (pdm.core.lazy: `import pdm` stays light).
+_EXPORTS = {
+    "TwinRecord": ".analysis",
+    "TwinSlip": ".analysis",
+    "analyse": ".analysis",
+    "build_mjcf": ".mjcf",
+    "model_fields": ".mjcf",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
