@@ -21,14 +21,16 @@ share the job type and the store protocol; splitting them would spread one contr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import sys
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
+import jax
 import numpy as np
 
 from .analysis import sensitivity as _sens
@@ -47,12 +49,15 @@ from .sweep.spec import SweepSpec
 
 __all__ = [
     "LocalSensitivity",
+    "Phases",
     "Progress",
+    "SensitivityRun",
     "fit_spec",
     "run_one",
     "run_sensitivity",
     "run_sensitivity_stage",
     "run_sweep",
+    "sensitivity_run",
 ]
 
 
@@ -90,6 +95,61 @@ class Progress:
             self.bar.close()
         elif self.enabled:
             print(f"{self.desc}: done in {time.perf_counter() - self.t0:.1f} s", file=sys.stderr, flush=True)
+
+
+class Phases:
+    """Phases of unknown length on stderr, for the commands without a row count to show (run, fit, design,
+    compare, a sweep's first chunk while it compiles): ``phases("compiling the rolling model for 1 row")`` starts
+    one (ending the previous one). A phase that ends within ``after`` seconds prints nothing; a longer one prints
+    ``pdm-sim: <desc> ...`` when it passes that mark and ``pdm-sim: <desc>: done in 5.2 s`` when it ends -- so a
+    user knows it is not hung, and a fast answer stays quiet. ``enabled=False`` silences it. Use as a context
+    manager (the last phase ends on exit)."""
+
+    def __init__(self, enabled: bool | None = None, after: float = 2.0):
+        import threading
+
+        self.enabled, self.after = enabled is not False, after
+        self._lock = threading.Lock()
+        self._timer = None
+        self._desc, self._t0, self._shown = None, 0.0, False
+
+    def _say(self, text: str):
+        from tqdm.auto import tqdm
+
+        tqdm.write(f"pdm-sim: {text}", file=sys.stderr)  # above a running bar, if there is one
+        sys.stderr.flush()
+
+    def _announce(self, desc: str):
+        with self._lock:
+            if self._desc == desc and not self._shown:
+                self._shown = True
+                self._say(f"{desc} ...")
+
+    def end(self):
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
+            if self._shown:
+                self._say(f"{self._desc}: done in {time.perf_counter() - self._t0:.1f} s")
+            self._desc, self._timer, self._shown = None, None, False
+
+    def __call__(self, desc: str):
+        import threading
+
+        self.end()
+        if not self.enabled:
+            return
+        with self._lock:
+            self._desc, self._t0 = desc, time.perf_counter()
+            self._timer = threading.Timer(self.after, self._announce, args=(desc,))
+            self._timer.daemon = True
+            self._timer.start()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.end()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -472,8 +532,13 @@ def run_sweep(
         try:
             if sched is None:
                 # One chunk in flight while the previous one is stored (the engine dispatches asynchronously).
-                for job in jobs():
-                    on_done(job, _evaluate_job(job))
+                with Phases(progress) as phase:
+                    for k, job in enumerate(jobs()):
+                        if k == 0:  # the first chunk traces and compiles (or loads from the cache) the kernel
+                            phase(f"{spec.name}: compiling the {spec.model} model for {size:,} rows (first chunk)")
+                        res = _evaluate_job(job)
+                        phase.end()
+                        on_done(job, res)
             else:
                 _run_dask(conn[0], jobs(), on_done)
             complete = True
@@ -545,6 +610,36 @@ def run_sensitivity_stage(store: ResultsStore, spec: SweepSpec, df, progress: bo
     return info
 
 
+class SensitivityRun(NamedTuple):
+    """What :func:`sensitivity_run` did: the results folder, and whether it was complete before (nothing was
+    recomputed: the sweep and its sensitivity stage were both finished)."""
+
+    out: Path
+    already_complete: bool
+
+
+def sensitivity_run(
+    spec_path,
+    out=None,
+    overrides=None,
+    resume: bool = False,
+    scheduler=None,
+    progress: bool | None = None,
+    overwrite: bool = False,
+) -> SensitivityRun:
+    """Run (or resume, or find complete) the sweep of ``spec_path`` with its derivative columns, then its
+    sensitivity stage."""
+    spec = spec_path if isinstance(spec_path, SweepSpec) else _specs.load_spec(spec_path, overrides)
+    if not spec.sensitivity:
+        spec = dataclasses.replace(spec, sensitivity={"local": True})
+    out = Path(out) if out else Path("results") / spec.name
+    df = run_sweep(spec, out=out, resume=resume, scheduler=scheduler, progress=progress, overwrite=overwrite)
+    with ResultsStore.reopen(out) as store:
+        stage_done = bool((store.manifest.get("sensitivity_results") or {}).get("complete"))
+        run_sensitivity_stage(store, spec, df, progress)
+    return SensitivityRun(out, df.attrs.get("pdm_state") == "complete" and stage_done)
+
+
 def run_sensitivity(
     spec_path,
     out=None,
@@ -555,18 +650,22 @@ def run_sensitivity(
     overwrite: bool = False,
 ) -> Path:
     """Run (or resume, or find complete) the sweep of ``spec_path`` with its derivative columns, then its
-    sensitivity stage; returns the results folder."""
-    spec = spec_path if isinstance(spec_path, SweepSpec) else _specs.load_spec(spec_path, overrides)
-    if not spec.sensitivity:
-        spec = dataclasses.replace(spec, sensitivity={"local": True})
-    out = Path(out) if out else Path("results") / spec.name
-    df = run_sweep(spec, out=out, resume=resume, scheduler=scheduler, progress=progress, overwrite=overwrite)
-    with ResultsStore.reopen(out) as store:
-        run_sensitivity_stage(store, spec, df, progress)
-    return out
+    sensitivity stage; returns the results folder (:func:`sensitivity_run` also says whether it was complete)."""
+    return sensitivity_run(spec_path, out, overrides, resume, scheduler, progress, overwrite).out
 
 
 # ------------------------------------------------------------------------------------------------- one run
+@functools.partial(jax.jit, static_argnames=("paper",))
+def _mass_inertia(obj, paper: bool):
+    """(M, 3x3 inertia about the CoG) of the paper's or the tilted geometry: one compiled call (op by op, the
+    geometry's ~25 scalar operations each compiled a kernel: ~2 s of a single run on 2 loaded cores)."""
+    if paper:
+        g = paper_geometry(obj)
+        return g.M, g.inertia_matrix()
+    g = tilted_geometry(obj)
+    return g.M, g.inertia_about_cog()
+
+
 def run_one(params: Params, model: str) -> dict:
     """Everything ``pdm-sim run --json`` prints, for one parameter set (SI units; non-finite values as None)."""
 
@@ -574,12 +673,8 @@ def run_one(params: Params, model: str) -> dict:
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))
-    if model == "paper":
-        g = paper_geometry(params.object)
-        mass, inertia = float(g.M), np.asarray(g.inertia_matrix())
-    else:
-        g = tilted_geometry(params.object)
-        mass, inertia = float(g.M), np.asarray(g.inertia_about_cog())
+    mass, inertia = _mass_inertia(params.object, model == "paper")
+    mass, inertia = float(mass), np.asarray(inertia)
 
     def num(x):
         x = float(x)

@@ -37,6 +37,7 @@ def cmd_compare(args) -> int:
     from ..io.files import atomic_write
     from ..io.tables import compare, default_models
     from ..models.batch import MODELS
+    from ..runner import Phases
 
     models = default_models() if args.models is None else [m.strip() for m in args.models.split(",") if m.strip()]
     for m in models:
@@ -47,7 +48,8 @@ def cmd_compare(args) -> int:
         raise UsageError("--tol-t/--tol-r: tolerances must be positive (--tol-t a fraction below 1)")
     check_output_path(args.out, (".md", ".json"), "--out", args.overwrite)
     start_jax()
-    c = compare(args.paths, models=models, fit=not args.no_fit, tol_t=args.tol_t, tol_R=tol_R)
+    with Phases() as phase:
+        c = compare(args.paths, models=models, fit=not args.no_fit, tol_t=args.tol_t, tol_R=tol_R, progress=phase)
     text = c.to_markdown()
     print(text)
     if args.out:

@@ -14,6 +14,7 @@ __all__ = ["register"]
 
 def print_human(d):
     from ..core.params import field_info
+    from ..inverse.design import CONSTRAINT_DIMENSIONS
     from ..report.fit import fmt
 
     print(f"model        {d.model}")
@@ -24,9 +25,10 @@ def print_human(d):
     for t in d.targets:
         print(f"target       {t['target']}: error {100 * t['error']:.3g}% ({'met' if t['met'] else 'MISSED'})")
     for c in d.constraints:
+        dim = CONSTRAINT_DIMENSIONS.get(c["name"], "dimensionless")  # shown in mm, kg like the parameters
         print(
-            f"constraint   {c['name']}: {c['value']:.5g} ({c['kind']} {c['limit']:.5g}) "
-            f"{'ok' if c['ok'] else 'VIOLATED'}"
+            f"constraint   {c['name']}: {fmt(c['name'], dim, c['value'], 5)} ({c['kind']} "
+            f"{fmt(c['name'], dim, c['limit'], 5)}) {'ok' if c['ok'] else 'VIOLATED'}"
         )
     tc = d.twin_check
     if tc.get("available"):
@@ -69,6 +71,7 @@ def cmd_design(args) -> int:
     from ..io.outputs import claim_folder
     from ..io.specs import load_design_spec
     from ..report.figures import design_figure
+    from ..runner import Phases
 
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     if args.spec:
@@ -121,7 +124,10 @@ def cmd_design(args) -> int:
     if args.out:
         claim_folder(args.out, "design", args.overwrite)
     start_jax()
-    d = design(problem)
+    with Phases() as phase:
+        twin = " and its check in the twin" if problem.twin_check else ""
+        phase(f"design: {len(problem.free)} free parameters, {problem.model} model (compiling, optimising){twin}")
+        d = design(problem)
     if args.out:
         atomic_write(
             Path(args.out) / "design.json",
@@ -134,4 +140,7 @@ def cmd_design(args) -> int:
         print(json.dumps(d.to_json(), indent=2, allow_nan=False))
     else:
         print_human(d)
+        for path in ([f"{args.out}/design.json", f"{args.out}/design.png"] if args.out else []) + [args.plot]:
+            if path:
+                print(f"wrote {path}")
     return 0 if d.feasible else 1

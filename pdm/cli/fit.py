@@ -24,6 +24,9 @@ def register(sub):
     p.add_argument("--free", action="append", default=[], metavar="PATH[=INITIAL]", help="a free parameter")
     p.add_argument("--bounds", action="append", default=[], metavar="PATH=LO,HI", help="bounds of a free parameter")
     p.add_argument("--noise", metavar="VALUE", help="tracked runs: position noise (e.g. '0.5 mm'); summaries: '1%%'")
+    p.add_argument(
+        "--heading-noise", metavar="ANGLE", help="tracked runs: heading noise (e.g. '0.5 deg'; default 1 deg)"
+    )
     p.add_argument("--no-time-offset", action="store_true", help="do not fit the release time of tracked runs")
     p.add_argument("--max-iter", type=int, default=None, help="L-BFGS iteration limit")
     p.add_argument(
@@ -55,9 +58,13 @@ def _problem_from_flags(args):
         if not Path(f).is_file():
             raise ConfigError("--data", f, "file does not exist")
         kind = sniff_kind(f)
-        if args.noise:
+        if args.heading_noise and kind != "trajectory":
+            raise UsageError(f"--heading-noise: {f}: is a summary table (the heading noise is for tracked runs)")
+        if args.noise or args.heading_noise:
             if kind == "trajectory":
-                entry["noise"] = {"xy": args.noise}
+                entry["noise"] = {"xy": args.noise} if args.noise else {}
+                if args.heading_noise:
+                    entry["noise"]["heading"] = args.heading_noise
             else:
                 tab = read_data(f, "summary")
                 entry["noise"] = {m: args.noise for m in tab.measured}
@@ -76,13 +83,24 @@ def cmd_fit(args) -> int:
     from ..io.outputs import claim_folder
     from ..io.specs import load_fit_spec
     from ..report.fit import print_human, render
+    from ..runner import Phases
 
     if args.max_iter is not None and not 1 <= args.max_iter <= 100_000:
         raise UsageError(f"--max-iter: {args.max_iter}: must be from 1 to 100000")
     start_jax()
     if args.spec:
-        if args.data or args.free or args.base or args.bounds or args.noise or args.no_time_offset:
-            raise UsageError("fit: give either SPEC.yaml or --data/--base/--free/--bounds/--noise, not both")
+        if (
+            args.data
+            or args.free
+            or args.base
+            or args.bounds
+            or args.noise
+            or args.heading_noise
+            or args.no_time_offset
+        ):
+            raise UsageError(
+                "fit: give either SPEC.yaml or --data/--base/--free/--bounds/--noise/--heading-noise, not both"
+            )
         problem = load_fit_spec(args.spec, args.overrides)
         if args.model:
             problem = dataclasses.replace(problem, model=args.model)
@@ -94,7 +112,9 @@ def cmd_fit(args) -> int:
         problem = _problem_from_flags(args)
     if args.out:
         claim_folder(args.out, "fit", args.overwrite)  # before the work: a folder that is not ours is refused now
-    result = fit(problem)
+    with Phases() as phase:
+        phase(f"fit: {len(problem.free)} free parameters, {problem.model} model (compiling, then L-BFGS)")
+        result = fit(problem)
     if args.out:
         for name, data in render(result).items():
             atomic_write(Path(args.out) / name, data)

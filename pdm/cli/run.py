@@ -67,7 +67,7 @@ def cmd_run(args) -> int:
     from ..models.batch import MODELS, simulate
     from ..report.figures import run_figure
     from ..report.snapshots import render_snapshots
-    from ..runner import run_one
+    from ..runner import Phases, run_one
 
     if args.model not in MODELS:
         raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(MODELS)}")
@@ -76,15 +76,20 @@ def cmd_run(args) -> int:
     check_output_path(args.trajectory, (".csv",), "--trajectory", args.overwrite)
     params = load_config(args.config, args.overrides)
     start_jax()
-    res = run_one(params, args.model)
-    if args.plot or args.trajectory or args.snapshots:
-        traj = simulate(params, args.model)
-        if args.trajectory:
-            atomic_write(args.trajectory, trajectory_csv(traj))
-        if args.plot:
-            atomic_write(args.plot, run_figure(params, args.model, traj, res))
-        if args.snapshots:
-            render_snapshots(params, traj, args.snapshots)
+    with Phases() as phase:  # a line on stderr only for a phase over ~2 s (a compile without a warm cache)
+        phase(f"compiling and evaluating the {args.model} model for 1 row")
+        res = run_one(params, args.model)
+        if args.plot or args.trajectory or args.snapshots:
+            phase(f"the {args.model} model's trajectory")
+            traj = simulate(params, args.model)
+            if args.trajectory:
+                atomic_write(args.trajectory, trajectory_csv(traj))
+            if args.plot:
+                phase("drawing the figures")
+                atomic_write(args.plot, run_figure(params, args.model, traj, res))
+            if args.snapshots:
+                phase("drawing the snapshots")
+                render_snapshots(params, traj, args.snapshots, model=args.model)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:

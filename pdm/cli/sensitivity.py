@@ -16,11 +16,11 @@ def register(sub):
 
 
 def cmd_sensitivity(args) -> int:
-    from ..runner import _parse_scheduler, run_sensitivity
+    from ..runner import _parse_scheduler, sensitivity_run
 
     _parse_scheduler(args.scheduler)
     start_jax()
-    out = run_sensitivity(
+    run = sensitivity_run(
         args.spec,
         args.out,
         args.overrides,
@@ -29,5 +29,6 @@ def cmd_sensitivity(args) -> int:
         progress=False if args.no_progress else None,
         overwrite=args.overwrite,
     )
-    print(f"results in {out}; report: pdm-sim report {out}")
+    done = " (already complete: nothing recomputed)" if run.already_complete else ""
+    print(f"results in {run.out}{done}; report: pdm-sim report {run.out}")
     return 0

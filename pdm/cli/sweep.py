@@ -42,6 +42,27 @@ def register(sub):
     p.set_defaults(func=cmd_sweep)
 
 
+def _describe_parameter(p) -> str:
+    """A swept parameter in the paper's units (mm, deg, ...) with its unit, as a user wrote it."""
+    from ..core.params import field_info
+    from ..core.units import format_quantity
+
+    if p.categorical:
+        return f"{len(p.values)} values ({', '.join(map(str, p.values))})"
+    dim = field_info(p.path)["dim"]
+
+    def q(v):
+        return format_quantity(v, dim, 6)
+
+    if p.values is not None:
+        vals = [q(v) for v in p.values]
+        return f"{len(vals)} values ({', '.join(vals) if len(vals) <= 6 else f'{vals[0]} ... {vals[-1]}'})"
+    if p.mu is not None:
+        return f"{p.distribution}, mu {q(p.mu)}, sigma {q(p.sigma)}"
+    num = f", {p.num} points" if p.num else ""
+    return f"{p.distribution} [{q(p.low)}, {q(p.high)}]{num}"
+
+
 def cmd_sweep(args) -> int:
     from ..core.metrics import STATUS
     from ..io.specs import load_spec
@@ -54,13 +75,13 @@ def cmd_sweep(args) -> int:
     n = spec.n_rows
     size = max(1, min(spec.chunk_size, n))
     if args.dry_run:
+        k = math.ceil(n / size)
         print(
-            f"sweep {spec.name}: model {spec.model}, method {spec.method}, {n} combinations in "
-            f"{math.ceil(n / size)} chunks of {size}"
+            f"sweep {spec.name}: model {spec.model}, method {spec.method}, {n:,} combination{'s' * (n != 1)} in "
+            f"{k:,} chunk{'s' * (k != 1)} of {size:,}"
         )
         for p in spec.parameters:
-            what = f"{len(p.values)} values" if p.values is not None else f"{p.distribution} [{p.low}, {p.high}]"
-            print(f"  {p.path}: {what}")
+            print(f"  {p.path}: {_describe_parameter(p)}")
         print(f"  outputs: {', '.join(spec.outputs)}; results -> {out}")
         return 0
     start_jax()

@@ -61,6 +61,8 @@ _N_CONS = 5  # mu, mass max, mass min, r_big - r_small, L0 - b
 
 
 _CONS_NAMES = ("mu_required_max", "mass_max", "mass_min", "r_big - r_small", "axle_length - wheel_width")
+#: Constraint name -> dimension of its value and limit (core.units; what a report shows them in).
+CONSTRAINT_DIMENSIONS = dict(zip(_CONS_NAMES, ("dimensionless", "mass", "mass", "length", "length")))
 
 
 _REG = 1e-8

@@ -4,7 +4,7 @@ handed to :mod:`pdm.analysis.compare` for the numbers (``pdm-sim compare``, :fun
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -114,11 +114,13 @@ def compare(
     fit: bool = True,
     tol_t: float = 0.02,
     tol_R: float = 0.005,
+    progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Compare the paper's tables with our models. ``paths``: results folders (a sweep's DIR, or a folder of
     them), sweep specs with a ``reference:``, or nothing (the shipped Tables 1-3). ``models`` are evaluated
     in-process on each table's rows at the stated settings; results folders add their model (and settings) as
-    further sources. ``tol_t`` relative, ``tol_R`` in m."""
+    further sources. ``tol_t`` relative, ``tol_R`` in m. ``progress(text)`` is called as each table starts
+    (``pdm-sim compare`` shows it on stderr when a table takes more than ~2 s)."""
     paths = [Path(p) for p in (paths or [])]
     specs: list[Path] = [p for p in paths if p.suffix in (".yaml", ".yml")]
     for p in paths:
@@ -147,12 +149,17 @@ def compare(
     models = list(models) if models is not None else default_models()
     tables = {}
     for sp in specs:
+        if progress is not None:
+            fits = " and the fits" if fit else ""
+            progress(f"compare: {Path(sp).stem}: the {', '.join(models)} models{fits}")
         t = _table(Path(sp), results, models, fit, tol_t, tol_R)
         if t.common_slope is not None and "rolling" in models and "platform.slope" not in t.spec.swept_paths:
             # Re-run the table at the slope its rows point to, beside the stated one.
             first, slope = t.findings, t.common_slope
             over = (f"platform.slope={slope:g} deg",)
             again = tuple((m, over) for m in ("rolling", "twin", "penalty") if m in models)
+            if progress is not None:
+                progress(f"compare: {Path(sp).stem} again at {over[0]}")
             t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
             label = f"rolling [{over[0]}]"
             n_yes = int((t.verdicts[label] == "yes").sum())

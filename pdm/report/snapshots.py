@@ -90,7 +90,9 @@ def _poses_from_trajectory(p: Params, traj, idx):
     return out
 
 
-def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360), timeout: float = 120.0) -> str:
+def render_snapshots(
+    p: Params, traj, path_png: str, n: int = 6, size=(480, 360), timeout: float = 120.0, model: str = "twin"
+) -> str:
     """Six snapshots of the object on the incline along its path (like the paper's Figs. 8 and 11), as a PNG.
 
     Draws with MuJoCo's offscreen renderer when an OpenGL backend works (tried in a subprocess, so that a missing
@@ -99,7 +101,7 @@ def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360)
     :class:`~pdm._rolling.Trajectory` (the pose is rebuilt from the wheel centres; the trajectory frame is the
     twin's world frame). The view looks down on the surface; gray: the small wheel centre's path so far, black:
     the circle of eq. (7) about P (red mark). Returns the method used: ``"mujoco-egl"``, ``"mujoco-osmesa"``,
-    ``"mujoco-glfw"`` or ``"matplotlib"``.
+    ``"mujoco-glfw"`` or ``"matplotlib"``. ``model``: the model that made ``traj`` (named in the title).
     """
     import json
     import subprocess
@@ -134,7 +136,7 @@ def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360)
             }
             for q, i in zip(poses, idx)
         ],
-        "suptitle": "Six snapshots (seen from above the surface; down the slope is up in the picture); "
+        "suptitle": f"Six snapshots ({model} model; seen from above the surface; down the slope is up in the picture); "
         "black: circle (7) about P (red), gray: small wheel's path",
         "out": str(path_png),
     }
@@ -159,5 +161,5 @@ def render_snapshots(p: Params, traj, path_png: str, n: int = 6, size=(480, 360)
             if res.returncode == 0 and os.path.isfile(path_png):
                 return f"mujoco-{gl}"
 
-    atomic_write(path_png, snapshots_figure(p, "twin", traj, n=n))
+    atomic_write(path_png, snapshots_figure(p, model, traj, n=n))
     return "matplotlib"
