@@ -83,3 +83,18 @@ def test_main_report_in_headless_chromium(main_report, tmp_path):
 
     img = Image.open(shot)
     assert img.size[0] == 1200 and img.size[1] > 2000
+
+
+@pytest.mark.parametrize("ci", ["1", None])
+def test_no_chromium_is_decided_when_the_test_runs(ci, monkeypatch, tmp_path):
+    """A machine without chromium: a skip on a developer's machine, a failure in CI (decided at run time, from the
+    PATH and the CI variable as they are then, not when the module was collected)."""
+    monkeypatch.setenv("PATH", str(tmp_path))  # an empty folder: no chromium on it
+    if ci is None:
+        monkeypatch.delenv("CI", raising=False)
+        with pytest.raises(pytest.skip.Exception):
+            _chromium()
+    else:
+        monkeypatch.setenv("CI", ci)
+        with pytest.raises(pytest.fail.Exception, match="chromium is missing in CI"):
+            _chromium()
