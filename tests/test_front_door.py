@@ -161,3 +161,11 @@ def test_sensitivity_rerun_of_a_finished_folder_says_complete(tmp_path, capsys):
     assert "already complete" not in capsys.readouterr().out
     assert main(["sensitivity", str(spec), "--out", str(out), "--no-progress"]) == 0
     assert "(already complete: nothing recomputed)" in capsys.readouterr().out
+
+
+def test_readme_twin_map_time_is_the_benchmarks():
+    """The README's time for the twin's 20 x 20 map is the one benchmarks/twin.md measured (and says where)."""
+    readme = (ROOT / "README.md").read_text()
+    line = next(ln for ln in readme.splitlines() if "twin_sensitivity_map.yaml" in ln and "pdm-sim sensitivity" in ln)
+    assert "1 min 47 s, 2 cores: benchmarks/twin.md" in line
+    assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "twin.md").read_text()
