@@ -27,7 +27,8 @@ def setup_jax(x64: bool = True, cache_dir: str | None = None, host_devices: int 
 
     * ``x64`` -- float64 everywhere (every tolerance in the docs and tests assumes it);
     * ``cache_dir`` -- the persistent compilation cache (default :func:`default_cache_dir`; '' for none): later
-      processes and Dask workers reuse compiled code; point it only at a directory you trust;
+      processes and Dask workers reuse compiled code (every compiled function, however quick to compile); point
+      it only at a directory you trust;
     * ``host_devices`` -- split the CPU into N XLA host devices (``--xla_force_host_platform_device_count``) so
       that batches are sharded over N cores; only effective before JAX initialises its backends.
     """
@@ -41,5 +42,7 @@ def setup_jax(x64: bool = True, cache_dir: str | None = None, host_devices: int 
     cache = default_cache_dir() if cache_dir is None else cache_dir
     if cache:
         jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        # Every compiled function is kept, not only those over 0.5 s: a fit or a single run compiles dozens of
+        # 0.05-0.3 s functions, together seconds of every process on 2 cores; reading one back takes milliseconds.
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return jax

@@ -85,10 +85,19 @@ def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
 
 
 def simulate(p: Params, model: str = "rolling"):
-    """Time-sampled :class:`~pdm.Trajectory` of one parameter set (``simulation.n_frames`` samples)."""
+    """Time-sampled :class:`~pdm.Trajectory` of one parameter set (``simulation.n_frames`` samples).
+
+    Analytical models run as one compiled call per (model, static settings) and process: from host code, the
+    trajectory's thousands of small operations would otherwise each dispatch (and first compile) on their own --
+    tens of seconds of a fit's report on 2 cores. Inside a JAX transformation the call is inlined as usual."""
     check_model(model)
     if model == "twin":
         return twin_simulate_one(p)[0]
+    return _trajectory(p, model)
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _trajectory(p: Params, model: str):
     return ANALYTIC_MODELS[model].trajectory(p)
 
 
@@ -106,8 +115,20 @@ def state_at(p: Params, times, model: str = "rolling"):
     Cubic Hermite interpolation of the simulated trajectory (RK4, error far below 1e-9 rad at the default
     sampling) for the analytical models; linear for the twin's sampled frames.
     """
-    tr = simulate(p, model)
     times = jnp.asarray(times, dtype=jnp.result_type(float))
+    if model == "twin":  # the simulation is host code (native MuJoCo or a jitted MJX run); the rest is compiled
+        return _trajectory_state(simulate(p, model), times)
+    check_model(model)
+    return _state_at(p, times, model)
+
+
+_trajectory_state = jax.jit(trajectory_state)
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _state_at(p: Params, times, model: str):
+    """:func:`state_at` of an analytical model, one compiled call per (model, static settings, shape of times)."""
+    tr = ANALYTIC_MODELS[model].trajectory(p)
     heading, xy = trajectory_state(tr, times)
     if model in ("paper", "rolling"):
         # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
@@ -469,4 +490,7 @@ def twin_record_one(p: Params):
 
 def twin_simulate_one(p: Params):
     """(Trajectory, TwinSlip, Metrics) of one parameter set on the twin (see :func:`pdm.models.twin.analysis.analyse`)."""
-    return jax.jit(twin_analysis.analyse)(p, twin_record_one(p))
+    return _twin_analyse_one(p, twin_record_one(p))
+
+
+_twin_analyse_one = jax.jit(twin_analysis.analyse)  # one wrapper: compiled once per shape and process
