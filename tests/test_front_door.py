@@ -169,3 +169,19 @@ def test_readme_twin_map_time_is_the_benchmarks():
     line = next(ln for ln in readme.splitlines() if "twin_sensitivity_map.yaml" in ln and "pdm-sim sensitivity" in ln)
     assert "1 min 47 s, 2 cores: benchmarks/twin.md" in line
     assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "twin.md").read_text()
+
+
+def test_latency_benchmark_prints_one_json_record():
+    """benchmarks/latency.py runs a command as a user would and ends with one JSON object (smallest case)."""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "latency.py"), "--only", "help", "--cache", "cold", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    rec = json.loads(r.stdout.strip().splitlines()[-1])
+    (res,) = rec["results"]
+    assert res["name"] == "help" and res["cache"] == "cold" and res["rc"] == 0 and res["cpu_s"] > 0
+    assert rec["goals_s"] == {"help": 0.5}
