@@ -25,7 +25,7 @@ def register(sub):
     )
     p.add_argument("--models", default=None, help="models to evaluate here (default: paper,rolling,twin)")
     p.add_argument("--no-fit", action="store_true", help="skip the fits")
-    p.add_argument("--tol-t", type=float, default=0.02, help="relative tolerance on t_pi/2 (default 0.02)")
+    p.add_argument("--tol-t", default="0.02", help="relative tolerance on t_pi/2 (default 0.02, or e.g. '2 %%')")
     p.add_argument("--tol-r", default="5 mm", help="tolerance on R_max (default '5 mm')")
     p.add_argument("--out", metavar="FILE", help="also write the comparison (.md or .json)")
     p.add_argument("--overwrite", action="store_true", help="replace --out even if pdm-sim did not write it")
@@ -44,12 +44,13 @@ def cmd_compare(args) -> int:
         if m not in MODELS:
             raise UsageError(f"--models: {m!r}: must be among {', '.join(MODELS)}")
     tol_R = parse_quantity(args.tol_r, "length", "--tol-r")
-    if not 0 < args.tol_t < 1 or not tol_R > 0:
+    tol_t = parse_quantity(args.tol_t, "dimensionless", "--tol-t")  # the strict grammar: '0,02' is refused
+    if not 0 < tol_t < 1 or not tol_R > 0:
         raise UsageError("--tol-t/--tol-r: tolerances must be positive (--tol-t a fraction below 1)")
     check_output_path(args.out, (".md", ".json"), "--out", args.overwrite)
     start_jax()
     with Phases() as phase:
-        c = compare(args.paths, models=models, fit=not args.no_fit, tol_t=args.tol_t, tol_R=tol_R, progress=phase)
+        c = compare(args.paths, models=models, fit=not args.no_fit, tol_t=tol_t, tol_R=tol_R, progress=phase)
     text = c.to_markdown()
     print(text)
     if args.out:

@@ -54,7 +54,7 @@ def register(sub):
     p.add_argument("--free", action="append", default=[], metavar="PATH[=INITIAL]")
     p.add_argument("--bounds", action="append", default=[], metavar="PATH=LO,HI")
     p.add_argument("--tolerance", default=None, help="relative target tolerance (default 0.1%%)")
-    p.add_argument("--mu-safety", type=float, default=None, help="require mu_required_max <= mu_static / SAFETY")
+    p.add_argument("--mu-safety", default=None, help="require mu_required_max <= mu_static / SAFETY (e.g. 1.5)")
     p.add_argument("--mass", default=None, metavar="MIN,MAX", help="mass range, e.g. '1 kg,2 kg'")
     p.add_argument("--no-twin", action="store_true", help="skip the twin check")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
