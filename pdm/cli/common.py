@@ -41,7 +41,8 @@ def free_from_flags(free_items, bounds_items) -> dict[str, Any]:
         path, sep, rng = item.partition("=")
         parts = [s.strip() for s in rng.split(",")]
         if not sep or len(parts) != 2:
-            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'")
+            comma = " (a decimal comma? write 2.7 deg, not 2,7 deg)" if len(parts) > 2 else ""
+            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'{comma}")
         if path.strip() not in free:
             raise UsageError(f"--bounds: {path.strip()!r}: is not a --free parameter")
         free[path.strip()]["bounds"] = parts

@@ -110,7 +110,8 @@ def cmd_design(args) -> int:
         if args.mass:
             parts = [s.strip() or None for s in args.mass.split(",")]
             if len(parts) != 2:
-                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX")
+                comma = " (a decimal comma? write 1.5 kg, not 1,5 kg)" if len(parts) > 2 else ""
+                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX{comma}")
             cons["mass"] = parts
         problem = build_design(
             base,
