@@ -45,12 +45,13 @@ def test_help_and_argument_errors_load_no_numerics():
 
 def test_every_command_is_registered_once_with_its_help_line():
     """The lazy table (COMMANDS) and the modules agree: each module registers the subcommand named in the table."""
-    full = build_parser()
+    full = build_parser()  # every module imported and registered
     sub = next(a for a in full._actions if a.dest == "command")
     assert list(sub.choices) == list(COMMANDS)
-    lazy = build_parser(["--help"])
-    helps = {a.dest: a.help for a in next(a for a in lazy._actions if a.dest == "command")._choices_actions}
-    assert helps == {name: help_line for name, (_, help_line) in COMMANDS.items()}
+    registered = {a.dest: a.help for a in sub._choices_actions}  # the help each module gives its subcommand
+    assert registered == {name: help_line for name, (_, help_line) in COMMANDS.items()}
+    lazy = build_parser(["--help"])  # nothing imported: the table's lines
+    assert list(next(a for a in lazy._actions if a.dest == "command").choices) == list(COMMANDS)
 
 
 def test_dry_run_says_one_chunk_and_shows_display_units(capsys):
@@ -131,7 +132,7 @@ def test_phases_are_quiet_when_fast_and_say_so_when_slow(capsys):
 def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     """The MuJoCo job's title and the matplotlib fallback's both name the model that made the trajectory."""
     import pdm
-    from pdm.report import figures, snapshots
+    from pdm.report import snapshots
 
     titles = []
 
@@ -146,7 +147,6 @@ def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     traj = pdm.simulate(basic, "paper")
     assert snapshots.render_snapshots(basic, traj, str(tmp_path / "s.png"), model="paper") == "matplotlib"
     assert titles and titles[0].startswith("Six snapshots (paper model;") and seen == ["paper"]
-    assert figures.snapshots_figure is not None
 
 
 @pytest.mark.slow
