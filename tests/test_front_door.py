@@ -185,3 +185,14 @@ def test_latency_benchmark_prints_one_json_record():
     (res,) = rec["results"]
     assert res["name"] == "help" and res["cache"] == "cold" and res["rc"] == 0 and res["cpu_s"] > 0
     assert rec["goals_s"] == {"help": 0.5}
+
+
+def test_latency_table_quotes_the_recorded_runs():
+    """Every before/after number in benchmarks/README.md's issue-21 table is a recorded run of latency.py."""
+    rec = json.loads((ROOT / "benchmarks" / "latency_runs.json").read_text())
+    readme = (ROOT / "benchmarks" / "README.md").read_text()
+    table = readme[readme.index("## Issue 21: first answers") : readme.index("**Where the time went")]
+    assert len(rec["results"]) == 24  # 12 commands x cache states, before and after
+    for r in rec["results"]:
+        wall = f"{r['wall_s']:.2f}" if r["wall_s"] < 10 else f"{r['wall_s']:.1f}"
+        assert f"{wall} s / {r['cpu_s']:.2f} s" in table, r
