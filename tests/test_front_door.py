@@ -192,7 +192,7 @@ def test_latency_table_quotes_the_recorded_runs():
     rec = json.loads((ROOT / "benchmarks" / "latency_runs.json").read_text())
     readme = (ROOT / "benchmarks" / "README.md").read_text()
     table = readme[readme.index("## Issue 21: first answers") : readme.index("**Where the time went")]
-    assert len(rec["results"]) == 24 and len(rec["quieter"]["results"]) == 12  # before and after
+    assert len(rec["results"]) == 24 and len(rec["quieter"]["results"]) == 16  # before and after
     for r in rec["results"] + rec["quieter"]["results"]:
         wall = f"{r['wall_s']:.2f}" if r["wall_s"] < 10 else f"{r['wall_s']:.1f}"
         assert f"{wall} s / {r['cpu_s']:.2f} s" in table, r
