@@ -7,7 +7,6 @@ from typing import Any
 
 from ..core.errors import UsageError
 from ..core.jaxsetup import setup_jax
-from ..io.outputs import check_file_target
 
 __all__ = ["check_output_path", "free_from_flags", "start_jax"]
 
@@ -22,6 +21,8 @@ def check_output_path(path: str | None, suffixes: tuple[str, ...], flag: str, ov
     write (unless ``overwrite``)."""
     if path is None:
         return
+    from ..io.outputs import check_file_target
+
     if not path.lower().endswith(suffixes):
         raise UsageError(f"{flag}: {path!r}: must end with {' or '.join(suffixes)}")
     parent = Path(path).resolve().parent
@@ -40,7 +41,8 @@ def free_from_flags(free_items, bounds_items) -> dict[str, Any]:
         path, sep, rng = item.partition("=")
         parts = [s.strip() for s in rng.split(",")]
         if not sep or len(parts) != 2:
-            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'")
+            comma = " (a decimal comma? write 2.7 deg, not 2,7 deg)" if len(parts) > 2 else ""
+            raise UsageError(f"--bounds: {item!r}: must be PATH=LO,HI, e.g. platform.slope='1 deg,4 deg'{comma}")
         if path.strip() not in free:
             raise UsageError(f"--bounds: {path.strip()!r}: is not a --free parameter")
         free[path.strip()]["bounds"] = parts

@@ -8,23 +8,16 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import UsageError
-from ..core.params import field_info
-from ..inverse.design import build_design, design
-from ..io.config import load_config
-from ..io.files import atomic_write
-from ..io.outputs import claim_folder
-from ..io.specs import load_design_spec
-from ..io.tolerance import load_robust
-from ..report.figures import design_figure
-from ..report.fit import fmt
-from ..report.tolerance import robust_figure
-from ..runner import run_robust
 from .common import check_output_path, free_from_flags, start_jax
 
 __all__ = ["register"]
 
 
 def print_human(d):
+    from ..core.params import field_info
+    from ..inverse.design import CONSTRAINT_DIMENSIONS
+    from ..report.fit import fmt
+
     print(f"model        {d.model}")
     print(f"status       {d.message}")
     for n, v in d.values.items():
@@ -33,9 +26,10 @@ def print_human(d):
     for t in d.targets:
         print(f"target       {t['target']}: error {100 * t['error']:.3g}% ({'met' if t['met'] else 'MISSED'})")
     for c in d.constraints:
+        dim = CONSTRAINT_DIMENSIONS.get(c["name"], "dimensionless")  # shown in mm, kg like the parameters
         print(
-            f"constraint   {c['name']}: {c['value']:.5g} ({c['kind']} {c['limit']:.5g}) "
-            f"{'ok' if c['ok'] else 'VIOLATED'}"
+            f"constraint   {c['name']}: {fmt(c['name'], dim, c['value'], 5)} ({c['kind']} "
+            f"{fmt(c['name'], dim, c['limit'], 5)}) {'ok' if c['ok'] else 'VIOLATED'}"
         )
     tc = d.twin_check
     if tc.get("available"):
@@ -46,6 +40,9 @@ def print_human(d):
 
 
 def print_robust(rep):
+    from ..core.params import field_info
+    from ..report.fit import fmt
+
     for name, vals, y in (("nominal", rep.nominal, rep.yield_nominal), ("robust", rep.robust, rep.yield_robust)):
         shown = ", ".join(f"{p} {fmt(p, field_info(p).get('dim', 'dimensionless'), v, 6)}" for p, v in vals.items())
         print(
@@ -77,7 +74,7 @@ def register(sub):
     p.add_argument("--free", action="append", default=[], metavar="PATH[=INITIAL]")
     p.add_argument("--bounds", action="append", default=[], metavar="PATH=LO,HI")
     p.add_argument("--tolerance", default=None, help="relative target tolerance (default 0.1%%)")
-    p.add_argument("--mu-safety", type=float, default=None, help="require mu_required_max <= mu_static / SAFETY")
+    p.add_argument("--mu-safety", default=None, help="require mu_required_max <= mu_static / SAFETY (e.g. 1.5)")
     p.add_argument("--mass", default=None, metavar="MIN,MAX", help="mass range, e.g. '1 kg,2 kg'")
     p.add_argument("--no-twin", action="store_true", help="skip the twin check")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
@@ -88,6 +85,16 @@ def register(sub):
 
 
 def cmd_design(args) -> int:
+    from ..inverse.design import build_design, design
+    from ..io.config import load_config
+    from ..io.files import atomic_write
+    from ..io.outputs import claim_folder
+    from ..io.specs import load_design_spec
+    from ..io.tolerance import load_robust
+    from ..report.figures import design_figure
+    from ..report.tolerance import robust_figure
+    from ..runner import Phases, run_robust
+
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     if args.spec:
         # The spec states targets, free parameters, tolerance and constraints: flags that would silently lose
@@ -125,7 +132,8 @@ def cmd_design(args) -> int:
         if args.mass:
             parts = [s.strip() or None for s in args.mass.split(",")]
             if len(parts) != 2:
-                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX")
+                comma = " (a decimal comma? write 1.5 kg, not 1,5 kg)" if len(parts) > 2 else ""
+                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX{comma}")
             cons["mass"] = parts
         problem = build_design(
             base,
@@ -140,8 +148,14 @@ def cmd_design(args) -> int:
     if args.out:
         claim_folder(args.out, "design", args.overwrite)
     start_jax()
-    d = design(problem)
-    rep = run_robust(robust, d.values) if robust is not None and d.feasible else None
+    with Phases() as phase:
+        twin = " and its check in the twin" if problem.twin_check else ""
+        phase(f"design: {len(problem.free)} free parameters, {problem.model} model (compiling, optimising){twin}")
+        d = design(problem)
+        rep = None
+        if robust is not None and d.feasible:
+            phase("robust design: the yield under the tolerances (optimising, then a fresh Monte Carlo)")
+            rep = run_robust(robust, d.values)
     doc = {**d.to_json(), **({"robust": rep.to_json()} if rep is not None else {})}
     if args.out:
         atomic_write(
@@ -159,4 +173,11 @@ def cmd_design(args) -> int:
         print_human(d)
         if rep is not None:
             print_robust(rep)
+        for path in (
+            ([f"{args.out}/design.json", f"{args.out}/design.png"] if args.out else [])
+            + ([f"{args.out}/design_robust.png"] if args.out and rep is not None else [])
+            + [args.plot]
+        ):
+            if path:
+                print(f"wrote {path}")
     return 0 if d.feasible else 1

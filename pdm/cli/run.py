@@ -5,17 +5,10 @@ from __future__ import annotations
 import json
 
 from ..core.errors import UsageError
-from ..core.units import display_unit
-from ..io.config import load_config
-from ..io.examples import examples_root
-from ..io.files import atomic_write
-from ..io.outputs import check_distinct_targets, trajectory_csv
-from ..io.rig import load_rig
-from ..models.batch import MODELS, simulate
-from ..report.figures import run_figure
-from ..report.snapshots import render_snapshots
-from ..runner import run_one
 from .common import check_output_path, start_jax
+
+# The heavy modules (JAX, MuJoCo, matplotlib behind them) are imported inside cmd_run: `pdm-sim run --help` and
+# an argument error answer without loading them.
 
 __all__ = ["register"]
 
@@ -36,6 +29,8 @@ def register(sub):
 
 
 def _print_human(res: dict):
+    from ..core.units import display_unit
+
     p = res["params"]
     mm, mm_k = display_unit("length")
     deg, deg_k = display_unit("angle")
@@ -68,9 +63,26 @@ def _print_human(res: dict):
 
 
 def cmd_run(args) -> int:
+    from ..io.config import load_config
+    from ..io.examples import examples_root
+    from ..io.files import atomic_write
+    from ..io.outputs import check_distinct_targets, trajectory_csv
+    from ..io.rig import load_rig
+    from ..models.batch import MODELS, simulate
+    from ..report.figures import run_figure
+    from ..report.snapshots import render_snapshots
+    from ..runner import Phases, run_one
+
     if args.model not in MODELS:
         raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(MODELS)}")
-    check_distinct_targets([("--plot", args.plot), ("--snapshots", args.snapshots), ("--trajectory", args.trajectory), ("--video", args.video)])
+    check_distinct_targets(
+        [
+            ("--plot", args.plot),
+            ("--snapshots", args.snapshots),
+            ("--trajectory", args.trajectory),
+            ("--video", args.video),
+        ]
+    )
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     check_output_path(args.snapshots, (".png",), "--snapshots", args.overwrite)
     check_output_path(args.trajectory, (".csv",), "--trajectory", args.overwrite)
@@ -86,17 +98,23 @@ def cmd_run(args) -> int:
         )
     params = load_config(args.config, args.overrides)
     start_jax()
-    res = run_one(params, args.model)
-    if args.plot or args.trajectory or args.snapshots or args.video:
-        traj = simulate(params, args.model)
-        if args.trajectory:
-            atomic_write(args.trajectory, trajectory_csv(traj))
-        if args.plot:
-            atomic_write(args.plot, run_figure(params, args.model, traj, res))
-        if args.snapshots:
-            render_snapshots(params, traj, args.snapshots)
-        if args.video:
-            render_run(params, traj, rig, args.video, rig.camera, rig.pose)
+    with Phases() as phase:  # a line on stderr only for a phase over ~2 s (a compile without a warm cache)
+        phase(f"compiling and evaluating the {args.model} model for 1 row")
+        res = run_one(params, args.model)
+        if args.plot or args.trajectory or args.snapshots or args.video:
+            phase(f"the {args.model} model's trajectory")
+            traj = simulate(params, args.model)
+            if args.trajectory:
+                atomic_write(args.trajectory, trajectory_csv(traj))
+            if args.plot:
+                phase("drawing the figures")
+                atomic_write(args.plot, run_figure(params, args.model, traj, res))
+            if args.snapshots:
+                phase("drawing the snapshots")
+                render_snapshots(params, traj, args.snapshots, model=args.model)
+            if args.video:
+                phase("rendering the video (MuJoCo offscreen)")
+                render_run(params, traj, rig, args.video, rig.camera, rig.pose)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:

@@ -4,7 +4,7 @@ handed to :mod:`pdm.analysis.compare` for the numbers (``pdm-sim compare``, :fun
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +13,7 @@ from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.params import field_info
-from ..core.units import parse_quantity
+from ..core.units import parse_number, parse_quantity, parse_unit
 from .examples import shipped_table_specs
 from .files import read_text
 from .specs import load_spec
@@ -54,22 +54,21 @@ def read_reference(path: str | Path):
                 out[name] = vals.to_numpy(dtype=object)
             elif name in config_paths():
                 dim = field_info(name)["dim"]
-                out[name] = np.array(
-                    [parse_quantity(f"{v} {unit}".strip() if unit else float(v), dim, name) for v in vals]
-                )
+                if unit:
+                    scale = parse_unit(unit, dim, f"{path}: {col}")
+                    out[name] = np.array([parse_number(v, f"{path}: {col}") * scale for v in vals])
+                else:
+                    out[name] = np.array([parse_quantity(parse_number(v, f"{path}: {col}"), dim, name) for v in vals])
             elif unit == "%":
-                out[name] = vals.astype(float).to_numpy() / 100.0
+                out[name] = np.array([parse_number(v, f"{path}: {col}") / 100.0 for v in vals])
             elif unit:
                 dim = _DIM.get(name)
                 if dim is None:
                     raise ConfigError(f"{path}: {col}", unit, "unknown reference quantity")
-                try:  # the unit through the one quantity reader: a unit of the wrong dimension is one line
-                    scale = parse_quantity(f"1 {unit}", dim, f"{path}: {col}")
-                except ConfigError as e:
-                    raise ConfigError(f"{path}: {col}", unit, e.rule) from None
-                out[name] = vals.astype(float).to_numpy() * scale
+                scale = parse_unit(unit, dim, f"{path}: {col}")
+                out[name] = np.array([parse_number(v, f"{path}: {col}") * scale for v in vals])
             else:
-                out[name] = vals.astype(float).to_numpy()
+                out[name] = np.array([parse_number(v, f"{path}: {col}") for v in vals])
         except ValueError as e:
             if isinstance(e, ConfigError):
                 raise
@@ -117,11 +116,13 @@ def compare(
     fit: bool = True,
     tol_t: float = 0.02,
     tol_R: float = 0.005,
+    progress: Callable[[str], None] | None = None,
 ) -> Comparison:
     """Compare the paper's tables with our models. ``paths``: results folders (a sweep's DIR, or a folder of
     them), sweep specs with a ``reference:``, or nothing (the shipped Tables 1-3). ``models`` are evaluated
     in-process on each table's rows at the stated settings; results folders add their model (and settings) as
-    further sources. ``tol_t`` relative, ``tol_R`` in m."""
+    further sources. ``tol_t`` relative, ``tol_R`` in m. ``progress(text)`` is called as each table starts
+    (``pdm-sim compare`` shows it on stderr when a table takes more than ~2 s)."""
     paths = [Path(p) for p in (paths or [])]
     specs: list[Path] = [p for p in paths if p.suffix in (".yaml", ".yml")]
     for p in paths:
@@ -153,12 +154,17 @@ def compare(
     models = list(models) if models is not None else default_models()
     tables = {}
     for sp in specs:
+        if progress is not None:
+            fits = " and the fits" if fit else ""
+            progress(f"compare: {Path(sp).stem}: the {', '.join(models)} models{fits}")
         t = _table(Path(sp), results, models, fit, tol_t, tol_R)
         if t.common_slope is not None and "rolling" in models and "platform.slope" not in t.spec.swept_paths:
             # Re-run the table at the slope its rows point to, beside the stated one.
             first, slope = t.findings, t.common_slope
             over = (f"platform.slope={slope:g} deg",)
             again = tuple((m, over) for m in ("rolling", "twin", "penalty") if m in models)
+            if progress is not None:
+                progress(f"compare: {Path(sp).stem} again at {over[0]}")
             t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
             label = f"rolling [{over[0]}]"
             n_yes = int((t.verdicts[label] == "yes").sum())
