@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from ..io.files import atomic_write
-from ..io.rig import load_rig
-from ..report.sheet import rig_sheet
 from .common import check_output_path
 
 __all__ = ["register"]
@@ -21,6 +18,10 @@ def register(sub):
 
 
 def cmd_sheet(args) -> int:
+    from ..io.files import atomic_write
+    from ..io.rig import load_rig
+    from ..report.sheet import rig_sheet
+
     check_output_path(args.out, (".pdf", ".png"), "--out", args.overwrite)
     rig = load_rig(args.rig)
     atomic_write(args.out, rig_sheet(rig, "pdf" if args.out.lower().endswith(".pdf") else "png"))

@@ -7,11 +7,6 @@ import math
 import time
 from pathlib import Path
 
-from ..core.metrics import OUTPUT_DIMENSIONS
-from ..core.units import display_unit
-from ..io.tolerance import load_tolerance_spec
-from ..runner import _parse_scheduler, run_tolerance
-from ..sweep.tolerance import parse_tolerance_flags
 from .common import start_jax
 
 __all__ = ["register"]
@@ -63,6 +58,12 @@ def _finite(x):
 
 
 def cmd_tolerance(args) -> int:
+    from ..core.metrics import OUTPUT_DIMENSIONS
+    from ..core.units import display_unit
+    from ..io.tolerance import load_tolerance_spec
+    from ..runner import _parse_scheduler, run_tolerance
+    from ..sweep.tolerance import parse_tolerance_flags
+
     tspec = load_tolerance_spec(args.spec, args.overrides, parse_tolerance_flags(args.tolerances))
     _parse_scheduler(args.scheduler)
     out = Path(args.out) if args.out else Path("results") / tspec.sweep.name

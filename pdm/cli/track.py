@@ -6,11 +6,7 @@ from __future__ import annotations
 import json
 import sys
 
-import numpy as np
-
 from ..core.errors import UsageError
-from ..io.files import atomic_write
-from ..io.tracking import track_file, tracked_csv
 from .common import check_output_path
 
 __all__ = ["register"]
@@ -36,6 +32,7 @@ def register(sub):
 def cmd_calibrate(args) -> int:
     from ..core.errors import ConfigError
     from ..core.units import parse_quantity
+    from ..io.files import atomic_write
     from ..io.rig import camera_yaml
     from ..io.video import read_frames
     from ..vision.calibrate import Board, calibrate
@@ -65,6 +62,11 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_track(args) -> int:
+    import numpy as np
+
+    from ..io.files import atomic_write
+    from ..io.tracking import track_file, tracked_csv
+
     if args.calibrate:
         if args.video or args.rig or args.overlay:
             raise UsageError("--calibrate: give only the board clip and --out camera.yaml")
