@@ -76,7 +76,7 @@ def bands_figure(bands, paths, R: float, title: str = "", axes=None):
     nomr = ba["nominal"].to_numpy()
     a.fill_between(deg, (ba["min"] - nomr) * 1e3, (ba["max"] - nomr) * 1e3, color="#9ecae1", label="min-max")
     a.fill_between(deg, (ba["p5"] - nomr) * 1e3, (ba["p95"] - nomr) * 1e3, color="#3182bd", label="p5-p95")
-    a.plot(deg, (ba["p50"] - nomr) * 1e3, color="w", lw=1, label="median")
+    a.plot(deg, (ba["p50"] - nomr) * 1e3, color="#08306b", lw=1, ls="--", label="median")
     a.axhline(0, color="k", lw=1)
     a.set_xlabel("angle about the nominal P [deg]")
     a.set_ylabel("distance from P - nominal [mm]")
@@ -131,6 +131,7 @@ def _fig_hist(figs, df, stats, reqs, n_mc):
         a.set_xlabel(_olabel(o))
         a.set_yticks([])
         a.legend(fontsize=7)
+    fig.tight_layout()  # the page's figures keep one width (no tight bounding box): make room for the labels here
     figs.add(
         fig,
         "histograms",
@@ -257,6 +258,7 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
     figs = _Figures(stem)
     if len(prod["bands"]):
         fig = bands_figure(prod["bands"], prod["paths"], float(info["R_nominal"]))
+        fig.tight_layout()
         figs.add(
             fig,
             "bands",
