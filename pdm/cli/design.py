@@ -39,9 +39,17 @@ def print_human(d):
         print(f"twin check   skipped ({tc.get('reason')})")
 
 
-def print_robust(rep):
+def print_robust(rep, metric: str | None = None):
+    """The robust stage's lines; ``metric`` (the two-sided requirement's, e.g. R_max) gives the p95 its unit."""
+    from ..core.metrics import OUTPUT_DIMENSIONS
     from ..core.params import field_info
+    from ..core.units import display_unit
     from ..report.fit import fmt
+
+    unit, k = display_unit(OUTPUT_DIMENSIONS.get(metric, "dimensionless")) if metric else ("", 1.0)
+
+    def dev(v: float) -> str:
+        return f"{v * k:.4g} {unit}".rstrip()
 
     for name, vals, y in (("nominal", rep.nominal, rep.yield_nominal), ("robust", rep.robust, rep.yield_robust)):
         shown = ", ".join(f"{p} {fmt(p, field_info(p).get('dim', 'dimensionless'), v, 6)}" for p, v in vals.items())
@@ -49,13 +57,27 @@ def print_robust(rep):
             f"robust       {name}: yield {y[2]:.4f} (95 % interval {y[3]:.4f}-{y[4]:.4f}, {y[1]:,d} fresh samples); {shown}"
         )
     r = rep.optimiser
-    what = "smoothed CRN yield" if r.objective == "yield" else "p95 of the deviation [SI] on the CRN samples"
-    print(f"robust       {what} {r.smoothed_start:.4g} -> {r.smoothed_end:.4g} in {r.iterations} L-BFGS-B iterations")
+    if r.objective == "yield":
+        what, a, b = "smoothed CRN yield", f"{r.smoothed_start:.4g}", f"{r.smoothed_end:.4g}"
+    else:
+        what, a, b = f"p95 of |{metric} - target| on the CRN samples", dev(r.smoothed_start), dev(r.smoothed_end)
+    print(f"robust       {what} {a} -> {b} in {r.iterations} L-BFGS-B iterations")
     if math.isfinite(rep.p95_nominal):
         print(
-            f"robust       p95 of the deviation on fresh samples [SI]: nominal {rep.p95_nominal:.4g}, "
-            f"robust {rep.p95_robust:.4g}"
+            f"robust       p95 of |{metric} - target| on fresh samples: nominal {dev(rep.p95_nominal)}, "
+            f"robust {dev(rep.p95_robust)}"
         )
+
+
+def _two_sided_metric(robust) -> str | None:
+    """The metric of the robust plan's one two-sided requirement (its p95 objective), if it has one."""
+    from ..core.errors import ConfigError
+    from ..inverse.robust import quantile_metric
+
+    try:
+        return quantile_metric(robust.tspec).metric
+    except (ConfigError, UsageError, ValueError):
+        return None
 
 
 def register(sub):
@@ -152,10 +174,9 @@ def cmd_design(args) -> int:
         twin = " and its check in the twin" if problem.twin_check else ""
         phase(f"design: {len(problem.free)} free parameters, {problem.model} model (compiling, optimising){twin}")
         d = design(problem)
-        rep = None
-        if robust is not None and d.feasible:
-            phase("robust design: the yield under the tolerances (optimising, then a fresh Monte Carlo)")
-            rep = run_robust(robust, d.values)
+    rep = None
+    if robust is not None and d.feasible:  # the robust stage reports its own progress
+        rep = run_robust(robust, d.values)
     doc = {**d.to_json(), **({"robust": rep.to_json()} if rep is not None else {})}
     if args.out:
         atomic_write(
@@ -172,7 +193,7 @@ def cmd_design(args) -> int:
     else:
         print_human(d)
         if rep is not None:
-            print_robust(rep)
+            print_robust(rep, _two_sided_metric(robust))
         for path in (
             ([f"{args.out}/design.json", f"{args.out}/design.png"] if args.out else [])
             + ([f"{args.out}/design_robust.png"] if args.out and rep is not None else [])
