@@ -59,6 +59,19 @@ def resolve_file(raw, spec_dir: Path | None, field: str) -> Path:
     return p
 
 
+def read_base(doc: Mapping, root: Path) -> tuple[Path | None, Mapping | None]:
+    """A spec's ``base:`` config (a path relative to the spec's folder ``root``): (resolved path, its YAML
+    mapping), or (None, None) without one. One line for a non-string, a missing file or a bad YAML."""
+    if doc.get("base") is None:
+        return None, None
+    if not isinstance(doc["base"], str):
+        raise ConfigError("base", doc["base"], "must be a config path (relative to the spec)")
+    base_path = (root / doc["base"]).resolve()
+    if not base_path.is_file():
+        raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
+    return base_path, read_yaml(base_path, "base", "a YAML mapping of sections")
+
+
 def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> SweepSpec:
     """Read and validate a sweep spec (a YAML path, or a mapping whose relative paths are taken from
     ``base_dir``). ``overrides``: ``["model=twin", "platform.slope=1.8 deg"]`` or a mapping (see ``--set``).
@@ -77,14 +90,7 @@ def load_spec(spec, overrides=None, base_dir: str | Path | None = None) -> Sweep
         root = Path(base_dir or ".").resolve()
     if not isinstance(doc, Mapping):
         raise ConfigError("spec", doc, "must be a YAML mapping (name, base, method, parameters, ...)")
-    base_path, base_doc = None, None
-    if doc.get("base") is not None:
-        if not isinstance(doc["base"], str):
-            raise ConfigError("base", doc["base"], "must be a config path (relative to the spec)")
-        base_path = (root / doc["base"]).resolve()
-        if not base_path.is_file():
-            raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
-        base_doc = read_yaml(base_path, "base", "a YAML mapping of sections")
+    base_path, base_doc = read_base(doc, root)
     materials = load_materials(base_path.parent if base_path else root)
     out = build_spec(
         doc,

@@ -19,7 +19,7 @@ from ..sweep.spec import check_size
 from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
 from .config import load_materials, parse_overrides
 from .files import read_yaml
-from .specs import memory_budget
+from .specs import memory_budget, read_base
 
 __all__ = [
     "TOLERANCE_FILES",
@@ -52,14 +52,7 @@ def load_tolerance_spec(spec, overrides=None, tolerance_flags=None) -> Tolerance
     root = source.resolve().parent
     if not isinstance(doc, Mapping):
         raise ConfigError("spec", doc, "must be a YAML mapping (base, tolerances, requirements, ...)")
-    base_path, base_doc = None, None
-    if doc.get("base") is not None:
-        if not isinstance(doc["base"], str):
-            raise ConfigError("base", doc["base"], "must be a config path (relative to the spec)")
-        base_path = (root / doc["base"]).resolve()
-        if not base_path.is_file():
-            raise ConfigError("base", doc["base"], f"file does not exist ({base_path})")
-        base_doc = read_yaml(base_path, "base", "a YAML mapping of sections")
+    base_path, base_doc = read_base(doc, root)
     if not tolerance_flags and not is_tolerance_doc(doc):
         raise ConfigError("spec", str(source), "has no tolerances: block (or give --tolerance PATH=VALUE)")
     out = build_tolerance_spec(
