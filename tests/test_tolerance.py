@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -381,3 +382,23 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert main(["tolerance", str(spec), "--out", str(out), "--no-progress", "--resume"]) == 0
     for name in ("summary.csv", "tolerance_stats.csv", "tolerance_yield.csv"):
         assert (out / name).read_bytes() == (tmp_path / "ref" / name).read_bytes(), name
+
+
+@pytest.mark.slow
+def test_robust_design_example_gives_the_numbers_in_the_docs(capsys):
+    """docs/tolerances.md quotes the robust design example (configs/design_robust.yaml): the nominal design's yield
+    0.5575 and the robust design's 1.0000 on 131,072 fresh samples. Rerun the command and read the docs' numbers
+    back, so the page cannot go stale (yields agree to the 4 printed digits: the samples are seeded)."""
+    import re
+
+    assert main(["design", str(ROOT / "configs" / "design_robust.yaml"), "--json"]) == 0
+    rob = json.loads(capsys.readouterr().out)["robust"]
+    text = (ROOT / "docs" / "tolerances.md").read_text()
+    m = re.search(r"yields \*\*([0-9.]+)\*\*\s*\(95 % interval ([0-9.]+)-([0-9.]+)\); the robust design", text)
+    assert m, "docs/tolerances.md: the nominal yield sentence moved"
+    assert f"{rob['yield_nominal']['yield']:.4f}" == m.group(1)
+    assert f"{rob['yield_nominal']['low']:.4f}" == m.group(2) and f"{rob['yield_nominal']['high']:.4f}" == m.group(3)
+    m = re.search(r"robust design \(r_small [^)]*\) yields \*\*([0-9.]+)\*\*", text.replace("\n", " "))
+    assert m, "docs/tolerances.md: the robust yield sentence moved"
+    assert f"{rob['yield_robust']['yield']:.4f}" == m.group(1)
+    assert rob["yield_nominal"]["yield"] <= 0.6 and rob["yield_robust"]["low"] >= 0.95  # the issue's targets
