@@ -96,6 +96,24 @@ def test_spec_grid_value_with_a_decimal_comma(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("1_000", "'1_000': digit groups -- write 1000"),  # YAML 1.1 reads 1000
+        ("0x3e8", "'0x3e8'"),  # YAML 1.1 reads 1000 (hexadecimal)
+        ("16:40", "'16:40'"),  # YAML 1.1 reads 1000 (base 60)
+    ],
+)
+def test_yaml_file_numbers_are_plain_decimals(value, message, tmp_path, capsys):
+    """A number in a YAML file is a plain decimal (YAML 1.2's core schema): YAML 1.1's digit groups, hexadecimal and
+    base-60 spellings stay text and the quantity grammar refuses them in one line, as for --set (issue 21)."""
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"simulation:\n  n_frames: {value}\n")  # every other value from the defaults
+    assert main(["run", str(cfg), "--model", "paper", "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert not out and err.count("\n") == 1 and "simulation.n_frames" in err and message in err, err
+
+
+@pytest.mark.parametrize(
     ("text", "message"),
     [
         ("t [s],x [mm],y [mm]\n0,0,0\n0.1,1,5\n0.2,2,7\n0.3,3,0\n0.4,4,0\n", None),  # fine

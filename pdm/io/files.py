@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -90,8 +91,23 @@ def read_bytes(path: str | Path, field: str, limit: int = MAX_TEXT_BYTES) -> byt
         raise ConfigError(field, str(path), f"cannot be read ({e.strerror or type(e).__name__})") from None
 
 
+# Numbers in YAML files as plain decimals only (YAML 1.2's core schema, keeping PyYAML's rule that a float has a
+# dot). PyYAML follows YAML 1.1, where `1_000` is 1000, `1:30` is 90 (base 60) and `0x10` is 16 -- numbers no person
+# means by those spellings. Here they stay text, so the one quantity grammar (core.units) refuses them with a hint, as
+# it does for `--set`. `.inf` / `.nan` stay text too.
+_YAML_INT = re.compile(r"^[-+]?[0-9]+$")
+_YAML_FLOAT = re.compile(r"^[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+][0-9]+)?$")  # as PyYAML: a dot
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """PyYAML's SafeLoader that refuses duplicate keys and bounds aliases, nesting and the expanded size."""
+    """PyYAML's SafeLoader that refuses duplicate keys and bounds aliases, nesting and the expanded size, and reads
+    numbers by YAML 1.2's core schema (plain decimals only)."""
+
+    yaml_implicit_resolvers = {  # noqa: RUF012 -- PyYAML's class-level table, replaced (not shared) for this loader
+        first: [(tag, rx) for tag, rx in resolvers if tag not in _NUMBER_TAGS]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
 
     def __init__(self, stream, field: str):
         super().__init__(stream)
@@ -139,6 +155,10 @@ class _StrictLoader(yaml.SafeLoader):
                         raise ConfigError(self.field, key, f"duplicate key (line {line}): each key may appear once")
                     seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_implicit_resolver(_NUMBER_TAGS[0], _YAML_INT, list("-+0123456789"))
+_StrictLoader.add_implicit_resolver(_NUMBER_TAGS[1], _YAML_FLOAT, list("-+0123456789."))
 
 
 def _check_expanded_size(root, field: str):
