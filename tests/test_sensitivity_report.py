@@ -380,3 +380,24 @@ def test_map_caption_promises_only_what_is_drawn():
     _html._fig_maps(figs, df, ["t_quarter"], "object.axle_length", "contact.mu_static")
     caption = figs.items[0][1]
     assert "exact derivatives" in caption and "axle_length: uniform, mu_static: uniform" in caption
+
+
+def test_settings_table_lists_the_models_own_settings_and_what_penalty_stiffness_means():
+    """Issue 22: a rolling report lists no penalty.* setting; a penalty report shows penalty.stiffness in N as the
+    force at 1 mm penetration (the stored quantity), not as a bare N beside an exponent of 2.2."""
+    from pdm.io.specs import load_spec
+    from pdm.report.html import _settings_table
+
+    def table(model):
+        doc = {
+            "name": "t",
+            "base": "paper_basic.yaml",
+            "model": model,
+            "method": "grid",
+            "parameters": {"platform.slope": {"values": ["2 deg", "3 deg"]}},
+        }
+        return _settings_table(load_spec(doc, base_dir=str(CONFIGS)))
+
+    rolling, penalty = table("rolling"), table("penalty")
+    assert "penalty." not in rolling and "object.r_small" in rolling
+    assert "penalty.stiffness" in penalty and "N (the force at 1 mm penetration)" in penalty

@@ -46,9 +46,10 @@ def _static(default, kind=None):
     return dataclasses.field(default=default, metadata={"static": True, "kind": kind or type(default).__name__})
 
 
-def _leaf(default, dim: str):
-    """A continuous parameter; ``dim`` names its dimension for unit strings (:data:`pdm.core.units.DIMENSIONS`)."""
-    return dataclasses.field(default=default, metadata={"dim": dim})
+def _leaf(default, dim: str, meaning: str | None = None):
+    """A continuous parameter; ``dim`` names its dimension for unit strings (:data:`pdm.core.units.DIMENSIONS`);
+    ``meaning`` says what the stored quantity is where its unit alone would mislead (shown beside the unit)."""
+    return dataclasses.field(default=default, metadata={"dim": dim, **({"meaning": meaning} if meaning else {})})
 
 
 def _pytree(cls):
@@ -398,7 +399,7 @@ class PenaltyParams:
     at the default 10 ms frames, see benchmarks/penalty.md for the convergence study and the stability limit).
     """
 
-    stiffness: Any = _leaf(1.0e5, "force")
+    stiffness: Any = _leaf(1.0e5, "force", "the force at 1 mm penetration")
     exponent: Any = _leaf(2.2, "dimensionless")
     damping: Any = _leaf(1.0e4, "damping")
     penetration: Any = _leaf(1.0e-4, "length")

@@ -832,7 +832,8 @@ def _settings_table(spec) -> str:
                 val = f"swept: {fmt(lo * f)} to {fmt(hi * f)}" + (f" ({p.num} points)" if p.num else "")
         else:
             val = fmt(v * f, 5)
-        rows.append((f"<b style='float:left'>{e(k)}</b>", val, e(unit)))
+        meaning = field_info(k).get("meaning")  # e.g. penalty.stiffness: N, as the force at 1 mm (not N/mm^e)
+        rows.append((f"<b style='float:left'>{e(k)}</b>", val, e(f"{unit} ({meaning})" if meaning else unit)))
     return _table(rows, ["parameter", "value", "unit"])
 
 
