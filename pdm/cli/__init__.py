@@ -22,7 +22,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 #: ``register(subparsers)``. Adding a subcommand is one line here; its module is imported only when that command
 #: is used, so ``pdm-sim --help`` and an argument error never load JAX, MuJoCo, pandas or matplotlib.
 COMMANDS = {
-    "run": ("run", "simulate one object (paper model, rolling model or twin)"),
+    "run": ("run", "simulate one object (paper model, rolling model, twin or penalty model)"),
     "sweep": ("sweep", "run a parameter sweep from a YAML spec (chunked, resumable, Dask-ready)"),
     "sensitivity": ("sensitivity", "a sweep plus its local (AD) and global (Sobol/Morris) sensitivity"),
     "report": ("report", "an HTML report (figures embedded) of a results folder"),

@@ -14,9 +14,9 @@ __all__ = ["register"]
 
 
 def register(sub):
-    p = sub.add_parser("run", help="simulate one object (paper model, rolling model or twin)")
+    p = sub.add_parser("run", help="simulate one object (paper model, rolling model, twin or penalty model)")
     p.add_argument("config", help="YAML config (e.g. configs/paper_basic.yaml)")
-    p.add_argument("--model", default="rolling", help="paper | rolling | twin (default rolling)")
+    p.add_argument("--model", default="rolling", help="paper | rolling | twin | penalty (default rolling)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     p.add_argument("--plot", metavar="FILE.png", help="path on the surface, theta(t), V(theta) vs (54)")
