@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import os
 import sys
 import time
@@ -38,6 +37,7 @@ from .core.config import MATERIAL_PATH, resolved_inputs
 from .core.errors import ConfigError, UsageError
 from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
+from .core.jsonsafe import json_number
 from .core.limits import Work, check_chunks, check_disk, check_work, steps_per_row
 from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe_flags
 from .core.params import Params, batch, replace
@@ -718,10 +718,7 @@ def run_one(params: Params, model: str) -> dict:
     mass, inertia = _mass_inertia(params.object, model == "paper")
     mass, inertia = float(mass), np.asarray(inertia)
 
-    def num(x):
-        x = float(x)
-        return x if math.isfinite(x) else None
-
+    num = json_number
     out = {"model": model}
     for k in ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin"):
         out[k] = num(getattr(m, k))
@@ -821,9 +818,7 @@ class RobustReport:
 
     def to_json(self) -> dict:
         keys = ("k", "n", "yield", "low", "high")
-
-        def num(v):
-            return float(v) if math.isfinite(v) else None
+        num = json_number
 
         return {
             "objective": self.optimiser.objective,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 
@@ -40,24 +39,8 @@ def register(sub):
     p.set_defaults(func=cmd_tolerance)
 
 
-def _finite(x):
-    """JSON-able with non-finite numbers as null (SI values; a NaN is "undefined", never a number)."""
-    if isinstance(x, dict):
-        return {str(k): _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    if isinstance(x, bool | str) or x is None:
-        return x
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if not math.isfinite(v):
-        return None
-    return int(v) if isinstance(x, int) or (hasattr(x, "dtype") and x.dtype.kind in "iu") else v
-
-
 def cmd_tolerance(args) -> int:
+    from ..core.jsonsafe import json_safe
     from ..core.metrics import OUTPUT_DIMENSIONS
     from ..core.units import display_unit
     from ..io.tolerance import load_tolerance_spec
@@ -88,7 +71,7 @@ def cmd_tolerance(args) -> int:
             "yield": prod["yield"].to_dict(orient="records"),
             "halving": prod["halving"].to_dict(orient="records"),
         }
-        print(json.dumps(_finite(doc), allow_nan=False))
+        print(json.dumps(json_safe(doc), allow_nan=False))
         return 0
     done = " (already complete: nothing recomputed)" if df.attrs.get("pdm_state") == "complete" else ""
     c = info["counts"]

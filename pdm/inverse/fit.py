@@ -41,6 +41,7 @@ import numpy as np
 
 from ..core.data import MEASURABLE, SummaryTable, TrackedRun
 from ..core.errors import ConfigError
+from ..core.jsonsafe import json_number
 from ..core.params import Params, field_info, get, replace
 from ..models.batch import ANALYTIC_MODELS, state_at, trajectory_state
 from ..models.twin import mjx as twin_mjx
@@ -395,9 +396,7 @@ class FitResult:
     def to_json(self) -> dict:
         """The ``--json`` object: {"params", "stderr", "ci95", "cost", "converged", ...} (SI; NaN -> null)."""
 
-        def num(v):
-            v = float(v)
-            return v if math.isfinite(v) else None
+        num = json_number
 
         return {
             "model": self.model,

@@ -38,6 +38,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..core.data import TrackedRun
+from ..core.jsonsafe import json_number
 from ..core.params import replace
 from ..models.batch import state_at
 
@@ -755,9 +756,7 @@ def to_json(unc: dict, names: Sequence[str]) -> dict:
     if not unc:
         return {}
 
-    def num(v):
-        v = float(v)
-        return v if math.isfinite(v) else None
+    num = json_number
 
     def by_name(arr):
         return {k: num(v) for k, v in zip(names, arr)}
