@@ -12,6 +12,7 @@ import numpy as np
 from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
 from ..core.config import config_paths
 from ..core.errors import ConfigError
+from ..core.metrics import OUTPUT_DIMENSIONS
 from ..core.params import field_info
 from ..core.units import parse_number, parse_quantity, parse_unit
 from .examples import shipped_table_specs
@@ -22,8 +23,8 @@ from .store import read_folder
 __all__ = ["compare", "read_reference"]
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[]+?)\s*(\[(?P<unit>[^\]]*)\])?\s*$")
-_SI = {"R": "m", "R_max": "m", "d_max": "m", "t_quarter": "s", "mass": "kg", "a0": "m/s^2"}
-_DIM = {"R": "length", "R_max": "length", "d_max": "length", "t_quarter": "time", "mass": "mass", "a0": "acceleration"}
+#: Reference columns with a unit -> dimension: the metrics' from the one table (core.metrics), plus the mass.
+_DIM = {**{m: OUTPUT_DIMENSIONS[m] for m in ("R", "R_max", "d_max", "t_quarter", "a0")}, "mass": "mass"}
 
 
 def read_reference(path: str | Path):
@@ -45,8 +46,8 @@ def read_reference(path: str | Path):
         if m is None:
             raise ConfigError(f"{path}: {col}", col, "is not a column header like 'R_max [mm]'")
         name, unit = m.group("name").strip(), (m.group("unit") or "").strip()
-        if name not in config_paths() and name not in _SI and name != "d_rel":
-            known = [*_SI, "d_rel", "a parameter path"]
+        if name not in config_paths() and name not in _DIM and name != "d_rel":
+            known = [*_DIM, "d_rel", "a parameter path"]
             raise ConfigError(f"{path}: {col}", name, f"is not a reference column (one of {', '.join(known)})")
         vals = raw[col].str.strip()
         try:
