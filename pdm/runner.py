@@ -777,11 +777,10 @@ def run_tolerance(
     with ResultsStore.reopen(out) as store:
         info = store.manifest.get("tolerance_results") or {}
         if not info.get("complete"):
-            bar = Progress(1, "tolerance stage (Jacobian, indices, path bands)", enabled=progress, unit="stage")
             t0 = time.perf_counter()
-            res = _tol_analysis.analyse(tspec, df, cols)
-            bar.update(1)
-            bar.close()
+            with Phases(progress) as phase:  # a phase of unknown length: one line past ~2 s, as elsewhere
+                phase(f"{tspec.sweep.name}: tolerance stage (Jacobian, indices, path bands)")
+                res = _tol_analysis.analyse(tspec, df, cols)
             store.write_csv("tolerance_stats.csv", res.stats)
             store.write_csv("tolerance_yield.csv", res.yields)
             store.write_csv("tolerance_shares.csv", res.shares)
@@ -875,28 +874,28 @@ def run_robust(plan, nominal_values: Mapping[str, float], progress: bool | None 
 
     tn = _tol.at_point(plan.tspec, nominal_values)
     start = {p: float(get_path(tn.sweep.base, p)) for p in plan.bounds}
-    bar = Progress(
-        1, f"robust design ({plan.objective}, common random numbers, L-BFGS-B)", enabled=progress, unit="stage"
-    )
-    res = robust_yield(tn, plan.bounds, start, tn.sweep.model, plan.n_gradient, plan.seed + 1, objective=plan.objective)
-    bar.update(1)
-    bar.close()
-    tr = _tol.at_point(tn, res.values)
-    check_seed = plan.seed + 1000  # independent of the gradient's samples (seed + 1)
-    out = {}
-    for key, ts in (("nominal", tn), ("robust", tr)):
-        y, p95 = check_yield(ts, check_seed)
-        t, xy, xyn, R = _tol_analysis.trajectories(ts, _tol.design_table(ts), np.arange(ts.n_paths), ts.sweep.model)
-        keep = np.arange(min(32, xy.shape[0]))
-        paths = pd.DataFrame(
-            {
-                "sample": np.repeat(np.r_[-1, keep], t.size),
-                "t": np.tile(t, keep.size + 1),
-                "x": np.concatenate([xyn[:, 0], *(xy[k, :, 0] for k in keep)]),
-                "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
-            }
+    with Phases(progress) as phases:  # one line per stage past ~2 s, as the other phases
+        phases(f"robust design ({plan.objective}, common random numbers, L-BFGS-B)")
+        res = robust_yield(
+            tn, plan.bounds, start, tn.sweep.model, plan.n_gradient, plan.seed + 1, objective=plan.objective
         )
-        out[key] = (y, _tol_analysis.bands(t, xy, xyn, R), paths, R, p95)
+        tr = _tol.at_point(tn, res.values)
+        check_seed = plan.seed + 1000  # independent of the gradient's samples (seed + 1)
+        phases(f"robust design: both designs checked on {tn.n_samples:,d} fresh samples, and their bands")
+        out = {}
+        for key, ts in (("nominal", tn), ("robust", tr)):
+            y, p95 = check_yield(ts, check_seed)
+            t, xy, xyn, R = _tol_analysis.trajectories(ts, _tol.design_table(ts), np.arange(ts.n_paths), ts.sweep.model)
+            keep = np.arange(min(32, xy.shape[0]))
+            paths = pd.DataFrame(
+                {
+                    "sample": np.repeat(np.r_[-1, keep], t.size),
+                    "t": np.tile(t, keep.size + 1),
+                    "x": np.concatenate([xyn[:, 0], *(xy[k, :, 0] for k in keep)]),
+                    "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
+                }
+            )
+            out[key] = (y, _tol_analysis.bands(t, xy, xyn, R), paths, R, p95)
     return RobustReport(
         {**dict(nominal_values), **start},
         res.values,
