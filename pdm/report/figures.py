@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.geometry import path_radius
 from ..core.params import replace
+from ..core.units import display
 from ..models.batch import simulate
 from ..models.paper import quantities
 
@@ -54,11 +55,21 @@ def run_figure(params, model: str, traj, result: dict) -> bytes:
     fig, ax = plt.subplots(2, 2, figsize=(11, 9))
     a = ax[0, 0]
     phi = np.linspace(-0.1, np.pi + 0.1, 400)
-    a.plot((-R + R * np.cos(phi)) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=2.2, label="predicted circle, eq. (7)")
-    a.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, color="tab:gray", lw=1.6, label="small wheel centre")
-    a.plot(big[:, 0] * 1e3, big[:, 1] * 1e3, color="tab:orange", lw=1.0, label="big wheel centre")
-    a.plot([-R * 1e3], [0], "ko")
-    a.annotate("P", (-R * 1e3, 0), textcoords="offset points", xytext=(6, 6))
+    a.plot(
+        display(-R + R * np.cos(phi), "length"),
+        display(R * np.sin(phi), "length"),
+        "k-",
+        lw=2.2,
+        label="predicted circle, eq. (7)",
+    )
+    a.plot(
+        display(xy[:, 0], "length"), display(xy[:, 1], "length"), color="tab:gray", lw=1.6, label="small wheel centre"
+    )
+    a.plot(
+        display(big[:, 0], "length"), display(big[:, 1], "length"), color="tab:orange", lw=1.0, label="big wheel centre"
+    )
+    a.plot([display(-R, "length")], [0], "ko")
+    a.annotate("P", (display(-R, "length"), 0), textcoords="offset points", xytext=(6, 6))
     a.set_aspect("equal")
     a.invert_yaxis()
     a.set_xlabel("x [mm] (initial axle direction)")
@@ -67,14 +78,14 @@ def run_figure(params, model: str, traj, result: dict) -> bytes:
     a.legend(loc="lower left", fontsize=8)
     a = ax[0, 1]
     d = np.hypot(xy[:, 0] + R, xy[:, 1])
-    a.plot(t, d * 1e3, label="distance of small wheel from P")
-    a.axhline(R * 1e3, color="k", ls="--", lw=1, label=f"R = {R * 1e3:.1f} mm")
+    a.plot(t, display(d, "length"), label="distance of small wheel from P")
+    a.axhline(display(R, "length"), color="k", ls="--", lw=1, label=f"R = {display(R, 'length'):.1f} mm")
     a.set_xlabel("t [s]")
     a.set_ylabel("distance [mm]")
     a.set_title("Distance from the centre P, Fig. 9")
     a.legend(fontsize=8)
     a = ax[1, 0]
-    a.plot(t, np.degrees(th))
+    a.plot(t, display(th, "angle"))
     if result.get("t_quarter"):
         a.axvline(result["t_quarter"], color="tab:red", ls=":", label=f"t_quarter = {result['t_quarter']:.3f} s")
         a.legend(fontsize=8)
@@ -85,16 +96,16 @@ def run_figure(params, model: str, traj, result: dict) -> bytes:
     a = ax[1, 1]
     first = np.arange(len(th)) <= (np.argmax(th) if np.any(np.diff(th) < 0) else len(th) - 1)
     v_model = np.asarray(traj.theta_dot) * R  # V = R theta' (ds = R dtheta, the paper's convention)
-    a.plot(np.degrees(th[first]), v_model[first], color="tab:red", label=f"{model} model: R theta'")
+    a.plot(display(th[first], "angle"), v_model[first], color="tab:red", label=f"{model} model: R theta'")
     th54 = np.linspace(0, min(np.pi, th.max()), 200)
     v54 = np.asarray(quantities(params, th54).V)
-    a.plot(np.degrees(th54), v54, color="tab:blue", lw=1.2, ls="--", label="eq. (54)")
+    a.plot(display(th54, "angle"), v54, color="tab:blue", lw=1.2, ls="--", label="eq. (54)")
     a.set_xlabel("heading theta [deg]")
     a.set_ylabel("V [m/s]")
     a.set_title("Velocity against angle, Fig. 14")
     a.legend(fontsize=8)
     fig.suptitle(
-        f"R = {R * 1e3:.1f} mm, R_max = {result['R_max'] * 1e3:.1f} mm, "
+        f"R = {display(R, 'length'):.1f} mm, R_max = {display(result['R_max'], 'length'):.1f} mm, "
         f"t_quarter = {result['t_quarter'] or float('nan'):.3f} s, mu_required_max = "
         f"{result['mu_required_max'] or float('nan'):.3f} ({result['status']})"
     )
@@ -155,7 +166,7 @@ def snapshots_figure(params, model: str, traj, n: int = 6) -> bytes:
         ax.set_zlim(0, 0.25)
         ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], 0.25))
         ax.view_init(elev=55, azim=-60)
-        ax.set_title(f"t = {t[i]:.2f} s, heading {np.degrees(traj.theta[i]):.0f} deg", fontsize=9)
+        ax.set_title(f"t = {t[i]:.2f} s, heading {display(np.asarray(traj.theta)[i], 'angle'):.0f} deg", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_zticks([])
@@ -181,9 +192,9 @@ def design_figure(d) -> bytes:
     )
     tr = simulate(p, d.model)
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.8))
-    xy = np.asarray(tr.small_center) * 1e3
+    xy = display(np.asarray(tr.small_center), "length")
     ax.plot(xy[:, 0], xy[:, 1], "-", label=f"{d.model} model")
-    R = d.metrics["R"] * 1e3
+    R = display(d.metrics["R"], "length")
     ph = np.linspace(0, np.pi, 200)
     ax.plot(-R + R * np.cos(ph), R * np.sin(ph), "k--", lw=0.7, label="circle of radius R about P")
     ax.plot([-R], [0], "k+", ms=10)
@@ -191,23 +202,29 @@ def design_figure(d) -> bytes:
     if d.twin_check.get("available"):
         try:
             tt = simulate(p, "twin")
-            xt = np.asarray(tt.small_center) * 1e3
+            xt = display(np.asarray(tt.small_center), "length")
             ax.plot(xt[:, 0], xt[:, 1], ":", label="twin")
         except Exception:  # pragma: no cover - the plot never fails a design
             pass
     for t in d.problem.targets:
         if t.name == "point":
-            ax.plot(t.value[0] * 1e3, t.value[1] * 1e3, "r*", ms=12, label=f"target at {t.time:g} s")
+            ax.plot(
+                display(t.value[0], "length"),
+                display(t.value[1], "length"),
+                "r*",
+                ms=12,
+                label=f"target at {t.time:g} s",
+            )
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm] (down the slope)")
     ax.invert_yaxis()
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
     ax.set_title("designed path of the small wheel centre")
-    ax2.plot(np.asarray(tr.t), np.degrees(np.asarray(tr.theta)))
+    ax2.plot(np.asarray(tr.t), display(np.asarray(tr.theta), "angle"))
     for t in d.problem.targets:
         if t.name == "heading":
-            ax2.plot(t.time, math.degrees(t.value), "r*", ms=12)
+            ax2.plot(t.time, display(t.value, "angle"), "r*", ms=12)
     if math.isfinite(d.metrics["t_quarter"]):
         ax2.axvline(d.metrics["t_quarter"], color="k", lw=0.5)
         ax2.axhline(90, color="k", lw=0.5)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..core.geometry import path_radius
 from ..core.params import Params
+from ..core.units import display
 from ..io.files import atomic_write
 from ..models.twin.mjcf import build_mjcf, object_layout
 from .figures import snapshots_figure
@@ -97,8 +98,8 @@ def render_snapshots(
 
     Draws with MuJoCo's offscreen renderer when an OpenGL backend works (tried in a subprocess, so that a missing
     or crashing GL cannot take this process down: ``MUJOCO_GL`` if set, else EGL, then OSMesa); otherwise with
-    the matplotlib 3-D drawing of :func:`pdm._plots.snapshots_figure`. Works for any model's
-    :class:`~pdm._rolling.Trajectory` (the pose is rebuilt from the wheel centres; the trajectory frame is the
+    the matplotlib 3-D drawing of :func:`pdm.report.figures.snapshots_figure`. Works for any model's
+    :class:`~pdm.core.trajectory.Trajectory` (the pose is rebuilt from the wheel centres; the trajectory frame is the
     twin's world frame). The view looks down on the surface; gray: the small wheel centre's path so far, black:
     the circle of eq. (7) about P (red mark). Returns the method used: ``"mujoco-egl"``, ``"mujoco-osmesa"``,
     ``"mujoco-glfw"`` or ``"matplotlib"``. ``model``: the model that made ``traj`` (named in the title).
@@ -132,7 +133,7 @@ def render_snapshots(
             {
                 "qpos": q.tolist(),
                 "k": int(i) + 1,
-                "title": f"t = {t[i]:.2f} s, heading {np.degrees(np.asarray(traj.theta)[i]):.0f} deg",
+                "title": f"t = {t[i]:.2f} s, heading {display(np.asarray(traj.theta)[i], 'angle'):.0f} deg",
             }
             for q, i in zip(poses, idx)
         ],

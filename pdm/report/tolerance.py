@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.tolerance import APPARENT
-from ..core.metrics import OUTPUT_DIMENSIONS
-from ..core.units import display_unit
+from ..core.units import display
 from ..io.tolerance import read_tolerance_folder, tolerance_spec_from_manifest
 from .figures import mpl
-from .html import _CSS, GENERATOR, _Figures, _grid, _pdisp, _settings_table, _table, fmt
+from .formatting import fmt, output_display, param_display
+from .page import Figures, figures_html, grid, page_head, table
+from .tables import settings_table
 
 __all__ = ["bands_figure", "render_tolerance"]
 
@@ -34,12 +35,8 @@ MAIN = ("R_max", "d_rel", "t_quarter", "slip_margin")
 KEY_ROWS = (*MAIN, APPARENT)
 
 
-def _odisp(o: str):
-    return display_unit(OUTPUT_DIMENSIONS.get(o, "dimensionless"))
-
-
 def _olabel(o: str) -> str:
-    unit, _ = _odisp(o)
+    unit, _ = output_display(o)
     return f"{o} [{unit}]" if unit else o
 
 
@@ -56,27 +53,31 @@ def bands_figure(bands, paths, R: float, title: str = "", axes=None):
     bt = bands[bands["kind"] == "time"]
     a = axes[0]
     for _, g in paths[paths["sample"] >= 0].groupby("sample"):
-        a.plot(g["x"] * 1e3, g["y"] * 1e3, color="0.75", lw=0.5)
+        a.plot(display(g["x"], "length"), display(g["y"], "length"), color="0.75", lw=0.5)
     nom = paths[paths["sample"] < 0]
-    a.plot(nom["x"] * 1e3, nom["y"] * 1e3, color="k", lw=1.4, label="nominal")
+    a.plot(display(nom["x"], "length"), display(nom["y"], "length"), color="k", lw=1.4, label="nominal")
     phi = ba["x"].to_numpy()
     for lo, hi, c, lab in (("min", "max", "#9ecae1", "min-max"), ("p5", "p95", "#3182bd", "p5-p95")):
         rl, rh = ba[lo].to_numpy(), ba[hi].to_numpy()
-        xs = np.r_[-R + rl * np.cos(phi), (-R + rh * np.cos(phi))[::-1]] * 1e3
-        ys = np.r_[rl * np.sin(phi), (rh * np.sin(phi))[::-1]] * 1e3
+        xs = display(np.r_[-R + rl * np.cos(phi), (-R + rh * np.cos(phi))[::-1]], "length")
+        ys = display(np.r_[rl * np.sin(phi), (rh * np.sin(phi))[::-1]], "length")
         a.fill(xs, ys, color=c, alpha=0.6, lw=0, label=lab)
-    a.plot([-R * 1e3], [0], "k+", ms=8)
+    a.plot([display(-R, "length")], [0], "k+", ms=8)
     a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x [mm] (along the initial axle)")
     a.set_ylabel("y [mm] (down the slope)")
     a.legend(fontsize=7, loc="best")
     a.set_title(f"{title}path band (+: nominal P)".strip(), fontsize=9)
     a = axes[1]
-    deg = np.degrees(phi)
+    deg = display(phi, "angle")
     nomr = ba["nominal"].to_numpy()
-    a.fill_between(deg, (ba["min"] - nomr) * 1e3, (ba["max"] - nomr) * 1e3, color="#9ecae1", label="min-max")
-    a.fill_between(deg, (ba["p5"] - nomr) * 1e3, (ba["p95"] - nomr) * 1e3, color="#3182bd", label="p5-p95")
-    a.plot(deg, (ba["p50"] - nomr) * 1e3, color="#08306b", lw=1, ls="--", label="median")
+    a.fill_between(
+        deg, display(ba["min"] - nomr, "length"), display(ba["max"] - nomr, "length"), color="#9ecae1", label="min-max"
+    )
+    a.fill_between(
+        deg, display(ba["p5"] - nomr, "length"), display(ba["p95"] - nomr, "length"), color="#3182bd", label="p5-p95"
+    )
+    a.plot(deg, display(ba["p50"] - nomr, "length"), color="#08306b", lw=1, ls="--", label="median")
     a.axhline(0, color="k", lw=1)
     a.set_xlabel("angle about the nominal P [deg]")
     a.set_ylabel("distance from P - nominal [mm]")
@@ -84,9 +85,9 @@ def bands_figure(bands, paths, R: float, title: str = "", axes=None):
     a.set_title(f"{title}band across the path".strip(), fontsize=9)
     a = axes[2]
     t = bt["x"].to_numpy()
-    a.fill_between(t, bt["min"] * 1e3, bt["max"] * 1e3, color="#fdae6b", label="min-max")
-    a.fill_between(t, bt["p5"] * 1e3, bt["p95"] * 1e3, color="#e6550d", label="p5-p95")
-    a.plot(t, bt["nominal"] * 1e3, color="k", lw=1.2, label="nominal")
+    a.fill_between(t, display(bt["min"], "length"), display(bt["max"], "length"), color="#fdae6b", label="min-max")
+    a.fill_between(t, display(bt["p5"], "length"), display(bt["p95"], "length"), color="#e6550d", label="p5-p95")
+    a.plot(t, display(bt["nominal"], "length"), color="k", lw=1.2, label="nominal")
     a.set_xlabel("t [s]")
     a.set_ylabel("R(t): distance from nominal P [mm]")
     a.legend(fontsize=7)
@@ -98,12 +99,12 @@ def _fig_hist(figs, df, stats, reqs, n_mc):
     outs = [o for o in MAIN if o in set(stats["output"])]
     if not outs:
         return
-    fig, axs = _grid(len(outs), ncol=min(4, len(outs)), h=3.0)
+    fig, axs = grid(len(outs), ncol=min(4, len(outs)), h=3.0)
     st = stats.set_index("output")
     mc = df.iloc[:n_mc]
     usable = mc["status"].isin(["ok", "slips"]).to_numpy()
     for a, o in zip(axs, outs):
-        f = _odisp(o)[1]
+        f = output_display(o)[1]
         y = mc[o].to_numpy(dtype=float)[usable]
         y = y[np.isfinite(y)] * f
         a.hist(y, bins=60, density=True, color="#6baed6", edgecolor="none", label="Monte Carlo")
@@ -145,7 +146,7 @@ def _fig_ranking(figs, shares, halving):
     n = len(outs) + (1 if len(halving) else 0)
     if not n:
         return
-    fig, axs = _grid(n, ncol=min(3, n), h=3.0)
+    fig, axs = grid(n, ncol=min(3, n), h=3.0)
     fig.subplots_adjust(hspace=0.45, wspace=0.35)  # room for the parameter names and the titles
     for a, o in zip(axs, outs):
         s = shares[shares["output"] == o].sort_values("share_lin")
@@ -175,7 +176,7 @@ def _fig_ranking(figs, shares, halving):
 def _stats_table(stats) -> str:
     rows = []
     for r in stats.to_dict(orient="records"):
-        unit, f = _odisp(r["output"])
+        unit, f = output_display(r["output"])
         rows.append(
             [
                 f"<b style='float:left'>{html.escape(r['output'])}</b>",
@@ -198,7 +199,7 @@ def _stats_table(stats) -> str:
         "unit",
         "flag",
     ]
-    return _table(rows, head)
+    return table(rows, head)
 
 
 def _yield_table(y) -> str:
@@ -212,13 +213,13 @@ def _yield_table(y) -> str:
         ]
         for r in y.to_dict(orient="records")
     ]
-    return _table(rows, ["requirement", "yield", "95 % interval (Wilson)", "meet it", "samples"])
+    return table(rows, ["requirement", "yield", "95 % interval (Wilson)", "meet it", "samples"])
 
 
 def _tol_table(tspec) -> str:
     rows = []
     for t in tspec.tolerances:
-        unit, f = _pdisp(t.path)
+        unit, f = param_display(t.path)
         rows.append(
             [
                 f"<b style='float:left'>{html.escape(t.path)}</b>",
@@ -228,7 +229,7 @@ def _tol_table(tspec) -> str:
                 html.escape(unit),
             ]
         )
-    return _table(rows, ["parameter", "nominal", "tolerance", "std", "unit"])
+    return table(rows, ["parameter", "nominal", "tolerance", "std", "unit"])
 
 
 def _shares_table(shares) -> str:
@@ -244,20 +245,47 @@ def _shares_table(shares) -> str:
                 fmt(r["sobol_total_conf"], 2),
             ]
         )
-    return _table(rows, ["metric", "tolerance", "rank", "share (linearised)", "Sobol' total", "+-"])
+    return table(rows, ["metric", "tolerance", "rank", "share (linearised)", "Sobol' total", "+-"])
 
 
 def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
     """(HTML text, [(png name, caption, bytes)]) of a finished tolerance folder (``folder`` from
     :func:`pdm.io.store.read_folder`)."""
     results = Path(results)
-    man, df = folder["manifest"], folder["summary"]
+    man = folder["manifest"]
     tspec = tolerance_spec_from_manifest(man, results)
     prod = read_tolerance_folder(results)
-    info = prod["info"]
-    figs = _Figures(stem)
+    figs = _tolerance_figures(folder["summary"], prod, tspec, stem)
+    e = html.escape
+    parts = [
+        *page_head(f"pdm-sim tolerance report: {tspec.sweep.name}"),
+        f"<p>{e(str(tspec.sweep.doc.get('description', '')))}</p>",
+        f"<p class='note'>model <b>{e(tspec.sweep.model)}</b>, {tspec.n_samples:,d} scrambled Sobol' samples (seed "
+        f"{tspec.sweep.seed}); results folder <code>{e(str(results))}</code>; spec hash "
+        f"{e(str(man.get('spec_hash', ''))[:12])}</p>",
+        "<div class='key'><b>The band the real objects fall in</b><ul>"
+        + "".join(f"<li>{k}</li>" for k in _key_findings(prod))
+        + "</ul></div>",
+        "<h2>Tolerances</h2>" + _tol_table(tspec),
+        "<h2>Yield</h2>" + _yield_table(prod["yield"]),
+        "<h2>Figures</h2>",
+        *figures_html(figs.items),
+        "<h2>Metrics: Monte Carlo beside the delta method</h2><p class='note'>Flagged where the linearised std differs "
+        "from the Monte Carlo one by more than 5 %, the mean moved by more than 0.25 std, or samples slip.</p>"
+        + _stats_table(prod["stats"]),
+        "<h2>Which tolerance matters</h2>" + _shares_table(prod["shares"]),
+        "<h2>The nominal object</h2>" + settings_table(tspec.sweep),
+        "</body></html>",
+    ]
+    return "\n".join(parts), figs.items
+
+
+def _tolerance_figures(df, prod, tspec, stem: str) -> Figures:
+    """The bands, the histograms and the ranking of a tolerance folder (``prod`` from
+    :func:`pdm.io.tolerance.read_tolerance_folder`, ``df`` its summary)."""
+    figs = Figures(stem)
     if len(prod["bands"]):
-        fig = bands_figure(prod["bands"], prod["paths"], float(info["R_nominal"]))
+        fig = bands_figure(prod["bands"], prod["paths"], float(prod["info"]["R_nominal"]))
         fig.tight_layout()
         figs.add(
             fig,
@@ -267,7 +295,14 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
         )
     _fig_hist(figs, df, prod["stats"], tspec.requirements, tspec.n_samples)
     _fig_ranking(figs, prod["shares"], prod["halving"])
+    return figs
+
+
+def _key_findings(prod) -> list[str]:
+    """The key findings (HTML): the yield with its interval, the sample counts, the best halving, and the band
+    of each main metric (p5-p95, Monte Carlo and linearised std) in the paper's units."""
     e = html.escape
+    info = prod["info"]
     c = info["counts"]
     y0 = prod["yield"].iloc[0]
     key = [
@@ -281,46 +316,13 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
         key.append(f"Halving the tolerance of <b>{e(b['parameter'])}</b> buys the most yield: {b['gain']:+.4f}.")
     for r in prod["stats"].to_dict(orient="records"):
         if r["output"] in KEY_ROWS:
-            unit, f = _odisp(r["output"])
+            unit, f = output_display(r["output"])
             key.append(
                 f"{e(r['output'])}: p5-p95 {fmt(r['p5'] * f, 5)} - {fmt(r['p95'] * f, 5)} {e(unit)} "
                 f"(std {fmt(r['std'] * f, 3)} Monte Carlo, {fmt(r['std_lin'] * f, 3)} linearised)"
                 + (f" -- {e(r['flag'])}" if isinstance(r.get("flag"), str) and r["flag"] else "")
             )
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        f"<meta name='generator' content='{GENERATOR}'>",
-        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>pdm-sim tolerance report: {e(tspec.sweep.name)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>pdm-sim tolerance report: {e(tspec.sweep.name)}</h1>",
-        f"<p>{e(str(tspec.sweep.doc.get('description', '')))}</p>",
-        f"<p class='note'>model <b>{e(tspec.sweep.model)}</b>, {tspec.n_samples:,d} scrambled Sobol' samples (seed "
-        f"{tspec.sweep.seed}); results folder <code>{e(str(results))}</code>; spec hash "
-        f"{e(str(man.get('spec_hash', ''))[:12])}</p>",
-        "<div class='key'><b>The band the real objects fall in</b><ul>"
-        + "".join(f"<li>{k}</li>" for k in key)
-        + "</ul></div>",
-        "<h2>Tolerances</h2>" + _tol_table(tspec),
-        "<h2>Yield</h2>" + _yield_table(prod["yield"]),
-        "<h2>Figures</h2>",
-    ]
-    import base64
-
-    for fname, caption, data in figs.items:
-        b64 = base64.b64encode(data).decode()
-        parts.append(
-            f"<figure><img alt='{e(caption)}' src='data:image/png;base64,{b64}'>"
-            f"<figcaption>{e(caption)} (<code>{e(fname)}</code>)</figcaption></figure>"
-        )
-    parts += [
-        "<h2>Metrics: Monte Carlo beside the delta method</h2><p class='note'>Flagged where the linearised std differs "
-        "from the Monte Carlo one by more than 5 %, the mean moved by more than 0.25 std, or samples slip.</p>"
-        + _stats_table(prod["stats"]),
-        "<h2>Which tolerance matters</h2>" + _shares_table(prod["shares"]),
-        "<h2>The nominal object</h2>" + _settings_table(tspec.sweep),
-        "</body></html>",
-    ]
-    return "\n".join(parts), figs.items
+    return key
 
 
 def robust_figure(rep) -> bytes:
