@@ -241,14 +241,13 @@ def _value_panel(fig, a, g: MapGrid, o: str, shown) -> None:
     a.set_title(output_label(o), fontsize=10)
 
 
-def _derivative_panel(fig, a, g: MapGrid, o: str, col: str, shown) -> str:
-    """The panel of the derivative column ``col`` (``grad.<o>.<parameter>``) in display units; returns the kind
-    of its colour scale."""
+def _derivative_panel(fig, a, g: MapGrid, o: str, wrt: str, shown) -> str:
+    """The panel of d ``o`` / d ``wrt`` (the summary's column ``grad.<o>.<wrt>``, ``wrt`` one of the grid's two
+    parameters) in display units; returns the kind of its colour scale."""
     uo, fo = output_display(o)
     window = o in WINDOW_OUTPUTS
-    wrt = col.split(".", 2)[2]
     uw, fw = param_display(wrt)
-    v = g.piv(col).values * fo / fw  # derivative in display units: (output unit) per (param unit)
+    v = g.piv(f"grad.{o}.{wrt}").values * fo / fw  # derivative in display units: (output unit) per (param unit)
     v = np.where(g.invalid | (g.dmask & window) | ~np.isfinite(v), np.nan, v)
     # A derivative that moves the output by less than ZERO_CHANGE of its magnitude across the whole axis
     # is round-off (1e-32 mm/deg, or 1e-6 at a tie of the maximum): shown as 0, not given decades of scale.
@@ -297,11 +296,11 @@ def fig_maps(figs, df, outputs, x, y):
     g = map_grid(df, x, y)
     for o in outputs:
         _, fo = output_display(o)
-        grads = [c for c in (f"grad.{o}.{x}", f"grad.{o}.{y}") if c in df]
+        grads = [p for p in (x, y) if f"grad.{o}.{p}" in df]  # the parameters the folder has derivatives for
         fig, axs = grid(1 + len(grads), ncol=3, h=3.9)
         vals = g.piv(o).values * fo
         shown = np.where(g.invalid | (g.limited & (o in WINDOW_OUTPUTS)) | ~np.isfinite(vals), np.nan, vals)
         _value_panel(fig, axs[0], g, o, shown)
-        scales = [_derivative_panel(fig, a, g, o, c, shown) for a, c in zip(axs[1:], grads)]
+        scales = [_derivative_panel(fig, a, g, o, p, shown) for a, p in zip(axs[1:], grads)]
         fig.tight_layout()
         figs.add(fig, f"map_{o}", _map_caption(g, o, grads, scales))
