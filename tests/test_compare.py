@@ -10,10 +10,16 @@ import pytest
 from pdm.cli import main
 from pdm.io.examples import shipped_table_specs
 from pdm.io.tables import compare, read_reference
+from pdm.report.compare import comparison_dict, markdown, wide_table
 from pdm.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "sweeps"
+
+
+def texts(findings) -> list[str]:
+    """The sentences of a comparison's findings (pdm.analysis.compare.Finding.text)."""
+    return [f.text for f in findings]
 
 
 @pytest.fixture(scope="module")
@@ -40,15 +46,16 @@ def test_reference_csvs_parse_to_si():
 def test_table1_rows_and_values(comparison):
     t = comparison.tables["table1_slope"]
     assert t.sources == ["paper model", "rolling"]
-    assert list(t.wide.index) == ["0.9 deg", "1.8 deg", "2.7 deg", "3.6 deg", "4.5 deg"]
+    wide = wide_table(t)
+    assert list(wide.index) == ["0.9 deg", "1.8 deg", "2.7 deg", "3.6 deg", "4.5 deg"]
     # The paper's model follows its own circle exactly: R_max = R = 852 mm.
-    np.testing.assert_allclose(t.wide["R_max [mm] paper model"], 852.0, atol=1e-6)
+    np.testing.assert_allclose(wide["R_max [mm] paper model"], 852.0, atol=1e-6)
     # The rolling model reproduces the 1.8 deg row, and t_pi/2 of every row but 2.7 deg within 2 %.
     assert t.verdicts.loc["1.8 deg", "rolling"] == "yes"
     assert list(t.verdicts["rolling"]) == ["t only", "yes", "no", "t only", "t only"]
-    rel = t.wide["t_pi/2 rolling Δ%"].to_numpy()
+    rel = wide["t_pi/2 rolling Δ%"].to_numpy()
     assert np.all(np.abs(rel) < 3.5)
-    assert "consistent" in t.checks[0]
+    assert "consistent" in t.checks[0].text
 
 
 def test_tables_2_and_3_point_to_1_8_deg(comparison):
@@ -57,7 +64,7 @@ def test_tables_2_and_3_point_to_1_8_deg(comparison):
         assert t.common_slope == pytest.approx(1.8)
         slopes = np.degrees(t.fits["slope_for_t"].dropna().to_numpy()) if len(t.fits) else []
         assert all(abs(s - 1.8) < 0.1 for s in slopes)
-        assert any("most likely computed at 1.8 deg" in f and f"stated {stated:g} deg" in f for f in t.findings)
+        assert any("most likely computed at 1.8 deg" in f and f"stated {stated:g} deg" in f for f in texts(t.findings))
         assert "rolling [platform.slope=1.8 deg]" in t.sources
         assert (t.verdicts["rolling"] != "yes").all()  # nothing reproduced at the stated slope
     t3 = comparison.tables["table3_small_radius"]
@@ -65,11 +72,11 @@ def test_tables_2_and_3_point_to_1_8_deg(comparison):
 
 
 def test_the_papers_own_inconsistencies_are_found(comparison):
-    t2, t3 = comparison.tables["table2_material"].checks, comparison.tables["table3_small_radius"].checks
+    t2, t3 = texts(comparison.tables["table2_material"].checks), texts(comparison.tables["table3_small_radius"].checks)
     assert any("row steel: R_max - R = 29.546 mm but d_max is printed 29.461 mm" in c for c in t2)
     assert any("row 31.847 mm: R_max - R = 39.987 mm but d_max is printed 29.987 mm" in c for c in t3)
     assert any("row 31.847 mm: d_max / R = 2.499 % but d_rel is printed 2.332 %" in c for c in t3)
-    cross = " ".join(comparison.findings)
+    cross = " ".join(texts(comparison.findings))
     assert "table1_slope row 1.8 deg and table2_material row steel print the same d_max 29.461 mm" in cross
     assert "(1.8 vs 2.8 deg)" in cross and "(1.8 vs 2.7 deg)" in cross
 
@@ -96,9 +103,9 @@ def test_markdown_and_results_dirs_as_sources(tmp_path, capsys):
     c = compare([tmp_path / "results"], models=("rolling",), fit=False)
     t = c.tables["table1_slope"]
     assert t.sources == ["rolling", "paper model"]  # the paper model's numbers came from the results folder
-    text = c.to_markdown()
+    text = markdown(c)
     assert "| platform.slope | R_max [mm] ADAMS |" in text and "t_pi/2 [s] ADAMS" in text
-    json.dumps(c.to_dict(), default=str)
+    json.dumps(comparison_dict(c), default=str)
     md = tmp_path / "cmp.md"
     assert (
         main(["compare", str(SWEEPS / "table3_small_radius.yaml"), "--models", "rolling", "--no-fit", "--out", str(md)])

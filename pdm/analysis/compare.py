@@ -13,6 +13,11 @@ coefficient at the stated slope that reproduce t_pi/2, the slope that reproduces
 (scipy.optimize). It also checks the paper's numbers against each other (R_max - R = d_max, d_rel = d_max / R,
 the stated R against eq. (7), the masses) and finds rows repeated across tables.
 
+The work runs compute -> judge -> render: :func:`compare_table` computes the numbers (``long``, SI; the fits, SI),
+judges them (the verdicts and typed :class:`Finding` records, each of a :class:`FindingKind` with its sentence), and
+:mod:`pdm.report.compare` renders them (markdown, the display tables in the paper's units, JSON). Nothing downstream
+reads a sentence: code that picks findings picks them by ``kind``.
+
 One module (~600 lines) because it is one concept -- a paper table beside the models, its fits and its
 consistency checks -- whose parts share the row matching and the verdict rules; the file side is :mod:`pdm.io.tables`.
 """
@@ -20,36 +25,59 @@ consistency checks -- whose parts share the row matching and the verdict rules; 
 from __future__ import annotations
 
 import dataclasses
-import json
+import enum
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
-from ..core.metrics import OUTPUT_DIMENSIONS
 from ..core.params import batch, field_info, get, replace
-from ..core.units import display_unit, format_quantity
+from ..core.units import display, format_quantity
 from ..models.batch import evaluate
 from ..sweep.expand import expand_spec, sample_table
 
-__all__ = ["QUANTITIES", "Comparison", "TableComparison", "compare_table", "cross_table", "deg_list", "display_table"]
-
-#: quantity -> (display unit, factor SI -> display, label): the paper's units (d_rel in % as its tables print it).
-QUANTITIES = {
-    **{q: (*display_unit(OUTPUT_DIMENSIONS[q]), q) for q in ("R", "R_max", "d_max")},
-    "d_rel": ("%", 100.0, "d_rel"),
-    "t_quarter": (*display_unit("time"), "t_pi/2"),
-    "mass": (*display_unit("mass"), "M'"),
-}
-
+__all__ = [
+    "Comparison",
+    "Finding",
+    "FindingKind",
+    "TableComparison",
+    "at_common_slope",
+    "compare_table",
+    "cross_table",
+    "deg_list",
+]
 
 _SLOPE_RANGE_DEG = (0.05, 30.0)
 
 
 _LABELS = {"paper": "paper model"}
+
+
+class FindingKind(enum.Enum):
+    """What a :class:`Finding` says (code picks findings by kind, never by their sentence)."""
+
+    CHECK = "check"  #: the paper's numbers checked against each other (one per inconsistency, or one "consistent")
+    REPRODUCED = "reproduced"  #: how many rows a source reproduces at the stated settings
+    UNREPRODUCED_ROW = "unreproduced_row"  #: a row no source reproduces, and the settings (fits) that would
+    COMMON_SLOPE = "common_slope"  #: every unreproduced row fits one slope: the table's likely true slope
+    AT_COMMON_SLOPE = "at_common_slope"  #: the rolling model re-run at that slope: rows it reproduces there
+    SAME_ROWS = "same_rows"  #: rows of two tables that print the same numbers
+
+
+class Finding(NamedTuple):
+    """One judged statement of a comparison. ``kind``: what it says; ``metric``: the output it is about
+    (``"t_quarter"``, ``"R_max"``, ``"d_max"``, ...; None when about a whole row or table); ``row``: the table row's
+    label (None when about a table); ``text``: the sentence, as shown to people (paper units); ``source``: the
+    model (source label) it judges, None when about the paper's own numbers."""
+
+    kind: FindingKind
+    metric: str | None
+    row: str | None
+    text: str
+    source: str | None = None
 
 
 # -------------------------------------------------------------------------------------------------- evaluation
@@ -145,20 +173,23 @@ def _fit_joint(rm: _RowModel, target_t: float, target_R: float, R: float, slope0
 # -------------------------------------------------------------------------------------------------- comparison
 @dataclasses.dataclass
 class TableComparison:
-    """One paper table. ``long``: one row per (table row, quantity, source) in SI with ``rel_diff`` =
-    (source - paper) / paper; ``wide``: the display table (paper units); ``fits``: settings that reproduce
-    the rows (SI); ``checks``: the paper's numbers checked against each other; ``verdicts``: row x source ->
-    'yes' | 't only' | 'R_max only' | 'no'."""
+    """One paper table, in SI. ``long``: one row per (table row, quantity, source) with the paper's value, the
+    source's and ``rel_diff`` = (source - paper) / paper; ``rows``: the table rows' labels (a pandas Index named
+    after the swept paths), the index of ``verdicts`` and of the display tables; ``fits``: settings that reproduce
+    the rows (SI; None without fits); ``checks``: the paper's numbers checked against each other
+    (:attr:`FindingKind.CHECK` findings); ``verdicts``: row x source -> 'yes' | 't only' | 'R_max only' | 'no';
+    ``findings``: what the comparison concludes (:class:`Finding`). The display tables (paper units) are
+    :mod:`pdm.report.compare`'s."""
 
     name: str
     spec: Any
     reference: Any
     long: Any
-    wide: Any
+    rows: Any
     fits: Any
     verdicts: Any
-    checks: list[str]
-    findings: list[str]
+    checks: list[Finding]
+    findings: list[Finding]
     sources: list[str]
     tol_t: float = 0.02
     tol_R: float = 0.005
@@ -167,126 +198,10 @@ class TableComparison:
 
 @dataclasses.dataclass
 class Comparison:
+    """The paper's tables by name, and the findings across tables (:attr:`FindingKind.SAME_ROWS`)."""
+
     tables: dict[str, TableComparison]
-    findings: list[str]
-
-    def to_markdown(self) -> str:
-        parts = []
-        for t in self.tables.values():
-            parts.append(f"## {t.name}: {t.spec.doc.get('description', '')}".rstrip(": "))
-            parts.append("")
-            parts.append(_markdown(display_table(t)))
-            parts.append("")
-            parts.append(
-                "In brackets: (model - ADAMS) / ADAMS. Reproduced: t_pi/2 within "
-                f"{t.tol_t * 100:g} % and R_max within {t.tol_R * 1e3:g} mm of the paper's ADAMS value."
-            )
-            parts.append("")
-            parts.append(_markdown(t.verdicts))
-            if t.fits is not None and len(t.fits):
-                parts.append("")
-                parts.append("Settings that reproduce the rows (fits):")
-                parts.append("")
-                parts.append(_markdown(_fits_display(t.fits)))
-            if t.checks:
-                parts.append("")
-                parts.append("The paper's numbers checked against each other:")
-                parts += [f"- {c}" for c in t.checks]
-            if t.findings:
-                parts.append("")
-                parts += [f"- {f}" for f in t.findings]
-            parts.append("")
-        if self.findings:
-            parts.append("## Across tables")
-            parts.append("")
-            parts += [f"- {f}" for f in self.findings]
-            parts.append("")
-        return "\n".join(parts)
-
-    def to_dict(self) -> dict:
-        return {
-            name: {
-                "rows": json.loads(t.long.to_json(orient="records")),
-                "fits": json.loads(t.fits.to_json(orient="records")) if t.fits is not None else [],
-                "verdicts": json.loads(t.verdicts.to_json(orient="index")),
-                "checks": t.checks,
-                "findings": t.findings,
-            }
-            for name, t in self.tables.items()
-        } | {"findings": self.findings}
-
-
-def _fmt(v, q=None) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "n/a" if v is None or math.isnan(v) else str(v)
-    if isinstance(v, float):
-        return f"{v:.4g}" if q is None else f"{v:.6g}"
-    return str(v)
-
-
-def _markdown(df) -> str:
-    cols = [str(df.index.name or "")] + [str(c) for c in df.columns]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    for idx, row in df.iterrows():
-        cells = [str(idx)] + [_fmt(v, True) if isinstance(v, float) else str(v) for v in row.tolist()]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-#: fit column -> (display header, kind): kind 'deg' (rad -> deg), 'mm' (m -> mm), '' as is
-FIT_COLUMNS = {
-    "stated_slope": ("stated slope [deg]", "deg"),
-    "slope_for_t": ("rolling: slope for t_pi/2 [deg]", "deg"),
-    "crr_for_t": ("rolling: c_rr for t_pi/2 at stated slope", ""),
-    "R_max_bound": ("rolling: R_max bound [mm]", "mm"),
-    "slope_for_R_max": ("rolling: slope for R_max [deg]", "deg"),
-    "joint_slope": ("rolling: joint slope [deg]", "deg"),
-    "joint_crr": ("rolling: joint c_rr", ""),
-    "joint_t_quarter": ("joint t_pi/2 [s]", ""),
-    "joint_R_max": ("joint R_max [mm]", "mm"),
-    "joint_reproduces": ("joint reproduces", ""),
-    "paper_slope_for_t": ("paper model: slope for t_pi/2 [deg]", "deg"),
-}
-
-
-def _fits_display(fits):
-    df = fits.set_index("row")
-    out = {}
-    for c in df.columns:
-        head, kind = FIT_COLUMNS.get(c, (c, ""))
-        v = df[c]
-        if kind == "deg":
-            v = np.degrees(v.astype(float))
-        elif kind == "mm":
-            v = v.astype(float) * 1e3
-        out[head] = v
-    res = type(df)(out, index=df.index)
-    return res
-
-
-def display_table(t) -> Any:
-    """The comparison in the paper's units: per quantity the paper's (ADAMS) value, then each source as
-    'value (+x.x %)'."""
-    import pandas as pd
-
-    cols = {}
-    for q in [q for q in QUANTITIES if q in set(t.long["quantity"])]:
-        unit, f, lab = QUANTITIES[q]
-        sub = t.long[t.long["quantity"] == q]
-        first = sub[sub["source"] == sub["source"].iloc[0]]
-        cols[f"{lab} [{unit}] ADAMS"] = [f"{v * f:.6g}" for v in first["paper"]]
-        for src in t.sources:
-            s = sub[sub["source"] == src]
-            if len(s):
-                cols[f"{lab} {src}"] = [
-                    "n/a"
-                    if not np.isfinite(v)
-                    else f"{v * f:.5g} ({r * 100:+.1f}%)"
-                    if np.isfinite(r)
-                    else f"{v * f:.5g}"
-                    for v, r in zip(s["value"], s["rel_diff"])
-                ]
-    return pd.DataFrame(cols, index=t.wide.index)
+    findings: list[Finding]
 
 
 def _row_label(spec, row) -> str:
@@ -378,7 +293,45 @@ def compare_table(
     trows = table.set_index("sample").loc[samples].reset_index()
     labels = [_row_label(spec, trows.iloc[i]) for i in range(len(trows))]
 
-    # Sources: computed at the stated settings, then results folders (same table name).
+    # compute: each source's metrics on the table's rows, beside the paper's (long, SI)
+    sources = _sources(spec, samples, ref, respec, results, models, extra)
+    long_df = _long_table(spec, ref, sources, samples, labels, trows)
+    # judge: verdicts, the paper's own consistency, and for unreproduced rows the settings that would reproduce them
+    rows = pd.Index(labels, name=", ".join(spec.swept_paths) or "row")
+    verdicts = _verdicts(sources, samples, ref, tol_t, tol_R)
+    verdict_df = pd.DataFrame(verdicts, index=rows)
+    checks = _consistency_checks(spec, ref, labels, trows)
+    findings = _reproduced_findings(verdicts, labels)
+    fits_df, common_slope = None, None
+    if fit and "t_quarter" in ref:
+        unreproduced = [i for i in range(len(samples)) if not any(verdicts[src][i] == "yes" for src in sources)]
+        fit_rows = [_fit_row(spec, ref, trows, labels, i, tol_t, tol_R) for i in unreproduced]
+        findings += [_fit_finding(row, ref, i, labels[i], tol_R) for i, row in zip(unreproduced, fit_rows)]
+        fits_df = pd.DataFrame(fit_rows)
+        common = _common_slope(fits_df)
+        if common is not None:
+            common_slope, finding = common
+            findings.append(finding)
+    return TableComparison(
+        spec.name,
+        spec,
+        ref,
+        long_df,
+        rows,
+        fits_df,
+        verdict_df,
+        checks,
+        findings,
+        list(sources),
+        tol_t,
+        tol_R,
+        common_slope,
+    )
+
+
+def _sources(spec, samples, ref, respec, results, models, extra) -> dict[str, Any]:
+    """Source label -> metrics indexed by sample: ``models`` computed at the stated settings, the ``extra``
+    (model, overrides) runs, then the finished results folders of this table that hold every row."""
     sources: dict[str, Any] = {}
     for model in models:
         sources[_LABELS.get(model, model)] = _evaluate_table(respec([f"model={model}"]), model)
@@ -396,15 +349,20 @@ def compare_table(
         needed = [q for q in ("R_max", "t_quarter") if q in ref]
         if all(s in res.index for s in samples) and all(q in res for q in needed):
             sources[label] = res
+    return sources
+
+
+def _long_table(spec, ref, sources, samples, labels, trows):
+    """One row per (table row, quantity, source), SI: the paper's value, the source's, their relative difference.
+    Quantities in the order R, mass, R_max, d_max, d_rel, t_quarter (those the reference holds); the mass is the
+    geometry's, the same for every source."""
+    import pandas as pd
 
     quantities = [q for q in ("R", "mass", "R_max", "d_max", "d_rel", "t_quarter") if q in ref]
     masses = _masses(spec, trows) if "mass" in quantities else None
     long_rows = []
-    wide = {}
     for q in quantities:
-        unit, f, lab = QUANTITIES[q]
         paper = ref[q].to_numpy(dtype=float)
-        wide[f"{lab} [{unit}] ADAMS"] = paper * f
         for src, res in sources.items():
             if q == "mass":
                 vals = masses
@@ -413,8 +371,6 @@ def compare_table(
                     continue
                 vals = np.array([float(res.loc[s, q]) for s in samples])
             rel = (vals - paper) / paper
-            wide[f"{lab} [{unit}] {src}"] = vals * f
-            wide[f"{lab} {src} Δ%"] = rel * 100
             for i in range(len(samples)):
                 long_rows.append(
                     {
@@ -428,10 +384,12 @@ def compare_table(
                         "rel_diff": rel[i],
                     }
                 )
-    wide_df = pd.DataFrame(wide, index=pd.Index(labels, name=", ".join(spec.swept_paths) or "row"))
-    long_df = pd.DataFrame(long_rows)
+    return pd.DataFrame(long_rows)
 
-    # Verdicts.
+
+def _verdicts(sources, samples, ref, tol_t: float, tol_R: float) -> dict[str, list[str]]:
+    """Source -> per row 'yes' (t_pi/2 within ``tol_t`` relative and R_max within ``tol_R`` [m]), 't only',
+    'R_max only' or 'no'."""
     verdicts = {}
     for src, res in sources.items():
         col = []
@@ -440,117 +398,150 @@ def compare_table(
             ok_R = "R_max" not in ref or abs(float(res.loc[s, "R_max"]) - ref["R_max"].iloc[i]) <= tol_R
             col.append("yes" if ok_t and ok_R else "t only" if ok_t else "R_max only" if ok_R else "no")
         verdicts[src] = col
-    verdict_df = pd.DataFrame(verdicts, index=wide_df.index)
+    return verdicts
 
-    checks = _consistency_checks(spec, ref, labels, trows)
-    findings = []
-    for src in sources:
-        yes = [labels[i] for i, v in enumerate(verdicts[src]) if v == "yes"]
-        t_only = [labels[i] for i, v in enumerate(verdicts[src]) if v == "t only"]
-        findings.append(
+
+def _reproduced_findings(verdicts: Mapping[str, list[str]], labels: list[str]) -> list[Finding]:
+    """One :attr:`FindingKind.REPRODUCED` finding per source: the rows it reproduces, and those of t_pi/2 only."""
+    out = []
+    for src, col in verdicts.items():
+        yes = [labels[i] for i, v in enumerate(col) if v == "yes"]
+        t_only = [labels[i] for i, v in enumerate(col) if v == "t only"]
+        text = (
             f"{src}: reproduces {len(yes)}/{len(labels)} rows"
             + (f" ({'; '.join(yes)})" if yes else "")
             + (f"; t_pi/2 only: {'; '.join(t_only)}" if t_only else "")
         )
+        out.append(Finding(FindingKind.REPRODUCED, None, None, text, src))
+    return out
 
-    fits_df = None
-    common_slope = None
-    if fit and "t_quarter" in ref:
-        fit_rows = []
-        for i in range(len(samples)):
-            if any(verdicts[src][i] == "yes" for src in sources):
-                continue
-            base = _row_base(spec, trows.iloc[i])
-            R = float(path_radius(base.object))
-            g = tilted_geometry(base.object)
-            bound = 2 * float(g.u_s) - R
-            row = {"row": labels[i], "stated_slope": float(base.platform.slope)}
-            t_star = float(ref["t_quarter"].iloc[i])
-            rm = _RowModel(base, "rolling")
-            row["slope_for_t"] = _nan(_fit_slope(rm, "t_quarter", t_star))
-            c = _fit_crr(rm, t_star)
-            row["crr_for_t"] = _nan(c)
-            if "R_max" in ref:
-                r_star = float(ref["R_max"].iloc[i])
-                row["R_max_bound"] = bound
-                row["slope_for_R_max"] = _nan(_fit_slope(rm, "R_max", r_star)) if r_star < bound else float("nan")
-                j = _fit_joint(rm, t_star, r_star, R, row["slope_for_t"])
-                row["joint_slope"] = j["slope"]
-                row["joint_crr"] = j["rolling_resistance"]
-                row["joint_t_quarter"] = j["t_quarter"]
-                row["joint_R_max"] = j["R_max"]
-                row["joint_reproduces"] = bool(
-                    abs(j["t_quarter"] / t_star - 1) <= tol_t and abs(j["R_max"] - r_star) <= tol_R
-                )
-            row["paper_slope_for_t"] = _nan(_fit_slope(_RowModel(base, "paper"), "t_quarter", t_star))
-            fit_rows.append(row)
-            findings.append(_fit_sentence(row, ref, i, labels[i], tol_R))
-        fits_df = pd.DataFrame(fit_rows)
-        if len(fit_rows) >= 2:
-            s = fits_df["slope_for_t"].to_numpy(dtype=float)
-            stated = fits_df["stated_slope"].to_numpy(dtype=float)
-            if np.all(np.isfinite(s)) and np.ptp(np.degrees(s)) < 0.15 and np.all(np.abs(np.degrees(s - stated)) > 0.3):
-                common_slope = round(float(np.degrees(np.median(s))), 1)
-                findings.append(
-                    f"all {len(s)} unreproduced rows fit one slope, {np.degrees(s.min()):.2f}-{np.degrees(s.max()):.2f} deg "
-                    f"(rolling model, t_pi/2), not the stated {deg_list(stated)}: the table was most likely computed at "
-                    f"{np.degrees(np.median(s)):.1f} deg"
-                )
-    t = TableComparison(
-        spec.name, spec, ref, long_df, wide_df, fits_df, verdict_df, checks, findings, list(sources), tol_t, tol_R
+
+def _fit_row(spec, ref, trows, labels, i: int, tol_t: float, tol_R: float) -> dict[str, Any]:
+    """The settings that reproduce row ``i`` (SI): the rolling model's slope and rolling resistance for t_pi/2,
+    the largest R_max rigid rolling can give (2 u_s - R), the slope for R_max, both together, and the paper
+    model's slope for t_pi/2 (NaN where out of reach)."""
+    base = _row_base(spec, trows.iloc[i])
+    R = float(path_radius(base.object))
+    g = tilted_geometry(base.object)
+    bound = 2 * float(g.u_s) - R
+    row = {"row": labels[i], "stated_slope": float(base.platform.slope)}
+    t_star = float(ref["t_quarter"].iloc[i])
+    rm = _RowModel(base, "rolling")
+    row["slope_for_t"] = _nan(_fit_slope(rm, "t_quarter", t_star))
+    row["crr_for_t"] = _nan(_fit_crr(rm, t_star))
+    if "R_max" in ref:
+        r_star = float(ref["R_max"].iloc[i])
+        row["R_max_bound"] = bound
+        row["slope_for_R_max"] = _nan(_fit_slope(rm, "R_max", r_star)) if r_star < bound else float("nan")
+        j = _fit_joint(rm, t_star, r_star, R, row["slope_for_t"])
+        row["joint_slope"] = j["slope"]
+        row["joint_crr"] = j["rolling_resistance"]
+        row["joint_t_quarter"] = j["t_quarter"]
+        row["joint_R_max"] = j["R_max"]
+        row["joint_reproduces"] = bool(abs(j["t_quarter"] / t_star - 1) <= tol_t and abs(j["R_max"] - r_star) <= tol_R)
+    row["paper_slope_for_t"] = _nan(_fit_slope(_RowModel(base, "paper"), "t_quarter", t_star))
+    return row
+
+
+def _common_slope(fits) -> tuple[float, Finding] | None:
+    """(slope [deg, one decimal], its :attr:`FindingKind.COMMON_SLOPE` finding) when two or more unreproduced rows
+    all fit one slope (within 0.15 deg) at least 0.3 deg from the stated ones; else None."""
+    if len(fits) < 2:
+        return None
+    s = fits["slope_for_t"].to_numpy(dtype=float)
+    stated = fits["stated_slope"].to_numpy(dtype=float)
+    if not (np.all(np.isfinite(s)) and np.ptp(np.degrees(s)) < 0.15 and np.all(np.abs(np.degrees(s - stated)) > 0.3)):
+        return None
+    text = (
+        f"all {len(s)} unreproduced rows fit one slope, {np.degrees(s.min()):.2f}-{np.degrees(s.max()):.2f} deg "
+        f"(rolling model, t_pi/2), not the stated {deg_list(stated)}: the table was most likely computed at "
+        f"{np.degrees(np.median(s)):.1f} deg"
     )
-    t.common_slope = common_slope
-    return t
+    return round(float(np.degrees(np.median(s))), 1), Finding(
+        FindingKind.COMMON_SLOPE, "t_quarter", None, text, "rolling"
+    )
+
+
+def at_common_slope(t: TableComparison, slope_deg: float) -> Finding:
+    """The :attr:`FindingKind.AT_COMMON_SLOPE` finding of a table re-run with the rolling model at ``slope_deg``
+    (its source ``rolling [platform.slope=... deg]``): how many rows it reproduces there."""
+    label = f"rolling [platform.slope={slope_deg:g} deg]"
+    n_yes = int((t.verdicts[label] == "yes").sum())
+    n_t = int(t.verdicts[label].isin(["yes", "t only"]).sum())
+    stated = deg_list([float(t.spec.base.platform.slope)])
+    text = (
+        f"at {slope_deg:g} deg instead of the stated {stated} the rolling model reproduces "
+        f"{n_yes}/{len(t.verdicts)} rows (t_pi/2 of {n_t}/{len(t.verdicts)})"
+    )
+    return Finding(FindingKind.AT_COMMON_SLOPE, None, None, text, label)
 
 
 def _nan(x):
     return float("nan") if x is None else float(x)
 
 
+def _mm(x: float) -> float:
+    """A length [m] in the display unit the findings' sentences name (mm, :data:`pdm.core.units.DISPLAY`)."""
+    return display(x, "length")
+
+
+def _deg(x: float) -> float:
+    """An angle [rad] in the display unit the findings' sentences name (deg)."""
+    return display(x, "angle")
+
+
 def deg_list(rad) -> str:
-    vals = sorted({round(math.degrees(v), 3) for v in rad})
+    """Sorted distinct angles [rad] as text in degrees: ``"1.8, 2.7 deg"``."""
+    vals = sorted({round(_deg(v), 3) for v in rad})
     return ", ".join(f"{v:g}" for v in vals) + " deg"
 
 
-def _fit_sentence(row, ref, i, label, tol_R) -> str:
+def _fit_finding(row, ref, i, label, tol_R) -> Finding:
+    """The :attr:`FindingKind.UNREPRODUCED_ROW` finding of fit row ``row`` (of table row ``i``, labelled ``label``)."""
     bits = []
     s = row["slope_for_t"]
     if np.isfinite(s):
         bits.append(
-            f"t_pi/2 {ref['t_quarter'].iloc[i]:g} s is reproduced by the rolling model at slope {math.degrees(s):.3f} deg"
+            f"t_pi/2 {ref['t_quarter'].iloc[i]:g} s is reproduced by the rolling model at slope {_deg(s):.3f} deg"
         )
     c = row["crr_for_t"]
     if np.isfinite(c):
-        bits.append(
-            f"or at the stated {math.degrees(row['stated_slope']):g} deg with rolling resistance c_rr = {c:.2e}"
-        )
+        bits.append(f"or at the stated {_deg(row['stated_slope']):g} deg with rolling resistance c_rr = {c:.2e}")
     sp = row["paper_slope_for_t"]
     if np.isfinite(sp):
-        bits.append(f"(paper model: slope {math.degrees(sp):.3f} deg)")
+        bits.append(f"(paper model: slope {_deg(sp):.3f} deg)")
     if "R_max_bound" in row:
         r_star = ref["R_max"].iloc[i]
         if r_star > row["R_max_bound"] + tol_R:
             bits.append(
-                f"its R_max {r_star * 1e3:.1f} mm exceeds what rigid rolling can give for any slope "
-                f"(2 u_s - R = {row['R_max_bound'] * 1e3:.1f} mm: slip or lateral drift, the twin's domain)"
+                f"its R_max {_mm(r_star):.1f} mm exceeds what rigid rolling can give for any slope "
+                f"(2 u_s - R = {_mm(row['R_max_bound']):.1f} mm: slip or lateral drift, the twin's domain)"
             )
         elif np.isfinite(row.get("slope_for_R_max", float("nan"))):
-            bits.append(f"its R_max needs slope {math.degrees(row['slope_for_R_max']):.3f} deg")
+            bits.append(f"its R_max needs slope {_deg(row['slope_for_R_max']):.3f} deg")
         if row.get("joint_reproduces"):
             crr = row["joint_crr"]
             how = "without rolling resistance" if crr < 1e-6 else f"with c_rr {crr:.2e}"
-            bits.append(f"t_pi/2 and R_max together at slope {math.degrees(row['joint_slope']):.3f} deg {how}")
-    return f"row {label}: not reproduced at its stated settings; " + "; ".join(bits)
+            bits.append(f"t_pi/2 and R_max together at slope {_deg(row['joint_slope']):.3f} deg {how}")
+    text = f"row {label}: not reproduced at its stated settings; " + "; ".join(bits)
+    return Finding(FindingKind.UNREPRODUCED_ROW, "t_quarter", label, text, "rolling")
 
 
-def _consistency_checks(spec, ref, labels, trows) -> list[str]:
+def _consistency_checks(spec, ref, labels, trows) -> list[Finding]:
+    """The paper's numbers checked against each other (:attr:`FindingKind.CHECK`): the stated R against eq. (7),
+    R_max - R against d_max, d_max / R against d_rel, the stated mass against the geometry's, the friction
+    coefficients against materials.yaml; one "consistent" finding when all agree."""
     out = []
+
+    def check(metric, i, text):
+        out.append(Finding(FindingKind.CHECK, metric, labels[i], f"row {labels[i]}: {text}"))
+
     R_eq7 = np.array([float(path_radius(_row_base(spec, trows.iloc[i]).object)) for i in range(len(trows))])
     R = ref["R"].to_numpy(dtype=float) if "R" in ref else R_eq7
     if "R" in ref:
         for i in range(len(ref)):
             if abs(R[i] - R_eq7[i]) > 0.5e-3:
-                out.append(f"row {labels[i]}: stated R {R[i] * 1e3:g} mm differs from eq. (7) {R_eq7[i] * 1e3:.2f} mm")
+                check("R", i, f"stated R {_mm(R[i]):g} mm differs from eq. (7) {_mm(R_eq7[i]):.2f} mm")
     if {"R_max", "d_max"} <= set(ref):
         for i in range(len(ref)):
             d = ref["R_max"].iloc[i] - R[i]
@@ -564,37 +555,37 @@ def _consistency_checks(spec, ref, labels, trows) -> list[str]:
                         else "d_max"
                     )
                     rel = f"; d_rel {ref['d_rel'].iloc[i] * 100:g} % agrees better with {which}"
-                out.append(
-                    f"row {labels[i]}: R_max - R = {d * 1e3:.3f} mm but d_max is printed {ref['d_max'].iloc[i] * 1e3:g} mm{rel}"
+                check(
+                    "d_max",
+                    i,
+                    f"R_max - R = {_mm(d):.3f} mm but d_max is printed {_mm(ref['d_max'].iloc[i]):g} mm{rel}",
                 )
     if {"d_max", "d_rel"} <= set(ref):
         for i in range(len(ref)):
             r = ref["d_max"].iloc[i] / R[i]
             if abs(r - ref["d_rel"].iloc[i]) > 0.0006:
-                out.append(
-                    f"row {labels[i]}: d_max / R = {r * 100:.3f} % but d_rel is printed {ref['d_rel'].iloc[i] * 100:g} %"
-                )
+                check("d_rel", i, f"d_max / R = {r * 100:.3f} % but d_rel is printed {ref['d_rel'].iloc[i] * 100:g} %")
     if "mass" in ref:
         m = _masses(spec, trows)
         for i in range(len(ref)):
             if abs(m[i] / ref["mass"].iloc[i] - 1) > 0.005:
-                out.append(
-                    f"row {labels[i]}: M' {ref['mass'].iloc[i]:g} kg vs {m[i]:.4g} kg from the geometry and density"
-                )
+                check("mass", i, f"M' {ref['mass'].iloc[i]:g} kg vs {m[i]:.4g} kg from the geometry and density")
     for path in ("contact.mu_static", "contact.mu_dynamic"):
         if path in ref and path in trows:
             for i in range(len(ref)):
                 if abs(trows[path].iloc[i] - ref[path].iloc[i]) > 1e-9:
-                    out.append(
-                        f"row {labels[i]}: {path} {ref[path].iloc[i]:g} in the paper, {trows[path].iloc[i]:g} in materials.yaml"
+                    check(
+                        path, i, f"{path} {ref[path].iloc[i]:g} in the paper, {trows[path].iloc[i]:g} in materials.yaml"
                     )
     if not out:
-        out.append("consistent (R_max - R = d_max, d_rel = d_max / R" + (", R = eq. (7)" if "R" in ref else "") + ")")
+        text = "consistent (R_max - R = d_max, d_rel = d_max / R" + (", R = eq. (7)" if "R" in ref else "") + ")"
+        out.append(Finding(FindingKind.CHECK, None, None, text))
     return out
 
 
-def cross_table(tables: Mapping[str, TableComparison]) -> list[str]:
-    """Rows with identical printed d_max and t_pi/2 in different tables, and the slopes they state."""
+def cross_table(tables: Mapping[str, TableComparison]) -> list[Finding]:
+    """Rows with identical printed d_max and t_pi/2 in different tables, and the slopes they state
+    (:attr:`FindingKind.SAME_ROWS`; ``row`` is the first table's row)."""
     out = []
     items = list(tables.values())
     for a_i, a in enumerate(items):
@@ -614,14 +605,16 @@ def cross_table(tables: Mapping[str, TableComparison]) -> list[str]:
                             if abs(sa - sb) > 1e-6
                             else ""
                         )
-                        out.append(
-                            f"{a.name} row {a.wide.index[i]} and {b.name} row {b.wide.index[j]} print the same "
-                            f"d_max {ra['d_max'] * 1e3:g} mm and t_pi/2 {ra['t_quarter']:g} s{note}"
+                        text = (
+                            f"{a.name} row {a.rows[i]} and {b.name} row {b.rows[j]} print the same "
+                            f"d_max {_mm(ra['d_max']):g} mm and t_pi/2 {ra['t_quarter']:g} s{note}"
                         )
+                        out.append(Finding(FindingKind.SAME_ROWS, None, str(a.rows[i]), text))
     return out
 
 
 def stated_slope(t: TableComparison, i: int) -> float:
+    """The slope [deg, 6 decimals] row ``i`` of a table states (its own column, else the spec's base)."""
     if "platform.slope" in t.reference:
-        return round(math.degrees(float(t.reference["platform.slope"].iloc[i])), 6)
-    return round(math.degrees(float(t.spec.base.platform.slope)), 6)
+        return round(_deg(float(t.reference["platform.slope"].iloc[i])), 6)
+    return round(_deg(float(t.spec.base.platform.slope)), 6)

@@ -42,6 +42,7 @@ def cmd_compare(args) -> int:
     from ..io.files import atomic_write
     from ..io.tables import compare, default_models
     from ..models.batch import MODELS
+    from ..report.compare import comparison_dict, markdown
     from ..runner import Phases
 
     if args.readme_table:
@@ -66,12 +67,12 @@ def cmd_compare(args) -> int:
     start_jax()
     with Phases() as phase:
         c = compare(args.paths, models=models, fit=not args.no_fit, tol_t=tol_t, tol_R=tol_R, progress=phase)
-    text = c.to_markdown()
+    text = markdown(c)
     print(text)
     if args.out:
         if args.out.endswith(".md"):
             atomic_write(args.out, text)  # marked as the tool's own by its extended attribute (pdm.io.outputs)
         else:
-            atomic_write(args.out, json.dumps({"producer": "pdm-sim", **c.to_dict()}, indent=1, default=str))
+            atomic_write(args.out, json.dumps({"producer": "pdm-sim", **comparison_dict(c)}, indent=1, default=str))
         print(f"wrote {args.out}")
     return 0

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.compare import Comparison, compare_table, cross_table, deg_list
+from ..analysis.compare import Comparison, FindingKind, at_common_slope, compare_table, cross_table
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.metrics import OUTPUT_DIMENSIONS
@@ -167,17 +167,9 @@ def compare(
             if progress is not None:
                 progress(f"compare: {Path(sp).stem} again at {over[0]}")
             t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
-            label = f"rolling [{over[0]}]"
-            n_yes = int((t.verdicts[label] == "yes").sum())
-            n_t = int(t.verdicts[label].isin(["yes", "t only"]).sum())
-            stated = deg_list([float(t.spec.base.platform.slope)])
+            common = [f for f in first if f.kind is FindingKind.COMMON_SLOPE]
             t.findings = (
-                [f for f in first if f.startswith("all ")]
-                + [
-                    f"at {slope:g} deg instead of the stated {stated} the rolling model reproduces "
-                    f"{n_yes}/{len(t.verdicts)} rows (t_pi/2 of {n_t}/{len(t.verdicts)})"
-                ]
-                + [f for f in t.findings if not f.startswith("all ")]
+                common + [at_common_slope(t, slope)] + [f for f in t.findings if f.kind is not FindingKind.COMMON_SLOPE]
             )
             t.common_slope = slope
         tables[t.name] = t
