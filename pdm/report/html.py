@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis.compare import compare_table, display_table
+from ..analysis.compare import compare_table
 from ..analysis.sensitivity import MAX_IMPUTED_FRACTION, WINDOW_OUTPUTS, model_uses
 from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
@@ -55,6 +55,7 @@ from ..io.specs import respec_from_manifest, spec_from_manifest
 from ..io.store import read_folder
 from ..io.tables import read_reference
 from ..io.tolerance import is_tolerance_folder
+from .compare import display_table
 from .figures import mpl, png_bytes
 
 __all__ = ["SHOW", "colour_scale", "derivative_mask", "fmt", "ratio_unit", "render", "summary_sample", "write_report"]
@@ -982,9 +983,9 @@ def render(results: str | Path, stem: str = "report"):
     if ref is not None:
         try:
             t = compare_table(spec, ref, respec_from_manifest(man, results), [(man, df)], [], False, 0.02, 0.005)
-            labels = list(t.wide.index)
+            labels = list(t.rows)
             parts = [display_table(t).to_html(escape=True, na_rep=""), t.verdicts.to_html(escape=True)]
-            parts += [f"<p class='note'>{html.escape(c)}</p>" for c in (t.checks + t.findings)]
+            parts += [f"<p class='note'>{html.escape(c.text)}</p>" for c in (t.checks + t.findings)]
             comparison_html = "".join(parts)
         except Exception as e:  # the comparison is a section, not the report: say why it is missing
             comparison_html = f"<p class='note'>Paper comparison unavailable: {html.escape(str(e))}</p>"
