@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -50,13 +49,15 @@ from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, leaf_paths
-from ..core.units import parse_quantity
 from ..models.batch import MODELS
+from .parameters import DISTRIBUTIONS, PARAM_KEYS, ParamSpec, _as_int, parse_parameters
 
 __all__ = [
     "DEFAULT_OUTPUTS",
+    "DISTRIBUTIONS",
     "FORMAT",
     "MAX_ROWS",
+    "PARAM_KEYS",
     "ParamSpec",
     "SweepSpec",
     "build_spec",
@@ -86,12 +87,6 @@ SPEC_KEYS = (
 
 
 METHODS = ("grid", "random", "lhs", "sobol")
-
-
-DISTRIBUTIONS = ("uniform", "log_uniform_values", "normal")
-
-
-PARAM_KEYS = ("values", "value", "min", "max", "distribution", "mu", "sigma", "num")
 
 
 #: Outputs written when a spec names none: every metric of ``pdm-sim run --json`` (same names).
@@ -128,63 +123,6 @@ FORMAT = "pdm-sweep/1"
 
 
 # ----------------------------------------------------------------------------------------------------------- spec
-@dataclasses.dataclass(frozen=True)
-class ParamSpec:
-    """One swept parameter. Numeric values and bounds are SI; ``values`` of ``object.material`` are names."""
-
-    path: str
-    values: tuple | None = None
-    low: float | None = None
-    high: float | None = None
-    distribution: str = "uniform"
-    mu: float | None = None
-    sigma: float | None = None
-    num: int | None = None
-
-    @property
-    def categorical(self) -> bool:
-        return self.path == MATERIAL_PATH
-
-    def grid_values(self) -> np.ndarray:
-        """The grid points (grid method)."""
-        if self.values is not None:
-            return np.asarray(self.values, dtype=object if self.categorical else float)
-        if self.distribution == "log_uniform_values":
-            return np.geomspace(self.low, self.high, self.num)
-        return np.linspace(self.low, self.high, self.num)
-
-    def from_unit(self, u) -> np.ndarray:
-        """Map uniform samples ``u`` in [0, 1) to values (inverse CDF of the distribution)."""
-        u = np.asarray(u, dtype=float)
-        if self.values is not None:
-            k = len(self.values)
-            idx = np.clip((u * k).astype(np.int64), 0, k - 1)
-            return np.asarray(self.values, dtype=object if self.categorical else float)[idx]
-        if self.distribution == "uniform":
-            return self.low + u * (self.high - self.low)
-        if self.distribution == "log_uniform_values":
-            return np.exp(np.log(self.low) + u * (np.log(self.high) - np.log(self.low)))
-        from scipy.stats import norm
-
-        a = 0.0 if self.low is None else norm.cdf((self.low - self.mu) / self.sigma)
-        b = 1.0 if self.high is None else norm.cdf((self.high - self.mu) / self.sigma)
-        q = np.clip(a + u * (b - a), 1e-15, 1 - 1e-15)
-        x = self.mu + self.sigma * norm.ppf(q)
-        if self.low is not None or self.high is not None:
-            x = np.clip(x, -np.inf if self.low is None else self.low, np.inf if self.high is None else self.high)
-        return x
-
-    def bounds(self) -> tuple[float, float]:
-        """[low, high] of a range (for SALib's problem); for normal without bounds mu -/+ 3 sigma."""
-        if self.values is not None:
-            return (0.0, float(len(self.values)))
-        if self.distribution == "normal":
-            lo = self.mu - 3 * self.sigma if self.low is None else self.low
-            hi = self.mu + 3 * self.sigma if self.high is None else self.high
-            return (lo, hi)
-        return (self.low, self.high)
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class SweepSpec:
     """A validated sweep spec (see the module docstring). ``base`` is the base config with every fixed value
@@ -240,13 +178,6 @@ class SweepSpec:
         return tuple(len(p.grid_values()) for p in self.parameters)
 
 
-def _as_int(field: str, v, minimum: int = 0) -> int:
-    ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v == int(v) and v >= minimum
-    if not ok or abs(v) > 2**62:
-        raise ConfigError(field, v, f"must be an integer >= {minimum}")
-    return int(v)
-
-
 def estimated_bytes(spec: SweepSpec) -> int:
     """Memory a sweep's sample table and summary need at their peak (8 bytes a value, every parameter and output
     column plus derivative columns, x3 for the Arrow/pandas copies): checked against a budget before allocating."""
@@ -268,94 +199,6 @@ def check_size(spec: SweepSpec, budget_bytes: int):
             f"would need ~{need / 2**30:.1f} GiB, more than the {budget_bytes / 2**30:.1f} GiB allowed "
             "(set PDM_MAX_MEMORY_GB to raise the cap, or split the sweep)",
         )
-
-
-def _parse_param(path: str, body, method: str, materials: Mapping) -> ParamSpec | tuple[str, Any]:
-    """One entry of ``parameters`` -> a ParamSpec, or ("fixed", raw value) for ``value:``."""
-    field = f"parameters.{path}"
-    if path not in config_paths():
-        raise unknown_path_error(field, body, [f"parameters.{p}" for p in config_paths()])
-    if not isinstance(body, Mapping):
-        raise ConfigError(field, body, "must be a mapping with values:, value:, or min:/max: (and distribution:)")
-    for k in body:
-        if k not in PARAM_KEYS:
-            raise ConfigError(f"{field}.{k}", body[k], f"is not a parameter key{did_you_mean(k, PARAM_KEYS)}")
-    static = path != MATERIAL_PATH and field_info(path)["static"]
-    kinds = [k for k in ("values", "value") if k in body] + (
-        ["range"] if {"min", "max", "mu", "sigma"} & set(body) else []
-    )
-    if len(kinds) != 1:
-        raise ConfigError(field, dict(body), "needs exactly one of values:, value:, or min:/max: (or mu:/sigma:)")
-
-    def parse(key, raw):
-        if path == MATERIAL_PATH:
-            if not isinstance(raw, str) or raw not in materials:
-                known = ", ".join(sorted(materials)) or "none found"
-                raise ConfigError(f"{field}.{key}", raw, f"is not in materials.yaml (known: {known})")
-            return raw
-        if static:
-            return parse_value(path, raw)
-        return parse_quantity(raw, field_info(path)["dim"], f"{field}.{key}")
-
-    if "value" in body:
-        extra = set(body) - {"value"}
-        if extra:
-            raise ConfigError(f"{field}.{sorted(extra)[0]}", body[sorted(extra)[0]], "not allowed with value:")
-        parse("value", body["value"])
-        return ("fixed", body["value"])
-    if static:
-        raise ConfigError(field, dict(body), "is a static (compile-time) setting: only value: is allowed")
-    if "values" in body:
-        extra = set(body) - {"values"}
-        if extra:
-            raise ConfigError(f"{field}.{sorted(extra)[0]}", body[sorted(extra)[0]], "not allowed with values:")
-        raw = body["values"]
-        if not isinstance(raw, list) or not raw:
-            raise ConfigError(f"{field}.values", raw, "must be a non-empty list")
-        vals = tuple(parse(f"values[{i}]", r) for i, r in enumerate(raw))
-        if len(set(vals)) != len(vals):
-            raise ConfigError(f"{field}.values", raw, "must be distinct")
-        return ParamSpec(path, values=vals)
-    if path == MATERIAL_PATH:
-        raise ConfigError(field, dict(body), "is categorical: give values: [names...] or value: name")
-    dist = body.get("distribution", "uniform")
-    if dist not in DISTRIBUTIONS:
-        raise ConfigError(
-            f"{field}.distribution",
-            dist,
-            f"must be one of {', '.join(DISTRIBUTIONS)}{did_you_mean(dist, DISTRIBUTIONS)}",
-        )
-    lo = parse("min", body["min"]) if "min" in body else None
-    hi = parse("max", body["max"]) if "max" in body else None
-    mu = sigma = None
-    if dist == "normal":
-        if "mu" not in body or "sigma" not in body:
-            raise ConfigError(
-                field, dict(body), "distribution normal needs mu: and sigma: (min:/max: optionally truncate)"
-            )
-        mu, sigma = parse("mu", body["mu"]), parse("sigma", body["sigma"])
-        if not sigma > 0:
-            raise ConfigError(f"{field}.sigma", body["sigma"], "must be positive")
-        if method == "grid":
-            raise ConfigError(f"{field}.distribution", dist, "normal cannot be gridded: use values: or min:/max:/num:")
-    else:
-        for k in ("mu", "sigma"):
-            if k in body:
-                raise ConfigError(f"{field}.{k}", body[k], "only for distribution: normal")
-        if lo is None or hi is None:
-            raise ConfigError(field, dict(body), "needs both min: and max:")
-    if lo is not None and hi is not None and not lo < hi:
-        raise ConfigError(f"{field}.max", body["max"], f"must be greater than min ({body['min']!r})")
-    if dist == "log_uniform_values" and not lo > 0:
-        raise ConfigError(f"{field}.min", body["min"], "must be positive for log_uniform_values")
-    num = None
-    if method == "grid":
-        if "num" not in body:
-            raise ConfigError(field, dict(body), "a grid over min:/max: needs num: (number of points), or give values:")
-        num = _as_int(f"{field}.num", body["num"], 2)
-    elif "num" in body:
-        raise ConfigError(f"{field}.num", body["num"], f"only for method grid (method is {method})")
-    return ParamSpec(path, low=lo, high=hi, distribution=dist, mu=mu, sigma=sigma, num=num)
 
 
 def _apply_overrides(doc: dict, overrides) -> dict:
@@ -498,128 +341,26 @@ def build_spec(
     """Validate a sweep spec mapping (pure: :func:`pdm.io.specs.load_spec` reads the files). ``overrides`` are
     parsed ``--set`` items; ``root`` the folder relative paths are taken from; ``base_doc`` the base config's
     mapping (``base_path`` its file) and ``materials`` the materials table. Every error is a one-line
-    :class:`~pdm.ConfigError`."""
-    if not isinstance(doc, Mapping):
-        raise ConfigError("spec", doc, "must be a YAML mapping (name, base, method, parameters, ...)")
-    if not doc:
-        raise ConfigError("spec", str(source or "spec"), "is empty: give at least parameters: (see docs/sweeps.md)")
-    for k in doc:
-        if k not in SPEC_KEYS:
-            raise ConfigError(str(k), doc[k], f"is not a sweep spec key{did_you_mean(k, SPEC_KEYS)}")
+    :class:`~pdm.ConfigError`; the sections are checked in the order below, so a spec with several errors always
+    gets the same first one."""
+    _check_spec_keys(doc, source)
     doc = _apply_overrides(dict(doc), overrides)
-
-    name = doc.get("name", source.stem if source else "sweep")
-    if (
-        not isinstance(name, str)
-        or not name
-        or any(c in name for c in "/\\\0")
-        or name.startswith(".")
-        or len(name) > 100
-    ):
-        raise ConfigError("name", name, "must be a non-empty name usable as a folder name")
-    model = doc.get("model", "rolling")
-    if model not in MODELS:
-        raise ConfigError("model", model, f"must be one of {', '.join(MODELS)}{did_you_mean(model, MODELS)}")
-    method = doc.get("method", "grid")
-    if method not in METHODS:
-        raise ConfigError("method", method, f"must be one of {', '.join(METHODS)}{did_you_mean(method, METHODS)}")
+    name = _parse_name(doc.get("name", source.stem if source else "sweep"))
+    model = _parse_model(doc.get("model", "rolling"))
+    method = _parse_method(doc.get("method", "grid"))
     seed = _as_int("seed", doc.get("seed", 0), 0)
-
-    flat = flatten(base_doc) if base_doc else {}
     materials_all = dict(materials or {})
-
     raw_params = doc.get("parameters") or {}
-    if not isinstance(raw_params, Mapping):
-        raise ConfigError("parameters", raw_params, "must be a mapping: dotted path -> {values:|value:|min:/max:}")
-    swept: list[ParamSpec] = []
-    fixed: dict[str, Any] = {}
-    for path, body in raw_params.items():
-        r = _parse_param(str(path), body, method, materials_all)
-        if isinstance(r, ParamSpec):
-            swept.append(r)
-        else:
-            fixed[str(path)] = r[1]
-
-    if method == "grid":
-        if doc.get("n_samples") is not None:
-            raise ConfigError(
-                "n_samples", doc["n_samples"], "only for methods random, lhs, sobol (grid size follows from the values)"
-            )
-        n_samples = None
-    else:
-        if doc.get("n_samples") is None:
-            raise ConfigError("n_samples", None, f"is required for method {method}")
-        n_samples = _as_int("n_samples", doc["n_samples"], 1)
-        if n_samples > MAX_ROWS:
-            raise ConfigError("n_samples", n_samples, f"must be at most {MAX_ROWS:,d} (split larger studies)")
-        if method == "sobol" and n_samples & (n_samples - 1):
-            lo = 1 << (n_samples.bit_length() - 1)
-            raise ConfigError("n_samples", n_samples, f"method sobol needs a power of 2 (e.g. {lo} or {lo * 2})")
-        if not swept:
-            raise ConfigError("parameters", dict(raw_params), f"method {method} needs at least one swept parameter")
-    if method == "grid":
-        n_grid = 1
-        for p in swept:
-            n_grid *= len(p.values) if p.values is not None else int(p.num)
-            if n_grid > MAX_ROWS:
-                raise ConfigError(
-                    f"parameters.{p.path}",
-                    p.num if p.values is None else len(p.values),
-                    f"makes the grid larger than {MAX_ROWS:,d} combinations",
-                )
-
-    outputs = doc.get("outputs", list(DEFAULT_OUTPUTS))
-    if isinstance(outputs, str):
-        outputs = [outputs]
-    if not isinstance(outputs, list) or not outputs:
-        raise ConfigError("outputs", outputs, "must be a non-empty list of metric names")
-    for o in outputs:
-        if o not in OUTPUT_CHOICES:
-            raise ConfigError(
-                "outputs", o, f"is not an output (one of {', '.join(OUTPUT_CHOICES)}){did_you_mean(o, OUTPUT_CHOICES)}"
-            )
-    if len(set(outputs)) != len(outputs):
-        raise ConfigError("outputs", outputs, "must be distinct")
+    swept, fixed = parse_parameters(raw_params, method, materials_all)
+    n_samples = _parse_size(doc.get("n_samples"), method, swept, raw_params)
+    outputs = _parse_outputs(doc.get("outputs", list(DEFAULT_OUTPUTS)))
     sensitivity = _check_sensitivity(doc.get("sensitivity"), outputs)
     if sensitivity is not None:
         check_sensitivity_design(sensitivity, swept, outputs)
-    reference = None
-    if doc.get("reference") is not None:
-        if not isinstance(doc["reference"], str):
-            raise ConfigError("reference", doc["reference"], "must be a CSV path (relative to the spec)")
-        reference = (root / str(doc["reference"])).resolve()
-
-    # Base config + fixed values. A material the spec names (fixed or swept) supplies its density and friction
-    # even where the base config states them: the spec is the later, more specific statement.
-    spec_material = MATERIAL_PATH in fixed or any(p.path == MATERIAL_PATH for p in swept)
-    if spec_material:
-        for _, p in MATERIAL_FIELDS:
-            if p not in fixed:
-                flat.pop(p, None)
-        flat.pop(MATERIAL_PATH, None)
-    flat.update(fixed)
-    base = resolve(flat, materials_all)
-    swept_paths = {p.path for p in swept}
-    if set(fixed) & swept_paths:
-        raise ConfigError(f"parameters.{sorted(set(fixed) & swept_paths)[0]}", "...", "is both fixed and swept")
-
-    materials_used: dict[str, dict[str, float]] = {}
-    for p in swept:
-        if p.categorical:
-            for m in p.values:
-                props = materials_all[m]
-                materials_used[m] = {
-                    path: parse_value(path, props[key])
-                    for key, path in MATERIAL_FIELDS
-                    if key in props and path not in fixed and path not in swept_paths
-                }
-
-    chunk_size = doc.get("chunk_size")
-    if chunk_size is None:
-        chunk_size = int(base.twin.chunk_size) if model == "twin" else DEFAULT_CHUNK
-    chunk_size = _as_int("chunk_size", chunk_size, 1)
-    if chunk_size > MAX_CHUNK:
-        raise ConfigError("chunk_size", chunk_size, f"must be at most {MAX_CHUNK:,d}")
+    reference = _parse_reference(doc.get("reference"), root)
+    base = _resolve_base(flatten(base_doc) if base_doc else {}, fixed, swept, materials_all)
+    materials_used = _materials_used(swept, fixed, materials_all)
+    chunk_size = _parse_chunk_size(doc.get("chunk_size"), base, model)
 
     hashed = {k: v for k, v in doc.items() if k not in ("description", "base", "reference", "name")}
     spec_hash = digest(
@@ -646,3 +387,143 @@ def build_spec(
         base_doc=dict(base_doc or {}),
         materials_table=materials_all,
     )
+
+
+def _check_spec_keys(doc, source: Path | None) -> None:
+    """The spec as a whole: a non-empty mapping of known top-level keys."""
+    if not isinstance(doc, Mapping):
+        raise ConfigError("spec", doc, "must be a YAML mapping (name, base, method, parameters, ...)")
+    if not doc:
+        raise ConfigError("spec", str(source or "spec"), "is empty: give at least parameters: (see docs/sweeps.md)")
+    for k in doc:
+        if k not in SPEC_KEYS:
+            raise ConfigError(str(k), doc[k], f"is not a sweep spec key{did_you_mean(k, SPEC_KEYS)}")
+
+
+def _parse_name(name) -> str:
+    """``name:``: usable as a folder name (the results folder's default)."""
+    if (
+        not isinstance(name, str)
+        or not name
+        or any(c in name for c in "/\\\0")
+        or name.startswith(".")
+        or len(name) > 100
+    ):
+        raise ConfigError("name", name, "must be a non-empty name usable as a folder name")
+    return name
+
+
+def _parse_model(model) -> str:
+    """``model:``: one of the registered models."""
+    if model not in MODELS:
+        raise ConfigError("model", model, f"must be one of {', '.join(MODELS)}{did_you_mean(model, MODELS)}")
+    return model
+
+
+def _parse_method(method) -> str:
+    """``method:``: grid, random, lhs or sobol."""
+    if method not in METHODS:
+        raise ConfigError("method", method, f"must be one of {', '.join(METHODS)}{did_you_mean(method, METHODS)}")
+    return method
+
+
+def _parse_size(raw_n, method: str, swept: list[ParamSpec], raw_params) -> int | None:
+    """``n_samples:`` (random, lhs, sobol: required, sobol a power of 2; grid: none), and the grid's or the
+    sample's size against :data:`MAX_ROWS`. Returns n_samples (None for a grid)."""
+    if method == "grid":
+        if raw_n is not None:
+            raise ConfigError(
+                "n_samples", raw_n, "only for methods random, lhs, sobol (grid size follows from the values)"
+            )
+        n_grid = 1
+        for p in swept:
+            n_grid *= len(p.values) if p.values is not None else int(p.num)
+            if n_grid > MAX_ROWS:
+                raise ConfigError(
+                    f"parameters.{p.path}",
+                    p.num if p.values is None else len(p.values),
+                    f"makes the grid larger than {MAX_ROWS:,d} combinations",
+                )
+        return None
+    if raw_n is None:
+        raise ConfigError("n_samples", None, f"is required for method {method}")
+    n_samples = _as_int("n_samples", raw_n, 1)
+    if n_samples > MAX_ROWS:
+        raise ConfigError("n_samples", n_samples, f"must be at most {MAX_ROWS:,d} (split larger studies)")
+    if method == "sobol" and n_samples & (n_samples - 1):
+        lo = 1 << (n_samples.bit_length() - 1)
+        raise ConfigError("n_samples", n_samples, f"method sobol needs a power of 2 (e.g. {lo} or {lo * 2})")
+    if not swept:
+        raise ConfigError("parameters", dict(raw_params), f"method {method} needs at least one swept parameter")
+    return n_samples
+
+
+def _parse_outputs(outputs) -> list[str]:
+    """``outputs:``: a non-empty list (or one name) of distinct metric names."""
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    if not isinstance(outputs, list) or not outputs:
+        raise ConfigError("outputs", outputs, "must be a non-empty list of metric names")
+    for o in outputs:
+        if o not in OUTPUT_CHOICES:
+            raise ConfigError(
+                "outputs", o, f"is not an output (one of {', '.join(OUTPUT_CHOICES)}){did_you_mean(o, OUTPUT_CHOICES)}"
+            )
+    if len(set(outputs)) != len(outputs):
+        raise ConfigError("outputs", outputs, "must be distinct")
+    return outputs
+
+
+def _parse_reference(raw, root: Path) -> Path | None:
+    """``reference:``: the paper's values as a CSV path, relative to the spec's folder ``root``."""
+    if raw is None:
+        return None
+    if not isinstance(raw, str):
+        raise ConfigError("reference", raw, "must be a CSV path (relative to the spec)")
+    return (root / str(raw)).resolve()
+
+
+def _resolve_base(flat: dict, fixed: Mapping[str, Any], swept: list[ParamSpec], materials: Mapping) -> Params:
+    """The base config (flattened) with the spec's fixed values applied, resolved to :class:`Params`; a parameter
+    may not be both fixed and swept."""
+    # A material the spec names (fixed or swept) supplies its density and friction even where the base config
+    # states them: the spec is the later, more specific statement.
+    spec_material = MATERIAL_PATH in fixed or any(p.path == MATERIAL_PATH for p in swept)
+    if spec_material:
+        for _, p in MATERIAL_FIELDS:
+            if p not in fixed:
+                flat.pop(p, None)
+        flat.pop(MATERIAL_PATH, None)
+    flat.update(fixed)
+    base = resolve(flat, materials)
+    swept_paths = {p.path for p in swept}
+    if set(fixed) & swept_paths:
+        raise ConfigError(f"parameters.{sorted(set(fixed) & swept_paths)[0]}", "...", "is both fixed and swept")
+    return base
+
+
+def _materials_used(swept: list[ParamSpec], fixed: Mapping[str, Any], materials: Mapping) -> dict[str, dict]:
+    """The properties (SI, by path) each swept material supplies where the spec does not set them itself: part of
+    the spec's hash, so that an edited materials.yaml is a different sweep."""
+    swept_paths = {p.path for p in swept}
+    used: dict[str, dict[str, float]] = {}
+    for p in swept:
+        if p.categorical:
+            for m in p.values:
+                props = materials[m]
+                used[m] = {
+                    path: parse_value(path, props[key])
+                    for key, path in MATERIAL_FIELDS
+                    if key in props and path not in fixed and path not in swept_paths
+                }
+    return used
+
+
+def _parse_chunk_size(chunk_size, base: Params, model: str) -> int:
+    """``chunk_size:`` (default: the twin's ``twin.chunk_size``, else :data:`DEFAULT_CHUNK`), 1..:data:`MAX_CHUNK`."""
+    if chunk_size is None:
+        chunk_size = int(base.twin.chunk_size) if model == "twin" else DEFAULT_CHUNK
+    chunk_size = _as_int("chunk_size", chunk_size, 1)
+    if chunk_size > MAX_CHUNK:
+        raise ConfigError("chunk_size", chunk_size, f"must be at most {MAX_CHUNK:,d}")
+    return chunk_size
