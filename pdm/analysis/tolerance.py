@@ -166,24 +166,47 @@ def _monotonic_len(phi) -> int:
 
 def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str | None = None) -> ToleranceResult:
     """Everything the tolerance stage writes, from the summary ``df`` of the evaluated table (sample order) and
-    the table's columns ``cols`` (for the trajectories)."""
-    import pandas as pd
-
+    the table's columns ``cols`` (for the trajectories): the statistics, yields, variance shares, halving gains,
+    path bands and the summary info (:class:`ToleranceResult`)."""
     model = model or tspec.sweep.model
     lay = tspec.layout
     status = np.asarray(df["status"].to_numpy(), dtype=object)
-    mc = slice(0, lay.n_mc)
-    st_mc = status[mc]
+    st_mc = status[0 : lay.n_mc]
     counts = {s: int(np.sum(st_mc == s)) for s in STATUS}
     outputs = [o for o in tspec.sweep.outputs if o in DIFFERENTIABLE_OUTPUTS and o in df]
     nominal, J, var_lin, shares_lin, lin_out = linearised(tspec, outputs, model)
-    usable = (st_mc == "ok") | (st_mc == "slips")
     # the nominal point slips when its margin is negative (the Jacobian's values are the nominal metrics)
     nominal_slips = bool(nominal.get("slip_margin", 1.0) < 0)
+    stats = _statistics(tspec, df, st_mc, lin_out, nominal, var_lin, counts["slips"], nominal_slips)
+    yields = _yields(tspec, df, status)
+    shares = _shares(tspec, df, lin_out, J, shares_lin)
+    halving = _halving(tspec, df, status)
+    band_df, path_df = _path_bands(tspec, cols, status, model)
+    best = None
+    if len(halving):
+        best = {"parameter": str(halving["parameter"].iloc[0]), "gain": float(halving["gain"].iloc[0])}
+    info = {
+        "counts": counts,
+        "n_samples": lay.n_mc,
+        "layout": lay._asdict(),
+        "nominal_slips": nominal_slips,
+        "yield": {k: float(v) for k, v in yields.iloc[0][["yield", "low", "high"]].items()},
+        "best_halving": best,
+        "R_nominal": float(path_df.attrs.get("R_nominal", float("nan"))) if tspec.n_paths else None,
+    }
+    return ToleranceResult(stats, yields, shares, halving, band_df, path_df, info)
 
+
+def _statistics(tspec, df, st_mc, lin_out, nominal, var_lin, n_slipping: int, nominal_slips: bool):
+    """Per output the Monte Carlo statistics (SI) of the usable samples (ok or slipping) beside the nominal value
+    and the linearised std, with the flags that say where the linearisation does not hold; plus the apparent
+    d_rel measured from the designed P (:data:`APPARENT`) when R_max is among them."""
+    import pandas as pd
+
+    usable = (st_mc == "ok") | (st_mc == "slips")
     stat_rows = []
     for i, o in enumerate(lin_out):
-        y = np.asarray(df[o].to_numpy(), dtype=float)[mc][usable]
+        y = np.asarray(df[o].to_numpy(), dtype=float)[0 : len(st_mc)][usable]
         yf = _finite(y)
         n_nonfinite = int(y.size - yf.size)
         if yf.size:
@@ -202,9 +225,8 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
             )
         if std > 0 and abs(mean - nominal[o]) > 0.25 * std:
             flags.append(f"mean shifted {(mean - nominal[o]) / std:+.2f} std from nominal")
-        slipping = counts["slips"]
-        if slipping and not nominal_slips:
-            flags.append(f"slip region crossed ({slipping:,d} samples slip)")
+        if n_slipping and not nominal_slips:
+            flags.append(f"slip region crossed ({n_slipping:,d} samples slip)")
         if n_nonfinite:
             flags.append(f"{n_nonfinite:,d} non-finite samples left out")
         stat_rows.append(
@@ -239,22 +261,26 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
                 "flag": r["flag"],
             }
         )
-    stats = pd.DataFrame(stat_rows)
+    return pd.DataFrame(stat_rows)
 
-    # yield: status ok and every requirement
-    ok_mc = st_mc == "ok"
 
-    def passes(rows: slice, reqs=tspec.requirements):
-        st = status[rows]
-        good = st == "ok"
-        for r in reqs:
-            good = good & r.holds(df[r.metric].to_numpy()[rows])
-        return good
+def _passes(tspec: ToleranceSpec, df, status, rows: slice) -> np.ndarray:
+    """Which of ``rows`` are good objects: status ok and every requirement met (bool array)."""
+    good = status[rows] == "ok"
+    for r in tspec.requirements:
+        good = good & r.holds(df[r.metric].to_numpy()[rows])
+    return good
 
-    yrows = []
-    all_pass = passes(mc)
-    k, n, y, lo, hi = yield_of(all_pass)
-    yrows.append(
+
+def _yields(tspec: ToleranceSpec, df, status):
+    """The Monte Carlo yield with its confidence interval: of every requirement at once (or of status ok when
+    there are none), then of each requirement alone."""
+    import pandas as pd
+
+    mc = slice(0, tspec.layout.n_mc)
+    ok_mc = status[mc] == "ok"
+    k, n, y, lo, hi = yield_of(_passes(tspec, df, status, mc))
+    yrows = [
         {
             "requirement": "all" if tspec.requirements else "status ok",
             "metric": "",
@@ -264,7 +290,7 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
             "low": lo,
             "high": hi,
         }
-    )
+    ]
     for r in tspec.requirements:
         holds = r.holds(df[r.metric].to_numpy()[mc]) & ok_mc
         k, n, y, lo, hi = yield_of(holds)
@@ -279,10 +305,15 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
                 "high": hi,
             }
         )
-    yields = pd.DataFrame(yrows)
+    return pd.DataFrame(yrows)
 
-    # variance shares: linearised and Sobol' total indices (Saltelli block)
-    share_rows = []
+
+def _shares(tspec: ToleranceSpec, df, lin_out, J, shares_lin):
+    """Per (output, tolerance) the derivative, the linearised variance share and the Sobol' indices of the
+    Saltelli block (SALib; NaN without one), ranked by the linearised share within each output."""
+    import pandas as pd
+
+    lay = tspec.layout
     st_total = {}
     if lay.n_sobol:
         from SALib.analyze import sobol as salib_sobol
@@ -299,6 +330,7 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
                 salib_problem(tspec), yv, calc_second_order=False, print_to_console=False, seed=tspec.sweep.seed + 2
             )
             st_total[o] = (np.asarray(res["ST"]), np.asarray(res["ST_conf"]), np.asarray(res["S1"]))
+    share_rows = []
     for i, o in enumerate(lin_out):
         for j, p in enumerate(tspec.paths):
             st = st_total.get(o)
@@ -318,14 +350,21 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
         shares["rank"] = (
             shares.groupby("output")["share_lin"].rank(ascending=False, method="first", na_option="bottom").astype(int)
         )
+    return shares
 
-    # halving: the first n_half Monte Carlo samples with one tolerance halved (common random numbers)
+
+def _halving(tspec: ToleranceSpec, df, status):
+    """The yield gain of halving each tolerance: the first n_half Monte Carlo samples with that deviation halved
+    (common random numbers) against the same samples as drawn, best first."""
+    import pandas as pd
+
+    lay = tspec.layout
     half_rows = []
     if lay.n_half:
-        base_pass = passes(slice(0, lay.n_half))
+        base_pass = _passes(tspec, df, status, slice(0, lay.n_half))
         y0 = float(base_pass.mean())
         for i, p in enumerate(tspec.paths):
-            hp = passes(lay.half_rows(i))
+            hp = _passes(tspec, df, status, lay.half_rows(i))
             diff = hp.astype(float) - base_pass.astype(float)
             se = float(diff.std(ddof=1) / np.sqrt(diff.size)) if diff.size > 1 else float("nan")
             half_rows.append(
@@ -341,37 +380,29 @@ def analyse(tspec: ToleranceSpec, df, cols: Mapping[str, np.ndarray], model: str
     halving = pd.DataFrame(half_rows, columns=["parameter", "yield_base", "yield_halved", "gain", "gain_se", "n"])
     if len(halving):
         halving = halving.sort_values("gain", ascending=False, kind="stable").reset_index(drop=True)
+    return halving
 
-    # path bands from a prefix of the Monte Carlo samples (a Sobol' prefix is balanced)
-    band_df, path_df = None, None
-    if tspec.n_paths:
-        rows = np.arange(tspec.n_paths)
-        t, xy, xyn, R = trajectories(tspec, cols, rows, model)
-        band_df = bands(t, xy, xyn, R)
-        keep = rows[: min(64, rows.size)]
-        path_df = pd.DataFrame(
-            {
-                "sample": np.repeat(np.r_[-1, keep], t.size),
-                "t": np.tile(t, keep.size + 1),
-                "x": np.concatenate([xyn[:, 0], *(xy[k, :, 0] for k in keep)]),
-                "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
-                "status": np.repeat(np.r_[["nominal"], status[keep]], t.size),
-            }
-        )
-        path_df.attrs["R_nominal"] = R
-    else:
+
+def _path_bands(tspec: ToleranceSpec, cols, status, model: str):
+    """(bands, paths): the path bands of a prefix of ``n_paths`` Monte Carlo samples (a Sobol' prefix is
+    balanced) and up to 64 of those paths beside the nominal one (sample -1), SI; empty tables without paths."""
+    import pandas as pd
+
+    if not tspec.n_paths:
         band_df = pd.DataFrame(columns=["kind", "x", "nominal", "p5", "p50", "p95", "min", "max"])
-        path_df = pd.DataFrame(columns=["sample", "t", "x", "y", "status"])
-    best = None
-    if len(halving):
-        best = {"parameter": str(halving["parameter"].iloc[0]), "gain": float(halving["gain"].iloc[0])}
-    info = {
-        "counts": counts,
-        "n_samples": lay.n_mc,
-        "layout": lay._asdict(),
-        "nominal_slips": nominal_slips,
-        "yield": {k: float(v) for k, v in yields.iloc[0][["yield", "low", "high"]].items()},
-        "best_halving": best,
-        "R_nominal": float(path_df.attrs.get("R_nominal", float("nan"))) if tspec.n_paths else None,
-    }
-    return ToleranceResult(stats, yields, shares, halving, band_df, path_df, info)
+        return band_df, pd.DataFrame(columns=["sample", "t", "x", "y", "status"])
+    rows = np.arange(tspec.n_paths)
+    t, xy, xyn, R = trajectories(tspec, cols, rows, model)
+    band_df = bands(t, xy, xyn, R)
+    keep = rows[: min(64, rows.size)]
+    path_df = pd.DataFrame(
+        {
+            "sample": np.repeat(np.r_[-1, keep], t.size),
+            "t": np.tile(t, keep.size + 1),
+            "x": np.concatenate([xyn[:, 0], *(xy[k, :, 0] for k in keep)]),
+            "y": np.concatenate([xyn[:, 1], *(xy[k, :, 1] for k in keep)]),
+            "status": np.repeat(np.r_[["nominal"], status[keep]], t.size),
+        }
+    )
+    path_df.attrs["R_nominal"] = R
+    return band_df, path_df

@@ -319,6 +319,31 @@ def parse_tolerance_flags(items) -> dict[str, Any]:
     return out
 
 
+def _parse_sizes(doc: Mapping, n_tol: int) -> tuple[int, int, int, int, float, int]:
+    """(n_samples, n_paths, sobol_base, halving_rows, max_invalid, total): the Monte Carlo size (a power of 2), the
+    paths drawn, the Saltelli base (a power of 2, or 0), the rows per halving block, the invalid fraction allowed
+    and the whole table's rows (with ``n_tol`` tolerances), at most :data:`MAX_ROWS`."""
+    n = doc.get("n_samples", DEFAULT_SAMPLES)
+    n = _int("n_samples", n, 2, MAX_ROWS)
+    if n & (n - 1):
+        lo = 1 << (n.bit_length() - 1)
+        raise ConfigError("n_samples", n, f"must be a power of 2 for scrambled Sobol' (e.g. {lo} or {lo * 2})")
+    n_paths = _int("n_paths", doc.get("n_paths", min(DEFAULT_PATHS, n)), 0, min(MAX_PATHS, n))
+    sobol_base = _int("sobol_base", doc.get("sobol_base", DEFAULT_SOBOL_BASE), 0, MAX_ROWS)
+    if sobol_base & (sobol_base - 1):
+        raise ConfigError("sobol_base", sobol_base, "must be a power of 2 (SALib's Saltelli design), or 0 for none")
+    halving = _int("halving_rows", doc.get("halving_rows", min(DEFAULT_HALVING, n)), 0, n)
+    max_invalid = doc.get("max_invalid", 0.01)
+    if isinstance(max_invalid, bool) or not isinstance(max_invalid, int | float) or not 0 <= max_invalid <= 1:
+        raise ConfigError("max_invalid", max_invalid, "must be a fraction in [0, 1]")
+    total = n + sobol_base * (n_tol + 2) + halving * n_tol
+    if total > MAX_ROWS:
+        raise ConfigError(
+            "n_samples", n, f"with the Saltelli and halving blocks makes {total:,d} rows, more than {MAX_ROWS:,d}"
+        )
+    return n, n_paths, sobol_base, halving, float(max_invalid), total
+
+
 def build_tolerance_spec(
     doc: Mapping,
     overrides: Mapping[str, Any] | None = None,
@@ -365,24 +390,7 @@ def build_tolerance_spec(
     if not isinstance(raw_req, Mapping):
         raise ConfigError("requirements", raw_req, "must be a mapping: metric -> 'X +/- Y' | '< X' | '> X'")
     reqs = tuple(_parse_requirement(str(m), r) for m, r in raw_req.items())
-    n = doc.get("n_samples", DEFAULT_SAMPLES)
-    n = _int("n_samples", n, 2, MAX_ROWS)
-    if n & (n - 1):
-        lo = 1 << (n.bit_length() - 1)
-        raise ConfigError("n_samples", n, f"must be a power of 2 for scrambled Sobol' (e.g. {lo} or {lo * 2})")
-    n_paths = _int("n_paths", doc.get("n_paths", min(DEFAULT_PATHS, n)), 0, min(MAX_PATHS, n))
-    sobol_base = _int("sobol_base", doc.get("sobol_base", DEFAULT_SOBOL_BASE), 0, MAX_ROWS)
-    if sobol_base & (sobol_base - 1):
-        raise ConfigError("sobol_base", sobol_base, "must be a power of 2 (SALib's Saltelli design), or 0 for none")
-    halving = _int("halving_rows", doc.get("halving_rows", min(DEFAULT_HALVING, n)), 0, n)
-    max_invalid = doc.get("max_invalid", 0.01)
-    if isinstance(max_invalid, bool) or not isinstance(max_invalid, int | float) or not 0 <= max_invalid <= 1:
-        raise ConfigError("max_invalid", max_invalid, "must be a fraction in [0, 1]")
-    total = n + sobol_base * (len(tols) + 2) + halving * len(tols)
-    if total > MAX_ROWS:
-        raise ConfigError(
-            "n_samples", n, f"with the Saltelli and halving blocks makes {total:,d} rows, more than {MAX_ROWS:,d}"
-        )
+    n, n_paths, sobol_base, halving, max_invalid, total = _parse_sizes(doc, len(tols))
 
     # The sweep that runs the table: its parameters are the toleranced paths (a custom table), its hash covers the
     # whole tolerance spec (the base point, the tolerances, the sizes).
@@ -401,7 +409,7 @@ def build_tolerance_spec(
         doc=full_doc,
         spec_hash=spec_hash,
     )
-    return ToleranceSpec(sweep, tols, corr, reqs, n, n_paths, sobol_base, halving, float(max_invalid))
+    return ToleranceSpec(sweep, tols, corr, reqs, n, n_paths, sobol_base, halving, max_invalid)
 
 
 # ------------------------------------------------------------------------------------------------------ sampling
