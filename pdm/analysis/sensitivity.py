@@ -396,8 +396,11 @@ def choose_paths(df, k: int = N_PATHS) -> list[int]:
 
 
 def path_table(spec, table, samples):
-    """Trajectories (small wheel centre, mm) of the chosen samples (the twin's are drawn with the rolling model),
-    with their parameter values and status."""
+    """Trajectories of the chosen samples (the twin's are drawn with the rolling model), SI, one row per time step:
+    ``sample``, ``model``, ``status``, ``t`` [s], ``x``, ``y`` [m] (the small wheel's centre on the surface, the
+    frame of :class:`pdm.core.trajectory.Trajectory`), ``heading`` [rad], ``R`` [m] (eq. 7, from the summary row;
+    NaN without one) and ``param.<path>`` (the sample's parameter values, SI). The report shows them in the paper's
+    units (:func:`pdm.report.paths.paths_in_display_units`)."""
     import pandas as pd
 
     frames = []
@@ -413,10 +416,10 @@ def path_table(spec, table, samples):
             "model": model,
             "status": str(row.get("status", "")),
             "t": np.asarray(tr.t),
-            "x_mm": xy[:, 0] * 1e3,
-            "y_mm": xy[:, 1] * 1e3,
-            "heading_deg": np.degrees(np.asarray(tr.theta)),
-            "R_mm": float(row["R"]) * 1e3 if "R" in row else np.nan,
+            "x": xy[:, 0],
+            "y": xy[:, 1],
+            "heading": np.asarray(tr.theta),
+            "R": float(row["R"]) if "R" in row else np.nan,
         }
         for c in spec.numeric_columns:
             frame[f"param.{c}"] = float(row[c])
