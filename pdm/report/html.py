@@ -57,6 +57,7 @@ from ..io.tables import read_reference
 from ..io.tolerance import is_tolerance_folder
 from .compare import display_table
 from .figures import mpl, png_bytes
+from .paths import paths_in_display_units
 
 __all__ = ["SHOW", "colour_scale", "derivative_mask", "fmt", "ratio_unit", "render", "summary_sample", "write_report"]
 
@@ -996,7 +997,7 @@ def render(results: str | Path, stem: str = "report"):
     if sob is not None and len(sob):
         _fig_sobol(figs, sob, method)
     if paths is not None and len(paths):
-        _fig_paths(figs, paths)
+        _fig_paths(figs, paths_in_display_units(paths))
     text = _html(man, spec, df, base, sob, method, figs, comparison_html, folder, results)
     return text, figs.items
 
