@@ -453,9 +453,9 @@ def _common_slope(fits) -> tuple[float, Finding] | None:
     if not (np.all(np.isfinite(s)) and np.ptp(np.degrees(s)) < 0.15 and np.all(np.abs(np.degrees(s - stated)) > 0.3)):
         return None
     text = (
-        f"all {len(s)} unreproduced rows fit one slope, {np.degrees(s.min()):.2f}-{np.degrees(s.max()):.2f} deg "
+        f"all {len(s)} unreproduced rows fit one slope, {_deg(s.min()):.2f}-{_deg(s.max()):.2f} deg "
         f"(rolling model, t_pi/2), not the stated {deg_list(stated)}: the table was most likely computed at "
-        f"{np.degrees(np.median(s)):.1f} deg"
+        f"{_deg(np.median(s)):.1f} deg"
     )
     return round(float(np.degrees(np.median(s))), 1), Finding(
         FindingKind.COMMON_SLOPE, "t_quarter", None, text, "rolling"
