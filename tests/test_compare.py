@@ -114,3 +114,36 @@ def test_markdown_and_results_dirs_as_sources(tmp_path, capsys):
     assert md.read_text().startswith("## table3_small_radius")
     assert main(["compare", str(tmp_path / "nothing-here")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_findings_are_typed_and_picked_by_kind(comparison):
+    """Issue 20: the comparison's conclusions are Finding records with a FindingKind; the second pass of a table
+    re-run at its common slope keeps the first pass's COMMON_SLOPE finding (picked by kind, not by its words)."""
+    from pdm.analysis.compare import Finding, FindingKind
+
+    for t in comparison.tables.values():
+        assert all(isinstance(f, Finding) and f.kind is FindingKind.CHECK for f in t.checks)
+        reproduced = [f for f in t.findings if f.kind is FindingKind.REPRODUCED]
+        assert [f.source for f in reproduced] == t.sources  # one per source, in source order
+        assert all(f.row in list(t.rows) for f in t.findings if f.kind is FindingKind.UNREPRODUCED_ROW)
+    t2 = comparison.tables["table2_material"]
+    kinds = [f.kind for f in t2.findings]
+    assert kinds[:2] == [FindingKind.COMMON_SLOPE, FindingKind.AT_COMMON_SLOPE]
+    assert FindingKind.COMMON_SLOPE not in kinds[2:]
+    assert t2.findings[1].source == "rolling [platform.slope=1.8 deg]"
+    assert "rolling model reproduces" in t2.findings[1].text
+    assert comparison.findings and all(f.kind is FindingKind.SAME_ROWS for f in comparison.findings)
+    # the table2 steel row is the table1 1.8 deg row (cross_table names the first table's row)
+    assert any(f.row == "1.8 deg" for f in comparison.findings)
+
+
+def test_display_tables_are_the_long_rows_in_paper_units(comparison):
+    """report.compare.wide_table is t.long (SI) in mm / % / s, per source beside the paper's values."""
+    t = comparison.tables["table1_slope"]
+    wide = wide_table(t)
+    long = t.long.set_index(["quantity", "source", "row"])
+    for row in t.rows:
+        assert wide.loc[row, "R_max [mm] rolling"] == pytest.approx(long.loc[("R_max", "rolling", row), "value"] * 1e3)
+        assert wide.loc[row, "d_rel [%] ADAMS"] == pytest.approx(long.loc[("d_rel", "rolling", row), "paper"] * 100)
+        rel = long.loc[("t_quarter", "paper model", row), "rel_diff"]
+        assert wide.loc[row, "t_pi/2 paper model Δ%"] == pytest.approx(rel * 100)

@@ -401,3 +401,22 @@ def test_settings_table_lists_the_models_own_settings_and_what_penalty_stiffness
     rolling, penalty = table("rolling"), table("penalty")
     assert "penalty." not in rolling and "object.r_small" in rolling
     assert "penalty.stiffness" in penalty and "N (the force at 1 mm penetration)" in penalty
+
+
+def test_paths_shown_in_paper_units():
+    """Issue 20: path_table's records are SI (x, y, R in m, heading in rad); the report converts them through
+    core.units (mm, deg) for the paths figure, and shows a folder written with mm/deg columns as it is."""
+    import pandas as pd
+
+    from pdm.report.paths import paths_in_display_units
+
+    si = pd.DataFrame({"sample": [0, 0], "t": [0.0, 1.0], "x": [0.0, 0.012], "y": [0.0, -0.5],
+                       "heading": [0.0, np.pi / 2], "R": [0.852, 0.852], "param.platform.slope": [0.047, 0.047]})  # fmt: skip
+    shown = paths_in_display_units(si)
+    np.testing.assert_allclose(shown["x_mm"], [0.0, 12.0])
+    np.testing.assert_allclose(shown["y_mm"], [0.0, -500.0])
+    np.testing.assert_allclose(shown["heading_deg"], [0.0, 90.0])
+    np.testing.assert_allclose(shown["R_mm"], [852.0, 852.0])
+    assert "x" not in shown and list(shown["param.platform.slope"]) == [0.047, 0.047]  # parameters stay SI
+    old = shown.copy()
+    assert paths_in_display_units(old) is old
