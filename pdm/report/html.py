@@ -40,7 +40,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from ..analysis.compare import compare_table, display_table
+from ..analysis.compare import compare_table
 from ..core.errors import ConfigError
 from ..io.files import atomic_write
 from ..io.outputs import check_file_target
@@ -50,10 +50,12 @@ from ..io.tables import read_reference
 from ..io.tolerance import is_tolerance_folder
 from . import charts, findings, formatting, maps, page, products, tables
 from .charts import fig_1d, fig_paths, fig_reference, fig_scatter, fig_sobol, fig_tornado
+from .compare import display_table
 from .findings import findings as sweep_findings
 from .formatting import SHOW, fmt, ratio_unit
 from .maps import colour_scale, derivative_mask, fig_maps
 from .page import GENERATOR, PAGE_PX, Figures, figures_html, page_head
+from .paths import paths_in_display_units
 from .tables import SUMMARY_ROWS, base_table, settings_table, sobol_table, summary_sample, summary_table
 
 __all__ = [
@@ -109,7 +111,7 @@ def render(results: str | Path, stem: str = "report"):
     if sob is not None and len(sob):
         fig_sobol(figs, sob, method)
     if paths is not None and len(paths):
-        fig_paths(figs, paths)
+        fig_paths(figs, paths_in_display_units(paths))
     text = _html(man, spec, df, base, sob, method, figs, comparison_html, folder, results)
     return text, figs.items
 
@@ -132,9 +134,9 @@ def _comparison(spec, ref, man, df, results) -> tuple[str, list | None]:
     table; a comparison that fails says why in the section instead of failing the report."""
     try:
         t = compare_table(spec, ref, respec_from_manifest(man, results), [(man, df)], [], False, 0.02, 0.005)
-        labels = list(t.wide.index)
+        labels = list(t.rows)
         parts = [display_table(t).to_html(escape=True, na_rep=""), t.verdicts.to_html(escape=True)]
-        parts += [f"<p class='note'>{html.escape(c)}</p>" for c in (t.checks + t.findings)]
+        parts += [f"<p class='note'>{html.escape(c.text)}</p>" for c in (t.checks + t.findings)]
         return "".join(parts), labels
     except Exception as e:  # the comparison is a section, not the report: say why it is missing
         return f"<p class='note'>Paper comparison unavailable: {html.escape(str(e))}</p>", None
