@@ -16,9 +16,9 @@ def register(sub):
 
 
 def cmd_sensitivity(args) -> int:
-    from ..runner import _parse_scheduler, sensitivity_run
+    from ..runner import parse_scheduler, sensitivity_run
 
-    _parse_scheduler(args.scheduler)
+    parse_scheduler(args.scheduler)
     start_jax()
     run = sensitivity_run(
         args.spec,

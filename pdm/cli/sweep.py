@@ -67,10 +67,10 @@ def cmd_sweep(args) -> int:
     from ..core.metrics import STATUS
     from ..io.specs import load_spec
     from ..io.store import ResultsStore
-    from ..runner import _parse_scheduler, run_sensitivity_stage, run_sweep
+    from ..runner import parse_scheduler, run_sensitivity_stage, run_sweep
 
     spec = load_spec(args.spec, args.overrides)
-    _parse_scheduler(args.scheduler)
+    parse_scheduler(args.scheduler)
     out = Path(args.out) if args.out else Path("results") / spec.name
     n = spec.n_rows
     size = max(1, min(spec.chunk_size, n))

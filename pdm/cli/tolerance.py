@@ -44,11 +44,11 @@ def cmd_tolerance(args) -> int:
     from ..core.metrics import OUTPUT_DIMENSIONS
     from ..core.units import display_unit
     from ..io.tolerance import load_tolerance_spec
-    from ..runner import _parse_scheduler, run_tolerance
+    from ..runner import parse_scheduler, run_tolerance
     from ..sweep.tolerance import parse_tolerance_flags
 
     tspec = load_tolerance_spec(args.spec, args.overrides, parse_tolerance_flags(args.tolerances))
-    _parse_scheduler(args.scheduler)
+    parse_scheduler(args.scheduler)
     out = Path(args.out) if args.out else Path("results") / tspec.sweep.name
     start_jax()
     t0 = time.perf_counter()
