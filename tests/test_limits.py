@@ -61,7 +61,7 @@ def test_chunk_files_and_disk_bounded():
 def test_sweep_larger_than_the_free_disk_refused_before_writing(tmp_path, monkeypatch, capsys):
     import yaml
 
-    import pdm.runner as runner
+    import pdm.runner.sweep as runner  # run_sweep (pdm.runner.sweep) looks free_space up in its own module
 
     doc = {"name": "big", "base": str(BASIC), "model": "paper", "method": "random", "n_samples": 200_000, "seed": 1,
            "parameters": {"platform.slope": {"min": "1 deg", "max": "4 deg"}}, "outputs": ["R", "t_quarter"]}  # fmt: skip
