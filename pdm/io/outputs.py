@@ -16,6 +16,7 @@ import stat
 from pathlib import Path
 
 from ..core.errors import UsageError
+from ..core.units import display_unit
 from .files import MARK_XATTR, WriteError, atomic_write, is_signed
 
 __all__ = ["FOLDER_MARK", "XATTR", "check_file_target", "claim_folder", "owned_file", "trajectory_csv"]
@@ -104,12 +105,14 @@ def claim_folder(path: str | Path, kind: str, overwrite: bool = False) -> Path:
 def trajectory_csv(traj) -> str:
     """``t [s], x [mm], y [mm], heading [deg]`` of the small wheel's centre on the surface (origin at its start, x
     along the initial axle towards the big wheel, y down the slope): the tracked-run format of
-    :mod:`pdm.io.measurements`, so a run can be fitted as if it were measured."""
+    :mod:`pdm.io.measurements`, so a run can be fitted as if it were measured. Lengths and the heading in the
+    display units of :data:`pdm.core.units.DISPLAY` (the header names them)."""
     import numpy as np
 
     t = np.asarray(traj.t)
-    xy = np.asarray(traj.small_center)[:, :2] * 1e3
-    heading = np.degrees(np.asarray(traj.theta))
-    lines = ["t [s],x [mm],y [mm],heading [deg]"]
+    (mm, to_mm), (deg, to_deg) = display_unit("length"), display_unit("angle")
+    xy = np.asarray(traj.small_center)[:, :2] * to_mm
+    heading = np.asarray(traj.theta) * to_deg
+    lines = [f"t [s],x [{mm}],y [{mm}],heading [{deg}]"]
     lines += [f"{a:.6f},{b:.6f},{c:.6f},{d:.6f}" for a, b, c, d in zip(t, xy[:, 0], xy[:, 1], heading)]
     return "\n".join(lines) + "\n"
