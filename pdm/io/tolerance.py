@@ -135,11 +135,32 @@ class RobustPlan(NamedTuple):
     objective: str = "yield"
 
 
+def _robust_bounds(free) -> dict[str, tuple[float, float]]:
+    """``robust.free``: parameter path -> (low, high) in SI, the box the robust stage may move the design in."""
+    from ..core.params import field_info
+    from ..core.units import parse_quantity
+
+    if not isinstance(free, Mapping) or not free:
+        raise ConfigError("robust.free", free, "must map the parameters the robust stage may move to [low, high]")
+    bounds = {}
+    for p, b in free.items():
+        f = f"robust.free.{p}"
+        try:
+            dim = field_info(str(p))["dim"]
+        except KeyError:
+            raise ConfigError(f, b, "is not a continuous parameter") from None
+        if not isinstance(b, list) or len(b) != 2:
+            raise ConfigError(f, b, "must be [low, high]")
+        lo, hi = (parse_quantity(v, dim, f) for v in b)
+        if not lo < hi:
+            raise ConfigError(f, b, "low must be below high")
+        bounds[str(p)] = (lo, hi)
+    return bounds
+
+
 def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
     """The ``robust:`` block of a design spec (None when it has none), validated like a tolerance spec (one-line
     :class:`~pdm.ConfigError`): the base config and the spec's ``set:`` are the design's."""
-    from ..core.params import field_info
-    from ..core.units import parse_quantity
     from ..sweep.tolerance import _int
 
     path = Path(path)
@@ -187,22 +208,7 @@ def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
     except ConfigError as e:
         field = f"robust.{e.field}" if e.field.startswith(("tolerances", "correlation", "requirements")) else e.field
         raise ConfigError(field, e.value, e.rule) from None
-    free = block.get("free") or {}
-    if not isinstance(free, Mapping) or not free:
-        raise ConfigError("robust.free", free, "must map the parameters the robust stage may move to [low, high]")
-    bounds = {}
-    for p, b in free.items():
-        f = f"robust.free.{p}"
-        try:
-            dim = field_info(str(p))["dim"]
-        except KeyError:
-            raise ConfigError(f, b, "is not a continuous parameter") from None
-        if not isinstance(b, list) or len(b) != 2:
-            raise ConfigError(f, b, "must be [low, high]")
-        lo, hi = (parse_quantity(v, dim, f) for v in b)
-        if not lo < hi:
-            raise ConfigError(f, b, "low must be below high")
-        bounds[str(p)] = (lo, hi)
+    bounds = _robust_bounds(block.get("free") or {})
     n_grad = _int("robust.n_gradient", block.get("n_gradient", 1024), 16, 1 << 16)
     objective = block.get("objective", "yield")
     if objective not in OBJECTIVES:
