@@ -211,19 +211,10 @@ def _summary_names():
     return [*config_paths(), *MEASURABLE, *(f"sigma_{m}" for m in MEASURABLE), *_LABEL_COLUMNS]
 
 
-def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
-    """Read a summary CSV (one row per run; format in the module docstring) into SI arrays.
-
-    Setting cells: a number (in the header's unit) or, when the header has no unit, a unit string ("0.9 deg");
-    a blank cell keeps the base value. ``object.material`` cells name a material of ``materials.yaml`` (next to the
-    file or shipped), which sets density and friction. Metric cells: numbers in the header's unit (defaults: s,
-    mm, m/s^2, fraction for ``d_rel``; ``d_rel [%]`` is accepted); blank = not measured.
-    """
-    path = Path(path)
-    fname = path.name
-    header, rows = _read_rows(path)
-    if len(rows) < min_rows:
-        raise ConfigError(fname, len(rows), f"too few rows: a summary table needs at least {min_rows}")
+def _summary_columns(header: list[str], fname: str) -> tuple[dict, dict, dict, int | None]:
+    """The columns of a summary CSV's header: (settings: name -> (index, unit spec), measured metrics and their
+    sigmas: metric -> (index, SI scale), the label column's index or None). Duplicate names and a table without a
+    measured metric are refused."""
     settings_cols, metric_cols, sigma_cols, label_col, seen = {}, {}, {}, None, set()
     for j, cell in enumerate(header):
         name, unit = _split_header(cell, fname)
@@ -241,6 +232,23 @@ def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
             settings_cols[name] = (j, _setting_column(name, unit, fname, cell))
     if not metric_cols:
         raise ConfigError(fname, ", ".join(header), f"has no measured metric column (one of {', '.join(MEASURABLE)})")
+    return settings_cols, metric_cols, sigma_cols, label_col
+
+
+def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
+    """Read a summary CSV (one row per run; format in the module docstring) into SI arrays.
+
+    Setting cells: a number (in the header's unit) or, when the header has no unit, a unit string ("0.9 deg");
+    a blank cell keeps the base value. ``object.material`` cells name a material of ``materials.yaml`` (next to the
+    file or shipped), which sets density and friction. Metric cells: numbers in the header's unit (defaults: s,
+    mm, m/s^2, fraction for ``d_rel``; ``d_rel [%]`` is accepted); blank = not measured.
+    """
+    path = Path(path)
+    fname = path.name
+    header, rows = _read_rows(path)
+    if len(rows) < min_rows:
+        raise ConfigError(fname, len(rows), f"too few rows: a summary table needs at least {min_rows}")
+    settings_cols, metric_cols, sigma_cols, label_col = _summary_columns(header, fname)
     n = len(rows)
     settings: dict[str, np.ndarray] = {}
     measured = {m: np.full(n, np.nan) for m in metric_cols}
@@ -268,7 +276,7 @@ def read_summary(path: str | Path, min_rows: int = 1) -> SummaryTable:
                     if key in materials[raw]:
                         settings.setdefault(p, np.full(n, np.nan))[i] = parse_value(p, materials[raw][key])
                 continue
-            dim, scale = spec
+            _, scale = spec
             if scale is None:
                 try:
                     value = parse_value(name, raw)  # a unit string, or a plain number for a coefficient
