@@ -32,6 +32,7 @@ __all__ = [
     "SimulationParams",
     "TwinParams",
     "batch",
+    "bounds_of",
     "field_info",
     "get",
     "leaf_paths",
@@ -231,6 +232,60 @@ RULES: tuple[Rule, ...] = tuple(
         ),
     ]
 )
+
+
+class _Bound:
+    """A stand-in for a parameter value that records the comparisons a rule's test makes with it (for
+    :func:`bounds_of`): ``v > c`` / ``v >= c`` give a lower bound c, ``v < c`` / ``v <= c`` an upper one; the
+    results combine with ``&``. Anything else (arithmetic, a NumPy call) raises TypeError: no bound read."""
+
+    def __init__(self, found: list):
+        self.found = found
+
+    def _record(self, side: str, c):
+        if isinstance(c, _Bound) or not isinstance(c, int | float):
+            raise TypeError("not a comparison with a constant")
+        self.found.append((side, float(c)))
+        return self
+
+    def __gt__(self, c):
+        return self._record("lo", c)
+
+    __ge__ = __gt__
+
+    def __lt__(self, c):
+        return self._record("hi", c)
+
+    __le__ = __lt__
+
+    def __and__(self, other):
+        return self
+
+    __rand__ = __and__
+
+
+def bounds_of(path: str) -> tuple[float | None, float | None]:
+    """(lo, hi) [SI] of a parameter by its dotted path, read from the single-parameter rules of :data:`RULES`
+    (the only statement of them): the infimum and supremum of the values every rule allows, None where no rule
+    bounds that side. ``bounds_of("platform.slope") == (0.0, pi/4)``, ``bounds_of("object.r_small") == (1e-3, 1.0)``.
+    Whether a bound itself is allowed (``> 0`` or ``>= 0``) is the rule's business; free parameters of a fit or a
+    design are kept strictly inside (pdm.inverse.free)."""
+    lo = hi = None
+    for rule in RULES:
+        if rule.paths != (path,):
+            continue
+        found: list = []
+        try:
+            rule.test(_Bound(found))
+        except TypeError:
+            continue
+        for side, c in found:
+            if side == "lo":
+                lo = c if lo is None else max(lo, c)
+            else:
+                hi = c if hi is None else min(hi, c)
+    return lo, hi
+
 
 #: Static (compile-time) settings: path -> (lowest, highest) allowed integer (sizes are bounded before allocation).
 STATIC_RANGES = {

@@ -38,7 +38,7 @@ from ..core.config import config_paths, resolved_inputs, unknown_path_error
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
 from ..core.names import did_you_mean
-from ..core.params import Params, batch, field_info, get, replace
+from ..core.params import Params, batch, bounds_of, field_info, get, replace
 from ..core.units import parse_quantity
 from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
 from .free import FreeParam, Transform, dx_dz, make_free, to_x
@@ -567,8 +567,7 @@ def parse_target(spec, tol: float, field: str) -> Target:
 
 
 def _design_free(path: str, spec, base: Params, field: str) -> FreeParam:
-    """A free design parameter; default bounds: [0.5, 2] x the base value for sizes and masses, (0.1, 45) deg for the
-    slope, [0, 2 x base] for friction-like coefficients."""
+    """A free design parameter; default bounds: :func:`_default_design_bounds`."""
     if path not in config_paths() or path == "object.material":
         raise unknown_path_error(path, spec)
     if field_info(path)["static"]:
@@ -583,13 +582,22 @@ def _design_free(path: str, spec, base: Params, field: str) -> FreeParam:
         if not isinstance(b, Sequence) or isinstance(b, str) or len(b) != 2:
             raise ConfigError(f"{field}.bounds", b, "must be [lower, upper]")
         lo, hi = (param_quantity(path, v, f"{field}.bounds") for v in b)
-    elif path == "platform.slope":
-        lo, hi = math.radians(0.1), math.radians(45.0)
+    else:
+        lo, hi = _default_design_bounds(path, x0)
+    return make_free(path, x0, lo, hi)
+
+
+def _default_design_bounds(path: str, x0: float) -> tuple[float, float]:
+    """[0.5, 2] x the base value for sizes and masses, [0.1 deg, the rules' 45 deg] for the slope, [0, 2 x base] for
+    friction-like coefficients; always inside the parameter's validity rules (:func:`pdm.core.params.bounds_of`)."""
+    rlo, rhi = bounds_of(path)
+    if path == "platform.slope":
+        lo, hi = math.radians(0.1), rhi
     elif field_info(path)["dim"] == "dimensionless":
         lo, hi = 0.0, max(2 * x0, 1e-3)
     else:
         lo, hi = 0.5 * x0, 2.0 * x0
-    return make_free(path, x0, lo, hi)
+    return (lo if rlo is None else max(lo, rlo)), (hi if rhi is None else min(hi, rhi))
 
 
 def build_design(

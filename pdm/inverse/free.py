@@ -1,4 +1,4 @@
-"""Free parameters of a fit or a design: bounds (stated or physical defaults), scales, and the smooth transform to
+"""Free parameters of a fit or a design: bounds (stated, or the parameter's validity rules), scales, and the smooth transform to
 an unconstrained vector z in which the optimiser works (a sigmoid between two bounds, a scaled softplus above a
 lower or below an upper bound, an affine map when unbounded): x = T(z) never crosses a bound."""
 
@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..core.params import field_info
+from ..core.params import bounds_of, field_info
 
 __all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "default_bounds", "dx_dz", "make_free", "to_x"]
 
@@ -42,20 +42,12 @@ class FreeParam:
 
 
 def default_bounds(path: str) -> tuple[float | None, float | None]:
-    """Physical bounds of a parameter when the user gives none: sizes, masses, times > 0, slope in (0, 90) deg,
-    friction and rolling resistance >= 0, MuJoCo's solimp in (0, 1)."""
+    """Physical bounds [SI] of a parameter when the user gives none: those of its validity rules
+    (:func:`pdm.core.params.bounds_of`, e.g. slope (0, 45] deg, radii 1 mm-1 m, friction 0-2), so that a fit never
+    steps where the rules refuse; a time offset: +-0.2 s."""
     if path.startswith("time_offset"):
         return -0.2, 0.2
-    if path == "platform.slope":
-        return 0.0, 0.5 * math.pi
-    if path in ("twin.solimp_dmin", "twin.solimp_dmax"):
-        return 0.0, 1.0
-    if path in ("object.axle_mass", "contact.rolling_resistance", "contact.mu_static", "contact.mu_dynamic"):
-        return 0.0, None
-    dim = field_info(path).get("dim")
-    if dim in ("length", "density", "mass", "time"):
-        return 0.0, None
-    return None, None
+    return bounds_of(path)
 
 
 def _typical_scale(fp_initial: float, lower, upper, dim: str) -> float:

@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.params import get, no_validation, replace
+from ..core.params import bounds_of, get, no_validation, replace
 from ..models.batch import evaluate
 from ..sweep.tolerance import Requirement, ToleranceSpec, deviations, mc_scores
 
@@ -132,6 +132,17 @@ def p95_deviation(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray, 
     return f
 
 
+def _box(bounds: Mapping[str, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """The stated (low, high) [SI] of each free parameter, kept inside its validity rules
+    (:func:`pdm.core.params.bounds_of`: the optimiser never proposes a design the rules refuse)."""
+    lo, hi = [], []
+    for p, (a, b) in bounds.items():
+        rlo, rhi = bounds_of(p)
+        lo.append(a if rlo is None else max(a, rlo))
+        hi.append(b if rhi is None else min(b, rhi))
+    return np.array(lo, dtype=float), np.array(hi, dtype=float)
+
+
 def robust_yield(
     tspec: ToleranceSpec,
     bounds: Mapping[str, tuple[float, float]],
@@ -149,8 +160,7 @@ def robust_yield(
     from scipy.optimize import minimize
 
     free = tuple(bounds)
-    lo = np.array([bounds[p][0] for p in free])
-    hi = np.array([bounds[p][1] for p in free])
+    lo, hi = _box(bounds)
     x0 = np.clip(np.array([start[p] for p in free], dtype=float), lo, hi)
     dev = deviations(tspec, mc_scores(tspec, n, seed))
     if objective not in OBJECTIVES:
