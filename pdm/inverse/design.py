@@ -333,15 +333,15 @@ def design(problem: DesignProblem) -> Design:
     viol_prev = np.inf
     for it in range(problem.outer_iterations):
         res = minimize(value_and_grad, z, problem.optimizer, (tra, data, z0, lam, rho, fscale))
-        z = jnp.asarray(res["z"])
+        z = jnp.asarray(res.z)
         v = np.asarray(full(z, tra, data, z0, lam, rho, fscale)[2])
         e, g = v[:_N_ROWS], v[_N_ROWS:]
         viol = float(np.max(np.maximum(g, 0.0)))
         history.append(
             {
                 "outer": it,
-                "inner_iterations": res["iterations"],
-                "inner_reason": res["reason"],
+                "inner_iterations": res.iterations,
+                "inner_reason": res.reason,
                 "misfit": float(e @ e),
                 "max_violation": viol,
                 "rho": float(rho),

@@ -33,7 +33,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -49,9 +49,9 @@ from ..models.twin.mjcf import frame_timestep
 from . import native as _native
 from . import stats as _stats
 from .free import BIG_RESIDUAL, FreeParam, Transform, dx_dz, to_x
-from .optimize import Optimizer, minimize, minimize_host
+from .optimize import MinimizeResult, Optimizer, minimize, minimize_host
 
-__all__ = ["Dataset", "FitProblem", "FitResult", "fit", "frames_for"]
+__all__ = ["Dataset", "FitProblem", "FitResult", "SummaryArrays", "TrackArrays", "fit", "frames_for"]
 
 
 # -------------------------------------------------------------------------------------------------- datasets
@@ -100,6 +100,36 @@ class _DataStatic:
     spf: int = 0  # twin: MuJoCo steps per frame
 
 
+class TrackArrays(NamedTuple):
+    """The numeric data of one tracked run of k frames, an argument of the compiled objective (a pytree): ``t`` (k,)
+    data times [s]; ``xy`` (k, 2) small-centre positions [m]; ``heading`` (k,) [rad] (zeros when not tracked);
+    ``sw`` (k,) square roots of the frames' weights; ``sigma_xy`` [m] and ``sigma_h`` [rad] the noise levels;
+    ``offset`` the fixed time offset [s] (used when it is not free); ``ov`` (p,) the run's continuous overrides
+    [SI] in the order of ``_DataStatic.ov_paths``; ``mx`` the twin's compiled MJX template (None for the others)."""
+
+    t: Any
+    xy: Any
+    heading: Any
+    sw: Any
+    sigma_xy: Any
+    sigma_h: Any
+    offset: Any
+    ov: Any
+    mx: Any = None
+
+
+class SummaryArrays(NamedTuple):
+    """The numeric data of one summary table of n runs: ``settings`` (n, s) the runs' settings [SI] in the order of
+    ``_DataStatic.settings_paths`` (NaN: the base value); ``measured`` and ``sigma`` {metric: (n,)} [SI];
+    ``ov`` (p,) continuous overrides [SI]; ``mx`` the twin's MJX template (None for the others)."""
+
+    settings: Any
+    measured: dict
+    sigma: dict
+    ov: Any
+    mx: Any = None
+
+
 @dataclasses.dataclass(frozen=True)
 class _Static:
     model: str
@@ -114,12 +144,12 @@ def _run_params(static: _Static, ds: _DataStatic, x, base: Params, ov) -> Params
     return replace(base, upd) if upd else base
 
 
-def _track_pred(static: _Static, ds: _DataStatic, x, base: Params, a, times):
+def _track_pred(static: _Static, ds: _DataStatic, x, base: Params, a: TrackArrays, times):
     """Model heading [rad] (k,) and small-centre xy [m] (k, 2) at data times ``times`` [s] (model time = t - tau)."""
-    p = _run_params(static, ds, x, base, a["ov"])
-    tau = a["offset"] if ds.offset_index is None else x[ds.offset_index]
+    p = _run_params(static, ds, x, base, a.ov)
+    tau = a.offset if ds.offset_index is None else x[ds.offset_index]
     if static.model == "twin":
-        return _twin_state(a["mx"], p, times - tau, ds.spf)
+        return _twin_state(a.mx, p, times - tau, ds.spf)
     heading, xyz = state_at(p, times - tau, static.model)
     return heading, xyz[..., :2]
 
@@ -137,14 +167,14 @@ def _twin_state(mx, p: Params, times, spf: int):
     return heading, xyz[..., :2]
 
 
-def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):
+def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a: SummaryArrays):
     """Model metrics {name: (n_runs,)} of a summary table's runs (blank setting cells keep the run's base value)."""
-    p = _run_params(static, ds, x, base, a["ov"])
-    paths, vals = ds.settings_paths, a["settings"]
+    p = _run_params(static, ds, x, base, a.ov)
+    paths, vals = ds.settings_paths, a.settings
     if static.model == "twin":
 
         def metrics_of(q):
-            return _twin_run(a["mx"], q, ds.spf)[2]
+            return _twin_run(a.mx, q, ds.spf)[2]
     else:
         metrics_of = ANALYTIC_MODELS[static.model].metrics
 
@@ -162,16 +192,16 @@ def _residuals_and_predictions(static: _Static, x, base: Params, arrays):
     parts, preds = [], []
     for ds, a in zip(static.sets, arrays):
         if ds.kind == "trajectory":
-            heading, xy = _track_pred(static, ds, x, base, a, a["t"])
-            parts.append(((xy - a["xy"]) / a["sigma_xy"] * a["sw"][:, None]).ravel())
+            heading, xy = _track_pred(static, ds, x, base, a, a.t)
+            parts.append(((xy - a.xy) / a.sigma_xy * a.sw[:, None]).ravel())
             if ds.use_heading:
-                parts.append((heading - a["heading"]) / a["sigma_h"] * a["sw"])
+                parts.append((heading - a.heading) / a.sigma_h * a.sw)
             preds.append((heading, xy))
         else:
             pred = _summary_pred(static, ds, x, base, a)
             for name, idx in zip(ds.metrics, ds.finite_idx):
                 idx = np.asarray(idx, dtype=int)
-                parts.append((pred[name][idx] - a["measured"][name][idx]) / a["sigma"][name][idx])
+                parts.append((pred[name][idx] - a.measured[name][idx]) / a.sigma[name][idx])
             preds.append(pred)
     r = jnp.concatenate(parts)
     return jnp.where(jnp.isfinite(r), r, BIG_RESIDUAL), preds
@@ -212,7 +242,7 @@ def _compiled(static: _Static):
         out = []
         for ds, a in zip(static.sets, arrays):
             if ds.kind == "trajectory":
-                out.append(_track_pred(static, ds, x, base, a, a["t"]))
+                out.append(_track_pred(static, ds, x, base, a, a.t))
             else:
                 out.append(_summary_pred(static, ds, x, base, a))
         return out
@@ -300,41 +330,41 @@ class FitProblem:
                 )
         return _Static(self.model, tuple(self.names), tuple(sets))
 
-    def arrays(self) -> tuple:
+    def arrays(self) -> tuple[TrackArrays | SummaryArrays, ...]:
         """The numeric data of every dataset (a pytree passed to the compiled functions)."""
         out = []
         for d, ds in zip(self.datasets, self.static().sets):
             ov = jnp.asarray([float(d.overrides[k]) for k in ds.ov_paths], dtype=float)
-            extra = {}
+            mx = None
             if self.model == "twin":
-                extra["mx"] = twin_mjx.template(self._concrete(d))
+                mx = twin_mjx.template(self._concrete(d))
             if d.kind == "trajectory":
                 run: TrackedRun = d.data
                 out.append(
-                    {
-                        "t": jnp.asarray(run.t),
-                        "xy": jnp.asarray(run.xy),
-                        "heading": jnp.asarray(run.heading if run.heading is not None else np.zeros(run.n)),
-                        "sw": jnp.sqrt(jnp.asarray(run.weight)),
-                        "sigma_xy": jnp.asarray(d.sigma_xy),
-                        "sigma_h": jnp.asarray(d.sigma_heading),
-                        "offset": jnp.asarray(d.offset_value),
-                        "ov": ov,
-                        **extra,
-                    }
+                    TrackArrays(
+                        t=jnp.asarray(run.t),
+                        xy=jnp.asarray(run.xy),
+                        heading=jnp.asarray(run.heading if run.heading is not None else np.zeros(run.n)),
+                        sw=jnp.sqrt(jnp.asarray(run.weight)),
+                        sigma_xy=jnp.asarray(d.sigma_xy),
+                        sigma_h=jnp.asarray(d.sigma_heading),
+                        offset=jnp.asarray(d.offset_value),
+                        ov=ov,
+                        mx=mx,
+                    )
                 )
             else:
                 tab: SummaryTable = d.data
                 paths = ds.settings_paths
                 settings = np.stack([tab.settings[k] for k in paths], -1) if paths else np.zeros((tab.n, 0))
                 out.append(
-                    {
-                        "settings": jnp.asarray(settings),
-                        "measured": {m: jnp.asarray(tab.measured[m]) for m in d.metrics},
-                        "sigma": {m: jnp.asarray(d.sigma[m]) for m in d.metrics},
-                        "ov": ov,
-                        **extra,
-                    }
+                    SummaryArrays(
+                        settings=jnp.asarray(settings),
+                        measured={m: jnp.asarray(tab.measured[m]) for m in d.metrics},
+                        sigma={m: jnp.asarray(d.sigma[m]) for m in d.metrics},
+                        ov=ov,
+                        mx=mx,
+                    )
                 )
         return tuple(out)
 
@@ -386,7 +416,7 @@ class FitResult:
     at_bound: list[str]
     covariance_mode: str
     comparison: dict = dataclasses.field(default_factory=dict)
-    uncertainty: dict = dataclasses.field(default_factory=dict)  # pdm.inverse.stats.uncertainty (method, diagnostics)
+    uncertainty: _stats.Uncertainty | None = None  # pdm.inverse.stats.uncertainty (method, diagnostics, ...)
     problem: FitProblem | None = dataclasses.field(default=None, repr=False)
     predictions: list | None = dataclasses.field(default=None, repr=False)
     x: np.ndarray | None = dataclasses.field(default=None, repr=False)
@@ -423,15 +453,101 @@ class FitResult:
         }
 
 
-def fit(problem: FitProblem) -> FitResult:
-    """Run a fit: optimise, then the Gauss-Newton covariance, residual statistics and convergence verdict."""
-    from scipy import stats
+class _Solution(NamedTuple):
+    """The optimiser's result and the model at it: ``res`` (:class:`~pdm.inverse.optimize.MinimizeResult`), weighted
+    residuals ``r`` (m,) [sigmas], their Jacobian ``J`` (m, n) [1/SI] (non-finite entries zeroed), the free values
+    ``x`` (n,) [SI] and the model's predictions at the data (per dataset)."""
 
+    res: MinimizeResult
+    r: np.ndarray
+    J: np.ndarray
+    x: np.ndarray
+    preds: list
+
+
+class _GaussNewton(NamedTuple):
+    """The Gauss-Newton covariance ``cov`` (n, n) [SI] = s^2 (J^T J)^-1 from the column-scaled normal equations:
+    ``Js`` (m, n) = J / ``colscale`` (n,) (the parameters' units differ by orders of magnitude), ``JtJ`` = Js^T Js;
+    ``rss`` [squared sigmas]; ``tq`` the Student-t 97.5% quantile at m - n degrees of freedom."""
+
+    cov: np.ndarray
+    Js: np.ndarray
+    JtJ: np.ndarray
+    rss: float
+    tq: float
+
+
+class _Optimality(NamedTuple):
+    """The convergence checks at the solution: ``at_bound`` the parameters on a bound; ``gn_ok`` a Gauss-Newton
+    step in the free directions would lower the cost by at most ``optimizer.gn_rtol`` relative (``pred`` that
+    decrease, squared sigmas); ``rank_ok`` J^T J has full rank; ``finite`` the cost, x and r are finite."""
+
+    at_bound: list
+    gn_ok: bool
+    rank_ok: bool
+    pred: float
+    finite: bool
+
+
+def fit(problem: FitProblem) -> FitResult:
+    """Run a fit: optimise (:func:`_optimise`), then the Gauss-Newton covariance (:func:`_gauss_newton`), the
+    convergence checks (:func:`_optimality`, :func:`_verdict`), the intervals (:func:`pdm.inverse.stats.uncertainty`)
+    and the residual statistics."""
     n, m = len(problem.free), problem.m
     if n == 0:
         raise ConfigError("free", [], "name at least one free parameter")
     if m <= n:
         raise ConfigError("data", m, f"too few data: {m} residuals for {n} free parameters (need more than {n})")
+    sol = _optimise(problem)
+    res, r, J, x = sol.res, sol.r, sol.J, sol.x
+    gn = _gauss_newton(J, r, m - n, problem.covariance)
+    ok = _optimality(problem, sol, gn)
+    converged = ok.finite and ok.gn_ok and ok.rank_ok and res.reason in ("gtol", "ftol", "linesearch")
+    msg = _verdict(res, ok.finite, ok.gn_ok, ok.rank_ok, ok.pred, gn.rss, ok.at_bound)
+    if res["reason"] == "nonfinite" and problem.model == "twin" and problem.base.twin.cone == "elliptic":
+        msg += " -- MJX's derivatives through the elliptic friction cone are not finite: use twin.cone=pyramidal"
+    # Intervals robust to model error (pdm.inverse.stats): AR(1) sandwich / HAC / block bootstrap, the model-form term, bounded.
+    unc = _stats.uncertainty(problem, x, r, J, gn.cov, gn.tq, _refit_plain if ok.finite else None, problem.intervals)
+    cov, se = unc.covariance, unc.stderr
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    names = problem.names
+    return FitResult(
+        model=problem.model,
+        names=names,
+        dims=[f.dim for f in problem.free],
+        initial={f.name: f.initial for f in problem.free},
+        values={k: float(v) for k, v in zip(names, x)},
+        stderr={k: float(v) for k, v in zip(names, se)},
+        ci95={k: (float(a), float(b)) for k, (a, b) in zip(names, unc.ci95)},
+        correlation=corr,
+        covariance=cov,
+        cost=0.5 * gn.rss,
+        rss=gn.rss,
+        m=m,
+        n=n,
+        s2=gn.rss / (m - n),
+        converged=bool(converged),
+        message=msg,
+        iterations=res.iterations,
+        history=[
+            {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res.history.tolist())
+        ],
+        residual_stats=_residual_stats(problem, x, r, sol.preds),
+        at_bound=ok.at_bound,
+        covariance_mode=problem.covariance,
+        comparison=_comparison(problem, x),
+        uncertainty=unc,
+        problem=problem,
+        predictions=sol.preds,
+        x=x,
+        jacobian=J,
+        residuals=r,
+    )
+
+
+def _optimise(problem: FitProblem) -> _Solution:
+    """Minimise the cost from the initial values and evaluate residuals, Jacobian and predictions at the optimum."""
     tr = problem.transform()
     tra, opt = tr.arrays(), problem.optimizer
     # The twin on tracked runs: native MuJoCo + central differences (pdm.inverse.native) unless forward mode is
@@ -443,15 +559,21 @@ def fit(problem: FitProblem) -> FitResult:
         full, _, _, value_and_grad = _compiled(problem.static())
         data = problem.data()
         res = minimize(value_and_grad, tr.to_z(tr.x0), opt, (tra, data))
-    _, _, r, J, x, preds = full(jnp.asarray(res["z"]), tra, data)
+    _, _, r, J, x, preds = full(jnp.asarray(res.z), tra, data)
     J, r, x = np.asarray(J), np.asarray(r), np.asarray(x)
     if not np.all(np.isfinite(J)):
-        bad = [problem.names[j] for j in range(n) if not np.all(np.isfinite(J[:, j]))]
+        bad = tuple(problem.names[j] for j in range(J.shape[1]) if not np.all(np.isfinite(J[:, j])))
         J = np.where(np.isfinite(J), J, 0.0)
-        res = {**res, "reason": "nonfinite", "nonfinite_jacobian": bad}
+        res = res._replace(reason="nonfinite", nonfinite_jacobian=bad)
+    return _Solution(res, r, J, x, preds)
+
+
+def _gauss_newton(J, r, dof: int, covariance: str) -> _GaussNewton:
+    """The Gauss-Newton covariance s^2 (J^T J)^-1 (s^2 = RSS / dof when ``covariance`` is 'estimated', else 1)."""
+    from scipy import stats
+
     rss = float(r @ r)
-    dof = m - n
-    s2 = rss / dof if problem.covariance == "estimated" else 1.0
+    s2 = rss / dof if covariance == "estimated" else 1.0
     # Column-scaled normal equations (the parameters' units differ by orders of magnitude).
     colscale = np.linalg.norm(J, axis=0)
     colscale = np.where(colscale > 0, colscale, 1.0)
@@ -459,11 +581,12 @@ def fit(problem: FitProblem) -> FitResult:
     JtJ = Js.T @ Js
     inv = np.linalg.pinv(JtJ, rcond=1e-13, hermitian=True)
     cov = s2 * inv / np.outer(colscale, colscale)
-    se = np.sqrt(np.clip(np.diag(cov), 0, None))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    tq = float(stats.t.ppf(0.975, dof))
-    names = problem.names
+    return _GaussNewton(cov, Js, JtJ, rss, float(stats.t.ppf(0.975, dof)))
+
+
+def _optimality(problem: FitProblem, sol: _Solution, gn: _GaussNewton) -> _Optimality:
+    """Bounds held (KKT), the Gauss-Newton optimality check, identifiability and finiteness at the solution."""
+    J, r, x, n = sol.J, sol.r, sol.x, len(problem.free)
     # Parameters at a bound whose gradient pushes outwards are held by the bound (KKT): they are left out of the
     # optimality check, which then tests the remaining (free) directions.
     gx = J.T @ r
@@ -475,54 +598,14 @@ def fit(problem: FitProblem) -> FitResult:
                 held[i] = sign * gx[i] >= 0
     # Gauss-Newton optimality: the decrease a full GN step in the free directions predicts, relative to the cost.
     keep = ~held
+    Js, JtJ, rss = gn.Js, gn.JtJ, gn.rss
     g = Js[:, keep].T @ r
     sub = Js[:, keep].T @ Js[:, keep]
     pred = 0.5 * float(g @ np.linalg.pinv(sub, rcond=1e-13, hermitian=True) @ g) if keep.any() else 0.0
-    gn_ok = pred <= opt.gn_rtol * max(0.5 * rss, 1e-300) or pred <= 1e-24
+    gn_ok = pred <= problem.optimizer.gn_rtol * max(0.5 * rss, 1e-300) or pred <= 1e-24
     rank_ok = bool(np.linalg.matrix_rank(JtJ, tol=1e-12 * max(np.abs(JtJ).max(), 1e-300)) == n)
     finite = bool(np.isfinite(rss) and np.all(np.isfinite(x)) and not np.any(np.abs(r) >= BIG_RESIDUAL))
-    converged = finite and gn_ok and rank_ok and res["reason"] in ("gtol", "ftol", "linesearch")
-    msg = _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound)
-    if res["reason"] == "nonfinite" and problem.model == "twin" and problem.base.twin.cone == "elliptic":
-        msg += " -- MJX's derivatives through the elliptic friction cone are not finite: use twin.cone=pyramidal"
-    hist = [
-        {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res["history"].tolist())
-    ]
-    # Intervals robust to model error (pdm.inverse.stats): AR(1) sandwich / HAC / block bootstrap, the model-form term, bounded.
-    unc = _stats.uncertainty(problem, x, r, J, cov, tq, _refit_plain if finite else None, problem.intervals)
-    cov, se = unc["covariance"], unc["stderr"]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    return FitResult(
-        model=problem.model,
-        names=names,
-        dims=[f.dim for f in problem.free],
-        initial={f.name: f.initial for f in problem.free},
-        values={k: float(v) for k, v in zip(names, x)},
-        stderr={k: float(v) for k, v in zip(names, se)},
-        ci95={k: (float(a), float(b)) for k, (a, b) in zip(names, unc["ci95"])},
-        correlation=corr,
-        covariance=cov,
-        cost=0.5 * rss,
-        rss=rss,
-        m=m,
-        n=n,
-        s2=rss / dof,
-        converged=bool(converged),
-        message=msg,
-        iterations=res["iterations"],
-        history=hist,
-        residual_stats=_residual_stats(problem, x, r, preds),
-        at_bound=at_bound,
-        covariance_mode=problem.covariance,
-        comparison=_comparison(problem, x),
-        uncertainty=unc,
-        problem=problem,
-        predictions=preds,
-        x=x,
-        jacobian=J,
-        residuals=r,
-    )
+    return _Optimality(at_bound, bool(gn_ok), rank_ok, pred, finite)
 
 
 def _refit_plain(problem: FitProblem) -> FitResult:
@@ -530,26 +613,27 @@ def _refit_plain(problem: FitProblem) -> FitResult:
     return fit(dataclasses.replace(problem, intervals={"method": "gauss-newton", "model_form": "none", "n_boot": 2}))
 
 
-def _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound) -> str:
+def _verdict(res: MinimizeResult, finite, gn_ok, rank_ok, pred, rss, at_bound) -> str:
+    """The fit's one-line status (``FitResult.message``) from the optimiser's stop reason and the checks."""
     if not finite:
         return "did not converge: the model gave non-finite values (check the initial values and bounds)"
-    if not rank_ok and res["reason"] != "nonfinite":
+    if not rank_ok and res.reason != "nonfinite":
         return "did not converge: the parameters are not identifiable from these data (J^T J is singular)"
     base = {
         "gtol": "converged (gradient tolerance)",
         "ftol": "converged (cost no longer changes)",
         "linesearch": "stopped: the line search found no lower cost",
-        "max_iter": f"did not converge: stopped after the maximum of {res['iterations']} iterations",
+        "max_iter": f"did not converge: stopped after the maximum of {res.iterations} iterations",
         "nonfinite": "did not converge: non-finite cost or derivatives"
-        + (f" (d residuals / d {', '.join(res['nonfinite_jacobian'])})" if res.get("nonfinite_jacobian") else ""),
-    }[res["reason"]]
-    if res["reason"] in ("gtol", "ftol", "linesearch"):
+        + (f" (d residuals / d {', '.join(res.nonfinite_jacobian)})" if res.nonfinite_jacobian else ""),
+    }[res.reason]
+    if res.reason in ("gtol", "ftol", "linesearch"):
         base = (
             "converged" + base.split("converged", 1)[-1]
             if gn_ok
             else f"did not converge: a Gauss-Newton step would still lower the cost by {pred:.3g} (of {0.5 * rss:.3g})"
         )
-        if gn_ok and res["reason"] == "linesearch":
+        if gn_ok and res.reason == "linesearch":
             base = "converged (line search at the optimum; Gauss-Newton check passed)"
     if at_bound:
         base += f"; at a bound: {', '.join(at_bound)} (its interval is not meaningful)"

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -15,7 +16,7 @@ import numpy as np
 from ..core.errors import ConfigError
 from ..core.params import bounds_of, field_info
 
-__all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "default_bounds", "dx_dz", "make_free", "to_x"]
+__all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "TransformArrays", "default_bounds", "dx_dz", "make_free", "to_x"]
 
 BIG_RESIDUAL = 1e6  # residual (in sigmas) given to a non-finite model output, so that line searches back off
 
@@ -68,6 +69,18 @@ def make_free(name: str, initial: float, lower=None, upper=None, dim: str | None
     return FreeParam(name, float(initial), lo, hi, dim, _typical_scale(float(initial), lo, hi, dim))
 
 
+class TransformArrays(NamedTuple):
+    """The data of :func:`to_x` for n free parameters, each (n,): ``kind`` 0 unbounded, 1 lower bound only, 2 upper
+    only, 3 both; ``lo``/``hi`` the bounds [SI] (0 where absent); ``scale`` the typical change [SI]; ``x0`` the
+    initial values [SI]. A pytree of arrays: an argument of the compiled objectives, not a constant."""
+
+    kind: Any
+    lo: Any
+    hi: Any
+    scale: Any
+    x0: Any
+
+
 class Transform:
     """x = T(z) elementwise for a list of :class:`FreeParam`; jittable, differentiable, bounds never crossed."""
 
@@ -79,9 +92,9 @@ class Transform:
         self.s = np.array([f.scale for f in free], dtype=float)
         self.x0 = np.array([f.initial for f in free], dtype=float)
 
-    def arrays(self):
-        """(kind, lower, upper, scale, initial) as arrays: the transform's data for :func:`_to_x`."""
-        return tuple(jnp.asarray(a) for a in (self.kind, self.lo, self.hi, self.s, self.x0))
+    def arrays(self) -> TransformArrays:
+        """The transform's data for :func:`to_x` as JAX arrays."""
+        return TransformArrays(*(jnp.asarray(a) for a in (self.kind, self.lo, self.hi, self.s, self.x0)))
 
     def to_x(self, z):
         """Unconstrained z (n,) -> physical x (n,) [SI]."""
@@ -106,7 +119,8 @@ class Transform:
         return z
 
 
-def to_x(z, tr):
+def to_x(z, tr: TransformArrays):
+    """Unconstrained z (n,) -> physical x (n,) [SI] for the transform data ``tr``; jittable."""
     kind, lo, hi, s, x0 = tr
     both = lo + (hi - lo) * jax.nn.sigmoid(z)
     lower = lo + s * jax.nn.softplus(z)

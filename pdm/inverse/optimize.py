@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Callable, Mapping
+from typing import Literal, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -20,7 +21,32 @@ import numpy as np
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
 
-__all__ = ["Optimizer", "minimize", "minimize_host"]
+__all__ = ["MinimizeResult", "Optimizer", "minimize", "minimize_host"]
+
+#: Why :func:`minimize` stopped, in the order of the compiled program's integer codes (0 = still running).
+REASONS = ("running", "gtol", "ftol", "max_iter", "linesearch", "nonfinite")
+
+
+class MinimizeResult(NamedTuple):
+    """What :func:`minimize` / :func:`minimize_host` return (NumPy values, in the optimiser's unconstrained units).
+
+    ``z`` (n,) the solution; ``cost`` f(z); ``grad_inf`` max |df/dz|; ``iterations`` L-BFGS iterations done;
+    ``reason`` why it stopped (:data:`REASONS` less 'running'); ``history`` (iterations + 1, 2) of (f, |g|_inf)
+    per L-BFGS iteration; ``adam_history`` (adam_steps,) of f; ``nonfinite_jacobian`` the names of parameters
+    whose residual derivatives were not finite at z (set by the fit, which checks them; empty otherwise)."""
+
+    z: np.ndarray
+    cost: float
+    grad_inf: float
+    iterations: int
+    reason: Literal["gtol", "ftol", "max_iter", "linesearch", "nonfinite"]
+    history: np.ndarray
+    adam_history: np.ndarray
+    nonfinite_jacobian: tuple[str, ...] = ()
+
+    def __getitem__(self, key):
+        """By field name too (``res["reason"]``: the keys of the dict this result used to be), or by position."""
+        return getattr(self, key) if isinstance(key, str) else tuple.__getitem__(self, key)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,37 +90,34 @@ class Optimizer:
         return cls(**kw)
 
 
-def minimize(fun: Callable, z0, opt: Optimizer, args=()) -> dict:
+def minimize(fun: Callable, z0, opt: Optimizer, args=()) -> MinimizeResult:
     """Minimise f(z) given ``fun(z, *args) -> (f, df/dz)``, a pure JAX function (jittable; ``args`` a pytree of
     arrays): an optional Adam warm-up, then L-BFGS with a zoom line search, all in one jitted program.
 
     Stops when the gradient's largest component is <= gtol * (1 + |f|), when the relative change of f stays
     <= ftol for 3 iterations, when the line search finds no decrease, or after ``max_iter`` iterations.
-    Returns NumPy values: ``z`` (n,), ``cost``, ``grad_inf``, ``iterations``, ``reason`` ('gtol', 'ftol',
-    'max_iter', 'linesearch', 'nonfinite'), ``history`` (iterations + 1, 2) of (f, |g|_inf) per L-BFGS iteration
-    and ``adam_history`` (adam_steps,) of f.
+    Returns a :class:`MinimizeResult`.
 
     >>> import jax, jax.numpy as jnp
     >>> jax.config.update("jax_enable_x64", True)
     >>> def fun(z, c):  # f = |z - c|^2 with its gradient
     ...     return jnp.sum((z - c) ** 2), 2 * (z - c)
     >>> res = minimize(fun, jnp.zeros(2), Optimizer(), (jnp.array([1.0, -2.0]),))
-    >>> [round(float(v), 6) for v in res["z"]], res["reason"]
+    >>> [round(float(v), 6) for v in res.z], res.reason
     ([1.0, -2.0], 'gtol')
     """
     out = _program(fun, opt)(jnp.asarray(z0, dtype=float), tuple(args))
     out = jax.tree_util.tree_map(np.asarray, out)
     k = int(out["iterations"])
-    reasons = ("running", "gtol", "ftol", "max_iter", "linesearch", "nonfinite")
-    return {
-        "z": out["z"],
-        "cost": float(out["cost"]),
-        "grad_inf": float(out["grad_inf"]),
-        "iterations": k,
-        "reason": reasons[int(out["reason"])],
-        "history": out["history"][: k + 1],
-        "adam_history": out["adam_history"],
-    }
+    return MinimizeResult(
+        z=out["z"],
+        cost=float(out["cost"]),
+        grad_inf=float(out["grad_inf"]),
+        iterations=k,
+        reason=REASONS[int(out["reason"])],
+        history=out["history"][: k + 1],
+        adam_history=out["adam_history"],
+    )
 
 
 def _zero_cotangent(x):
@@ -223,11 +246,11 @@ def _program(fun: Callable, opt: Optimizer):
     return jax.jit(run)
 
 
-def minimize_host(value_and_grad: Callable, z0, opt: Optimizer) -> dict:
+def minimize_host(value_and_grad: Callable, z0, opt: Optimizer) -> MinimizeResult:
     """:func:`minimize` for an objective that is not traceable (native MuJoCo with finite differences):
     ``value_and_grad(z) -> (f, df/dz)`` on NumPy vectors, run from a plain Python loop. The L-BFGS direction is
     optax's (``optax.scale_by_lbfgs``); the step is an Armijo backtracking line search on the host (a zoom line
-    search needs a traceable objective). Same stopping rules and result keys as :func:`minimize` (no Adam)."""
+    search needs a traceable objective). Same stopping rules and result as :func:`minimize` (no Adam)."""
     import optax
 
     z = np.asarray(z0, dtype=float)
@@ -272,12 +295,12 @@ def minimize_host(value_and_grad: Callable, z0, opt: Optimizer) -> dict:
             reason = "ftol"
         elif k >= opt.max_iter:
             reason = "max_iter"
-    return {
-        "z": z,
-        "cost": f,
-        "grad_inf": float(np.max(np.abs(g))),
-        "iterations": k,
-        "reason": reason,
-        "history": np.asarray(history, dtype=float),
-        "adam_history": np.zeros(0),
-    }
+    return MinimizeResult(
+        z=z,
+        cost=f,
+        grad_inf=float(np.max(np.abs(g))),
+        iterations=k,
+        reason=reason,
+        history=np.asarray(history, dtype=float),
+        adam_history=np.zeros(0),
+    )

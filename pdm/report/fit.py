@@ -12,8 +12,8 @@ import numpy as np
 from ..core.data import MEASURABLE
 from ..core.params import field_info
 from ..core.units import format_quantity
-from ..inverse import stats as _stats
 from .figures import mpl, png_bytes
+from .fit_text import human_lines, report_lines
 
 __all__ = ["figures", "fmt", "print_human", "render", "report_markdown"]
 
@@ -47,7 +47,7 @@ def report_markdown(result, images: Sequence[str] = ()) -> str:
         f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).",
         "",
     ]
-    lines += _stats.report_lines(result.uncertainty, result.names, result.dims, fmt)
+    lines += report_lines(result.uncertainty, result.names, result.dims, fmt)
     lines += ["| parameter | initial | fitted | std. error | 95% interval |", "|---|---|---|---|---|"]
     for k, dim in zip(result.names, result.dims):
         lo, hi = result.ci95[k]
@@ -146,7 +146,7 @@ def figures(result) -> dict[str, bytes]:
                 ax2.plot(run.t, np.degrees(np.asarray(pred[0]) - run.heading), ".", ms=2, color="C2", label="heading")
                 ax2.set_ylabel("heading: model - data [deg]", color="C2")
             ax.legend(loc="upper left")
-            diag = result.uncertainty.get("diagnostics", {}).get(d.label, {})
+            diag = result.uncertainty.diagnostics.get(d.label, {}) if result.uncertainty else {}
             lag = ", ".join(f"{c} {diag[c]['lag1']:.2f}" for c in ("x", "y", "heading") if c in diag)
             ax.set_title(
                 f"{d.label}: residuals vs time" + (f" (lag-1 autocorrelation {lag})" if lag else ""), fontsize=9
@@ -199,5 +199,5 @@ def print_human(result):
         if "position_rms" in st:
             s += f", position rms {st['position_rms'] * 1e3:.3g} mm"
         print(s)
-    for line in _stats.human_lines(result.uncertainty, result.names, result.dims, fmt):
+    for line in human_lines(result.uncertainty, result.names, result.dims, fmt):
         print(line)
