@@ -83,7 +83,7 @@ def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
         lo, hi = res.ci95[k]
         assert lo < v < hi
     # the noise-limited (statistical) precision; the reported stderr also holds the model-form term (pdm.inverse.stats)
-    se_stat = dict(zip(res.names, res.uncertainty["stderr_statistical"]))
+    se_stat = dict(zip(res.names, res.uncertainty.stderr_statistical))
     assert se_stat["object.r_small"] < 5e-6 and se_stat["platform.slope"] < math.radians(0.005)
     corr = res.correlation
     assert corr.shape == (3, 3) and np.allclose(np.diag(corr), 1) and np.allclose(corr, corr.T)

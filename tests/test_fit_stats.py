@@ -251,8 +251,8 @@ def test_table1_crr_interval_stays_above_zero():
     res = _fit.fit_spec(CONFIGS / "fit_paper_table1.yaml")
     lo, hi = res.ci95["contact.rolling_resistance"]
     assert 0 < lo < res.values["contact.rolling_resistance"] < hi <= 0.05
-    assert "never cross a bound" in res.uncertainty["description"]
-    assert res.uncertainty["model_form"] is None  # a summary table: no model-form term
+    assert "never cross a bound" in res.uncertainty.description
+    assert res.uncertainty.model_form is None  # a summary table: no model-form term
 
 
 @pytest.mark.skipif(not HAVE_TWIN, reason="the model-form term needs MuJoCo")
