@@ -25,6 +25,7 @@ half-width relative to the true value (time offset: in ms); ``--json`` prints on
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -292,6 +293,8 @@ def main(argv=None) -> int:
             ts = time.perf_counter()
             known = pdm.replace(base, run.get("fixed") or {})  # the object's known settings, not the world's contact
             prob = build_fit_problem(known, [run["entry"]], run["free_spec"])  # the default intervals
+            # ... and every other method's beside them (the fit computes only the chosen one unless asked)
+            prob = dataclasses.replace(prob, intervals={**prob.intervals, "candidates": "all"})
             res = _fit.fit(prob)
             unc = res.uncertainty
             rec = {
@@ -306,21 +309,21 @@ def main(argv=None) -> int:
                 "message": res.message,
                 "seconds": time.perf_counter() - ts,
                 "lag1_max": max(
-                    e["lag1"] for k, e in unc["diagnostics"]["run"].items() if isinstance(e, dict) and "lag1" in e
+                    e["lag1"] for k, e in unc.diagnostics["run"].items() if isinstance(e, dict) and "lag1" in e
                 ),
-                "warning": unc["warning"] is not None,
-                "bandwidth": unc["bandwidth"],
+                "warning": unc.warning is not None,
+                "bandwidth": unc.bandwidth,
                 "model_form": None
-                if unc["model_form"] is None
+                if unc.model_form is None
                 else {
                     k: dict(zip(res.names, np.asarray(v).tolist()))
-                    for k, v in {"max": unc["model_form"]["shift"], **unc["model_form"].get("shifts", {})}.items()
+                    for k, v in {"max": unc.model_form.shift, **unc.model_form.shifts}.items()
                 },
                 "model_form_scale": None
-                if unc["model_form"] is None
-                else unc["model_form"].get("scale", unc["model_form"].get("previous_scale")),
+                if unc.model_form is None
+                else unc.model_form.previous_scale,
                 "discrepancy": _discrepancy_record(res, unc),
-                "ci95": {c: dict(zip(res.names, v["ci95"])) for c, v in unc["candidates"].items()},
+                "ci95": {c: dict(zip(res.names, v.ci95)) for c, v in unc.candidates.items()},
             }
             records.append(rec)
             if args.runs:  # after every run, so that an interrupted study keeps what it has
@@ -347,8 +350,8 @@ def main(argv=None) -> int:
 def _discrepancy_record(res, unc):
     """What re-weighting the model-form term needs (:func:`reweight`): the statistical covariance, the members'
     shifts, pattern Gram matrix, projections of the residuals, the bounds, the 95% quantile (None: no such term)."""
-    mf = unc["model_form"]
-    if mf is None or "gram" not in mf:
+    mf = unc.model_form
+    if mf is None:
         return None
     from scipy import stats
 
@@ -356,12 +359,12 @@ def _discrepancy_record(res, unc):
     return {
         "names": res.names,
         "x": np.asarray(res.x).tolist(),
-        "cov_stat": np.asarray(unc["covariance_statistical"]).tolist(),
-        "members": list(mf["shifts"]),
-        "shifts": np.stack([np.asarray(v) for v in mf["shifts"].values()]).tolist(),
-        "gram": np.asarray(mf["gram"]).tolist(),
-        "proj": np.asarray(mf["proj"]).tolist(),
-        "rr": mf["rr"],
+        "cov_stat": np.asarray(unc.covariance_statistical).tolist(),
+        "members": list(mf.shifts),
+        "shifts": np.stack([np.asarray(v) for v in mf.shifts.values()]).tolist(),
+        "gram": np.asarray(mf.gram).tolist(),
+        "proj": np.asarray(mf.proj).tolist(),
+        "rr": mf.rr,
         "m": res.m,
         "bounds": [(f.lower, f.upper) for f in prob.free],
         "q": float(stats.t.ppf(0.975, res.m - res.n)),
