@@ -28,7 +28,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -39,7 +39,7 @@ from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
 from ..core.names import did_you_mean
 from ..core.params import Params, batch, bounds_of, field_info, get, replace
-from ..core.units import parse_quantity
+from ..core.units import display_unit, parse_quantity
 from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
 from .free import FreeParam, Transform, dx_dz, make_free, to_x
 from .optimize import Optimizer, minimize
@@ -68,6 +68,29 @@ CONSTRAINT_DIMENSIONS = dict(zip(_CONS_NAMES, ("dimensionless", "mass", "mass", 
 _REG = 1e-8
 
 
+class TargetRows(NamedTuple):
+    """The targets as fixed-size rows of the compiled cost, each (N_ROWS,): ``idx`` the entry of the quantity vector q
+    (:func:`_quantities`) a row compares; ``value`` the wanted value [SI]; ``scale`` its absolute tolerance [SI]
+    (the error is divided by it); ``mask`` 1 for a used row, 0 for padding."""
+
+    idx: Any
+    value: Any
+    scale: Any
+    mask: Any
+
+
+class Limits(NamedTuple):
+    """The constraints' data: ``mu_limit`` mu_static / safety; ``mass_hi`` / ``mass_lo`` [kg] (1 when absent);
+    ``mask`` (N_CONS,) 1 for an active constraint (mu, mass max, mass min, r_big - r_small, L0 - b); ``t_sim`` [s]
+    the trajectory span the time targets need."""
+
+    mu_limit: Any
+    mass_hi: Any
+    mass_lo: Any
+    mask: Any
+    t_sim: Any
+
+
 @dataclasses.dataclass(frozen=True)
 class Target:
     """One target. ``name`` R | R_max | t_quarter | a0 | point | heading; ``value`` SI (for a point, (x, y) [m]);
@@ -79,12 +102,16 @@ class Target:
     tol: float = 1e-3
 
     def describe(self) -> str:
+        """The target's label in the design's records (``targets[].target``), in the display units of
+        :data:`pdm.core.units.DISPLAY`: ``point@2 s = (-100.00 mm, 500.00 mm)``, ``R = 1000 mm``."""
         if self.name == "point":
-            return f"point@{self.time:g} s = ({self.value[0] * 1e3:.2f} mm, {self.value[1] * 1e3:.2f} mm)"
+            mm, k = display_unit("length")
+            return f"point@{self.time:g} s = ({self.value[0] * k:.2f} {mm}, {self.value[1] * k:.2f} {mm})"
         if self.name == "heading":
-            return f"heading@{self.time:g} s = {math.degrees(self.value):.3f} deg"
-        unit, sc = {"length": ("mm", 1e3), "time": ("s", 1.0)}.get(_METRIC_TARGETS[self.name], ("m/s^2", 1.0))
-        return f"{self.name} = {self.value * sc:.5g} {unit}"
+            deg, k = display_unit("angle")
+            return f"heading@{self.time:g} s = {self.value * k:.3f} {deg}"
+        unit, k = display_unit(_METRIC_TARGETS[self.name])
+        return f"{self.name} = {self.value * k:.5g} {unit}"
 
 
 @dataclasses.dataclass
@@ -107,8 +134,8 @@ class DesignProblem:
     def names(self) -> list[str]:
         return [f.name for f in self.free]
 
-    def arrays(self):
-        """The design's data for the compiled cost: (base params, target rows, time slots, constraint limits)."""
+    def arrays(self) -> tuple[Params, TargetRows, Any, Limits]:
+        """The design's data for the compiled cost: (base params, target rows, time slots (N_TIMES,) [s], limits)."""
         times = [t.time for t in self.targets if t.name in ("point", "heading")]
         if len(times) > _N_TIMES:
             raise ConfigError("targets", len(times), f"at most {_N_TIMES} point/heading targets")
@@ -137,21 +164,15 @@ class DesignProblem:
                 r += 1
         mu = self.mu_available if self.mu_available is not None else float(self.base.contact.mu_static)
         lo, hi = self.mass_range
-        cons = {
-            "mu_limit": jnp.asarray(mu / self.safety),
-            "mass_hi": jnp.asarray(hi if hi is not None else 1.0),
-            "mass_lo": jnp.asarray(lo if lo is not None else 1.0),
-            "mask": jnp.asarray([1.0, hi is not None, lo is not None, 1.0, 1.0], dtype=float),
-        }
-        cons["t_sim"] = jnp.asarray(max([*times, 0.0]) * 1.05 + 0.2)  # trajectory span for the time targets
-        base = self.base
-        rows = {
-            "idx": jnp.asarray(idx),
-            "value": jnp.asarray(val),
-            "scale": jnp.asarray(scale),
-            "mask": jnp.asarray(mask),
-        }
-        return (base, rows, jnp.asarray(slots), cons)
+        cons = Limits(
+            mu_limit=jnp.asarray(mu / self.safety),
+            mass_hi=jnp.asarray(hi if hi is not None else 1.0),
+            mass_lo=jnp.asarray(lo if lo is not None else 1.0),
+            mask=jnp.asarray([1.0, hi is not None, lo is not None, 1.0, 1.0], dtype=float),
+            t_sim=jnp.asarray(max([*times, 0.0]) * 1.05 + 0.2),  # trajectory span for the time targets
+        )
+        rows = TargetRows(jnp.asarray(idx), jnp.asarray(val), jnp.asarray(scale), jnp.asarray(mask))
+        return (self.base, rows, jnp.asarray(slots), cons)
 
 
 def _quantities(model: str, names: tuple, x, base: Params, slots, t_sim):
@@ -170,19 +191,19 @@ def _terms(model: str, names: tuple, x, data):
     """Normalised target errors e (N_ROWS,) (|e| <= 1 means met) and constraints g (N_CONS,) (<= 0 means
     satisfied), concatenated; plus (q, metrics, mass) for the report."""
     base, rows, slots, cons = data
-    q, m, mass, p = _quantities(model, names, x, base, slots, cons["t_sim"])
-    e = rows["mask"] * (q[rows["idx"]] - rows["value"]) / rows["scale"]
+    q, m, mass, p = _quantities(model, names, x, base, slots, cons.t_sim)
+    e = rows.mask * (q[rows.idx] - rows.value) / rows.scale
     o = p.object
     g = jnp.stack(
         [
-            m.mu_required_max / cons["mu_limit"] - 1.0,
-            mass / cons["mass_hi"] - 1.0,
-            1.0 - mass / cons["mass_lo"],
+            m.mu_required_max / cons.mu_limit - 1.0,
+            mass / cons.mass_hi - 1.0,
+            1.0 - mass / cons.mass_lo,
             (o.r_small + 0.0005) / o.r_big - 1.0,
             (o.wheel_width + 0.001) / o.axle_length - 1.0,
         ]
     )
-    g = jnp.where(cons["mask"] > 0, g, -1.0)
+    g = jnp.where(cons.mask > 0, g, -1.0)
     out = jnp.concatenate([e, g])
     return jnp.where(jnp.isfinite(out), out, 1e3), (q, m, mass)
 
@@ -364,9 +385,11 @@ def design(problem: DesignProblem) -> Design:
 
 
 def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
+    """The :class:`Design` at free values x (n,) [SI]: target and constraint rows, bounds, verdict, metrics, and
+    the twin check; ``q`` the quantity vector, ``m`` the metrics, ``mass`` [kg] and ``g`` (N_CONS,) the constraints
+    at x."""
     names = tuple(problem.names)
     p = replace(problem.base, {n: float(v) for n, v in zip(names, x)})
-    cons = problem.arrays()[3]
     slots_k = _time_slots(problem.targets)
     targets = []
     for t in problem.targets:
@@ -374,54 +397,9 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
         row["tolerance"] = t.tol
         row["met"] = bool(row["error"] <= t.tol * (1 + 1e-6))
         targets.append(row)
-    mu_lim = float(cons["mu_limit"])
-    cons_rows = []
-    limits = [mu_lim, problem.mass_range[1], problem.mass_range[0], None, None]
-    values = [
-        float(m.mu_required_max),
-        float(mass),
-        float(mass),
-        float(p.object.r_big - p.object.r_small),
-        float(p.object.axle_length - p.object.wheel_width),
-    ]
-    for j, name in enumerate(_CONS_NAMES):
-        if float(cons["mask"][j]) == 0:
-            continue
-        lim = limits[j] if j < 3 else (0.0005 if j == 3 else 0.001)
-        cons_rows.append(
-            {
-                "name": name,
-                "value": values[j],
-                "limit": lim,
-                "kind": "min" if j >= 2 else "max",
-                "ok": bool(g[j] <= 1e-6),
-                "active": bool(g[j] > -1e-4),
-            }
-        )
-    at_bound = []
-    for i, f in enumerate(problem.free):
-        for b in (f.lower, f.upper):
-            if b is not None and abs(x[i] - b) <= 1e-5 * max(
-                abs(f.upper - f.lower) if f.upper is not None and f.lower is not None else abs(b), 1e-12
-            ):
-                at_bound.append(f.name)
+    cons_rows = _constraint_rows(problem, p, m, mass, g)
+    at_bound = _at_bound(problem.free, x)
     feasible = all(t["met"] for t in targets) and all(c["ok"] for c in cons_rows)
-    if feasible:
-        msg = "feasible: every target met within its tolerance and every constraint satisfied"
-    else:
-        missed = [f"{t['target']} (got {100 * t['error']:.3g}% off)" for t in targets if not t["met"]]
-        why = []
-        if at_bound:
-            why.append("at a bound: " + ", ".join(at_bound))
-        act = [c["name"] for c in cons_rows if c["active"]]
-        if act:
-            why.append("active constraint: " + ", ".join(act))
-        bad = [c["name"] for c in cons_rows if not c["ok"]]
-        msg = "infeasible: closest design shown; " + ("missed " + "; ".join(missed) if missed else "")
-        if bad:
-            msg += ("; " if missed else "") + "violated: " + ", ".join(bad)
-        if why:
-            msg += " (" + "; ".join(why) + ")"
     metrics = {
         k: float(getattr(m, k))
         for k in ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin")
@@ -431,7 +409,7 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
     out = Design(
         model=problem.model,
         feasible=bool(feasible),
-        message=msg,
+        message=_verdict(feasible, targets, cons_rows, at_bound),
         values={n: float(v) for n, v in zip(names, x)},
         params=replace(problem.base, {n: float(v) for n, v in zip(names, x)}),
         targets=targets,
@@ -443,6 +421,67 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
     )
     out.twin_check = twin_check(out) if problem.twin_check else {"available": False, "reason": "not requested"}
     return out
+
+
+def _constraint_rows(problem: DesignProblem, p: Params, m, mass, g) -> list[dict]:
+    """One row {name, value, limit, kind, ok, active} [SI] per active constraint."""
+    cons = problem.arrays()[3]
+    limits = [float(cons.mu_limit), problem.mass_range[1], problem.mass_range[0], None, None]
+    values = [
+        float(m.mu_required_max),
+        float(mass),
+        float(mass),
+        float(p.object.r_big - p.object.r_small),
+        float(p.object.axle_length - p.object.wheel_width),
+    ]
+    rows = []
+    for j, name in enumerate(_CONS_NAMES):
+        if float(cons.mask[j]) == 0:
+            continue
+        lim = limits[j] if j < 3 else (0.0005 if j == 3 else 0.001)
+        rows.append(
+            {
+                "name": name,
+                "value": values[j],
+                "limit": lim,
+                "kind": "min" if j >= 2 else "max",
+                "ok": bool(g[j] <= 1e-6),
+                "active": bool(g[j] > -1e-4),
+            }
+        )
+    return rows
+
+
+def _at_bound(free: Sequence[FreeParam], x) -> list[str]:
+    """The free parameters within 1e-5 of their range (or of the bound's size) of a bound."""
+    at_bound = []
+    for i, f in enumerate(free):
+        for b in (f.lower, f.upper):
+            if b is not None and abs(x[i] - b) <= 1e-5 * max(
+                abs(f.upper - f.lower) if f.upper is not None and f.lower is not None else abs(b), 1e-12
+            ):
+                at_bound.append(f.name)
+    return at_bound
+
+
+def _verdict(feasible: bool, targets: list[dict], cons_rows: list[dict], at_bound: list[str]) -> str:
+    """The design's one-line status: feasible, or which targets are missed and why."""
+    if feasible:
+        return "feasible: every target met within its tolerance and every constraint satisfied"
+    missed = [f"{t['target']} (got {100 * t['error']:.3g}% off)" for t in targets if not t["met"]]
+    why = []
+    if at_bound:
+        why.append("at a bound: " + ", ".join(at_bound))
+    act = [c["name"] for c in cons_rows if c["active"]]
+    if act:
+        why.append("active constraint: " + ", ".join(act))
+    bad = [c["name"] for c in cons_rows if not c["ok"]]
+    msg = "infeasible: closest design shown; " + ("missed " + "; ".join(missed) if missed else "")
+    if bad:
+        msg += ("; " if missed else "") + "violated: " + ", ".join(bad)
+    if why:
+        msg += " (" + "; ".join(why) + ")"
+    return msg
 
 
 def twin_check(d: Design, tol: float = 0.02) -> dict:

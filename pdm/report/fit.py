@@ -11,18 +11,21 @@ import numpy as np
 
 from ..core.data import MEASURABLE
 from ..core.params import field_info
-from ..core.units import format_quantity
+from ..core.units import display, display_unit, format_quantity
 from .figures import mpl, png_bytes
 from .fit_text import human_lines, report_lines
 
 __all__ = ["figures", "fmt", "print_human", "render", "report_markdown"]
+
+MM = display_unit("length")[0]
+DEG = display_unit("angle")[0]
 
 
 # ------------------------------------------------------------------------------------------- report & plots
 def fmt(name: str, dim: str, v: float, digits: int = 6) -> str:
     if v is None or not math.isfinite(v):
         return "n/a"
-    if dim == "time" and abs(v) < 1:
+    if dim == "time" and abs(v) < 1:  # short times (a release offset) in ms, where DISPLAY shows s
         return f"{v * 1e3:.{digits}g} ms"
     return format_quantity(v, dim, digits)
 
@@ -68,9 +71,12 @@ def report_markdown(result, images: Sequence[str] = ()) -> str:
     for label, st in result.residual_stats.items():
         parts = [f"{st['n']} residuals, rms {st['rms_sigma']:.3g} sigma"]
         if "position_rms" in st:
-            parts.append(f"position rms {st['position_rms'] * 1e3:.3g} mm (max {st['position_max'] * 1e3:.3g} mm)")
+            parts.append(
+                f"position rms {display(st['position_rms'], 'length'):.3g} {MM} "
+                f"(max {display(st['position_max'], 'length'):.3g} {MM})"
+            )
             if "heading_rms" in st:
-                parts.append(f"heading rms {math.degrees(st['heading_rms']):.3g} deg")
+                parts.append(f"heading rms {display(st['heading_rms'], 'angle'):.3g} {DEG}")
         for mname in MEASURABLE:
             if mname in st:
                 parts.append(f"{mname}: rms {_si_display(mname, st[mname]['rms'])} ({100 * st[mname]['rms_rel']:.3g}%)")
@@ -123,28 +129,29 @@ def figures(result) -> dict[str, bytes]:
             tt = np.linspace(run.t[0], run.t[-1], 400)
             _, xy_fit = problem.track_prediction(x, i, tt)
             _, xy_at = pred
-            xy_fit, xy_at = np.asarray(xy_fit) * 1e3, np.asarray(xy_at) * 1e3
+            xy_fit, xy_at = display(np.asarray(xy_fit), "length"), display(np.asarray(xy_at), "length")
             fig, ax = plt.subplots(figsize=(6, 5))
-            ax.plot(run.xy[:, 0] * 1e3, run.xy[:, 1] * 1e3, ".", ms=3, label="data")
+            ax.plot(display(run.xy[:, 0], "length"), display(run.xy[:, 1], "length"), ".", ms=3, label="data")
             ax.plot(xy_fit[:, 0], xy_fit[:, 1], "-", label=f"fitted ({result.model})")
-            ax.set_xlabel("x [mm]")
-            ax.set_ylabel("y [mm] (down the slope)")
+            ax.set_xlabel(f"x [{MM}]")
+            ax.set_ylabel(f"y [{MM}] (down the slope)")
             ax.invert_yaxis()
             ax.set_aspect("equal", adjustable="datalim")
             ax.legend()
             ax.set_title(f"{d.label}: small wheel centre")
             out[f"fit_{safe}.png"] = png_bytes(fig)
             fig, ax = plt.subplots(figsize=(7, 3.5))
-            e = xy_at - run.xy * 1e3
+            e = xy_at - display(run.xy, "length")
             ax.plot(run.t, e[:, 0], ".-", ms=3, lw=0.5, label="x")
             ax.plot(run.t, e[:, 1], ".-", ms=3, lw=0.5, label="y")
             ax.axhline(0, color="k", lw=0.5)
             ax.set_xlabel("t [s]")
-            ax.set_ylabel("model - data [mm]")
+            ax.set_ylabel(f"model - data [{MM}]")
             if run.heading is not None:  # heading residual [deg] on its own axis
                 ax2 = ax.twinx()
-                ax2.plot(run.t, np.degrees(np.asarray(pred[0]) - run.heading), ".", ms=2, color="C2", label="heading")
-                ax2.set_ylabel("heading: model - data [deg]", color="C2")
+                eh = display(np.asarray(pred[0]) - run.heading, "angle")
+                ax2.plot(run.t, eh, ".", ms=2, color="C2", label="heading")
+                ax2.set_ylabel(f"heading: model - data [{DEG}]", color="C2")
             ax.legend(loc="upper left")
             diag = result.uncertainty.diagnostics.get(d.label, {}) if result.uncertainty else {}
             lag = ", ".join(f"{c} {diag[c]['lag1']:.2f}" for c in ("x", "y", "heading") if c in diag)
@@ -157,14 +164,13 @@ def figures(result) -> dict[str, bytes]:
             xs_name = next(iter(sorted(tab.settings)), None)
             xs = tab.settings[xs_name] if xs_name else np.arange(tab.n)
             xlab = xs_name or "run"
-            if xs_name and field_info(xs_name).get("dim") == "angle":
-                xs, xlab = np.degrees(xs), f"{xs_name} [deg]"
-            elif xs_name and field_info(xs_name).get("dim") == "length":
-                xs, xlab = xs * 1e3, f"{xs_name} [mm]"
+            if xs_name and field_info(xs_name).get("dim") in ("angle", "length"):
+                dim = field_info(xs_name)["dim"]
+                xs, xlab = display(xs, dim), f"{xs_name} [{display_unit(dim)[0]}]"
             fig, axes = plt.subplots(1, len(d.metrics), figsize=(4.5 * len(d.metrics), 3.8), squeeze=False)
             for ax, name in zip(axes[0], d.metrics):
-                sc = 1e3 if MEASURABLE[name][0] == "length" else 1.0
-                unit = {"length": "mm", "time": "s"}.get(MEASURABLE[name][0], "")
+                # lengths in mm and times in s (core.units); other metrics as plain numbers
+                unit, sc = display_unit(MEASURABLE[name][0]) if MEASURABLE[name][0] in ("length", "time") else ("", 1.0)
                 ax.errorbar(xs, tab.measured[name] * sc, yerr=d.sigma[name] * sc, fmt="o", label="data")
                 ax.plot(xs, np.asarray(pred[name]) * sc, "s-", label=f"fitted ({result.model})")
                 ax.set_xlabel(xlab)
@@ -197,7 +203,7 @@ def print_human(result):
     for label, st in result.residual_stats.items():
         s = f"residuals    {label}: rms {st['rms_sigma']:.3g} sigma"
         if "position_rms" in st:
-            s += f", position rms {st['position_rms'] * 1e3:.3g} mm"
+            s += f", position rms {display(st['position_rms'], 'length'):.3g} {MM}"
         print(s)
     for line in human_lines(result.uncertainty, result.names, result.dims, fmt):
         print(line)
