@@ -7,7 +7,7 @@ import pytest
 
 from pdm.core.errors import ConfigError
 from pdm.core.params import Params, bounds_of, replace
-from pdm.inverse.design import _default_design_bounds
+from pdm.inverse.design_spec import _default_design_bounds
 from pdm.inverse.free import default_bounds, make_free
 from pdm.inverse.robust import _box
 

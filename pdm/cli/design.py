@@ -107,7 +107,8 @@ def register(sub):
 
 
 def cmd_design(args) -> int:
-    from ..inverse.design import build_design, design
+    from ..inverse.design import design
+    from ..inverse.design_spec import build_design
     from ..io.config import load_config
     from ..io.files import atomic_write
     from ..io.outputs import claim_folder

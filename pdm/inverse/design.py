@@ -17,9 +17,9 @@ target is met within its tolerance and every constraint holds; otherwise the res
 constrained least-squares optimum) and says which target is missed or which bound or constraint is active.
 The design is evaluated in the rolling model (or the paper's) and checked in the twin (MuJoCo), when available.
 
-One module (~650 lines): targets, the augmented Lagrangian, the result, the twin check and the spec mapping of a
-design share the target layout (time slots, rows); the figure is in :mod:`pdm.report.figures`, the CLI in
-:mod:`pdm.cli.design`.
+Targets, the augmented Lagrangian, the result and the twin check share the target layout (time slots, rows); the
+spec mapping is :mod:`pdm.inverse.design_spec` (its names re-exported here), the figure :mod:`pdm.report.figures`,
+the CLI :mod:`pdm.cli.design`.
 """
 
 from __future__ import annotations
@@ -27,25 +27,37 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.config import config_paths, resolved_inputs, unknown_path_error
+from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
-from ..core.names import did_you_mean
-from ..core.params import Params, batch, bounds_of, field_info, get, replace
-from ..core.units import display_unit, parse_quantity
+from ..core.lazy import lazy_exports
+from ..core.params import Params, batch, replace
+from ..core.units import display_unit
 from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
-from .free import FreeParam, Transform, dx_dz, make_free, to_x
+from .free import FreeParam, Transform, dx_dz, to_x
 from .optimize import Optimizer, minimize
-from .spec import param_quantity
 
-__all__ = ["SPEC_KEYS", "Design", "DesignProblem", "Target", "build_design", "design", "parse_target", "twin_check"]
+__all__ = [
+    "Design",
+    "DesignProblem",
+    "Limits",
+    "Target",
+    "TargetRows",
+    "design",
+    "twin_check",
+]
+
+# The spec side (pdm.inverse.design_spec imports this module), re-exported on first use: no import cycle.
+__getattr__, __dir__ = lazy_exports(
+    __name__, dict.fromkeys(("SPEC_KEYS", "build_design", "parse_target"), "pdm.inverse.design_spec")
+)
 
 # Quantities a target can name, in the order of the quantity vector q (time targets come after).
 _METRIC_TARGETS = {"R": "length", "R_max": "length", "t_quarter": "time", "a0": "acceleration"}
@@ -522,176 +534,3 @@ def twin_check(d: Design, tol: float = 0.02) -> dict:
         row["met"] = bool(np.isfinite(row["error"]) and row["error"] <= tol)
         rows.append(row)
     return {"available": True, "tolerance": tol, "ok": all(r["met"] for r in rows), "targets": rows, "metrics": mt}
-
-
-# ---------------------------------------------------------------------------------------------- spec parsing
-SPEC_KEYS = (
-    "base",
-    "model",
-    "set",
-    "free",
-    "targets",
-    "constraints",
-    "tolerance",
-    "optimizer",
-    "twin_check",
-    "outer_iterations",
-    "robust",  # the robust stage under tolerances (pdm.inverse.robust; read by pdm.io.tolerance.load_robust)
-)
-
-
-def _rel(raw, field) -> float:
-    if isinstance(raw, int | float) and not isinstance(raw, bool):
-        v = float(raw)
-    else:
-        v = parse_quantity(raw, "dimensionless", field)
-    if not 0 < v < 1:
-        raise ConfigError(field, raw, "must be a relative tolerance in (0, 1), e.g. '0.1%'")
-    return v
-
-
-def _accel(raw, field) -> float:
-    if not isinstance(raw, str):
-        raise ConfigError(field, raw, "must be an acceleration like '0.1 m/s^2'")
-    return parse_quantity(raw, "acceleration", field)
-
-
-def parse_target(spec, tol: float, field: str) -> Target:
-    """A target from a mapping {name, value | x, y, time, tolerance} or the flag form 'NAME=VALUE',
-    'heading@T=VALUE', 'point@T=X,Y'."""
-    if isinstance(spec, str):
-        name, sep, value = spec.partition("=")
-        if not sep:
-            raise ConfigError(field, spec, "must be NAME=VALUE, e.g. R='1000 mm', heading@2s='60 deg'")
-        name, at, time = name.strip().partition("@")
-        spec = {"name": name, "value": value.strip()}
-        if at:
-            spec["time"] = time.strip() if any(c.isalpha() for c in time) else f"{time.strip()} s"
-        if name == "point":
-            parts = [s.strip() for s in value.split(",")]
-            if len(parts) != 2:
-                raise ConfigError(field, value, "a point target is X,Y, e.g. point@2s='100 mm,500 mm'")
-            spec = {"name": "point", "x": parts[0], "y": parts[1], "time": spec.get("time")}
-    if not isinstance(spec, Mapping) or "name" not in spec:
-        raise ConfigError(field, spec, "must be a mapping with 'name' (R, R_max, t_quarter, a0, point, heading)")
-    spec = dict(spec)
-    name = str(spec.pop("name"))
-    t_tol = _rel(spec.pop("tolerance"), f"{field}.tolerance") if "tolerance" in spec else tol
-    valid = [*_METRIC_TARGETS, "point", "heading"]
-    if name not in valid:
-        raise ConfigError(f"{field}.name", name, f"is not a target ({', '.join(valid)}){did_you_mean(name, valid)}")
-    allowed = {"point": {"x", "y", "time"}, "heading": {"value", "time"}}.get(name, {"value"})
-    for k in spec:
-        if k not in allowed:
-            raise ConfigError(
-                f"{field}.{k}", spec[k], f"is not a key of a {name} target ({', '.join(sorted(allowed))})"
-            )
-    for k in allowed:
-        if spec.get(k) is None:
-            raise ConfigError(f"{field}.{k}", None, f"a {name} target needs '{k}'")
-    time = parse_quantity(spec["time"], "time", f"{field}.time") if "time" in allowed else None
-    if time is not None and not time > 0:
-        raise ConfigError(f"{field}.time", spec["time"], "must be positive")
-    if name == "point":
-        value = (parse_quantity(spec["x"], "length", f"{field}.x"), parse_quantity(spec["y"], "length", f"{field}.y"))
-    elif name == "heading":
-        value = parse_quantity(spec["value"], "angle", f"{field}.value")
-    elif _METRIC_TARGETS[name] == "acceleration":
-        value = _accel(spec["value"], f"{field}.value")
-    else:
-        value = parse_quantity(spec["value"], _METRIC_TARGETS[name], f"{field}.value")
-        if not value > 0:
-            raise ConfigError(f"{field}.value", spec["value"], "must be positive")
-    return Target(name, value, time, t_tol)
-
-
-def _design_free(path: str, spec, base: Params, field: str) -> FreeParam:
-    """A free design parameter; default bounds: :func:`_default_design_bounds`."""
-    if path not in config_paths() or path == "object.material":
-        raise unknown_path_error(path, spec)
-    if field_info(path)["static"]:
-        raise ConfigError(field, spec, f"{path} is a static setting and cannot be designed")
-    spec = spec if isinstance(spec, Mapping) else ({} if spec is None else {"initial": spec})
-    for k in spec:
-        if k not in ("initial", "bounds"):
-            raise ConfigError(f"{field}.{k}", spec[k], "is not a free-parameter key (initial, bounds)")
-    x0 = float(get(base, path)) if spec.get("initial") is None else param_quantity(path, spec["initial"], field)
-    if spec.get("bounds") is not None:
-        b = spec["bounds"]
-        if not isinstance(b, Sequence) or isinstance(b, str) or len(b) != 2:
-            raise ConfigError(f"{field}.bounds", b, "must be [lower, upper]")
-        lo, hi = (param_quantity(path, v, f"{field}.bounds") for v in b)
-    else:
-        lo, hi = _default_design_bounds(path, x0)
-    return make_free(path, x0, lo, hi)
-
-
-def _default_design_bounds(path: str, x0: float) -> tuple[float, float]:
-    """[0.5, 2] x the base value for sizes and masses, [0.1 deg, the rules' 45 deg] for the slope, [0, 2 x base] for
-    friction-like coefficients; always inside the parameter's validity rules (:func:`pdm.core.params.bounds_of`)."""
-    rlo, rhi = bounds_of(path)
-    if path == "platform.slope":
-        lo, hi = math.radians(0.1), rhi
-    elif field_info(path)["dim"] == "dimensionless":
-        lo, hi = 0.0, max(2 * x0, 1e-3)
-    else:
-        lo, hi = 0.5 * x0, 2.0 * x0
-    return (lo if rlo is None else max(lo, rlo)), (hi if rhi is None else min(hi, rhi))
-
-
-def build_design(
-    base: Params,
-    targets: Sequence,
-    free: Mapping[str, Any],
-    model: str = "rolling",
-    constraints: Mapping | None = None,
-    tolerance="0.1%",
-    optimizer: Mapping | None = None,
-    twin_check: bool = True,
-    outer_iterations: int = 12,
-) -> DesignProblem:
-    """A :class:`DesignProblem` from spec-like pieces (see ``docs/fit_design.md``)."""
-    tol = _rel(tolerance, "tolerance")
-    if not targets:
-        raise ConfigError("targets", targets, "give at least one target")
-    if not free:
-        raise ConfigError("free", free, "name at least one free parameter")
-    tg = [parse_target(t, tol, f"targets[{i}]") for i, t in enumerate(targets)]
-    fr = [_design_free(k, v, base, f"free.{k}") for k, v in free.items()]
-    cons = dict(constraints or {})
-    for k in cons:
-        if k not in ("mu_static", "safety", "mass"):
-            raise ConfigError(
-                f"constraints.{k}",
-                cons[k],
-                f"is not a constraint (mu_static, safety, mass){did_you_mean(k, ('mu_static', 'safety', 'mass'))}",
-            )
-    mu = None
-    if cons.get("mu_static") is not None:
-        mu = parse_quantity(cons["mu_static"], "dimensionless", "constraints.mu_static")
-        if not mu > 0:
-            raise ConfigError("constraints.mu_static", cons["mu_static"], "must be positive")
-    safety = float(parse_quantity(cons.get("safety", 1.0), "dimensionless", "constraints.safety"))
-    if not safety >= 1:
-        raise ConfigError("constraints.safety", cons.get("safety"), "must be >= 1 (mu_required <= mu_static / safety)")
-    mass = (None, None)
-    if cons.get("mass") is not None:
-        mr = cons["mass"]
-        if not isinstance(mr, Sequence) or isinstance(mr, str) or len(mr) != 2:
-            raise ConfigError("constraints.mass", mr, "must be [min, max] (null for no limit), e.g. ['1 kg', '2 kg']")
-        mass = tuple(None if v is None else parse_quantity(v, "mass", "constraints.mass") for v in mr)
-        if mass[0] is not None and mass[1] is not None and not mass[0] < mass[1]:
-            raise ConfigError("constraints.mass", mr, "min must be below max")
-    opt = Optimizer.from_mapping({"max_iter": 300, **dict(optimizer or {})})
-    return DesignProblem(
-        base=base,
-        free=fr,
-        targets=tg,
-        model=model,
-        mu_available=mu,
-        safety=safety,
-        mass_range=mass,
-        optimizer=opt,
-        twin_check=bool(twin_check),
-        outer_iterations=int(outer_iterations),
-    )
