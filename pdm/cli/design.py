@@ -106,19 +106,12 @@ def register(sub):
     p.set_defaults(func=cmd_design)
 
 
-def cmd_design(args) -> int:
-    from ..inverse.design import design
+def _problem(args):
+    """The design problem of a SPEC.yaml (with --set, --model, --no-twin on top) or of the flags."""
     from ..inverse.design_spec import build_design
     from ..io.config import load_config
-    from ..io.files import atomic_write
-    from ..io.outputs import claim_folder
     from ..io.specs import load_design_spec
-    from ..io.tolerance import load_robust
-    from ..report.figures import design_figure
-    from ..report.tolerance import robust_figure
-    from ..runner import Phases, run_robust
 
-    check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     if args.spec:
         # The spec states targets, free parameters, tolerance and constraints: flags that would silently lose
         # against it are refused (--set, --model and --no-twin do apply on top of a spec).
@@ -142,31 +135,44 @@ def cmd_design(args) -> int:
             problem.model = args.model
         if args.no_twin:
             problem.twin_check = False
-    else:
-        if not args.target:
-            raise UsageError("design: give a SPEC.yaml or at least one --target NAME=VALUE")
-        if not args.free:
-            raise UsageError("design: name at least one --free PATH[=INITIAL]")
-        base = load_config(args.base, args.overrides)
-        free = free_from_flags(args.free, args.bounds)
-        cons: dict[str, Any] = {}
-        if args.mu_safety is not None:
-            cons["safety"] = args.mu_safety
-        if args.mass:
-            parts = [s.strip() or None for s in args.mass.split(",")]
-            if len(parts) != 2:
-                comma = " (a decimal comma? write 1.5 kg, not 1,5 kg)" if len(parts) > 2 else ""
-                raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX{comma}")
-            cons["mass"] = parts
-        problem = build_design(
-            base,
-            args.target,
-            free,
-            model=args.model or "rolling",
-            constraints=cons,
-            tolerance=args.tolerance or "0.1%",
-            twin_check=not args.no_twin,
-        )
+        return problem
+    if not args.target:
+        raise UsageError("design: give a SPEC.yaml or at least one --target NAME=VALUE")
+    if not args.free:
+        raise UsageError("design: name at least one --free PATH[=INITIAL]")
+    base = load_config(args.base, args.overrides)
+    free = free_from_flags(args.free, args.bounds)
+    cons: dict[str, Any] = {}
+    if args.mu_safety is not None:
+        cons["safety"] = args.mu_safety
+    if args.mass:
+        parts = [s.strip() or None for s in args.mass.split(",")]
+        if len(parts) != 2:
+            comma = " (a decimal comma? write 1.5 kg, not 1,5 kg)" if len(parts) > 2 else ""
+            raise UsageError(f"--mass: {args.mass!r}: must be MIN,MAX{comma}")
+        cons["mass"] = parts
+    return build_design(
+        base,
+        args.target,
+        free,
+        model=args.model or "rolling",
+        constraints=cons,
+        tolerance=args.tolerance or "0.1%",
+        twin_check=not args.no_twin,
+    )
+
+
+def cmd_design(args) -> int:
+    from ..inverse.design import design
+    from ..io.files import atomic_write
+    from ..io.outputs import claim_folder
+    from ..io.tolerance import load_robust
+    from ..report.figures import design_figure
+    from ..report.tolerance import robust_figure
+    from ..runner import Phases, run_robust
+
+    check_output_path(args.plot, (".png",), "--plot", args.overwrite)
+    problem = _problem(args)
     robust = load_robust(args.spec, args.overrides) if args.spec else None  # the robust: block (tolerances)
     if args.out:
         claim_folder(args.out, "design", args.overwrite)

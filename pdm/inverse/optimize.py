@@ -146,93 +146,109 @@ def _objective(fun: Callable):
     return f
 
 
-@functools.lru_cache(maxsize=32)
-def _program(fun: Callable, opt: Optimizer):
+def _adam_warmup(fun: Callable, opt: Optimizer, z0, args):
+    """``opt.adam_steps`` Adam steps from z0 (traced): (the best z seen, f per step (adam_steps,))."""
     import optax
 
+    if opt.adam_steps <= 0:
+        return z0, jnp.zeros((0,))
+    adam = optax.adam(opt.adam_learning_rate)
+
+    def adam_step(carry, _):
+        z, st, best_z, best_f = carry
+        val, g = fun(z, *args)
+        better = val < best_f
+        best_z = jnp.where(better, z, best_z)
+        best_f = jnp.where(better, val, best_f)
+        upd, st = adam.update(g, st, z)
+        return (optax.apply_updates(z, upd), st, best_z, best_f), val
+
+    init = (z0, adam.init(z0), z0, jnp.inf)
+    (_, _, z0, _), adam_hist = jax.lax.scan(adam_step, init, None, length=opt.adam_steps)
+    return z0, adam_hist
+
+
+def _stop_code(k, small, ls_failed, finite, ginf, fn, opt: Optimizer):
+    """The integer code of :data:`REASONS` after an L-BFGS iteration (0: go on)."""
+    return jnp.where(
+        ~finite,
+        5,
+        jnp.where(
+            ginf <= opt.gtol * (1 + jnp.abs(fn)),
+            1,
+            jnp.where(small >= 3, 2, jnp.where(ls_failed, 4, jnp.where(k >= opt.max_iter, 3, 0))),
+        ),
+    )
+
+
+def _lbfgs(fun: Callable, value: Callable, opt: Optimizer, z0, args) -> dict:
+    """L-BFGS with optax's zoom line search from z0 as one ``lax.while_loop`` (traced); the final carry."""
+    import optax
+
+    def value_fn(z, args):
+        return value(z, args)
+
+    solver = optax.lbfgs(
+        memory_size=opt.memory_size,
+        linesearch=optax.scale_by_zoom_linesearch(
+            max_linesearch_steps=opt.max_linesearch_steps, initial_guess_strategy="one"
+        ),
+    )
+    f0, g0 = fun(z0, *args)
+    g0inf = jnp.max(jnp.abs(g0))
+    hist = jnp.full((opt.max_iter + 1, 2), jnp.nan).at[0].set(jnp.stack([f0, g0inf]))
+
+    def body(c):
+        # The line search leaves value and gradient at the new point in the state: carry them (what
+        # optax.value_and_grad_from_state does).
+        z, st, val, g = c["z"], c["state"], c["cost"], c["grad"]
+        upd, st = solver.update(g, st, z, value=val, grad=g, value_fn=value_fn, args=args)
+        zn = optax.apply_updates(z, upd)
+        fn = optax.tree_utils.tree_get(st, "value")
+        gn = optax.tree_utils.tree_get(st, "grad")
+        info = optax.tree_utils.tree_get(st, "info")
+        k = c["k"] + 1
+        ginf = jnp.max(jnp.abs(gn))
+        rel = jnp.abs(val - fn) / jnp.maximum(jnp.abs(fn), 1e-300)
+        small = jnp.where(rel <= opt.ftol, c["small"] + 1, 0)
+        ls_failed = (info.decrease_error > 0) & (fn >= val)
+        finite = jnp.isfinite(fn) & jnp.all(jnp.isfinite(zn))
+        keep = finite & ~ls_failed
+        return {
+            "z": jnp.where(keep, zn, z),
+            "state": st,
+            "k": k,
+            "small": small,
+            "cost": jnp.where(keep, fn, val),
+            "grad": jnp.where(keep, gn, g),
+            "grad_inf": jnp.where(keep, ginf, jnp.max(jnp.abs(g))),
+            "reason": _stop_code(k, small, ls_failed, finite, ginf, fn, opt),
+            "history": c["history"].at[k].set(jnp.stack([fn, ginf])),
+        }
+
+    r0 = jnp.where(g0inf <= opt.gtol * (1 + jnp.abs(f0)), 1, jnp.where(jnp.isfinite(f0), 0, 5))
+    c0 = {
+        "z": z0,
+        "state": solver.init(z0),
+        "k": jnp.asarray(0),
+        "small": jnp.asarray(0),
+        "cost": f0,
+        "grad": g0,
+        "grad_inf": g0inf,
+        "reason": r0,
+        "history": hist,
+    }
+    return jax.lax.while_loop(lambda c: c["reason"] == 0, body, c0)
+
+
+@functools.lru_cache(maxsize=32)
+def _program(fun: Callable, opt: Optimizer):
+    """The jitted ``run(z0, args)``: the Adam warm-up, then L-BFGS; a dict of the result's arrays."""
     value = _objective(fun)
 
     def run(z0, args):
-        def value_fn(z, args):
-            return value(z, args)
-
-        n_adam = opt.adam_steps
-        adam_hist = jnp.zeros((0,))
-        if n_adam > 0:
-            adam = optax.adam(opt.adam_learning_rate)
-
-            def adam_step(carry, _):
-                z, st, best_z, best_f = carry
-                val, g = fun(z, *args)
-                better = val < best_f
-                best_z = jnp.where(better, z, best_z)
-                best_f = jnp.where(better, val, best_f)
-                upd, st = adam.update(g, st, z)
-                return (optax.apply_updates(z, upd), st, best_z, best_f), val
-
-            init = (z0, adam.init(z0), z0, jnp.inf)
-            (_, _, z0, _), adam_hist = jax.lax.scan(adam_step, init, None, length=n_adam)
-        solver = optax.lbfgs(
-            memory_size=opt.memory_size,
-            linesearch=optax.scale_by_zoom_linesearch(
-                max_linesearch_steps=opt.max_linesearch_steps, initial_guess_strategy="one"
-            ),
-        )
-        n_max = opt.max_iter
-        f0, g0 = fun(z0, *args)
-        g0inf = jnp.max(jnp.abs(g0))
-        hist = jnp.full((n_max + 1, 2), jnp.nan).at[0].set(jnp.stack([f0, g0inf]))
-
-        def body(c):
-            # The line search leaves value and gradient at the new point in the state: carry them (what
-            # optax.value_and_grad_from_state does).
-            z, st, val, g = c["z"], c["state"], c["cost"], c["grad"]
-            upd, st = solver.update(g, st, z, value=val, grad=g, value_fn=value_fn, args=args)
-            zn = optax.apply_updates(z, upd)
-            fn = optax.tree_utils.tree_get(st, "value")
-            gn = optax.tree_utils.tree_get(st, "grad")
-            info = optax.tree_utils.tree_get(st, "info")
-            k = c["k"] + 1
-            ginf = jnp.max(jnp.abs(gn))
-            rel = jnp.abs(val - fn) / jnp.maximum(jnp.abs(fn), 1e-300)
-            small = jnp.where(rel <= opt.ftol, c["small"] + 1, 0)
-            ls_failed = (info.decrease_error > 0) & (fn >= val)
-            finite = jnp.isfinite(fn) & jnp.all(jnp.isfinite(zn))
-            keep = finite & ~ls_failed
-            reason = jnp.where(
-                ~finite,
-                5,
-                jnp.where(
-                    ginf <= opt.gtol * (1 + jnp.abs(fn)),
-                    1,
-                    jnp.where(small >= 3, 2, jnp.where(ls_failed, 4, jnp.where(k >= n_max, 3, 0))),
-                ),
-            )
-            return {
-                "z": jnp.where(keep, zn, z),
-                "state": st,
-                "k": k,
-                "small": small,
-                "cost": jnp.where(keep, fn, val),
-                "grad": jnp.where(keep, gn, g),
-                "grad_inf": jnp.where(keep, ginf, jnp.max(jnp.abs(g))),
-                "reason": reason,
-                "history": c["history"].at[k].set(jnp.stack([fn, ginf])),
-            }
-
-        r0 = jnp.where(g0inf <= opt.gtol * (1 + jnp.abs(f0)), 1, jnp.where(jnp.isfinite(f0), 0, 5))
-        c0 = {
-            "z": z0,
-            "state": solver.init(z0),
-            "k": jnp.asarray(0),
-            "small": jnp.asarray(0),
-            "cost": f0,
-            "grad": g0,
-            "grad_inf": g0inf,
-            "reason": r0,
-            "history": hist,
-        }
-        c = jax.lax.while_loop(lambda c: c["reason"] == 0, body, c0)
+        z0, adam_hist = _adam_warmup(fun, opt, z0, args)
+        c = _lbfgs(fun, value, opt, z0, args)
         return {
             "z": c["z"],
             "cost": c["cost"],

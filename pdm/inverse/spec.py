@@ -126,8 +126,8 @@ def check_data_entry(entry, field: str) -> dict:
 
 def _parse_dataset(entry: Mapping, data, path: Path, base: Params, free: list[FreeParam], field: str) -> Dataset:
     """A :class:`Dataset` from a checked entry (:func:`check_data_entry`) and its file's content ``data`` (a
-    :class:`TrackedRun` or :class:`SummaryTable`, read from ``path`` by :mod:`pdm.io.specs`)."""
-    kind = "trajectory" if isinstance(data, TrackedRun) else "summary"
+    :class:`TrackedRun` or :class:`SummaryTable`, read from ``path`` by :mod:`pdm.io.specs`); a tracked run's time
+    offset, when free, is appended to ``free``."""
     label = str(entry.get("label") or path.stem)
     overrides = {}
     for k, v in as_mapping(entry.get("set"), f"{field}.set").items():
@@ -135,48 +135,63 @@ def _parse_dataset(entry: Mapping, data, path: Path, base: Params, free: list[Fr
         if any(f.name == k for f in free):
             raise ConfigError(f"{field}.set.{k}", v, "is also a free parameter")
     noise = as_mapping(entry.get("noise"), f"{field}.noise")
-    if kind == "trajectory":
-        for k in noise:
-            if k not in ("xy", "heading"):
-                raise ConfigError(f"{field}.noise.{k}", noise[k], "tracked-run noise keys are xy and heading")
-        sxy = _quantity(noise.get("xy", "1 mm"), "length", f"{field}.noise.xy")
-        sh = _quantity(noise.get("heading", "1 deg"), "angle", f"{field}.noise.heading")
-        if not (sxy > 0 and sh > 0):
-            raise ConfigError(f"{field}.noise", noise, "noise levels must be positive")
-        win = entry.get("window")
-        if win is not None:
-            if not isinstance(win, Sequence) or isinstance(win, str) or len(win) != 2:
-                raise ConfigError(f"{field}.window", win, "must be [start, end] times, e.g. ['0 s', '3 s']")
-            a, b = (None if w is None else _quantity(w, "time", f"{field}.window") for w in win)
-            data = data.window(a, b)
-            if data.n < 5:
-                raise ConfigError(f"{field}.window", win, f"leaves {data.n} frames (need at least 5)")
-        to = entry.get("time_offset", True)
-        offset_name, offset_value = None, 0.0
-        if to is not False:
-            to = {} if to is True or to is None else to
-            if not isinstance(to, Mapping):
-                to = {"initial": to}
-            if to.get("fixed"):
-                offset_value = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
-            else:
-                init = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
-                b = to.get("bounds", ["-0.2 s", "0.2 s"])
-                lo, hi = (_quantity(v, "time", f"{field}.time_offset.bounds") for v in b)
-                offset_name = f"time_offset[{label}]"
-                free.append(make_free(offset_name, init, lo, hi, "time"))
-        return Dataset(
-            kind="trajectory",
-            label=label,
-            data=data,
-            overrides=overrides,
-            sigma_xy=sxy,
-            sigma_heading=sh,
-            use_heading=as_bool(entry.get("use_heading"), f"{field}.use_heading", True),
-            offset=offset_name,
-            offset_value=offset_value,
-        )
-    tab: SummaryTable = data
+    if isinstance(data, TrackedRun):
+        return _tracked_dataset(entry, data, label, overrides, noise, free, field)
+    return _summary_dataset(entry, data, path, label, overrides, noise, free, field)
+
+
+def _tracked_dataset(entry: Mapping, data: TrackedRun, label, overrides, noise, free, field: str) -> Dataset:
+    """A tracked run's dataset: noise levels [m, rad], the time window, the time offset (free or fixed)."""
+    for k in noise:
+        if k not in ("xy", "heading"):
+            raise ConfigError(f"{field}.noise.{k}", noise[k], "tracked-run noise keys are xy and heading")
+    sxy = _quantity(noise.get("xy", "1 mm"), "length", f"{field}.noise.xy")
+    sh = _quantity(noise.get("heading", "1 deg"), "angle", f"{field}.noise.heading")
+    if not (sxy > 0 and sh > 0):
+        raise ConfigError(f"{field}.noise", noise, "noise levels must be positive")
+    win = entry.get("window")
+    if win is not None:
+        if not isinstance(win, Sequence) or isinstance(win, str) or len(win) != 2:
+            raise ConfigError(f"{field}.window", win, "must be [start, end] times, e.g. ['0 s', '3 s']")
+        a, b = (None if w is None else _quantity(w, "time", f"{field}.window") for w in win)
+        data = data.window(a, b)
+        if data.n < 5:
+            raise ConfigError(f"{field}.window", win, f"leaves {data.n} frames (need at least 5)")
+    offset_name, offset_value = _time_offset(entry.get("time_offset", True), label, free, field)
+    return Dataset(
+        kind="trajectory",
+        label=label,
+        data=data,
+        overrides=overrides,
+        sigma_xy=sxy,
+        sigma_heading=sh,
+        use_heading=as_bool(entry.get("use_heading"), f"{field}.use_heading", True),
+        offset=offset_name,
+        offset_value=offset_value,
+    )
+
+
+def _time_offset(to, label: str, free: list[FreeParam], field: str) -> tuple[str | None, float]:
+    """(name of the free offset parameter or None, fixed offset [s]) from a ``time_offset`` entry (true / false /
+    an initial value / {initial, bounds, fixed}); a free offset is appended to ``free``."""
+    offset_name, offset_value = None, 0.0
+    if to is not False:
+        to = {} if to is True or to is None else to
+        if not isinstance(to, Mapping):
+            to = {"initial": to}
+        if to.get("fixed"):
+            offset_value = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
+        else:
+            init = _quantity(to.get("initial", "0 s"), "time", f"{field}.time_offset.initial")
+            b = to.get("bounds", ["-0.2 s", "0.2 s"])
+            lo, hi = (_quantity(v, "time", f"{field}.time_offset.bounds") for v in b)
+            offset_name = f"time_offset[{label}]"
+            free.append(make_free(offset_name, init, lo, hi, "time"))
+    return offset_name, offset_value
+
+
+def _summary_dataset(entry: Mapping, tab: SummaryTable, path: Path, label, overrides, noise, free, field) -> Dataset:
+    """A summary table's dataset: the fitted metrics and their noise levels [SI] per run."""
     metrics = entry.get("metrics")
     if metrics is None:
         metrics = [m for m in MEASURABLE if m in tab.measured]
