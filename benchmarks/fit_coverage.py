@@ -319,9 +319,7 @@ def main(argv=None) -> int:
                     k: dict(zip(res.names, np.asarray(v).tolist()))
                     for k, v in {"max": unc.model_form.shift, **unc.model_form.shifts}.items()
                 },
-                "model_form_scale": None
-                if unc.model_form is None
-                else unc.model_form.previous_scale,
+                "model_form_scale": None if unc.model_form is None else unc.model_form.previous_scale,
                 "discrepancy": _discrepancy_record(res, unc),
                 "ci95": {c: dict(zip(res.names, v.ci95)) for c, v in unc.candidates.items()},
             }
