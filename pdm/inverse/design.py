@@ -17,9 +17,9 @@ target is met within its tolerance and every constraint holds; otherwise the res
 constrained least-squares optimum) and says which target is missed or which bound or constraint is active.
 The design is evaluated in the rolling model (or the paper's) and checked in the twin (MuJoCo), when available.
 
-One module (~650 lines): targets, the augmented Lagrangian, the result, the twin check and the spec mapping of a
-design share the target layout (time slots, rows); the figure is in :mod:`pdm.report.figures`, the CLI in
-:mod:`pdm.cli.design`.
+Targets, the augmented Lagrangian, the result and the twin check share the target layout (time slots, rows); the
+spec mapping is :mod:`pdm.inverse.design_spec` (its names re-exported here), the figure :mod:`pdm.report.figures`,
+the CLI :mod:`pdm.cli.design`.
 """
 
 from __future__ import annotations
@@ -27,25 +27,37 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.config import config_paths, resolved_inputs, unknown_path_error
+from ..core.config import resolved_inputs
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
-from ..core.names import did_you_mean
-from ..core.params import Params, batch, field_info, get, replace
-from ..core.units import parse_quantity
+from ..core.lazy import lazy_exports
+from ..core.params import Params, batch, replace
+from ..core.units import display_unit
 from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
-from .free import FreeParam, Transform, dx_dz, make_free, to_x
+from .free import FreeParam, Transform, dx_dz, to_x
 from .optimize import Optimizer, minimize
-from .spec import param_quantity
 
-__all__ = ["SPEC_KEYS", "Design", "DesignProblem", "Target", "build_design", "design", "parse_target", "twin_check"]
+__all__ = [
+    "Design",
+    "DesignProblem",
+    "Limits",
+    "Target",
+    "TargetRows",
+    "design",
+    "twin_check",
+]
+
+# The spec side (pdm.inverse.design_spec imports this module), re-exported on first use: no import cycle.
+__getattr__, __dir__ = lazy_exports(
+    __name__, dict.fromkeys(("SPEC_KEYS", "build_design", "parse_target"), "pdm.inverse.design_spec")
+)
 
 # Quantities a target can name, in the order of the quantity vector q (time targets come after).
 _METRIC_TARGETS = {"R": "length", "R_max": "length", "t_quarter": "time", "a0": "acceleration"}
@@ -68,6 +80,29 @@ CONSTRAINT_DIMENSIONS = dict(zip(_CONS_NAMES, ("dimensionless", "mass", "mass", 
 _REG = 1e-8
 
 
+class TargetRows(NamedTuple):
+    """The targets as fixed-size rows of the compiled cost, each (N_ROWS,): ``idx`` the entry of the quantity vector q
+    (:func:`_quantities`) a row compares; ``value`` the wanted value [SI]; ``scale`` its absolute tolerance [SI]
+    (the error is divided by it); ``mask`` 1 for a used row, 0 for padding."""
+
+    idx: Any
+    value: Any
+    scale: Any
+    mask: Any
+
+
+class Limits(NamedTuple):
+    """The constraints' data: ``mu_limit`` mu_static / safety; ``mass_hi`` / ``mass_lo`` [kg] (1 when absent);
+    ``mask`` (N_CONS,) 1 for an active constraint (mu, mass max, mass min, r_big - r_small, L0 - b); ``t_sim`` [s]
+    the trajectory span the time targets need."""
+
+    mu_limit: Any
+    mass_hi: Any
+    mass_lo: Any
+    mask: Any
+    t_sim: Any
+
+
 @dataclasses.dataclass(frozen=True)
 class Target:
     """One target. ``name`` R | R_max | t_quarter | a0 | point | heading; ``value`` SI (for a point, (x, y) [m]);
@@ -79,12 +114,16 @@ class Target:
     tol: float = 1e-3
 
     def describe(self) -> str:
+        """The target's label in the design's records (``targets[].target``), in the display units of
+        :data:`pdm.core.units.DISPLAY`: ``point@2 s = (-100.00 mm, 500.00 mm)``, ``R = 1000 mm``."""
         if self.name == "point":
-            return f"point@{self.time:g} s = ({self.value[0] * 1e3:.2f} mm, {self.value[1] * 1e3:.2f} mm)"
+            mm, k = display_unit("length")
+            return f"point@{self.time:g} s = ({self.value[0] * k:.2f} {mm}, {self.value[1] * k:.2f} {mm})"
         if self.name == "heading":
-            return f"heading@{self.time:g} s = {math.degrees(self.value):.3f} deg"
-        unit, sc = {"length": ("mm", 1e3), "time": ("s", 1.0)}.get(_METRIC_TARGETS[self.name], ("m/s^2", 1.0))
-        return f"{self.name} = {self.value * sc:.5g} {unit}"
+            deg, k = display_unit("angle")
+            return f"heading@{self.time:g} s = {self.value * k:.3f} {deg}"
+        unit, k = display_unit(_METRIC_TARGETS[self.name])
+        return f"{self.name} = {self.value * k:.5g} {unit}"
 
 
 @dataclasses.dataclass
@@ -107,8 +146,8 @@ class DesignProblem:
     def names(self) -> list[str]:
         return [f.name for f in self.free]
 
-    def arrays(self):
-        """The design's data for the compiled cost: (base params, target rows, time slots, constraint limits)."""
+    def arrays(self) -> tuple[Params, TargetRows, Any, Limits]:
+        """The design's data for the compiled cost: (base params, target rows, time slots (N_TIMES,) [s], limits)."""
         times = [t.time for t in self.targets if t.name in ("point", "heading")]
         if len(times) > _N_TIMES:
             raise ConfigError("targets", len(times), f"at most {_N_TIMES} point/heading targets")
@@ -137,21 +176,15 @@ class DesignProblem:
                 r += 1
         mu = self.mu_available if self.mu_available is not None else float(self.base.contact.mu_static)
         lo, hi = self.mass_range
-        cons = {
-            "mu_limit": jnp.asarray(mu / self.safety),
-            "mass_hi": jnp.asarray(hi if hi is not None else 1.0),
-            "mass_lo": jnp.asarray(lo if lo is not None else 1.0),
-            "mask": jnp.asarray([1.0, hi is not None, lo is not None, 1.0, 1.0], dtype=float),
-        }
-        cons["t_sim"] = jnp.asarray(max([*times, 0.0]) * 1.05 + 0.2)  # trajectory span for the time targets
-        base = self.base
-        rows = {
-            "idx": jnp.asarray(idx),
-            "value": jnp.asarray(val),
-            "scale": jnp.asarray(scale),
-            "mask": jnp.asarray(mask),
-        }
-        return (base, rows, jnp.asarray(slots), cons)
+        cons = Limits(
+            mu_limit=jnp.asarray(mu / self.safety),
+            mass_hi=jnp.asarray(hi if hi is not None else 1.0),
+            mass_lo=jnp.asarray(lo if lo is not None else 1.0),
+            mask=jnp.asarray([1.0, hi is not None, lo is not None, 1.0, 1.0], dtype=float),
+            t_sim=jnp.asarray(max([*times, 0.0]) * 1.05 + 0.2),  # trajectory span for the time targets
+        )
+        rows = TargetRows(jnp.asarray(idx), jnp.asarray(val), jnp.asarray(scale), jnp.asarray(mask))
+        return (self.base, rows, jnp.asarray(slots), cons)
 
 
 def _quantities(model: str, names: tuple, x, base: Params, slots, t_sim):
@@ -170,19 +203,19 @@ def _terms(model: str, names: tuple, x, data):
     """Normalised target errors e (N_ROWS,) (|e| <= 1 means met) and constraints g (N_CONS,) (<= 0 means
     satisfied), concatenated; plus (q, metrics, mass) for the report."""
     base, rows, slots, cons = data
-    q, m, mass, p = _quantities(model, names, x, base, slots, cons["t_sim"])
-    e = rows["mask"] * (q[rows["idx"]] - rows["value"]) / rows["scale"]
+    q, m, mass, p = _quantities(model, names, x, base, slots, cons.t_sim)
+    e = rows.mask * (q[rows.idx] - rows.value) / rows.scale
     o = p.object
     g = jnp.stack(
         [
-            m.mu_required_max / cons["mu_limit"] - 1.0,
-            mass / cons["mass_hi"] - 1.0,
-            1.0 - mass / cons["mass_lo"],
+            m.mu_required_max / cons.mu_limit - 1.0,
+            mass / cons.mass_hi - 1.0,
+            1.0 - mass / cons.mass_lo,
             (o.r_small + 0.0005) / o.r_big - 1.0,
             (o.wheel_width + 0.001) / o.axle_length - 1.0,
         ]
     )
-    g = jnp.where(cons["mask"] > 0, g, -1.0)
+    g = jnp.where(cons.mask > 0, g, -1.0)
     out = jnp.concatenate([e, g])
     return jnp.where(jnp.isfinite(out), out, 1e3), (q, m, mass)
 
@@ -333,15 +366,15 @@ def design(problem: DesignProblem) -> Design:
     viol_prev = np.inf
     for it in range(problem.outer_iterations):
         res = minimize(value_and_grad, z, problem.optimizer, (tra, data, z0, lam, rho, fscale))
-        z = jnp.asarray(res["z"])
+        z = jnp.asarray(res.z)
         v = np.asarray(full(z, tra, data, z0, lam, rho, fscale)[2])
         e, g = v[:_N_ROWS], v[_N_ROWS:]
         viol = float(np.max(np.maximum(g, 0.0)))
         history.append(
             {
                 "outer": it,
-                "inner_iterations": res["iterations"],
-                "inner_reason": res["reason"],
+                "inner_iterations": res.iterations,
+                "inner_reason": res.reason,
                 "misfit": float(e @ e),
                 "max_violation": viol,
                 "rho": float(rho),
@@ -364,9 +397,11 @@ def design(problem: DesignProblem) -> Design:
 
 
 def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
+    """The :class:`Design` at free values x (n,) [SI]: target and constraint rows, bounds, verdict, metrics, and
+    the twin check; ``q`` the quantity vector, ``m`` the metrics, ``mass`` [kg] and ``g`` (N_CONS,) the constraints
+    at x."""
     names = tuple(problem.names)
     p = replace(problem.base, {n: float(v) for n, v in zip(names, x)})
-    cons = problem.arrays()[3]
     slots_k = _time_slots(problem.targets)
     targets = []
     for t in problem.targets:
@@ -374,54 +409,9 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
         row["tolerance"] = t.tol
         row["met"] = bool(row["error"] <= t.tol * (1 + 1e-6))
         targets.append(row)
-    mu_lim = float(cons["mu_limit"])
-    cons_rows = []
-    limits = [mu_lim, problem.mass_range[1], problem.mass_range[0], None, None]
-    values = [
-        float(m.mu_required_max),
-        float(mass),
-        float(mass),
-        float(p.object.r_big - p.object.r_small),
-        float(p.object.axle_length - p.object.wheel_width),
-    ]
-    for j, name in enumerate(_CONS_NAMES):
-        if float(cons["mask"][j]) == 0:
-            continue
-        lim = limits[j] if j < 3 else (0.0005 if j == 3 else 0.001)
-        cons_rows.append(
-            {
-                "name": name,
-                "value": values[j],
-                "limit": lim,
-                "kind": "min" if j >= 2 else "max",
-                "ok": bool(g[j] <= 1e-6),
-                "active": bool(g[j] > -1e-4),
-            }
-        )
-    at_bound = []
-    for i, f in enumerate(problem.free):
-        for b in (f.lower, f.upper):
-            if b is not None and abs(x[i] - b) <= 1e-5 * max(
-                abs(f.upper - f.lower) if f.upper is not None and f.lower is not None else abs(b), 1e-12
-            ):
-                at_bound.append(f.name)
+    cons_rows = _constraint_rows(problem, p, m, mass, g)
+    at_bound = _at_bound(problem.free, x)
     feasible = all(t["met"] for t in targets) and all(c["ok"] for c in cons_rows)
-    if feasible:
-        msg = "feasible: every target met within its tolerance and every constraint satisfied"
-    else:
-        missed = [f"{t['target']} (got {100 * t['error']:.3g}% off)" for t in targets if not t["met"]]
-        why = []
-        if at_bound:
-            why.append("at a bound: " + ", ".join(at_bound))
-        act = [c["name"] for c in cons_rows if c["active"]]
-        if act:
-            why.append("active constraint: " + ", ".join(act))
-        bad = [c["name"] for c in cons_rows if not c["ok"]]
-        msg = "infeasible: closest design shown; " + ("missed " + "; ".join(missed) if missed else "")
-        if bad:
-            msg += ("; " if missed else "") + "violated: " + ", ".join(bad)
-        if why:
-            msg += " (" + "; ".join(why) + ")"
     metrics = {
         k: float(getattr(m, k))
         for k in ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin")
@@ -431,7 +421,7 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
     out = Design(
         model=problem.model,
         feasible=bool(feasible),
-        message=msg,
+        message=_verdict(feasible, targets, cons_rows, at_bound),
         values={n: float(v) for n, v in zip(names, x)},
         params=replace(problem.base, {n: float(v) for n, v in zip(names, x)}),
         targets=targets,
@@ -443,6 +433,67 @@ def _finish(problem: DesignProblem, x, history, q, m, mass, g) -> Design:
     )
     out.twin_check = twin_check(out) if problem.twin_check else {"available": False, "reason": "not requested"}
     return out
+
+
+def _constraint_rows(problem: DesignProblem, p: Params, m, mass, g) -> list[dict]:
+    """One row {name, value, limit, kind, ok, active} [SI] per active constraint."""
+    cons = problem.arrays()[3]
+    limits = [float(cons.mu_limit), problem.mass_range[1], problem.mass_range[0], None, None]
+    values = [
+        float(m.mu_required_max),
+        float(mass),
+        float(mass),
+        float(p.object.r_big - p.object.r_small),
+        float(p.object.axle_length - p.object.wheel_width),
+    ]
+    rows = []
+    for j, name in enumerate(_CONS_NAMES):
+        if float(cons.mask[j]) == 0:
+            continue
+        lim = limits[j] if j < 3 else (0.0005 if j == 3 else 0.001)
+        rows.append(
+            {
+                "name": name,
+                "value": values[j],
+                "limit": lim,
+                "kind": "min" if j >= 2 else "max",
+                "ok": bool(g[j] <= 1e-6),
+                "active": bool(g[j] > -1e-4),
+            }
+        )
+    return rows
+
+
+def _at_bound(free: Sequence[FreeParam], x) -> list[str]:
+    """The free parameters within 1e-5 of their range (or of the bound's size) of a bound."""
+    at_bound = []
+    for i, f in enumerate(free):
+        for b in (f.lower, f.upper):
+            if b is not None and abs(x[i] - b) <= 1e-5 * max(
+                abs(f.upper - f.lower) if f.upper is not None and f.lower is not None else abs(b), 1e-12
+            ):
+                at_bound.append(f.name)
+    return at_bound
+
+
+def _verdict(feasible: bool, targets: list[dict], cons_rows: list[dict], at_bound: list[str]) -> str:
+    """The design's one-line status: feasible, or which targets are missed and why."""
+    if feasible:
+        return "feasible: every target met within its tolerance and every constraint satisfied"
+    missed = [f"{t['target']} (got {100 * t['error']:.3g}% off)" for t in targets if not t["met"]]
+    why = []
+    if at_bound:
+        why.append("at a bound: " + ", ".join(at_bound))
+    act = [c["name"] for c in cons_rows if c["active"]]
+    if act:
+        why.append("active constraint: " + ", ".join(act))
+    bad = [c["name"] for c in cons_rows if not c["ok"]]
+    msg = "infeasible: closest design shown; " + ("missed " + "; ".join(missed) if missed else "")
+    if bad:
+        msg += ("; " if missed else "") + "violated: " + ", ".join(bad)
+    if why:
+        msg += " (" + "; ".join(why) + ")"
+    return msg
 
 
 def twin_check(d: Design, tol: float = 0.02) -> dict:
@@ -483,168 +534,3 @@ def twin_check(d: Design, tol: float = 0.02) -> dict:
         row["met"] = bool(np.isfinite(row["error"]) and row["error"] <= tol)
         rows.append(row)
     return {"available": True, "tolerance": tol, "ok": all(r["met"] for r in rows), "targets": rows, "metrics": mt}
-
-
-# ---------------------------------------------------------------------------------------------- spec parsing
-SPEC_KEYS = (
-    "base",
-    "model",
-    "set",
-    "free",
-    "targets",
-    "constraints",
-    "tolerance",
-    "optimizer",
-    "twin_check",
-    "outer_iterations",
-    "robust",  # the robust stage under tolerances (pdm.inverse.robust; read by pdm.io.tolerance.load_robust)
-)
-
-
-def _rel(raw, field) -> float:
-    if isinstance(raw, int | float) and not isinstance(raw, bool):
-        v = float(raw)
-    else:
-        v = parse_quantity(raw, "dimensionless", field)
-    if not 0 < v < 1:
-        raise ConfigError(field, raw, "must be a relative tolerance in (0, 1), e.g. '0.1%'")
-    return v
-
-
-def _accel(raw, field) -> float:
-    if not isinstance(raw, str):
-        raise ConfigError(field, raw, "must be an acceleration like '0.1 m/s^2'")
-    return parse_quantity(raw, "acceleration", field)
-
-
-def parse_target(spec, tol: float, field: str) -> Target:
-    """A target from a mapping {name, value | x, y, time, tolerance} or the flag form 'NAME=VALUE',
-    'heading@T=VALUE', 'point@T=X,Y'."""
-    if isinstance(spec, str):
-        name, sep, value = spec.partition("=")
-        if not sep:
-            raise ConfigError(field, spec, "must be NAME=VALUE, e.g. R='1000 mm', heading@2s='60 deg'")
-        name, at, time = name.strip().partition("@")
-        spec = {"name": name, "value": value.strip()}
-        if at:
-            spec["time"] = time.strip() if any(c.isalpha() for c in time) else f"{time.strip()} s"
-        if name == "point":
-            parts = [s.strip() for s in value.split(",")]
-            if len(parts) != 2:
-                raise ConfigError(field, value, "a point target is X,Y, e.g. point@2s='100 mm,500 mm'")
-            spec = {"name": "point", "x": parts[0], "y": parts[1], "time": spec.get("time")}
-    if not isinstance(spec, Mapping) or "name" not in spec:
-        raise ConfigError(field, spec, "must be a mapping with 'name' (R, R_max, t_quarter, a0, point, heading)")
-    spec = dict(spec)
-    name = str(spec.pop("name"))
-    t_tol = _rel(spec.pop("tolerance"), f"{field}.tolerance") if "tolerance" in spec else tol
-    valid = [*_METRIC_TARGETS, "point", "heading"]
-    if name not in valid:
-        raise ConfigError(f"{field}.name", name, f"is not a target ({', '.join(valid)}){did_you_mean(name, valid)}")
-    allowed = {"point": {"x", "y", "time"}, "heading": {"value", "time"}}.get(name, {"value"})
-    for k in spec:
-        if k not in allowed:
-            raise ConfigError(
-                f"{field}.{k}", spec[k], f"is not a key of a {name} target ({', '.join(sorted(allowed))})"
-            )
-    for k in allowed:
-        if spec.get(k) is None:
-            raise ConfigError(f"{field}.{k}", None, f"a {name} target needs '{k}'")
-    time = parse_quantity(spec["time"], "time", f"{field}.time") if "time" in allowed else None
-    if time is not None and not time > 0:
-        raise ConfigError(f"{field}.time", spec["time"], "must be positive")
-    if name == "point":
-        value = (parse_quantity(spec["x"], "length", f"{field}.x"), parse_quantity(spec["y"], "length", f"{field}.y"))
-    elif name == "heading":
-        value = parse_quantity(spec["value"], "angle", f"{field}.value")
-    elif _METRIC_TARGETS[name] == "acceleration":
-        value = _accel(spec["value"], f"{field}.value")
-    else:
-        value = parse_quantity(spec["value"], _METRIC_TARGETS[name], f"{field}.value")
-        if not value > 0:
-            raise ConfigError(f"{field}.value", spec["value"], "must be positive")
-    return Target(name, value, time, t_tol)
-
-
-def _design_free(path: str, spec, base: Params, field: str) -> FreeParam:
-    """A free design parameter; default bounds: [0.5, 2] x the base value for sizes and masses, (0.1, 45) deg for the
-    slope, [0, 2 x base] for friction-like coefficients."""
-    if path not in config_paths() or path == "object.material":
-        raise unknown_path_error(path, spec)
-    if field_info(path)["static"]:
-        raise ConfigError(field, spec, f"{path} is a static setting and cannot be designed")
-    spec = spec if isinstance(spec, Mapping) else ({} if spec is None else {"initial": spec})
-    for k in spec:
-        if k not in ("initial", "bounds"):
-            raise ConfigError(f"{field}.{k}", spec[k], "is not a free-parameter key (initial, bounds)")
-    x0 = float(get(base, path)) if spec.get("initial") is None else param_quantity(path, spec["initial"], field)
-    if spec.get("bounds") is not None:
-        b = spec["bounds"]
-        if not isinstance(b, Sequence) or isinstance(b, str) or len(b) != 2:
-            raise ConfigError(f"{field}.bounds", b, "must be [lower, upper]")
-        lo, hi = (param_quantity(path, v, f"{field}.bounds") for v in b)
-    elif path == "platform.slope":
-        lo, hi = math.radians(0.1), math.radians(45.0)
-    elif field_info(path)["dim"] == "dimensionless":
-        lo, hi = 0.0, max(2 * x0, 1e-3)
-    else:
-        lo, hi = 0.5 * x0, 2.0 * x0
-    return make_free(path, x0, lo, hi)
-
-
-def build_design(
-    base: Params,
-    targets: Sequence,
-    free: Mapping[str, Any],
-    model: str = "rolling",
-    constraints: Mapping | None = None,
-    tolerance="0.1%",
-    optimizer: Mapping | None = None,
-    twin_check: bool = True,
-    outer_iterations: int = 12,
-) -> DesignProblem:
-    """A :class:`DesignProblem` from spec-like pieces (see ``docs/fit_design.md``)."""
-    tol = _rel(tolerance, "tolerance")
-    if not targets:
-        raise ConfigError("targets", targets, "give at least one target")
-    if not free:
-        raise ConfigError("free", free, "name at least one free parameter")
-    tg = [parse_target(t, tol, f"targets[{i}]") for i, t in enumerate(targets)]
-    fr = [_design_free(k, v, base, f"free.{k}") for k, v in free.items()]
-    cons = dict(constraints or {})
-    for k in cons:
-        if k not in ("mu_static", "safety", "mass"):
-            raise ConfigError(
-                f"constraints.{k}",
-                cons[k],
-                f"is not a constraint (mu_static, safety, mass){did_you_mean(k, ('mu_static', 'safety', 'mass'))}",
-            )
-    mu = None
-    if cons.get("mu_static") is not None:
-        mu = parse_quantity(cons["mu_static"], "dimensionless", "constraints.mu_static")
-        if not mu > 0:
-            raise ConfigError("constraints.mu_static", cons["mu_static"], "must be positive")
-    safety = float(parse_quantity(cons.get("safety", 1.0), "dimensionless", "constraints.safety"))
-    if not safety >= 1:
-        raise ConfigError("constraints.safety", cons.get("safety"), "must be >= 1 (mu_required <= mu_static / safety)")
-    mass = (None, None)
-    if cons.get("mass") is not None:
-        mr = cons["mass"]
-        if not isinstance(mr, Sequence) or isinstance(mr, str) or len(mr) != 2:
-            raise ConfigError("constraints.mass", mr, "must be [min, max] (null for no limit), e.g. ['1 kg', '2 kg']")
-        mass = tuple(None if v is None else parse_quantity(v, "mass", "constraints.mass") for v in mr)
-        if mass[0] is not None and mass[1] is not None and not mass[0] < mass[1]:
-            raise ConfigError("constraints.mass", mr, "min must be below max")
-    opt = Optimizer.from_mapping({"max_iter": 300, **dict(optimizer or {})})
-    return DesignProblem(
-        base=base,
-        free=fr,
-        targets=tg,
-        model=model,
-        mu_available=mu,
-        safety=safety,
-        mass_range=mass,
-        optimizer=opt,
-        twin_check=bool(twin_check),
-        outer_iterations=int(outer_iterations),
-    )

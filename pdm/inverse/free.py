@@ -1,4 +1,4 @@
-"""Free parameters of a fit or a design: bounds (stated or physical defaults), scales, and the smooth transform to
+"""Free parameters of a fit or a design: bounds (stated, or the parameter's validity rules), scales, and the smooth transform to
 an unconstrained vector z in which the optimiser works (a sigmoid between two bounds, a scaled softplus above a
 lower or below an upper bound, an affine map when unbounded): x = T(z) never crosses a bound."""
 
@@ -7,15 +7,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..core.params import field_info
+from ..core.params import bounds_of, field_info
 
-__all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "default_bounds", "dx_dz", "make_free", "to_x"]
+__all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "TransformArrays", "default_bounds", "dx_dz", "make_free", "to_x"]
 
 BIG_RESIDUAL = 1e6  # residual (in sigmas) given to a non-finite model output, so that line searches back off
 
@@ -42,20 +43,12 @@ class FreeParam:
 
 
 def default_bounds(path: str) -> tuple[float | None, float | None]:
-    """Physical bounds of a parameter when the user gives none: sizes, masses, times > 0, slope in (0, 90) deg,
-    friction and rolling resistance >= 0, MuJoCo's solimp in (0, 1)."""
+    """Physical bounds [SI] of a parameter when the user gives none: those of its validity rules
+    (:func:`pdm.core.params.bounds_of`, e.g. slope (0, 45] deg, radii 1 mm-1 m, friction 0-2), so that a fit never
+    steps where the rules refuse; a time offset: +-0.2 s."""
     if path.startswith("time_offset"):
         return -0.2, 0.2
-    if path == "platform.slope":
-        return 0.0, 0.5 * math.pi
-    if path in ("twin.solimp_dmin", "twin.solimp_dmax"):
-        return 0.0, 1.0
-    if path in ("object.axle_mass", "contact.rolling_resistance", "contact.mu_static", "contact.mu_dynamic"):
-        return 0.0, None
-    dim = field_info(path).get("dim")
-    if dim in ("length", "density", "mass", "time"):
-        return 0.0, None
-    return None, None
+    return bounds_of(path)
 
 
 def _typical_scale(fp_initial: float, lower, upper, dim: str) -> float:
@@ -76,6 +69,18 @@ def make_free(name: str, initial: float, lower=None, upper=None, dim: str | None
     return FreeParam(name, float(initial), lo, hi, dim, _typical_scale(float(initial), lo, hi, dim))
 
 
+class TransformArrays(NamedTuple):
+    """The data of :func:`to_x` for n free parameters, each (n,): ``kind`` 0 unbounded, 1 lower bound only, 2 upper
+    only, 3 both; ``lo``/``hi`` the bounds [SI] (0 where absent); ``scale`` the typical change [SI]; ``x0`` the
+    initial values [SI]. A pytree of arrays: an argument of the compiled objectives, not a constant."""
+
+    kind: Any
+    lo: Any
+    hi: Any
+    scale: Any
+    x0: Any
+
+
 class Transform:
     """x = T(z) elementwise for a list of :class:`FreeParam`; jittable, differentiable, bounds never crossed."""
 
@@ -87,9 +92,9 @@ class Transform:
         self.s = np.array([f.scale for f in free], dtype=float)
         self.x0 = np.array([f.initial for f in free], dtype=float)
 
-    def arrays(self):
-        """(kind, lower, upper, scale, initial) as arrays: the transform's data for :func:`_to_x`."""
-        return tuple(jnp.asarray(a) for a in (self.kind, self.lo, self.hi, self.s, self.x0))
+    def arrays(self) -> TransformArrays:
+        """The transform's data for :func:`to_x` as JAX arrays."""
+        return TransformArrays(*(jnp.asarray(a) for a in (self.kind, self.lo, self.hi, self.s, self.x0)))
 
     def to_x(self, z):
         """Unconstrained z (n,) -> physical x (n,) [SI]."""
@@ -114,7 +119,8 @@ class Transform:
         return z
 
 
-def to_x(z, tr):
+def to_x(z, tr: TransformArrays):
+    """Unconstrained z (n,) -> physical x (n,) [SI] for the transform data ``tr``; jittable."""
     kind, lo, hi, s, x0 = tr
     both = lo + (hi - lo) * jax.nn.sigmoid(z)
     lower = lo + s * jax.nn.softplus(z)
