@@ -4,7 +4,6 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
@@ -28,4 +27,4 @@ def basic():
     return pdm.load_config(CONFIGS / "paper_basic.yaml")
 
 
-__all__ = ["CONFIGS", "jnp", "tree_allclose"]
+__all__ = ["CONFIGS", "tree_allclose"]

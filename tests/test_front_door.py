@@ -192,7 +192,14 @@ def test_latency_table_quotes_the_recorded_runs():
     rec = json.loads((ROOT / "benchmarks" / "latency_runs.json").read_text())
     readme = (ROOT / "benchmarks" / "README.md").read_text()
     table = readme[readme.index("## Issue 21: first answers") : readme.index("**Where the time went")]
-    assert len(rec["results"]) == 24 and len(rec["quieter"]["results"]) == 16  # before and after
+    # every command, before and after, cold and warm where the table has both (not a count: a new run is welcome)
+    startup, work = ("help", "argerror", "run_paper", "run_rolling"), ("fit", "design", "compare", "python_example")
+    sides = ("before (9a63e96)", "after (branch i21a)")
+    runs = {(r["repo"], r["name"], r["cache"]) for r in rec["results"]}
+    quieter = {(r["repo"], r["name"], r["cache"]) for r in rec["quieter"]["results"]}
+    assert {(s, n, c) for s in sides for n in startup for c in ("cold", "warm")} <= runs
+    assert {(s, n, "warm") for s in sides for n in work} <= runs
+    assert {(s, n, "warm") for s in sides for n in startup + work} <= quieter
     for r in rec["results"] + rec["quieter"]["results"]:
         wall = f"{r['wall_s']:.2f}" if r["wall_s"] < 10 else f"{r['wall_s']:.1f}"
         assert f"{wall} s / {r['cpu_s']:.2f} s" in table, r

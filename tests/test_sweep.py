@@ -160,7 +160,9 @@ def test_grid_expansion_c_order_si():
     spec = load_spec(spec_doc(), base_dir=ROOT)
     t = sample_table(spec)
     assert list(t.columns) == ["sample", "platform.slope", "object.r_small"]
-    assert len(t) == spec.n_rows == 12
+    expected = [(math.radians(s), r) for s in (1.0, 2.0, 3.0) for r in (0.028, 0.029, 0.030, 0.031)]
+    np.testing.assert_allclose(t[["platform.slope", "object.r_small"]].to_numpy(), expected)  # every grid point, once
+    assert spec.n_rows == len(t)
     np.testing.assert_allclose(t["platform.slope"][:4], math.radians(1.0))  # first parameter varies slowest
     np.testing.assert_allclose(t["object.r_small"][:4], [0.028, 0.029, 0.030, 0.031])
     np.testing.assert_array_equal(t["sample"], np.arange(12))
@@ -433,7 +435,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert (out / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
     assert not list(out.rglob(".*.tmp-*"))
     man = json.loads((out / "manifest.json").read_text())
-    assert man["status"] == "complete" and len(man["chunks"]) == 38
+    assert man["status"] == "complete" and set(man["chunks"]) == {str(i) for i in range(math.ceil(150 / 4))}
 
 
 # ---------------------------------------------------------------------------------------------------- Dask
@@ -495,4 +497,5 @@ def test_twin_sweep_tiny(tmp_path):
         parameters={"platform.slope": {"values": ["2 deg", "3 deg"]}, "simulation.duration": {"value": "0.5 s"}},
     )
     df = run_sweep(load_spec(doc, base_dir=ROOT), out=tmp_path / "tw", progress=False)
-    assert len(df) == 2 and set(df["status"]) <= set(pdm.STATUS)
+    np.testing.assert_allclose(df["platform.slope"], np.radians([2, 3]))  # both rows, in sample order
+    assert set(df["status"]) <= set(pdm.STATUS)

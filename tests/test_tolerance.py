@@ -349,7 +349,8 @@ def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
     flags = pd.read_csv(out / "tolerance_stats.csv").set_index("output")["flag"]
     assert "slip region crossed" in flags["R"]
     summary = pd.read_parquet(out / "summary.parquet")
-    assert len(summary) == 2048 and (summary["status"] == "invalid").sum() == c["invalid"]  # nothing dropped
+    np.testing.assert_array_equal(summary["sample"], np.arange(2048))  # nothing dropped: every sample, in order
+    assert (summary["status"] == "invalid").sum() == c["invalid"]
     assert main(["report", str(out)]) == 0
     assert f"{c['slips']:,d} slip" in (out / "report.html").read_text()
 
@@ -367,7 +368,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     spec = write(tmp_path, doc)
     assert main(["tolerance", str(spec), "--out", str(tmp_path / "ref"), "--no-progress"]) == 0
     out = tmp_path / "run"
-    env = dict(os.environ, PDM_SWEEP_THROTTLE="0.05", PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = [sys.executable, "-m", "pdm.cli", "tolerance", str(spec), "--out", str(out), "--no-progress", "--resume"]
     p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     t0 = time.monotonic()

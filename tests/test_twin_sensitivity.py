@@ -33,7 +33,9 @@ def test_twin_sweep_local_sensitivity_matches_central_differences(tmp_path, caps
     assert main(["sweep", str(SPEC), "--out", str(out), "--no-progress"]) == 0
     capsys.readouterr()
     df = pd.read_parquet(out / "summary.parquet")
-    assert len(df) == 4 and (df["status"] == "ok").all()
+    grid = [(np.radians(s), r * 1e-3) for s in (3.5, 4.5) for r in (29, 31)]  # the spec's 2 x 2 grid, C order
+    np.testing.assert_allclose(df[["platform.slope", "object.r_small"]].to_numpy(), grid)  # every row, none dropped
+    assert (df["status"] == "ok").all()
     for w in ("platform.slope", "object.r_small"):
         for o in RTOL:
             assert f"grad.{o}.{w}" in df
