@@ -50,9 +50,9 @@ def test_hac_two_trajectories_are_independent_and_components_share_a_frame():
     s = J * r[:, None]
     g0 = s[0:6:2] + s[1:6:2]
     g1 = s[6:]
-    S = np.zeros((2, 2))
-    for g in (g0, g1):
-        S += g.T @ g + 0.5 * (g[1:].T @ g[:-1] + g[:-1].T @ g[1:])
+    # the oracle's long-run sums: statsmodels' Newey-West per panel (Bartlett weights, lag 1), summed over panels
+    sc = pytest.importorskip("statsmodels.stats.sandwich_covariance")
+    S = sc.S_nw_panel(np.vstack([g0, g1]), sc.weights_bartlett(1), [(0, 3), (3, 9)])
     B = np.linalg.inv(J.T @ J)
     np.testing.assert_allclose(cov, 12 / 10 * B @ S @ B, rtol=1e-10)
 
