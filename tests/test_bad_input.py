@@ -651,7 +651,15 @@ def test_case_names_are_unique_and_none_is_lost():
     assert not lost, lost
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+# the two cases that build very large inputs (a 250k-element list, 100,001 CSV frames) run in the full suite only
+_SLOW_CASES = {"list_250k_elements_under_size_cap", "tracked_csv_more_frames_than_a_simulation"}
+
+
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=pytest.mark.slow) if c.name in _SLOW_CASES else c for c in CASES],
+    ids=lambda c: c.name,
+)
 def test_bad_input_one_line_exit_2(case, tmp_path, monkeypatch, capsys):
     for k, v in case.env.items():
         monkeypatch.setenv(k, v)
@@ -942,8 +950,8 @@ SHORT = ["--set", "simulation.duration=0.3 s", "--set", "simulation.n_frames=31"
     "args",
     [
         ["--model", "paper"],
-        ["--model", "rolling"],
-        ["--model", "twin", "--set", "twin.backend=mjx", *SHORT],
+        pytest.param(["--model", "rolling"], marks=pytest.mark.slow),
+        pytest.param(["--model", "twin", "--set", "twin.backend=mjx", *SHORT], marks=pytest.mark.slow),
     ],
     ids=["paper", "rolling", "twin-mjx"],
 )
@@ -952,6 +960,7 @@ def test_run_json_is_json(args):
     assert out["model"] == args[1] and r.returncode == 0
 
 
+@pytest.mark.slow
 def test_fit_and_design_json_is_json(tmp_path):
     spec = {
         "base": BASIC,
@@ -1291,6 +1300,7 @@ def _without_override(cases: list[list[str]], cwd: Path) -> list[tuple[int, str]
     return [tuple(x) for x in json.loads(r.stdout.strip().splitlines()[-1])]
 
 
+@pytest.mark.slow
 def test_permission_denied_one_line_without_root_override(reference, tmp_path):
     """Inputs of mode 000 and outputs or locks in a read-only folder, tried without root's override capabilities
     (setpriv; as an ordinary user the same holds without it). Skipped where setpriv cannot drop them."""

@@ -11,7 +11,7 @@ import pdm
 from pdm.models import batch as _models
 
 
-@pytest.mark.parametrize("model", ["rolling", "paper"])
+@pytest.mark.parametrize("model", [pytest.param("rolling", marks=pytest.mark.slow), "paper"])
 def test_batched_equals_one_by_one(basic, model):
     slopes = np.radians([0.9, 1.8, 2.7, 3.6, 4.5])
     radii = np.array([0.027167, 0.028136, 0.030, 0.030915, 0.031847])

@@ -11,6 +11,7 @@ from conftest import CONFIGS
 from pdm.cli import main
 
 BASIC = str(CONFIGS / "paper_basic.yaml")
+SLOW = pytest.mark.slow
 
 
 def run_cli(*args):
@@ -51,10 +52,11 @@ def test_run_files(tmp_path, capsys):
     "args,message",
     [
         (["--set", "object.r_big=25 mm"], "object.r_big: '25 mm': must be larger than object.r_small (0.03 m)"),
-        (["--set", "platform.slop=2 deg"], "platform.slop: '2 deg': is not a known parameter"),
-        (["--model", "adams"], "--model: 'adams': must be one of paper, rolling, twin"),
-        (["--plot", "out.jpg"], "--plot: 'out.jpg': must end with .png"),
-        (["--set", "nonsense"], "--set: 'nonsense': must be PATH=VALUE"),
+        # one real process in the fast subset; the other messages are also checked in-process (test_bad_input)
+        pytest.param(["--set", "platform.slop=2 deg"], "platform.slop: '2 deg': is not a known parameter", marks=SLOW),
+        pytest.param(["--model", "adams"], "--model: 'adams': must be one of paper, rolling, twin", marks=SLOW),
+        pytest.param(["--plot", "out.jpg"], "--plot: 'out.jpg': must end with .png", marks=SLOW),
+        pytest.param(["--set", "nonsense"], "--set: 'nonsense': must be PATH=VALUE", marks=SLOW),
     ],
 )
 def test_bad_input_one_line_exit_2(tmp_path, args, message):
@@ -63,3 +65,15 @@ def test_bad_input_one_line_exit_2(tmp_path, args, message):
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and message in r.stderr and "Traceback" not in r.stderr
     assert not png.exists() and not (tmp_path / "t.csv").exists()
+
+
+def test_rig_sheet_writes_a_pdf(tmp_path, capsys):
+    """`pdm-sim rig sheet` (the one command no other test ran): a PDF, and a second run refuses to replace a file
+    pdm-sim did not write."""
+    out = tmp_path / "targets.pdf"
+    assert main(["rig", "sheet", str(CONFIGS.parent / "rigs" / "basic.yaml"), "--out", str(out)]) == 0
+    assert out.read_bytes()[:5] == b"%PDF-"
+    user = tmp_path / "mine.pdf"
+    user.write_bytes(b"%PDF-1.4 a user's file")
+    assert main(["rig", "sheet", str(CONFIGS.parent / "rigs" / "basic.yaml"), "--out", str(user)]) == 2
+    assert user.read_bytes() == b"%PDF-1.4 a user's file" and "--overwrite" in capsys.readouterr().err

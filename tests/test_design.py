@@ -29,7 +29,11 @@ TARGETS = [
 ]
 
 
-@pytest.mark.parametrize("targets", TARGETS, ids=["t_quarter", "point", "heading"])
+@pytest.mark.parametrize(
+    "targets",
+    [pytest.param(t, marks=pytest.mark.slow) for t in TARGETS],  # each runs the twin check: full suite only
+    ids=["t_quarter", "point", "heading"],
+)
 def test_targets_met_in_rolling_model_and_twin(basic, targets):
     prob = _design.build_design(basic, targets, FREE, constraints={"safety": 1.5}, twin_check=HAVE_TWIN)
     d = _design.design(prob)

@@ -94,6 +94,7 @@ def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
 
 
 @needs_twin
+@pytest.mark.slow
 def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
     """Data made by the twin (contact compliance, real wheel shape) recovers slope to 0.05 deg and r_small to
     0.1 mm with the rolling model despite the model mismatch."""
@@ -132,6 +133,7 @@ def test_fit_with_the_twin_forward_mode():
     assert res.stderr["platform.slope"] > 0
 
 
+@pytest.mark.slow
 def test_paper_table1_calibration():
     """configs/fit_paper_table1.yaml: c_rr of the rolling model against ADAMS' Table 1, with the comparison to the
     paper's model (how much of the gap each explains)."""
@@ -159,6 +161,7 @@ def test_bounds_are_respected_and_reported(basic):
     assert "at a bound" in res.message
 
 
+@pytest.mark.slow
 def test_non_convergence_is_reported(basic):
     problem = _specs.build_fit_problem(
         basic,
@@ -192,6 +195,7 @@ def test_cli_fit_spec_json_and_report(tmp_path, capsys):
     assert "95% interval" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_cli_fit_from_flags(capsys):
     argv = [
         "fit",

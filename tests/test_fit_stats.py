@@ -256,6 +256,7 @@ def test_table1_crr_interval_stays_above_zero():
 
 
 @pytest.mark.skipif(not HAVE_TWIN, reason="the model-form term needs MuJoCo")
+@pytest.mark.slow
 def test_fit_tracked_basic_intervals_contain_the_stated_truth(tmp_path, capsys):
     """configs/fit_tracked_basic.yaml (twin-made data, rolling model): every 95% interval contains the truth stated
     in the file (2.7 deg, 30 mm, 21 ms); the output names the method and the residual diagnostics."""

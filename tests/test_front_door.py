@@ -128,7 +128,6 @@ def test_phases_are_quiet_when_fast_and_say_so_when_slow(capsys):
     assert capsys.readouterr().err == ""
 
 
-@pytest.mark.slow
 def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     """The MuJoCo job's title and the matplotlib fallback's both name the model that made the trajectory."""
     import pdm
@@ -149,7 +148,6 @@ def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     assert titles and titles[0].startswith("Six snapshots (paper model;") and seen == ["paper"]
 
 
-@pytest.mark.slow
 def test_sensitivity_rerun_of_a_finished_folder_says_complete(tmp_path, capsys):
     spec = tmp_path / "s.yaml"
     spec.write_text(
@@ -171,6 +169,7 @@ def test_readme_twin_map_time_is_the_benchmarks():
     assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "twin.md").read_text()
 
 
+@pytest.mark.slow
 def test_latency_benchmark_prints_one_json_record():
     """benchmarks/latency.py runs a command as a user would and ends with one JSON object (smallest case)."""
     r = subprocess.run(

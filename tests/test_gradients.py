@@ -36,7 +36,15 @@ BASES = {
 }
 
 
-@pytest.fixture(scope="module", params=[(m, b) for m in ("rolling", "paper") for b in BASES])
+@pytest.fixture(
+    scope="module",
+    # the rolling model's second base compiles its own jacfwd/jacrev (about a minute under load): full suite only
+    params=[
+        pytest.param((m, b), marks=[pytest.mark.slow] if m == "rolling" and b != "basic" else [])
+        for m in ("rolling", "paper")
+        for b in BASES
+    ],
+)
 def jac_case(request, basic):
     model, base = request.param
     p = pdm.replace(basic, BASES[base])
@@ -72,6 +80,7 @@ def test_ad_matches_central_fd(jac_case, path):
     np.testing.assert_allclose(rev, fwd, rtol=1e-9, atol=1e-11 * scale.max(), err_msg=f"{model} rev vs fwd {path}")
 
 
+@pytest.mark.slow
 def test_t_quarter_derivative_is_not_a_step_count(basic):
     """d t_quarter / d slope is smooth: no jumps between nearby slopes (it would be piecewise constant if it
     went through an integer step count)."""

@@ -84,6 +84,7 @@ def _short(p, duration=2.0, frames=201, substeps=10):
     return replace(p, {"simulation.duration": duration, "simulation.n_frames": frames, "penalty.substeps": substeps})
 
 
+@pytest.mark.slow
 def test_energy_balance():
     """Gravity work = kinetic + contact-spring energy change + dissipated energy (integrated alongside), to the
     integrator's accuracy, which improves at least 4th-order with the step (RK4)."""
@@ -104,6 +105,7 @@ def test_energy_balance():
     assert errs[0] / errs[1] > 16
 
 
+@pytest.mark.slow
 def test_batch_equals_single_rows():
     p = _short(Params(), duration=1.0, frames=101)
     slopes = np.radians([1.8, 3.6])
@@ -115,6 +117,7 @@ def test_batch_equals_single_rows():
             assert float(np.asarray(getattr(mb, k))[i]) == pytest.approx(float(getattr(m1, k)), rel=1e-12), k
 
 
+@pytest.mark.slow
 def test_gradients_match_central_differences():
     """jacfwd through the whole run vs central differences (R_max, t_pi/2, lateral creep)."""
     p = _short(Params(), duration=2.8, frames=141, substeps=10)  # 4.5 deg: t_pi/2 ~ 2.6 s
@@ -147,6 +150,7 @@ def test_unstable_step_is_flagged_failed():
     assert int(m.flags) & 256 and int(m.status) == 3
 
 
+@pytest.mark.slow
 def test_run_json_has_the_other_models_keys_and_creep():
     from pdm.runner import run_one as run_result
 

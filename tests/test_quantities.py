@@ -66,6 +66,7 @@ def test_unicode_minus_is_a_minus_and_plain_spellings_are_read_as_written(capsys
     assert parse_quantity("\u22122.7 deg", "angle", "f") == -parse_quantity("2.7 deg", "angle", "f")
 
 
+@pytest.mark.slow
 def test_real_cli_process_refuses_a_decimal_comma():
     """The real entry point (a separate process), as the issue ran it."""
     r = subprocess.run(
@@ -209,6 +210,7 @@ def spellings(draw):
 
 @SETTINGS
 @given(spellings())
+@pytest.mark.slow
 def test_every_spelling_is_read_as_meant_or_refused(case):
     text, dim, meant = case
     if meant is None:

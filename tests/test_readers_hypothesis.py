@@ -141,6 +141,7 @@ def _in_tmp(name: str, data: str | bytes, call):
 # ------------------------------------------------------------------------------------------------- configs
 @SETTINGS
 @given(_yaml_text(_config_doc()))
+@pytest.mark.slow
 def test_config_reader(text):
     _in_tmp("cfg.yaml", text, load_config)
 
@@ -153,6 +154,7 @@ def test_config_reader_bytes(data):
 
 @SETTINGS
 @given(st.lists(st.one_of(PLAUSIBLE, st.tuples(st.sampled_from(PATHS), SCALAR)), max_size=4))
+@pytest.mark.slow
 def test_config_overrides(over):
     _check(lambda: load_config(BASIC, [f"{k}={v}" for k, v in over]))
 
@@ -212,6 +214,7 @@ def _spec_doc():
 
 @SETTINGS
 @given(_yaml_text(_spec_doc()))
+@pytest.mark.slow
 def test_spec_reader(text):
     _in_tmp("spec.yaml", text, load_spec)
 
@@ -251,6 +254,7 @@ def _csv_text(headers):
 
 @SETTINGS
 @given(_csv_text(TRACK_HEADERS))
+@pytest.mark.slow
 def test_trajectory_reader(text):
     _in_tmp("run.csv", text, read_trajectory)
 
@@ -353,6 +357,7 @@ def _open_folder(text):
 @example('{"format": "pdm-sweep/1", "spec": "0"}')
 @example('{"format": "pdm-sweep/1", "spec": true, "n_rows": 2, "chunk_size": 2, "n_chunks": 1, "chunks": {}}')
 @example('{"format": "pdm-sweep/1", "n_rows": true, "chunk_size": 1, "n_chunks": 1, "chunks": {}, "spec": {}}')
+@pytest.mark.slow
 def test_manifest_reader(text):
     _open_folder(text)
 

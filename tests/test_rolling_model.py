@@ -48,7 +48,7 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", [pytest.param(c, marks=[pytest.mark.slow] if i else []) for i, c in enumerate(CASES)])
 def test_t_quarter_matches_reference(basic, case):
     p = pdm.replace(basic, CASES[case])
     ref = t_quarter_reference(**_ref_args(p))
@@ -60,6 +60,7 @@ def reference_run(basic):
     return simulate_reference(**_ref_args(basic), t_end=6.0, n_out=61)
 
 
+@pytest.mark.slow
 def test_trajectory_and_forces_match_reference(basic, reference_run):
     ref = reference_run
     p = pdm.replace(basic, {})
@@ -162,6 +163,7 @@ def test_chebyshev_times_match_an_independent_gauss_legendre_quadrature(basic, c
     assert float(sw.heading_at_time(sw.time_at_heading(1.0))) == pytest.approx(1.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_friction_maximum_against_a_dense_scan():
     """mu_required_max (13-point grid + parabolic refinement, exact by the envelope theorem where it lands) against
     the maximum of the same required-friction function over 20,001 headings on [0, min(pi/2, theta_max)], over a

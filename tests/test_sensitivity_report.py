@@ -47,6 +47,7 @@ def test_morris_ranks_ishigami_inputs():
     assert mu["x1"] > mu["x3"] > 0 and mu["x2"] > mu["x3"]
 
 
+@pytest.mark.slow
 def test_local_sensitivity_matches_central_fd(basic):
     slopes = np.radians([1.0, 2.7, 4.0])
     radii = np.array([0.026, 0.030, 0.033])
@@ -114,6 +115,7 @@ def _check_html(html_path: Path, n_rows: int):
     return text
 
 
+@pytest.mark.slow
 def test_report_of_a_1d_sweep(tmp_path, capsys):
     spec = _spec(
         tmp_path,
@@ -136,6 +138,7 @@ def test_report_of_a_1d_sweep(tmp_path, capsys):
     assert _html.fmt(df["t_quarter"].iloc[0], _html.SUMMARY_DIGITS) in text
 
 
+@pytest.mark.slow
 def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
     spec = _spec(
         tmp_path,
@@ -179,6 +182,7 @@ def test_report_bad_folder_exit_2(tmp_path, capsys):
 
 
 @pytest.mark.skipif(not (shutil.which("chromium") or shutil.which("chromium-browser")), reason="no chromium")
+@pytest.mark.slow
 def test_report_screenshot_in_headless_chromium(tmp_path):
     spec = _spec(tmp_path, name="shot", parameters={"platform.slope": {"values": ["1 deg", "2 deg", "3 deg"]}})
     out = tmp_path / "res"
@@ -351,6 +355,7 @@ def test_base_point_effects_are_end_point_changes(basic, tmp_path):
     assert r.loc["object.axle_length", "range_note"] == ""
 
 
+@pytest.mark.slow
 def test_map_caption_promises_only_what_is_drawn():
     """A 2-D grid without derivative columns gets value maps whose caption mentions no derivatives; with them,
     the caption names each panel's colour scale; slip cells are hatched on a 5 x 5 grid."""

@@ -410,6 +410,7 @@ def _kill_after(proc, out, n_chunks, timeout=90):
     assert proc.returncode == -signal.SIGKILL
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     doc = spec_doc(
         method="random",
@@ -439,6 +440,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------------- Dask
+@pytest.mark.slow
 def test_dask_local_cluster_of_two_equals_in_process(tmp_path):
     pytest.importorskip("distributed")
     doc = spec_doc(
@@ -491,6 +493,7 @@ def test_table_sweep_runs_with_another_model_from_the_cli(tmp_path, capsys):
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="mujoco not available")
+@pytest.mark.slow
 def test_twin_sweep_tiny(tmp_path):
     doc = spec_doc(
         model="twin",

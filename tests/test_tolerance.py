@@ -249,7 +249,7 @@ def test_docs_numbers_basic_object():
     assert p5 == pytest.approx(0.8773, abs=2e-4) and p95 == pytest.approx(0.8826, abs=2e-4)
 
 
-@pytest.mark.parametrize("objective", ["yield", "p95"])
+@pytest.mark.parametrize("objective", ["yield", pytest.param("p95", marks=pytest.mark.slow)])
 def test_robust_design_paper_model(tmp_path, objective):
     """The robust stage on the paper model (closed forms, fast): a compact nominal design of R = 1000 mm misses the
     +-10 mm corridor often; the gradient design (either objective) meets it on fresh samples."""
@@ -321,6 +321,7 @@ def test_robust_block_reader_never_crashes(tmp_path_factory, free, extra):
         assert plan is not None and plan.bounds
 
 
+@pytest.mark.slow
 def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
     """Samples in the invalid or the slipping region are rows with their status, counted in tolerance.json and
     the report, and fail the yield; the statistics say the slip region was crossed."""

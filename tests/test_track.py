@@ -322,6 +322,7 @@ _RIG_VALUES = st.recursive(_RIG_SCALARS, lambda v: st.lists(v, max_size=4) | st.
     key=st.sampled_from(["dictionary", "axle_length", "platform", "targets", "camera", "render", "extra"]),
     value=_RIG_VALUES,
 )
+@pytest.mark.slow
 def test_rig_reader_never_crashes(tmp_path, key, value):
     import yaml
 
@@ -422,6 +423,7 @@ def test_benchmark_readme_quotes_the_recorded_tracking_runs():
     assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
 
 
+@pytest.mark.slow
 def test_photo_folder_with_times(tmp_path, capsys):
     """A folder of photos (the paper's snapshots, say) with times.csv tracks like the clip it came from."""
     import cv2

@@ -377,6 +377,7 @@ def test_nonfinite_derivatives_are_reported_not_dropped():
 
 
 # ------------------------------------------------------------------------------------------------- snapshots
+@pytest.mark.slow
 def test_render_snapshots(basic, tmp_path):
     q = pdm.replace(basic, {"simulation.duration": 0.5, "simulation.n_frames": 51})
     traj = _batch.simulate(q, "twin")
