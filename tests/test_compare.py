@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import pdm
 from pdm.cli import main
 from pdm.io.examples import shipped_table_specs
 from pdm.io.tables import compare, read_reference
@@ -74,18 +75,20 @@ def test_the_papers_own_inconsistencies_are_found(comparison):
     assert "(1.8 vs 2.8 deg)" in cross and "(1.8 vs 2.7 deg)" in cross
 
 
-def test_fits_reproduce_what_they_claim(comparison):
-    from pdm.analysis.compare import _row_base, _RowModel
-    from pdm.io.specs import load_spec
-    from pdm.sweep.expand import sample_table
-
+def test_fits_reproduce_what_they_claim(comparison, basic):
+    """The slope and the rolling resistance fitted to Table 1's 2.7 deg row, put back into the rolling model through
+    the public API (an oracle independent of the comparison's own row model), give the ADAMS t_pi/2 of 3.45 s."""
     t = comparison.tables["table1_slope"]
     row = t.fits.set_index("row").loc["2.7 deg"]
-    spec = load_spec(SWEEPS / "table1_slope.yaml")
-    rm = _RowModel(_row_base(spec, sample_table(spec).iloc[2]), "rolling")
-    assert math.degrees(rm.slope0) == pytest.approx(2.7)
-    assert rm(slope=float(row["slope_for_t"]))["t_quarter"] == pytest.approx(3.45, rel=1e-6)
-    assert rm(crr=float(row["crr_for_t"]))["t_quarter"] == pytest.approx(3.45, rel=1e-6)
+    assert math.degrees(float(basic.platform.slope)) == pytest.approx(2.7)  # the row is the basic test itself
+
+    # rows: the fitted slope (no rolling resistance), the fitted c_rr (stated slope); 8 rows, padded with the basic
+    # test, are the batch shape the comparison compiled (one batched call; pdm.metrics would run op by op)
+    s0, c0 = float(basic.platform.slope), float(basic.contact.rolling_resistance)
+    slopes = np.r_[float(row["slope_for_t"]), np.full(7, s0)]
+    crr = np.r_[c0, float(row["crr_for_t"]), np.full(6, c0)]
+    m = pdm.evaluate(*pdm.batch(basic, {"platform.slope": slopes, "contact.rolling_resistance": crr}), "rolling")
+    np.testing.assert_allclose(np.asarray(m.t_quarter)[:2], 3.45, rtol=1e-6)
     # R_max 891.5 mm is beyond what rigid rolling can reach (2 u_s - R ~ 880 mm).
     assert row["R_max_bound"] == pytest.approx(0.87998, abs=1e-4) and math.isnan(row["slope_for_R_max"])
 
