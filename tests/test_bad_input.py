@@ -921,6 +921,7 @@ def test_rerun_without_resume(reference, tmp_path, capsys):
     assert _listing(tmp_path) == before
 
 
+@pytest.mark.slow
 def test_report_out_over_user_file(reference, tmp_path, capsys):
     out = tmp_path / "t1"
     shutil.copytree(reference["t1"], out)

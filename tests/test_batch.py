@@ -45,6 +45,7 @@ def test_invalid_rows_are_flagged_not_raised(basic):
     assert float(m.t_quarter[0]) == pytest.approx(float(pdm.metrics(basic).t_quarter), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_gradient_of_batch_ignores_invalid_rows(basic):
     b, axes = pdm.batch(basic, {"object.r_small": [0.030, 0.040]})
 
@@ -56,6 +57,7 @@ def test_gradient_of_batch_ignores_invalid_rows(basic):
     assert np.isfinite(np.asarray(g)).all() and float(g[1]) == 0.0
 
 
+@pytest.mark.slow
 def test_second_call_does_not_recompile(basic):
     b1, axes = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(1, 4, 64))})
     b2, _ = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(0.5, 5, 64))})

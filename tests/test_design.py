@@ -71,6 +71,7 @@ def test_radius_target_and_underdetermined_design_stays_near_start(basic):
     assert d.values["platform.slope"] == pytest.approx(float(basic.platform.slope), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_infeasible_target_reported_with_closest_design(basic):
     """A quarter turn in 0.8 s needs a slope the available friction (0.6 / safety 1.5) cannot hold: infeasible; the
     closest design sits on the friction limit and at the smallest radius allowed."""
@@ -89,6 +90,7 @@ def test_infeasible_target_reported_with_closest_design(basic):
     assert float(_metrics(steeper).mu_required_max) > 0.4
 
 
+@pytest.mark.slow
 def test_mass_constraint(basic):
     """R = 1.2 m with L0 free: a heavier-than-allowed design is pushed onto the mass limit."""
     free = {"object.r_small": {"bounds": ["25 mm", "36 mm"]}, "platform.slope": {"bounds": ["0.5 deg", "10 deg"]}}

@@ -66,6 +66,7 @@ def test_state_at_gradient_matches_finite_differences(basic):
         np.testing.assert_allclose(J[:, j], fd, rtol=2e-5, atol=1e-9 * np.abs(fd).max())
 
 
+@pytest.mark.slow
 def test_synthetic_recovery_within_two_sigma(tmp_path, basic):
     """Rolling-model data at known parameters with noise: recovered within the reported 2 sigma."""
     truth = {"platform.slope": math.radians(2.65), "object.r_small": 0.0302, "time_offset[run]": 0.017}

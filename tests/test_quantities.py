@@ -233,6 +233,7 @@ PIECES = ["0", "1", "2", "5", "9", ".", ",", " ", "\u00a0", "\u2009", "-", "\u22
 
 @SETTINGS
 @given(st.lists(st.sampled_from(PIECES), min_size=1, max_size=8).map("".join))
+@pytest.mark.slow
 def test_random_text_is_read_by_the_plain_grammar_or_refused(text):
     """Any text: accepted exactly when it is one plain number and one unit (an independent regex), with the value
     Decimal arithmetic gives; otherwise a one-line ConfigError."""

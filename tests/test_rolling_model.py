@@ -83,7 +83,7 @@ def test_trajectory_and_forces_match_reference(basic, reference_run):
     np.testing.assert_allclose(np.asarray(cf.F1)[first], ref["f_lateral_sum"][first], atol=1e-6)
 
 
-def test_least_friction_split_is_no_worse_than_any_split(basic, reference_run):
+def test_least_friction_split_is_no_worse_than_any_split(basic):
     """The reported per-wheel requirement is the minimum over lateral splits: the reference's equal split needs
     at least as much, and no split of a fine scan needs less."""
     p = basic
