@@ -529,12 +529,137 @@ CASES = [
 ]
 
 
-def test_case_names_are_unique_and_counted():
+# Every case by name with the words its error line must contain: a lost case, or a changed message, fails here;
+# a new case needs no edit here (what a new case says is asserted by the test that runs it).
+EXPECTED_CASES = {
+    "axle_length_1e300_m_json": "object.axle_length",
+    "twin_timestep_1e-300_s": "twin.timestep",
+    "n_frames_unbounded": "simulation.n_frames",
+    "n_frames_nan": "simulation.n_frames",
+    "substeps_unbounded": "simulation.substeps",
+    "density_1e-300": "object.density",
+    "mu_static_plus_1.7e308": "contact.mu_static",
+    "mu_static_minus_1.7e308": "contact.mu_static",
+    "solref_timeconst_zero": "twin.solref_timeconst",
+    "solref_timeconst_negative": "twin.solref_timeconst",
+    "impratio_negative": "twin.impratio",
+    "slip_ratio_negative": "twin.slip_ratio",
+    "slope_5_percent": "2.86 deg",
+    "mu_dynamic_above_mu_static": "contact.mu_dynamic",
+    "wheel_width_above_axle_length": "object.wheel_width",
+    "alias_bomb_config": "bomb.yaml",
+    "alias_bomb_sweep_spec": "bomb.yaml",
+    "list_3M_elements_config": "big.yaml",
+    "list_250k_elements_under_size_cap": "big.yaml",
+    "csv_row_of_3M_cells": "run.csv",
+    "set_n_samples_nan_sweep": "n_samples",
+    "set_n_samples_inf_sweep": "n_samples",
+    "set_n_samples_2_36_sweep": "n_samples",
+    "set_seed_nan_sweep": "seed",
+    "samples_need_150_GiB": "spec",
+    "grid_of_1e9_combinations": "object.wheel_width",
+    "binary_yaml_config": "b.yaml",
+    "latin1_yaml_config": "b.yaml",
+    "binary_sweep_spec": "s.yaml",
+    "yaml_tag_in_materials_next_to_config": "materials.yaml",
+    "yaml_tag_in_config": "t.yaml",
+    "nesting_100k_flow_lists_config": "deep.yaml",
+    "nesting_100k_flow_maps_config": "deep.yaml",
+    "nesting_100k_sweep_spec": "deep.yaml",
+    "manifest_not_json": "res",
+    "manifest_binary": "res",
+    "manifest_a_list": "res",
+    "manifest_other_format": "res",
+    "manifest_malformed_fields": "res",
+    "manifest_nan_and_huge_ints": "res",
+    "report_on_malformed_manifest": "res",
+    "sweep_out_is_a_file": "results",
+    "sensitivity_out_is_a_file": "results",
+    "fit_out_is_a_file": "fitres",
+    "trajectory_is_a_folder": "traj.csv",
+    "report_on_missing_folder": "nothing",
+    "report_on_foreign_folder": "f",
+    "duplicate_yaml_keys_config": "dup.yaml",
+    "duplicate_yaml_keys_sweep_spec": "dup.yaml",
+    "mu_dynamic_above_mu_static_config": "contact.mu_dynamic",
+    "empty_config": "empty.yaml",
+    "comment_only_config": "empty.yaml",
+    "empty_sweep_spec": "empty.yaml",
+    "wheel_width_above_axle_length_config": "object.wheel_width",
+    "slope_5_percent_config": "slope",
+    "slope_without_unit": "platform.slope",
+    "design_spec_with_tolerance": "--tolerance",
+    "design_spec_with_mass": "--mass",
+    "design_spec_with_bounds": "--bounds",
+    "newline_in_a_config_key": "object.r_\\nsmall",
+    "newline_in_a_set_path": "object.r_small",
+    "newline_in_an_unknown_flag": "--colour",
+    "newline_in_a_results_folder_name": "manifest.json",
+    "run_plot_over_user_file": "mine.png",
+    "run_trajectory_over_user_file": "mine.csv",
+    "run_snapshots_over_user_file": "snap.png",
+    "run_plot_in_missing_folder": "p.png",
+    "compare_out_over_user_file": "cmp.md",
+    "compare_out_is_a_folder": "--out",
+    "design_plot_over_user_file": "d.png",
+    "design_out_foreign_folder": "x.txt",
+    "sweep_out_foreign_folder": "summary.csv",
+    "trajectory_over_csv_mentioning_pdm_sim": "meas.csv",
+    "plot_over_png_with_pdm_sim_text_chunk": "photo.png",
+    "compare_out_over_notes_mentioning_pdm_sim": "notes.md",
+    "trajectory_into_dangling_symlink": "symbolic link",
+    "trajectory_into_a_fifo_with_overwrite": "pipe.csv",
+    "plot_and_snapshots_same_path": "--snapshots",
+    "sobol_n_base_2_30": "sensitivity.n_base",
+    "morris_num_levels_1": "sensitivity.num_levels",
+    "morris_n_trajectories_1e9": "sensitivity.n_trajectories",
+    "sensitivity_without_a_swept_parameter": "sensitivity",
+    "sensitivity_of_slips_only": "outputs",
+    "sensitivity_outputs_slips": "sensitivity.outputs",
+    "chunk_size_1_on_131072_rows": "chunk_size",
+    "penalty_1e9_steps": "PDM_MAX_MINUTES",
+    "material_named_1": "materials.yaml",
+    "material_key_typo": "steel.densty",
+    "material_bad_density": "materials.yaml",
+    "compare_models_empty": "--models",
+    "examples_empty_name": "examples",
+    "examples_configs_is_a_file": "configs",
+    "examples_overwrite_config_is_a_folder": "paper_basic.yaml",
+    "twin_check_quoted_false": "twin_check",
+    "use_heading_quoted_false": "use_heading",
+    "set_base_other_yaml": "--set base",
+    "max_memory_negative": "PDM_MAX_MEMORY_GB",
+    "reference_csv_garbage": "ref.csv",
+    "reference_csv_unknown_column": "ref.csv",
+    "config_is_dev_null": "device",
+    "config_is_a_fifo": "pipe",
+    "config_is_a_folder": "folder",
+    "tracked_csv_tab_separated": "tab-separated",
+    "tracked_csv_ms_under_unitless_t": "t [ms]",
+    "tracked_csv_more_frames_than_a_simulation": "100,000 frames",
+    "free_without_initial_on_its_bound": "base value",
+    "free_initial_shown_as_written": "'10 deg'",
+    "set_parameters_block": "--set parameters",
+}
+
+
+def test_case_names_are_unique_and_none_is_lost():
     names = [c.name for c in CASES]
-    assert len(names) == len(set(names)) == 72 + 36
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+    got = {c.name: c.names for c in CASES}
+    lost = {name: words for name, words in EXPECTED_CASES.items() if got.get(name) != words}
+    assert not lost, lost
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+# the two cases that build very large inputs (a 250k-element list, 100,001 CSV frames) run in the full suite only
+_SLOW_CASES = {"list_250k_elements_under_size_cap", "tracked_csv_more_frames_than_a_simulation"}
+
+
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=pytest.mark.slow) if c.name in _SLOW_CASES else c for c in CASES],
+    ids=lambda c: c.name,
+)
 def test_bad_input_one_line_exit_2(case, tmp_path, monkeypatch, capsys):
     for k, v in case.env.items():
         monkeypatch.setenv(k, v)
@@ -796,6 +921,7 @@ def test_rerun_without_resume(reference, tmp_path, capsys):
     assert _listing(tmp_path) == before
 
 
+@pytest.mark.slow
 def test_report_out_over_user_file(reference, tmp_path, capsys):
     out = tmp_path / "t1"
     shutil.copytree(reference["t1"], out)
@@ -825,8 +951,8 @@ SHORT = ["--set", "simulation.duration=0.3 s", "--set", "simulation.n_frames=31"
     "args",
     [
         ["--model", "paper"],
-        ["--model", "rolling"],
-        ["--model", "twin", "--set", "twin.backend=mjx", *SHORT],
+        pytest.param(["--model", "rolling"], marks=pytest.mark.slow),
+        pytest.param(["--model", "twin", "--set", "twin.backend=mjx", *SHORT], marks=pytest.mark.slow),
     ],
     ids=["paper", "rolling", "twin-mjx"],
 )
@@ -835,6 +961,7 @@ def test_run_json_is_json(args):
     assert out["model"] == args[1] and r.returncode == 0
 
 
+@pytest.mark.slow
 def test_fit_and_design_json_is_json(tmp_path):
     spec = {
         "base": BASIC,
@@ -1174,6 +1301,7 @@ def _without_override(cases: list[list[str]], cwd: Path) -> list[tuple[int, str]
     return [tuple(x) for x in json.loads(r.stdout.strip().splitlines()[-1])]
 
 
+@pytest.mark.slow
 def test_permission_denied_one_line_without_root_override(reference, tmp_path):
     """Inputs of mode 000 and outputs or locks in a read-only folder, tried without root's override capabilities
     (setpriv; as an ordinary user the same holds without it). Skipped where setpriv cannot drop them."""

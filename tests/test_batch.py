@@ -11,7 +11,7 @@ import pdm
 from pdm.models import batch as _models
 
 
-@pytest.mark.parametrize("model", ["rolling", "paper"])
+@pytest.mark.parametrize("model", [pytest.param("rolling", marks=pytest.mark.slow), "paper"])
 def test_batched_equals_one_by_one(basic, model):
     slopes = np.radians([0.9, 1.8, 2.7, 3.6, 4.5])
     radii = np.array([0.027167, 0.028136, 0.030, 0.030915, 0.031847])
@@ -45,6 +45,7 @@ def test_invalid_rows_are_flagged_not_raised(basic):
     assert float(m.t_quarter[0]) == pytest.approx(float(pdm.metrics(basic).t_quarter), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_gradient_of_batch_ignores_invalid_rows(basic):
     b, axes = pdm.batch(basic, {"object.r_small": [0.030, 0.040]})
 
@@ -56,6 +57,7 @@ def test_gradient_of_batch_ignores_invalid_rows(basic):
     assert np.isfinite(np.asarray(g)).all() and float(g[1]) == 0.0
 
 
+@pytest.mark.slow
 def test_second_call_does_not_recompile(basic):
     b1, axes = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(1, 4, 64))})
     b2, _ = pdm.batch(basic, {"platform.slope": np.radians(np.linspace(0.5, 5, 64))})

@@ -128,7 +128,6 @@ def test_phases_are_quiet_when_fast_and_say_so_when_slow(capsys):
     assert capsys.readouterr().err == ""
 
 
-@pytest.mark.slow
 def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     """The MuJoCo job's title and the matplotlib fallback's both name the model that made the trajectory."""
     import pdm
@@ -149,7 +148,6 @@ def test_snapshots_are_titled_by_the_model(tmp_path, monkeypatch, basic):
     assert titles and titles[0].startswith("Six snapshots (paper model;") and seen == ["paper"]
 
 
-@pytest.mark.slow
 def test_sensitivity_rerun_of_a_finished_folder_says_complete(tmp_path, capsys):
     spec = tmp_path / "s.yaml"
     spec.write_text(
@@ -171,6 +169,7 @@ def test_readme_twin_map_time_is_the_benchmarks():
     assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "twin.md").read_text()
 
 
+@pytest.mark.slow
 def test_latency_benchmark_prints_one_json_record():
     """benchmarks/latency.py runs a command as a user would and ends with one JSON object (smallest case)."""
     r = subprocess.run(
@@ -192,7 +191,14 @@ def test_latency_table_quotes_the_recorded_runs():
     rec = json.loads((ROOT / "benchmarks" / "latency_runs.json").read_text())
     readme = (ROOT / "benchmarks" / "README.md").read_text()
     table = readme[readme.index("## Issue 21: first answers") : readme.index("**Where the time went")]
-    assert len(rec["results"]) == 24 and len(rec["quieter"]["results"]) == 16  # before and after
+    # every command, before and after, cold and warm where the table has both (not a count: a new run is welcome)
+    startup, work = ("help", "argerror", "run_paper", "run_rolling"), ("fit", "design", "compare", "python_example")
+    sides = ("before (9a63e96)", "after (branch i21a)")
+    runs = {(r["repo"], r["name"], r["cache"]) for r in rec["results"]}
+    quieter = {(r["repo"], r["name"], r["cache"]) for r in rec["quieter"]["results"]}
+    assert {(s, n, c) for s in sides for n in startup for c in ("cold", "warm")} <= runs
+    assert {(s, n, "warm") for s in sides for n in work} <= runs
+    assert {(s, n, "warm") for s in sides for n in startup + work} <= quieter
     for r in rec["results"] + rec["quieter"]["results"]:
         wall = f"{r['wall_s']:.2f}" if r["wall_s"] < 10 else f"{r['wall_s']:.1f}"
         assert f"{wall} s / {r['cpu_s']:.2f} s" in table, r

@@ -66,6 +66,7 @@ def test_unicode_minus_is_a_minus_and_plain_spellings_are_read_as_written(capsys
     assert parse_quantity("\u22122.7 deg", "angle", "f") == -parse_quantity("2.7 deg", "angle", "f")
 
 
+@pytest.mark.slow
 def test_real_cli_process_refuses_a_decimal_comma():
     """The real entry point (a separate process), as the issue ran it."""
     r = subprocess.run(
@@ -209,6 +210,7 @@ def spellings(draw):
 
 @SETTINGS
 @given(spellings())
+@pytest.mark.slow
 def test_every_spelling_is_read_as_meant_or_refused(case):
     text, dim, meant = case
     if meant is None:
@@ -231,6 +233,7 @@ PIECES = ["0", "1", "2", "5", "9", ".", ",", " ", "\u00a0", "\u2009", "-", "\u22
 
 @SETTINGS
 @given(st.lists(st.sampled_from(PIECES), min_size=1, max_size=8).map("".join))
+@pytest.mark.slow
 def test_random_text_is_read_by_the_plain_grammar_or_refused(text):
     """Any text: accepted exactly when it is one plain number and one unit (an independent regex), with the value
     Decimal arithmetic gives; otherwise a one-line ConfigError."""

@@ -160,7 +160,9 @@ def test_grid_expansion_c_order_si():
     spec = load_spec(spec_doc(), base_dir=ROOT)
     t = sample_table(spec)
     assert list(t.columns) == ["sample", "platform.slope", "object.r_small"]
-    assert len(t) == spec.n_rows == 12
+    expected = [(math.radians(s), r) for s in (1.0, 2.0, 3.0) for r in (0.028, 0.029, 0.030, 0.031)]
+    np.testing.assert_allclose(t[["platform.slope", "object.r_small"]].to_numpy(), expected)  # every grid point, once
+    assert spec.n_rows == len(t)
     np.testing.assert_allclose(t["platform.slope"][:4], math.radians(1.0))  # first parameter varies slowest
     np.testing.assert_allclose(t["object.r_small"][:4], [0.028, 0.029, 0.030, 0.031])
     np.testing.assert_array_equal(t["sample"], np.arange(12))
@@ -408,6 +410,7 @@ def _kill_after(proc, out, n_chunks, timeout=90):
     assert proc.returncode == -signal.SIGKILL
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     doc = spec_doc(
         method="random",
@@ -433,10 +436,11 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert (out / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
     assert not list(out.rglob(".*.tmp-*"))
     man = json.loads((out / "manifest.json").read_text())
-    assert man["status"] == "complete" and len(man["chunks"]) == 38
+    assert man["status"] == "complete" and set(man["chunks"]) == {str(i) for i in range(math.ceil(150 / 4))}
 
 
 # ---------------------------------------------------------------------------------------------------- Dask
+@pytest.mark.slow
 def test_dask_local_cluster_of_two_equals_in_process(tmp_path):
     pytest.importorskip("distributed")
     doc = spec_doc(
@@ -489,10 +493,12 @@ def test_table_sweep_runs_with_another_model_from_the_cli(tmp_path, capsys):
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="mujoco not available")
+@pytest.mark.slow
 def test_twin_sweep_tiny(tmp_path):
     doc = spec_doc(
         model="twin",
         parameters={"platform.slope": {"values": ["2 deg", "3 deg"]}, "simulation.duration": {"value": "0.5 s"}},
     )
     df = run_sweep(load_spec(doc, base_dir=ROOT), out=tmp_path / "tw", progress=False)
-    assert len(df) == 2 and set(df["status"]) <= set(pdm.STATUS)
+    np.testing.assert_allclose(df["platform.slope"], np.radians([2, 3]))  # both rows, in sample order
+    assert set(df["status"]) <= set(pdm.STATUS)

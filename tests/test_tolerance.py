@@ -249,7 +249,7 @@ def test_docs_numbers_basic_object():
     assert p5 == pytest.approx(0.8773, abs=2e-4) and p95 == pytest.approx(0.8826, abs=2e-4)
 
 
-@pytest.mark.parametrize("objective", ["yield", "p95"])
+@pytest.mark.parametrize("objective", ["yield", pytest.param("p95", marks=pytest.mark.slow)])
 def test_robust_design_paper_model(tmp_path, objective):
     """The robust stage on the paper model (closed forms, fast): a compact nominal design of R = 1000 mm misses the
     +-10 mm corridor often; the gradient design (either objective) meets it on fresh samples."""
@@ -321,6 +321,7 @@ def test_robust_block_reader_never_crashes(tmp_path_factory, free, extra):
         assert plan is not None and plan.bounds
 
 
+@pytest.mark.slow
 def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
     """Samples in the invalid or the slipping region are rows with their status, counted in tolerance.json and
     the report, and fail the yield; the statistics say the slip region was crossed."""
@@ -349,7 +350,8 @@ def test_invalid_and_slipping_samples_are_counted(tmp_path, capsys):
     flags = pd.read_csv(out / "tolerance_stats.csv").set_index("output")["flag"]
     assert "slip region crossed" in flags["R"]
     summary = pd.read_parquet(out / "summary.parquet")
-    assert len(summary) == 2048 and (summary["status"] == "invalid").sum() == c["invalid"]  # nothing dropped
+    np.testing.assert_array_equal(summary["sample"], np.arange(2048))  # nothing dropped: every sample, in order
+    assert (summary["status"] == "invalid").sum() == c["invalid"]
     assert main(["report", str(out)]) == 0
     assert f"{c['slips']:,d} slip" in (out / "report.html").read_text()
 
@@ -367,7 +369,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     spec = write(tmp_path, doc)
     assert main(["tolerance", str(spec), "--out", str(tmp_path / "ref"), "--no-progress"]) == 0
     out = tmp_path / "run"
-    env = dict(os.environ, PDM_SWEEP_THROTTLE="0.05", PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = [sys.executable, "-m", "pdm.cli", "tolerance", str(spec), "--out", str(out), "--no-progress", "--resume"]
     p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     t0 = time.monotonic()
