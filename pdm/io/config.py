@@ -117,7 +117,8 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
         doc = read_yaml(path, "config", "a YAML mapping of sections")
         if not doc:
             raise ConfigError("config", str(path), "is empty: give at least one section (e.g. object:)")
-        flat = flatten(doc)
+        # the renderer's camera (pdm-sim run --video) is not a parameter: pdm.io.rig.config_camera reads it
+        flat = flatten({k: v for k, v in doc.items() if k != "camera"})
         config_dir = path.parent
     over = parse_overrides(overrides)
     if MATERIAL_PATH in over:
