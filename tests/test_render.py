@@ -37,3 +37,93 @@ def test_rendered_run_is_tracked_back(tmp_path, capsys):
     err = np.hypot(run.xy[:, 0] - x, run.xy[:, 1] - y)
     assert len(run.t) >= 0.9 * 0.8 * 30
     assert np.sqrt(np.mean(err**2)) < 2e-3  # measured 2026-12-16: see benchmarks/README.md (tracking)
+
+
+def _config_with_camera(tmp_path, camera: str) -> Path:
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text((ROOT / "configs" / "paper_basic.yaml").read_text() + camera)
+    return cfg
+
+
+def test_config_camera_section_replaces_the_rigs_camera(tmp_path):
+    from pdm.io.config import load_config
+    from pdm.io.rig import config_camera, load_rig
+
+    rig = load_rig(ROOT / "rigs" / "basic.yaml")
+    plain = config_camera(ROOT / "configs" / "paper_basic.yaml", rig)
+    assert plain == rig  # no camera: section -> the shipped rig's oblique camera
+    cfg = _config_with_camera(
+        tmp_path,
+        "camera: {width: 320, height: 240, fovy: 50 deg, position: [0 m, -1 m, 1 m], look_at: [0 m, 0.3 m, 0 m], fps: 10}\n",
+    )
+    got = config_camera(cfg, rig)
+    assert (got.camera.width, got.camera.height) == (320, 240)
+    assert np.degrees(got.camera.fovy) == pytest.approx(50.0)
+    assert got.pose.position == pytest.approx((0.0, -1.0, 1.0)) and got.render.fps == 10
+    assert got.markers == rig.markers and got.render.noise == rig.render.noise
+    # a section that gives only the pose keeps the rig's intrinsics
+    cfg2 = _config_with_camera(tmp_path, "camera: {position: [0 m, -1 m, 1 m], look_at: [0 m, 0 m, 0 m]}\n")
+    only_pose = config_camera(cfg2, rig)
+    assert only_pose.camera.width == 1280 and np.allclose(only_pose.camera.K, rig.camera.K)
+    # the parameters are unchanged by the section (it is the renderer's, not the model's)
+    assert load_config(cfg) == load_config(ROOT / "configs" / "paper_basic.yaml")
+
+
+@pytest.mark.parametrize(
+    "camera,needle",
+    [
+        ("camera: {fovy: 40}\n", "cfg.yaml camera.fovy"),
+        ("camera: {width: 321}\n", "must be even"),
+        ("camera: {position: [0 m, 0 m, 1 m]}\n", "give both position and look_at"),
+        ("camera: {zoom: 2}\n", "unknown key"),
+        ("camera: {fps: 0}\n", "cfg.yaml camera.fps"),
+    ],
+)
+def test_config_camera_bad_input(tmp_path, capsys, camera, needle):
+    cfg = _config_with_camera(tmp_path, camera)
+    out = tmp_path / "v.mp4"
+    assert main(["run", str(cfg), "--model", "paper", "--video", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_twin_renders_its_own_state(tmp_path, capsys):
+    """run --model twin --video: the body's pose is the twin's qpos (its wheels' spin as simulated), seen from the
+    config's camera: section (a small, short clip)."""
+    import av
+
+    import pdm
+    from pdm.models.batch import twin_record_one
+    from pdm.report.rendering import _poses
+
+    p = pdm.replace(pdm.load_config(ROOT / "configs" / "paper_basic.yaml"), {"simulation.duration": 0.4})
+    p = pdm.replace(p, {"simulation.n_frames": 41, "twin.backend": "mujoco"})
+    traj, rec = pdm.simulate(p, "twin"), twin_record_one(p)
+    t = np.asarray(traj.t)
+    pos, quat, _xy, _h = _poses(p, traj, t, rec.qpos)
+    q = np.asarray(rec.qpos)
+    np.testing.assert_allclose(pos, q[:, :3], atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(quat * q[:, 3:], axis=1)), 1.0, atol=1e-9)  # the same rotation
+    # the rolling reconstruction agrees on the axle's direction (the spin is the twin's own)
+    _, quat_r, _, _ = _poses(p, traj, t)
+    from scipy.spatial.transform import Rotation
+
+    ax_twin = Rotation.from_quat(quat, scalar_first=True).as_matrix()[:, :, 0]
+    ax_roll = Rotation.from_quat(quat_r, scalar_first=True).as_matrix()[:, :, 0]
+    assert np.degrees(np.arccos(np.clip(np.sum(ax_twin * ax_roll, 1), -1, 1))).max() < 0.5
+
+    cfg = _config_with_camera(
+        tmp_path,
+        "camera: {width: 320, height: 240, fovy: 45 deg, position: [-0.8 m, -0.5 m, 0.8 m], "
+        "look_at: [0 m, 0.1 m, 0 m], fps: 10}\n",
+    )
+    video = tmp_path / "twin.mp4"
+    args = ["run", str(cfg), "--model", "twin", "--set", "simulation.duration=0.4 s", "--video", str(video)]
+    assert main(args) == 0
+    with av.open(str(video)) as c:
+        s = c.streams.video[0]
+        n = sum(1 for _ in c.decode(s))
+        assert (s.codec_context.width, s.codec_context.height) == (320, 240)
+    assert n == 3 + 4 + 1  # 0.3 s lead-in and 0.4 s of the run at the config's 10 fps

@@ -67,7 +67,7 @@ def cmd_run(args) -> int:
     from ..io.examples import examples_root
     from ..io.files import atomic_write
     from ..io.outputs import check_distinct_targets, trajectory_csv
-    from ..io.rig import load_rig
+    from ..io.rig import config_camera, load_rig
     from ..models.batch import MODELS, simulate
     from ..report.figures import run_figure
     from ..report.snapshots import render_snapshots
@@ -90,6 +90,8 @@ def cmd_run(args) -> int:
     if args.rig and not args.video:
         raise UsageError("--rig: only with --video")
     rig = load_rig(args.rig or examples_root() / "rigs" / "basic.yaml") if args.video else None
+    if rig is not None:
+        rig = config_camera(args.config, rig)  # the config's camera: section, if any, over the rig's
     if args.video:
         from ..report.rendering import render_run
     if rig is not None and (rig.camera is None or rig.pose is None):
@@ -114,7 +116,12 @@ def cmd_run(args) -> int:
                 render_snapshots(params, traj, args.snapshots, model=args.model)
             if args.video:
                 phase("rendering the video (MuJoCo offscreen)")
-                render_run(params, traj, rig, args.video, rig.camera, rig.pose)
+                qpos = None
+                if args.model == "twin":  # the twin's own state: its wheels' spin (and slip) as simulated
+                    from ..models.batch import twin_record_one
+
+                    qpos = twin_record_one(params).qpos
+                render_run(params, traj, rig, args.video, rig.camera, rig.pose, qpos=qpos)
     if args.json:
         print(json.dumps(res, indent=2, allow_nan=False))
     else:

@@ -17,7 +17,7 @@ from ..vision.detect import aruco_dictionary
 from ..vision.rig import CameraModel, CameraPose, Marker, RenderSettings, Rig, Target, intrinsics_from_fov
 from .files import read_yaml
 
-__all__ = ["camera_yaml", "load_camera", "load_rig"]
+__all__ = ["CONFIG_CAMERA_KEYS", "camera_yaml", "config_camera", "load_camera", "load_rig"]
 
 MAX_MARKERS = 1000
 MAX_PIXELS = 8192  # a side of the camera's image
@@ -211,3 +211,45 @@ def load_rig(path: str | Path) -> Rig:
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))
+
+
+#: What a run config's ``camera:`` section may set (``pdm-sim run CONFIG --video``; docs/tracking.md).
+CONFIG_CAMERA_KEYS = ("width", "height", "fovy", "position", "look_at", "fps")
+
+
+def config_camera(config: str | Path, rig: Rig) -> Rig:
+    """``rig`` with the camera of the run config's optional ``camera:`` section (``width``, ``height`` [px],
+    ``fovy`` [angle], ``position`` and ``look_at`` [3 lengths, surface frame], ``fps``): what the section gives
+    replaces the rig's; what it leaves out stays the rig's (the shipped rig's oblique camera by default). A new
+    resolution or field of view makes an ideal camera (no distortion). Bad values: one ConfigError line naming
+    the config file and field."""
+    path = Path(config)
+    doc = read_yaml(path, "config", "a YAML mapping of sections")
+    d = doc.get("camera") if isinstance(doc, dict) else None
+    if d is None:
+        return rig
+    where = f"{path.name} camera"
+    _keys(d, CONFIG_CAMERA_KEYS, (), where)
+    cam, pose, render = rig.camera, rig.pose, rig.render
+    if any(k in d for k in ("width", "height", "fovy")):
+        w = _int(d["width"], f"{where}.width", 16, MAX_PIXELS) if "width" in d else (cam.width if cam else 1280)
+        h = _int(d["height"], f"{where}.height", 16, MAX_PIXELS) if "height" in d else (cam.height if cam else 720)
+        for k, v in (("width", w), ("height", h)):
+            if v % 2:
+                raise ConfigError(f"{where}.{k}", v, "must be even (H.264 video)")
+        if "fovy" in d:
+            fovy = parse_quantity(d["fovy"], "angle", f"{where}.fovy")
+            if not 0.01 < fovy < 3.0:
+                raise ConfigError(f"{where}.fovy", d["fovy"], "must be between 0.6 and 170 deg")
+        else:
+            fovy = cam.fovy if cam is not None else float(np.radians(40.0))
+        cam = intrinsics_from_fov(w, h, fovy)
+    if "position" in d or "look_at" in d:
+        if ("position" in d) != ("look_at" in d):
+            raise ConfigError(where, "", "give both position and look_at, or neither")
+        pose = CameraPose(_vec(d["position"], 3, f"{where}.position"), _vec(d["look_at"], 3, f"{where}.look_at"))
+        if np.allclose(pose.position, pose.look_at):
+            raise ConfigError(f"{where}.look_at", d["look_at"], "must differ from the position")
+    if "fps" in d:
+        render = render._replace(fps=_num(d["fps"], f"{where}.fps", 1, 240))
+    return rig._replace(camera=cam, pose=pose, render=render)

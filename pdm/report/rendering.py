@@ -5,9 +5,9 @@ with the rig's ArUco markers textured on the platform and on the wheels' outer f
 GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``), tried in that order. The GL context is made
 here (:class:`_Offscreen`), so it does not matter whether ``mujoco`` was imported before.
 
-The object's pose per frame comes from any model's :class:`~pdm.Trajectory` (the wheel centres give the axle;
-the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small): so the twin and
-the rigid models render alike. :func:`render_run` returns the ground truth (small wheel centre, heading per frame)
+The object's pose per frame comes from the twin's own free-joint state (``qpos``: its wheels' spin, slip and
+tilt as simulated) or, for the rigid models, from the :class:`~pdm.Trajectory` (the wheel centres give the axle;
+the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small). :func:`render_run` returns the ground truth (small wheel centre, heading per frame)
 that the tracking tests and benchmarks compare with.
 """
 
@@ -140,13 +140,25 @@ def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> 
 """
 
 
-def _poses(p: Params, traj, times):
-    """Body (mocap) position and quaternion per time [s] (clamped to the run), small centre xy, heading."""
+def _poses(p: Params, traj, times, qpos=None):
+    """Body (mocap) position and quaternion per time [s] (clamped to the run), small centre xy, heading.
+
+    ``qpos`` (F, 7) on ``traj.t``: the twin's own free-joint state (CoG position [m], quaternion w, x, y, z; the
+    render body's frame is the twin's: origin at the CoG, x along the axle), interpolated linearly and by slerp
+    (scipy); without it the pose is rebuilt from the wheel centres and the rolling spin."""
     t = np.asarray(traj.t)
     sc, bc = np.asarray(traj.small_center), np.asarray(traj.big_center)
     tc = np.clip(times, t[0], t[-1])
     s = np.stack([np.interp(tc, t, sc[:, k]) for k in range(3)], 1)
     b = np.stack([np.interp(tc, t, bc[:, k]) for k in range(3)], 1)
+    heading = np.arctan2(b[:, 1] - s[:, 1], b[:, 0] - s[:, 0])
+    if qpos is not None:
+        from scipy.spatial.transform import Rotation, Slerp
+
+        q = np.asarray(qpos, float)
+        pos = np.stack([np.interp(tc, t, q[:, k]) for k in range(3)], 1)
+        rot = Slerp(t, Rotation.from_quat(q[:, 3:7], scalar_first=True))(tc)
+        return pos, rot.as_quat(scalar_first=True), s[:, :2], np.unwrap(heading)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(sc, axis=0), axis=1))])
     spin = -np.interp(tc, t, arc) / float(p.object.r_small)
     x_s = float(object_layout(p)["x_small"])
@@ -160,7 +172,6 @@ def _poses(p: Params, traj, times):
         R = np.stack([e, y, z], axis=1) @ np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
         pos.append(s[i] - x_s * e)
         quat.append(_quat(R))
-    heading = np.arctan2(b[:, 1] - s[:, 1], b[:, 0] - s[:, 0])
     return np.array(pos), np.array(quat), s[:, :2], np.unwrap(heading)
 
 
@@ -213,9 +224,10 @@ class _Offscreen:
         self.ctx.free()
 
 
-def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0):
+def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0, qpos=None):
     """(iterator of RGB uint8 (h, w, 3) frames, GroundTruth without ``seconds``) of a run: ``rig.render.lead_in`` s
-    at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light)."""
+    at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light).
+    ``qpos`` (F, 7): the twin's own state on ``traj.t`` (see :func:`_poses`), else the rolling spin."""
     import mujoco
 
     rs = rig.render
@@ -241,7 +253,7 @@ def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose,
             with _Offscreen(model, cam.width, cam.height) as r:
                 for t0 in times:
                     ts = np.maximum(t0 + sub, 0.0)
-                    pos, quat, _, _ = _poses(p, traj, ts)
+                    pos, quat, _, _ = _poses(p, traj, ts, qpos)
                     acc = np.zeros((cam.height, cam.width, 3))
                     for k in range(len(ts)):
                         data.mocap_pos[0], data.mocap_quat[0] = pos[k], quat[k]
@@ -265,10 +277,12 @@ def render_run(
     pose: CameraPose,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
+    qpos=None,
 ) -> GroundTruth:
-    """Render a run to an H.264 MP4 at ``out`` (written atomically) and return its ground truth."""
+    """Render a run to an H.264 MP4 at ``out`` (written atomically) and return its ground truth; ``qpos``: the
+    twin's own state (:func:`render_frames`)."""
     start = time.perf_counter()
-    frames, truth = render_frames(p, traj, rig, cam, pose, seed)
+    frames, truth = render_frames(p, traj, rig, cam, pose, seed, qpos)
 
     def counted():
         for i, f in enumerate(frames):
