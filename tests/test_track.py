@@ -444,3 +444,43 @@ def test_photo_folder_with_times(tmp_path, capsys):
     ra, rb = read_trajectory(a), read_trajectory(b)
     np.testing.assert_allclose(rb.xy, ra.xy, atol=1e-9)
     np.testing.assert_allclose(rb.t, ra.t, atol=1e-5)  # the times file holds microseconds
+
+
+def test_photo_folder_with_exif_times(tmp_path, capsys):
+    """A folder of JPEG photos with EXIF DateTimeOriginal + SubSecTimeOriginal (no times.csv) tracks like the same
+    photos with a times.csv; one photo without EXIF is refused with one line."""
+    import shutil
+
+    import cv2
+    from PIL import Image
+
+    from pdm.io.measurements import read_trajectory
+    from pdm.io.video import read_frames
+
+    video, rig_file = _write_synthetic(tmp_path)
+    exif_dir, csv_dir = tmp_path / "exif", tmp_path / "csv"
+    exif_dir.mkdir()
+    lines = ["file,t [ms]"]
+    for k, (t, g) in enumerate(read_frames(video)):
+        ms = round(t * 1e3)
+        im = Image.fromarray(cv2.cvtColor(g, cv2.COLOR_GRAY2RGB))
+        ex = Image.Exif()
+        ex.get_ifd(0x8769)[0x9003] = f"2026:12:16 10:00:{ms // 1000:02d}"
+        ex.get_ifd(0x8769)[0x9291] = f"{ms % 1000:03d}"
+        im.save(exif_dir / f"img{k:03d}.jpg", quality=95, exif=ex)
+        lines.append(f"img{k:03d}.jpg,{ms}")
+    shutil.copytree(exif_dir, csv_dir)
+    (csv_dir / "times.csv").write_text("\n".join(lines) + "\n")
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["track", str(exif_dir), "--rig", str(rig_file), "--out", str(a)]) == 0
+    assert main(["track", str(csv_dir), "--rig", str(rig_file), "--out", str(b)]) == 0
+    ra, rb = read_trajectory(a), read_trajectory(b)
+    np.testing.assert_allclose(ra.xy, rb.xy, atol=1e-9)
+    np.testing.assert_allclose(ra.t, rb.t, atol=1e-9)
+    capsys.readouterr()
+    Image.open(exif_dir / "img005.jpg").save(exif_dir / "img005.jpg", quality=95)  # its EXIF dropped
+    c = tmp_path / "c.csv"
+    assert main(["track", str(exif_dir), "--rig", str(rig_file), "--out", str(c)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "times.csv" in err and "not in img005.jpg" in err, err
+    assert not c.exists()

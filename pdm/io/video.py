@@ -2,7 +2,8 @@
 wheel bundles FFmpeg: nothing to install by hand).
 
 Bad input is one :class:`~pdm.ConfigError` line naming the file: unreadable or empty, a codec the installed
-decoder cannot read, a photo folder without times (``times.csv``: ``file,t [s]``).
+decoder cannot read, a photo folder without times (``times.csv``: ``file,t [s]``, else every photo's EXIF
+DateTimeOriginal with SubSecTimeOriginal, read by Pillow).
 """
 
 from __future__ import annotations
@@ -52,7 +53,19 @@ def _photo_times(folder: Path) -> tuple[list[Path], list[float]]:
         raise ConfigError(folder.name, str(folder), f"holds no photos ({', '.join(PHOTO_SUFFIXES)})")
     tf = folder / "times.csv"
     if not tf.is_file():
-        raise ConfigError(folder.name, str(folder), "a folder of photos needs times.csv (columns: file,t [s])")
+        ts = [_exif_time(p) for p in photos]
+        missing = [p.name for p, t in zip(photos, ts) if t is None]
+        if missing:
+            raise ConfigError(
+                folder.name,
+                str(folder),
+                "a folder of photos needs times.csv (columns: file,t [s]) or EXIF DateTimeOriginal in every photo "
+                f"(not in {missing[0]})",
+            )
+        ts = [t - ts[0] for t in ts]
+        if np.any(np.diff(ts) <= 0):
+            raise ConfigError(folder.name, "EXIF", "times must increase with the file names (add SubSecTimeOriginal)")
+        return photos, ts
     rows = [r for r in csv.reader(read_text(tf, tf.name).splitlines()) if r and not r[0].startswith("#")]
     if not rows or len(rows[0]) != 2:
         raise ConfigError(tf.name, rows[:1], "must have the header 'file,t [s]'")
@@ -69,6 +82,31 @@ def _photo_times(folder: Path) -> tuple[list[Path], list[float]]:
     if np.any(np.diff(ts) <= 0):
         raise ConfigError(tf.name, "", "times must increase with the file names")
     return photos, ts
+
+
+EXIF_IFD, DATETIME_ORIGINAL, SUBSEC_ORIGINAL = 0x8769, 0x9003, 0x9291  # EXIF 2.3 tags (Pillow's ExifTags)
+
+
+def _exif_time(photo: Path) -> float | None:
+    """A photo's EXIF DateTimeOriginal plus SubSecTimeOriginal as seconds since the epoch (the camera's clock, no
+    time zone: only differences are used), or None when the photo has none (Pillow reads the tags)."""
+    import datetime
+
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(photo) as im:
+            ifd = im.getexif().get_ifd(EXIF_IFD)
+    except (OSError, UnidentifiedImageError, ValueError):
+        return None
+    raw, sub = ifd.get(DATETIME_ORIGINAL), ifd.get(SUBSEC_ORIGINAL)
+    try:
+        t = datetime.datetime.strptime(str(raw).strip("\x00 "), "%Y:%m:%d %H:%M:%S")
+    except ValueError:
+        return None
+    digits = "".join(ch for ch in str(sub or "") if ch.isdigit())
+    frac = int(digits) / 10 ** len(digits) if digits else 0.0
+    return t.replace(tzinfo=datetime.UTC).timestamp() + frac
 
 
 def probe(path: str | Path) -> VideoInfo:
