@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import ConfigError, UsageError
-from .common import free_from_flags, start_jax
+from .common import check_output_path, free_from_flags, start_jax
 
 __all__ = ["register"]
 
@@ -20,6 +20,9 @@ def register(sub):
     p.add_argument("--data", action="append", default=[], metavar="FILE.csv", help="tracked run or summary CSV")
     p.add_argument("--video", metavar="VIDEO", help="track this clip first (pdm-sim track) and fit its run; with --rig")
     p.add_argument("--rig", metavar="RIG.yaml", help="--video: the rig file")
+    p.add_argument(
+        "--overlay", metavar="FILE.png|mp4", help="--video: the clip with the tracked and the fitted paths drawn on"
+    )
     p.add_argument("--base", metavar="CONFIG", help="base config with the fixed parameters")
     p.add_argument("--model", default=None, help="rolling | twin | paper (default rolling)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
@@ -89,8 +92,26 @@ def _tracked_video(args, tmp: str):
         raise UsageError("--video: use --data/--base/--free, not a SPEC.yaml")
     tr = track_file(args.video, args.rig, progress=not args.json)
     csv = Path(tmp) / (Path(args.video).stem + "_tracked.csv")
-    csv.write_text(tracked_csv(tr, args.video))
+    csv.write_text(tracked_csv(tr, args.video, args.rig))
     args.data = [*args.data, str(csv)]
+    args.tracked_clip = (args.video, args.rig, len(args.data) - 1)  # --overlay: the clip, rig and dataset index
+
+
+def _write_overlay(args, result):
+    """--overlay: the tracked clip with the fitted model's path (PNG: the last tracked frame; MP4: every frame)."""
+    from ..io.files import atomic_write
+    from ..io.rig import load_rig
+    from ..io.tracking import track_file
+    from ..io.video import probe, write_video
+    from ..report.overlay import fitted_path, overlay_frames, overlay_png
+
+    video, rig_file, i = args.tracked_clip
+    tr = track_file(video, rig_file, progress=False)  # kept from the tracking above: not tracked again
+    rig, path = load_rig(rig_file), fitted_path(result, i, tr)
+    if args.overlay.lower().endswith(".png"):
+        atomic_write(args.overlay, overlay_png(video, tr, rig, int(tr.frame[-1]), path))
+    else:
+        write_video(args.overlay, overlay_frames(video, tr, rig, fitted=path), probe(video).fps or 30.0)
 
 
 def cmd_fit(args) -> int:
@@ -105,7 +126,10 @@ def cmd_fit(args) -> int:
         raise UsageError(f"--max-iter: {args.max_iter}: must be from 1 to 100000")
     if args.rig and not args.video:
         raise UsageError("--rig: only with --video")
+    if args.overlay and not (args.video or getattr(args, "tracked_clip", None)):
+        raise UsageError("--overlay: only with --video")
     if args.video:
+        check_output_path(args.overlay, (".png", ".mp4"), "--overlay", args.overwrite)
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
@@ -143,12 +167,16 @@ def cmd_fit(args) -> int:
     if args.out:
         for name, data in render(result).items():
             atomic_write(Path(args.out) / name, data)
+    if args.overlay:
+        _write_overlay(args, result)
     if args.json:
         print(json.dumps(result.to_json(), indent=2, allow_nan=False))
     else:
         print_human(result)
         if args.out:
             print(f"wrote {args.out}/report.md, result.json and plots")
+        if args.overlay:
+            print(f"wrote {args.overlay}")
     if not result.converged:
         print(f"pdm-sim fit: warning: {result.message}", file=sys.stderr)
         return 1

@@ -78,7 +78,7 @@ def cmd_track(args) -> int:
     tr = track_file(args.video, args.rig, args.per_frame, progress=not args.json)
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
-    atomic_write(args.out, tracked_csv(tr, args.video))
+    atomic_write(args.out, tracked_csv(tr, args.video, args.rig))
     after = tr.frames - int(tr.frame.min())  # frames from the release on
     if len(tr.t) < 0.5 * after:
         print(
@@ -89,15 +89,11 @@ def cmd_track(args) -> int:
     if args.overlay:
         from ..io.rig import load_rig
         from ..io.video import probe, write_video
-        from ..report.overlay import overlay_frames
+        from ..report.overlay import overlay_frames, overlay_png
 
         rig = load_rig(args.rig)
         if args.overlay.lower().endswith(".png"):
-            import cv2
-
-            frame = next(overlay_frames(args.video, tr, rig, only=int(tr.frame[len(tr.frame) // 2])))
-            _ok, png = cv2.imencode(".png", frame[:, :, ::-1])
-            atomic_write(args.overlay, png.tobytes())
+            atomic_write(args.overlay, overlay_png(args.video, tr, rig, int(tr.frame[len(tr.frame) // 2])))
         else:
             write_video(args.overlay, overlay_frames(args.video, tr, rig), probe(args.video).fps or 30.0)
     summary = {

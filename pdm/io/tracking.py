@@ -4,6 +4,8 @@ numerics (:mod:`pdm.vision`), and the tracked-run CSV that :mod:`pdm.io.measurem
 from __future__ import annotations
 
 import sys
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -13,7 +15,7 @@ from ..vision.track import Track, track
 from .rig import load_rig
 from .video import probe, read_frames
 
-__all__ = ["LONG_CLIP", "track_file", "tracked_csv"]
+__all__ = ["LONG_CLIP", "TrackedSource", "track_file", "tracked_csv", "tracked_source"]
 
 LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
 ROI_HALF, ROI_SCALE = 160, 3  # px, x: the second look for the wheels' targets, around where they were last seen
@@ -35,12 +37,27 @@ def _project_origin(d, rig, origin):
     return uv.reshape(2)
 
 
-def tracked_csv(tr: Track, source: str) -> str:
+class TrackedSource(NamedTuple):
+    """Where a tracked-run CSV came from (its header): the ``video`` and the ``rig`` file, absolute paths."""
+
+    video: Path
+    rig: Path
+
+
+SOURCE_PREFIX = "# clip: "  # the header line naming the clip and the rig (read back by tracked_source)
+
+
+def tracked_csv(tr: Track, source: str, rig: str | None = None) -> str:
     """The tracked-run CSV (pdm.io.measurements): t [s], x, y [mm], heading [deg], sigma_xy [mm],
-    sigma_heading [deg]; a comment header names the source, the release and the gaps."""
+    sigma_heading [deg]; a comment header names the source, the release and the gaps, and (with ``rig``) the clip
+    and rig files as absolute paths, so that a fit's report can draw its fitted path on the clip."""
     lines = [
         f"# tracked by pdm-sim track from {source}: {tr.frames} frames, release at {tr.t_release:.4f} s of the clip,",
         f"# {len(tr.t)} frames written after the release, {tr.gaps} gaps (frames without a target; not filled)",
+    ]
+    if rig is not None:
+        lines.append(f"{SOURCE_PREFIX}{Path(source).resolve()} | rig: {Path(rig).resolve()}")
+    lines += [
         "t [s],x [mm],y [mm],heading [deg],sigma_xy [mm],sigma_heading [deg]",
     ]
     for t, (x, y), h, s, sh in zip(
@@ -50,8 +67,49 @@ def tracked_csv(tr: Track, source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def tracked_source(csv_path: str | Path) -> TrackedSource | None:
+    """The clip and rig a tracked-run CSV names in its header (:func:`tracked_csv`), or None (another CSV, or
+    files that are gone)."""
+    try:
+        with open(csv_path, encoding="utf-8") as f:
+            for line in f:
+                if not line.startswith("#"):
+                    return None
+                if line.startswith(SOURCE_PREFIX):
+                    video, sep, rig = line[len(SOURCE_PREFIX) :].rstrip("\n").partition(" | rig: ")
+                    src = TrackedSource(Path(video), Path(rig))
+                    return src if sep and src.video.exists() and src.rig.is_file() else None
+    except (OSError, UnicodeDecodeError):
+        return None
+    return None
+
+
+_CACHE: dict[tuple, Track] = {}  # the last clip tracked in this process (a fit's report draws it again)
+
+
 def track_file(video: str, rig_path: str, per_frame: bool = False, progress: bool = True) -> Track:
-    """Decode, detect and track one clip (every check before the work where possible)."""
+    """Decode, detect and track one clip (every check before the work where possible). The last result is kept
+    for the same files (paths, sizes and modification times) in this process: ``fit --video`` tracks, fits and
+    then draws the clip with the fitted path without tracking it twice."""
+
+    def stamp(f):
+        st = Path(f).stat()
+        return (str(Path(f).resolve()), st.st_size, st.st_mtime_ns)
+
+    try:
+        key = (stamp(video), stamp(rig_path), per_frame)
+    except OSError:
+        key = None  # a missing file: the checks below say so
+    if key is not None and key in _CACHE:
+        return _CACHE[key]
+    tr = _track_file(video, rig_path, per_frame, progress)
+    if key is not None:
+        _CACHE.clear()
+        _CACHE[key] = tr
+    return tr
+
+
+def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> Track:
     from tqdm import tqdm
 
     rig = load_rig(rig_path)
