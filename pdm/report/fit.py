@@ -14,6 +14,7 @@ from ..core.params import field_info
 from ..core.units import format_quantity
 from ..inverse import stats as _stats
 from .figures import mpl, png_bytes
+from .overlay import with_fit_overlays
 
 __all__ = ["figures", "fmt", "print_human", "render", "report_markdown"]
 
@@ -31,7 +32,7 @@ def render(result) -> dict[str, bytes | str]:
     """Every file of a fit's output folder by name: result.json, report.md, fit_<label>.png (data vs fitted),
     residuals_<label>.png and convergence.png (the caller writes them: :func:`pdm.io.outputs.write_folder`)."""
     files: dict[str, bytes | str] = {"result.json": json.dumps(result.to_json(), indent=2, allow_nan=False) + "\n"}
-    figs = figures(result)
+    figs = with_fit_overlays(result, figures(result))  # a tracked clip with the fitted path (issue 18)
     files.update(figs)
     files["report.md"] = report_markdown(result, list(figs))
     return files
