@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 import time
@@ -43,7 +44,7 @@ HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
 FACE_YAW = math.radians(-65.0)  # camera yaw looking along the small wheel's outer-face normal mid-run (heading ~25 deg)
 
 
-def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_range=math.pi):
+def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_range=math.pi, rig_path=None):
     import pdm
     from pdm.io.rig import load_rig
     from pdm.report.rendering import render_run, target_rig
@@ -54,7 +55,7 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_ran
     p = pdm.replace(base, {**truth, **world, "twin.backend": "mujoco"})
     p = pdm.replace(p, {"simulation.duration": duration, "simulation.n_frames": round(duration / 0.005) + 1})
     traj = pdm.simulate(p, "twin")
-    rig = target_rig(load_rig(ROOT / "rigs" / "basic.yaml"), p, traj)
+    rig = target_rig(load_rig(rig_path or ROOT / "rigs" / "basic.yaml"), p, traj)
     elev = math.radians(rng.uniform(25, 70))
     yaw = FACE_YAW + rng.uniform(-yaw_range, yaw_range)
     dist = float(rng.uniform(1.0, 2.0))
@@ -91,7 +92,8 @@ def _rig_yaml(rig) -> str:
     lines.append("targets:")
     for t in rig.targets:
         lines.append(
-            f"  - {{id: {t.id}, wheel: {t.wheel}, size: {mm(t.size)}, height: {mm(t.height)}, offset: {mm(t.offset)}}}"
+            f"  - {{id: {t.id}, wheel: {t.wheel}, face: {t.face}, size: {mm(t.size)}, height: {mm(t.height)}, "
+            f"offset: {mm(t.offset)}}}"
         )
     c = rig.camera
     lines += ["camera:", f"  width: {c.width}", f"  height: {c.height}", f"  fovy: {math.degrees(c.fovy)!r} deg"]
@@ -103,6 +105,47 @@ def _rms_where(err, tr, which):
     alone ('big': L0 along the axle from it), None when there are none."""
     sel = tr.from_big if which == "big" else ~tr.from_big
     return float(np.sqrt(np.mean(err[sel] ** 2)) * 1e3) if sel.any() else None
+
+
+def _append(path, rec) -> None:
+    """One clip's record as a JSON line, flushed at once (``--records``)."""
+    if path:
+        rec = {**rec, "load_average": os.getloadavg()}
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(rec, default=float) + "\n")
+            fh.flush()
+
+
+def summarise(recs, duration=None, yaw_range=None) -> dict:
+    """The summary of clip records (this run's, or those read back from a ``--records`` file)."""
+    ok = [r for r in recs if "rms_mm" in r]
+    med = lambda key: float(np.median([r[key] for r in ok])) if ok else None  # noqa: E731
+    summary = {
+        "clips": len(recs),
+        "tracked_clips": len(ok),
+        "duration_s": duration,
+        "yaw_range_deg": yaw_range,
+        "rms_mm_median": med("rms_mm"),
+        "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
+        "rms_heading_deg_median": med("rms_heading_deg"),
+        "tracked_fraction_median": med("tracked_fraction"),
+        "track_fps_median": med("track_fps"),
+        "render_s_per_frame_median": float(np.median([r["render_s"] / r["frames"] for r in recs])) if recs else None,
+    }
+    if recs:
+        summary["render_s_6s_clip"] = summary["render_s_per_frame_median"] * 181
+    for k in HIDDEN:
+        fits = [r["fit"][k] for r in ok if "fit" in r]
+        if fits:
+            summary[f"coverage_{k}"] = float(np.mean([f["ci95"][0] <= f["truth"] <= f["ci95"][1] for f in fits]))
+            summary[f"half_width_rel_{k}"] = float(
+                np.median([(f["ci95"][1] - f["ci95"][0]) / 2 / f["truth"] for f in fits])
+            )
+            summary[f"error_rel_median_{k}"] = float(
+                np.median([abs(f["value"] - f["truth"]) / f["truth"] for f in fits])
+            )
+            summary[f"fitted_clips_{k}"] = len(fits)
+    return summary
 
 
 def main(argv=None) -> int:
@@ -118,6 +161,12 @@ def main(argv=None) -> int:
         help="camera yaw uniform within +/- this many deg of the small wheel's face normal (default 180: any yaw)",
     )
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--rig", metavar="RIG.yaml", help="the rig rendered and tracked (default: rigs/basic.yaml)")
+    ap.add_argument(
+        "--records",
+        metavar="FILE.jsonl",
+        help="append each clip's record here as one JSON line as soon as it is done (a partial run still counts)",
+    )
     ap.add_argument("--frames", metavar="DIR", help="save each clip's middle frame here as PNG (to look at)")
     args = ap.parse_args(argv)
 
@@ -136,7 +185,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
         for i in range(args.clips):
-            clip = make_clip(rng, i, tmp, base, args.duration, yaw_range=math.radians(args.yaw_range))
+            clip = make_clip(
+                rng, i, tmp, base, args.duration, yaw_range=math.radians(args.yaw_range), rig_path=args.rig
+            )
             gt = clip["gt"]
             if args.frames:
                 import cv2
@@ -154,6 +205,8 @@ def main(argv=None) -> int:
                 tr = track_file(str(clip["video"]), str(clip["rig_file"]), progress=False)
             except Exception as e:  # a clip the tracker refuses is a data point, not a crash
                 recs.append({"i": i, "error": str(e), "render_s": gt.seconds, "frames": len(gt.t)})
+                recs[-1]["camera"] = clip["camera"]
+                _append(args.records, recs[-1])
                 print(f"[{i + 1}] refused: {e}", file=sys.stderr)
                 continue
             track_s = time.perf_counter() - ts
@@ -202,6 +255,7 @@ def main(argv=None) -> int:
                 except Exception as e:
                     rec["fit_error"] = str(e)
             recs.append(rec)
+            _append(args.records, rec)
             f = rec.get("fit", {})
             print(
                 f"[{i + 1}/{args.clips}] rms {rec['rms_mm']:.2f} mm, heading {rec['rms_heading_deg']:.2f} deg, "
@@ -214,30 +268,7 @@ def main(argv=None) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-    ok = [r for r in recs if "rms_mm" in r]
-    summary = {
-        "clips": len(recs),
-        "tracked_clips": len(ok),
-        "duration_s": args.duration,
-        "yaw_range_deg": args.yaw_range,
-        "rms_mm_median": float(np.median([r["rms_mm"] for r in ok])) if ok else None,
-        "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
-        "rms_heading_deg_median": float(np.median([r["rms_heading_deg"] for r in ok])) if ok else None,
-        "tracked_fraction_median": float(np.median([r["tracked_fraction"] for r in ok])) if ok else None,
-        "track_fps_median": float(np.median([r["track_fps"] for r in ok])) if ok else None,
-        "render_s_per_frame_median": float(np.median([r["render_s"] / r["frames"] for r in recs])),
-    }
-    summary["render_s_6s_clip"] = summary["render_s_per_frame_median"] * 181
-    for k in HIDDEN:
-        fits = [r["fit"][k] for r in ok if "fit" in r]
-        if fits:
-            summary[f"coverage_{k}"] = float(np.mean([f["ci95"][0] <= f["truth"] <= f["ci95"][1] for f in fits]))
-            summary[f"half_width_rel_{k}"] = float(
-                np.median([(f["ci95"][1] - f["ci95"][0]) / 2 / f["truth"] for f in fits])
-            )
-            summary[f"error_rel_median_{k}"] = float(
-                np.median([abs(f["value"] - f["truth"]) / f["truth"] for f in fits])
-            )
+    summary = summarise(recs, args.duration, args.yaw_range)
     summary["machine"] = machine()
     for k, v in summary.items():
         if k != "machine":

@@ -188,16 +188,22 @@ def load_rig(path: str | Path) -> Rig:
             if abs(ma.center[0] - mb.center[0]) < gap and abs(ma.center[1] - mb.center[1]) < gap:
                 raise ConfigError(f"{f} platform[{a}]", f"id {ma.id}", f"overlaps the marker with id {mb.id}")
     tg = doc["targets"]
-    if not isinstance(tg, list) or not 1 <= len(tg) <= 2:
-        raise ConfigError(f"{f} targets", tg, "must be a list of one or two targets (wheel: small, big)")
+    if not isinstance(tg, list) or not 1 <= len(tg) <= 4:
+        raise ConfigError(f"{f} targets", tg, "must be a list of one to four targets (wheel: small, big)")
     targets = []
     for k, tdoc in enumerate(tg):
         w = f"{f} targets[{k}]"
-        _keys(tdoc, ("id", "wheel", "size", "height", "offset"), ("id", "wheel", "size", "height", "offset"), w)
+        allowed = ("id", "wheel", "face", "size", "height", "offset")
+        _keys(tdoc, allowed, ("id", "wheel", "size", "height", "offset"), w)
         i = _int(tdoc["id"], f"{w}.id", 0, n_ids - 1)
         claim(i, w)
-        if tdoc["wheel"] not in ("small", "big") or any(t.wheel == tdoc["wheel"] for t in targets):
+        face = tdoc.get("face", "outer")
+        if face not in ("outer", "inner"):
+            raise ConfigError(f"{w}.face", face, "must be outer or inner")
+        if tdoc["wheel"] not in ("small", "big"):
             raise ConfigError(f"{w}.wheel", tdoc["wheel"], "must be small or big, once each")
+        if any(t.wheel == tdoc["wheel"] and t.face == face for t in targets):
+            raise ConfigError(f"{w}.wheel", tdoc["wheel"], f"must be small or big, once each per face ({face})")
         size = _len(tdoc["size"], f"{w}.size")
         height = _len(tdoc["height"], f"{w}.height")
         offset = _len(tdoc["offset"], f"{w}.offset")
@@ -207,7 +213,7 @@ def load_rig(path: str | Path) -> Rig:
             raise ConfigError(f"{w}.height", tdoc["height"], "must be above the surface, at most 2 m")
         if not 0 <= offset <= 1:
             raise ConfigError(f"{w}.offset", tdoc["offset"], "must be from 0 to 1 m")
-        targets.append(Target(i, size, str(tdoc["wheel"]), height, offset))
+        targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face)))
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))

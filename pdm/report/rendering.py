@@ -46,18 +46,19 @@ class GroundTruth(NamedTuple):
 
 
 def target_geometry(p: Params, traj) -> dict:
-    """Height above the surface and inward offset (surface-projected, to the wheel centre) of the outer-face
-    centres [m] at the release, for a rig file: ``{"small": (height, offset), "big": (height, offset),
+    """Height above the surface and offset (surface-projected, to the wheel centre) of the face centres [m] at the
+    release, for a rig file: ``{("small", "outer"): (height, offset), ... for both wheels and faces,
     "axle_length": L0}``."""
     sc, bc = np.asarray(traj.small_center)[0], np.asarray(traj.big_center)[0]
     e = (bc - sc) / np.linalg.norm(bc - sc)
     hb = 0.5 * float(p.object.wheel_width)
     off = hb * float(np.hypot(e[0], e[1]))
-    return {
-        "small": (float(sc[2] - hb * e[2]), off),
-        "big": (float(bc[2] + hb * e[2]), off),
-        "axle_length": float(np.hypot(*(bc - sc)[:2])),
-    }
+    out: dict = {"axle_length": float(np.hypot(*(bc - sc)[:2]))}
+    for wheel, c in (("small", sc), ("big", bc)):
+        for face in ("outer", "inner"):
+            sign = Target(0, 0.0, wheel, 0.0, 0.0, face).normal_sign
+            out[(wheel, face)] = (float(c[2] + sign * hb * e[2]), off)
+    return out
 
 
 def default_pose(traj, elevation: float = 0.785, yaw: float = -0.524, distance=None) -> CameraPose:
@@ -103,9 +104,9 @@ def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> 
             f'material="m{m.id}"/>'
         )
     faces = []
-    for t, x, sign in ((rig.target("small"), xs - hb, -1), (rig.target("big"), xb + hb, 1)):
-        if t is None:
-            continue
+    for t in rig.targets:
+        sign = t.normal_sign
+        x = (xs if t.wheel == "small" else xb) + sign * hb
         f = tex / f"m{t.id}.png"
         assets.append(f'<texture name="t{t.id}" type="2d" file="{f}"/><material name="m{t.id}" texture="t{t.id}"/>')
         faces.append(
@@ -298,5 +299,5 @@ def target_rig(rig: Rig, p: Params, traj) -> Rig:
     """``rig`` with its object targets' heights, offsets and L0 set from the object of ``p`` (what a user measures
     on the real object; used where a run is rendered and tracked at known parameters)."""
     g = target_geometry(p, traj)
-    targets = tuple(Target(t.id, t.size, t.wheel, *g[t.wheel]) for t in rig.targets)
+    targets = tuple(Target(t.id, t.size, t.wheel, *g[(t.wheel, t.face)], t.face) for t in rig.targets)
     return rig._replace(targets=targets, axle_length=g["axle_length"])

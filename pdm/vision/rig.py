@@ -31,15 +31,23 @@ class Marker(NamedTuple):
 
 
 class Target(NamedTuple):
-    """An object target: ArUco ``id`` of side ``size`` [m], centred on the axle on the outer face of ``wheel``
-    ('small' | 'big'). ``height`` [m]: its centre's height above the surface; ``offset`` [m]: the distance, projected
-    on the surface, from its centre along the axle inwards to the wheel's centre (b/2 cos(alpha) for a face)."""
+    """An object target: ArUco ``id`` of side ``size`` [m], centred on the axle on the ``face`` ('outer' |
+    'inner') of ``wheel`` ('small' | 'big'). ``height`` [m]: its centre's height above the surface; ``offset`` [m]:
+    the distance, projected on the surface, from its centre along the axle to the wheel's centre (b/2 cos(alpha)
+    for a face)."""
 
     id: int
     size: float
     wheel: str
     height: float
     offset: float
+    face: str = "outer"
+
+    @property
+    def normal_sign(self) -> int:
+        """The face's outward normal along the axle direction e (small -> big wheel): -1 for the small wheel's
+        outer and the big wheel's inner face (they face the same way, L0 apart), +1 for the other two."""
+        return -1 if (self.wheel == "small") == (self.face == "outer") else 1
 
 
 class CameraModel(NamedTuple):
@@ -81,7 +89,7 @@ class RenderSettings(NamedTuple):
 
 class Rig(NamedTuple):
     """A whole rig: ArUco ``dictionary`` name (cv2.aruco, e.g. 'DICT_4X4_50'), platform ``markers`` (>= 4),
-    object ``targets`` (one per wheel face), ``axle_length`` [m] (L0: the wheel centres' distance projected on the
+    object ``targets`` (up to one per wheel face), ``axle_length`` [m] (L0: the wheel centres' distance projected on the
     surface), the ``camera`` (None: unknown), its optional ``pose`` and the render settings."""
 
     dictionary: str
@@ -93,8 +101,8 @@ class Rig(NamedTuple):
     render: RenderSettings = RenderSettings()
     source: str = ""
 
-    def target(self, wheel: str) -> Target | None:
-        return next((t for t in self.targets if t.wheel == wheel), None)
+    def target(self, wheel: str, face: str = "outer") -> Target | None:
+        return next((t for t in self.targets if t.wheel == wheel and t.face == face), None)
 
     @property
     def marker_ids(self) -> tuple[int, ...]:

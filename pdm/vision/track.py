@@ -8,9 +8,11 @@
    intersected with the plane at the target's height (not a floor homography, which is off by the height's
    parallax). The face's normal (the axle's direction) from the target's own pose (``SOLVEPNP_IPPE_SQUARE``),
    then refined by a least-squares fit of the square on its face (centre on that plane, heading, spin).
-3. The axle's heading from the two face centres where both are seen (both lie on the axle line), else from the
-   visible face's normal; the small wheel's centre from its own target, else from the big one minus L0 along the
-   axle. A frame where no target is seen is a gap (counted, never filled).
+3. The axle's heading from the face centres of both wheels where targets of both are seen (all face centres lie
+   on the axle line), else from the visible faces' normals; the small wheel's centre from its own targets, else
+   from the big wheel's minus L0 along the axle. A frame where no target is seen is a gap (counted, never
+   filled). Up to four targets (both faces of each wheel): the small wheel's outer and the big wheel's inner face
+   point the same way, so one camera sees two points on the axle L0 apart from either side.
 4. sigma: the reprojection residual of the target's and the platform's points [px] at the point's distance.
 5. Release: the start of motion (displacement over max(1 mm, 6 x the rest noise)), refined by a least-squares
    fit of uniform acceleration from rest, d = a/2 (t - t0)^2, over the first 50 mm.
@@ -195,7 +197,7 @@ def _target(corners, tgt, cam, R, t, alpha):
             best = (score, normal, err, xaxis)
     if not np.all(np.isfinite(centre)):
         return None
-    outward = -1.0 if tgt.wheel == "small" else 1.0
+    outward = float(tgt.normal_sign)
     e0 = outward * best[1]
     psi0 = float(np.arctan2(e0[1], e0[0]))
     u0 = np.array([-np.sin(psi0), np.cos(psi0), 0.0])
@@ -227,61 +229,75 @@ def _unit_xy(v):
     return v / n if n > 0 else np.full(2, np.nan)
 
 
+def _wheel_centre(group, e):
+    """A wheel's centre (2,) from its seen faces (target, face centre, ...): each moved along the axle ``e``."""
+    return np.mean([v[1][:2] - v[0].normal_sign * v[0].offset * e for v in group], axis=0)
+
+
+def _pooled(s) -> float:
+    """The sigma of the mean of independent estimates of sigmas ``s``."""
+    return float(np.sqrt(np.sum(np.square(s))) / len(s))
+
+
 def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, per_frame: bool = False) -> Track:
     """Track a clip (module docstring). ``dets``: per frame, in time order. Raises ConfigError (one line naming
     ``source``) on missing platform markers, a moving camera, object targets never found, no motion, or too few
     tracked frames after the release."""
     camfit = camera_pose(dets, rig, cam, source, per_frame)
-    small, big = rig.target("small"), rig.target("big")
+    targets = list(rig.targets)
     f = float(cam.K[1, 1])
-    # the axle's tilt from the two targets' heights (both on the axle line, L0 + offsets apart on the surface)
+    # the axle's tilt from a small-wheel and a big-wheel target's heights (face centres on the axle line, L0 +/- the
+    # offsets apart on the surface)
     alpha = 0.0
-    if small is not None and big is not None:
-        alpha = float(np.arctan2(big.height - small.height, rig.axle_length + small.offset + big.offset))
+    ts, tb = [g for g in targets if g.wheel == "small"], [g for g in targets if g.wheel == "big"]
+    if ts and tb:
+        s0, b0 = ts[0], tb[0]
+        run = rig.axle_length + b0.normal_sign * b0.offset - s0.normal_sign * s0.offset
+        alpha = float(np.arctan2(b0.height - s0.height, run))
     rows = []
     for i, d in enumerate(dets):
         R, t = camfit.R[i], camfit.t[i]
         if not np.all(np.isfinite(R)):
             continue
         p_rms = camfit.rms[i] if np.isfinite(camfit.rms[i]) else float(np.nanmedian(camfit.rms))
-        seen = {}
-        for tgt in (small, big):
-            if tgt is None:
-                continue
+        seen = []  # (target, face centre (3,), axle direction (2,), residual px, distance m)
+        for tgt in targets:
             c = d.find(tgt.id)
             if c is not None:
                 got = _target(c, tgt, cam, R, t, alpha)
                 if got is not None:
-                    seen[tgt.wheel] = (tgt, *got)
+                    seen.append((tgt, *got))
         if not seen:
             continue
-        if "small" in seen and "big" in seen:
-            e = _unit_xy(seen["big"][1] - seen["small"][1])
-        elif "small" in seen:
-            e = seen["small"][2]
-        else:
-            e = seen["big"][2]
+        sm = [v for v in seen if v[0].wheel == "small"]
+        bg = [v for v in seen if v[0].wheel == "big"]
+        if sm and bg:  # face centres of both wheels: all on the axle line, ~L0 apart
+            e = _unit_xy(np.mean([v[1] for v in bg], axis=0) - np.mean([v[1] for v in sm], axis=0))
+        else:  # one wheel's faces only: the heading from the squares' own tilt
+            e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
         if not np.all(np.isfinite(e)):
             continue
-        sig = {}
-        for w, (_tgt, centre, _n, res, dist) in seen.items():
+        sig = []
+        for _tgt, centre, _n, res, dist in seen:
             ray = centre - camera_center(R, t)
             grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
-            sig[w] = float(np.hypot(res, p_rms) * dist / f / grazing)
-        if "small" in seen:
-            xy = seen["small"][1][:2] + small.offset * e
-            s_xy = sig["small"]
+            sig.append(float(np.hypot(res, p_rms) * dist / f / grazing))
+        sig_s = [sg for v, sg in zip(seen, sig) if v[0].wheel == "small"]
+        sig_b = [sg for v, sg in zip(seen, sig) if v[0].wheel == "big"]
+
+        if sm:
+            xy = _wheel_centre(sm, e)
+            s_xy = _pooled(sig_s)
         else:
-            xy = seen["big"][1][:2] - (big.offset + rig.axle_length) * e
-        if "small" in seen and "big" in seen:
-            s_h = float(np.hypot(sig["small"], sig["big"]) / rig.axle_length)
+            xy = _wheel_centre(bg, e) - rig.axle_length * e
+        if sm and bg:
+            s_h = float(np.hypot(_pooled(sig_s), _pooled(sig_b)) / rig.axle_length)
         else:
-            w = "small" if "small" in seen else "big"
-            tgt, _c, _n, res, dist = seen[w]
+            tgt, _c, _n, res, dist = seen[0]
             s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
-            if w == "big":
-                s_xy = float(np.hypot(sig["big"], rig.axle_length * s_h))
-        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, len(seen) == 2, "small" not in seen))
+            if not sm:
+                s_xy = float(np.hypot(_pooled(sig_b), rig.axle_length * s_h))
+        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, bool(sm and bg), not sm))
     if not rows:
         ids = ", ".join(str(t.id) for t in rig.targets)
         raise ConfigError(source, f"{len(dets)} frames", f"object targets never found (expected ArUco IDs {ids})")

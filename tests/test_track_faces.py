@@ -1,0 +1,114 @@
+"""Targets on both faces of each wheel (rig ``face: inner``): the small wheel's outer and the big wheel's inner
+face point the same way, so one camera sees two points on the axle L0 apart; on exact and noisy synthetic
+detections the tracker's heading then comes from the two centres, not from one square's tilt."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdm.io.rig import load_rig
+from pdm.vision.camera import look_at, project
+from pdm.vision.detect import Detections
+from pdm.vision.rig import intrinsics_from_fov
+from pdm.vision.track import track
+
+ROOT = Path(__file__).resolve().parents[1]
+FOUR = """
+  - {id: 12, wheel: small, face: inner, size: 36 mm, height: 30.02 mm, offset: 13.99 mm}
+  - {id: 13, wheel: big, face: inner, size: 46 mm, height: 38.42 mm, offset: 13.99 mm}
+"""
+
+
+def _rig4(tmp_path):
+    text = (ROOT / "rigs" / "basic.yaml").read_text()
+    text = text.replace("offset: 13.99 mm}\ncamera:", "offset: 13.99 mm}" + FOUR.rstrip() + "\ncamera:")
+    f = tmp_path / "rig4.yaml"
+    f.write_text(text)
+    return load_rig(f)
+
+
+def _square(centre, normal, size, spin):
+    n = normal / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    u = np.cos(spin) * a + np.sin(spin) * b
+    v = np.cross(n, u)
+    h = size / 2
+    return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
+
+
+def _clip(rig, cam, R, t, ids, n=50, noise_px=0.0, seed=0):
+    """Detections of the targets ``ids`` while the object rolls on a circle (heading 0 -> 40 deg after 10 frames)."""
+    rng = np.random.default_rng(seed)
+    s, b = rig.target("small"), rig.target("big")
+    alpha = np.arctan2(b.height - s.height, rig.axle_length + s.offset + b.offset)
+    dets, truth = [], []
+    for k in range(n):
+        tt = (k - 10) / 30.0
+        th = 0.0 if tt <= 0 else np.radians(40.0) * min(1.0, (tt / 1.3) ** 2)
+        e = np.array([np.cos(th), np.sin(th)])
+        e3 = np.array([np.cos(alpha) * e[0], np.cos(alpha) * e[1], np.sin(alpha)])
+        sc = np.array([-0.852 + 0.852 * np.cos(th), 0.852 * np.sin(th)])
+        centres = {"small": sc, "big": sc + rig.axle_length * e}
+        got_ids, corners = [m.id for m in rig.markers], [project(m.corners(), cam, R, t) for m in rig.markers]
+        for tgt in rig.targets:
+            if tgt.id not in ids:
+                continue
+            c = np.array([*(centres[tgt.wheel] + tgt.normal_sign * tgt.offset * e), tgt.height])
+            got_ids.append(tgt.id)
+            corners.append(project(_square(c, tgt.normal_sign * e3, tgt.size, -th * 28.4), cam, R, t))
+        c = np.array(corners) + rng.normal(0, noise_px, (len(got_ids), 4, 2))
+        dets.append(Detections(tt, np.array(got_ids), c))
+        truth.append((*sc, th))
+    return dets, np.array(truth)
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    rig = _rig4(tmp_path_factory.mktemp("rig"))
+    cam = intrinsics_from_fov(1280, 720, np.radians(40))
+    R, t = look_at((-0.8, -0.55, 0.85), (0.0, 0.3, 0.0))
+    return rig, cam, R, t
+
+
+@pytest.mark.parametrize("ids", [(10, 13), (12, 11), (10, 11, 12, 13), (13,), (12,)])
+def test_any_pair_of_faces_gives_the_exact_path(setup, ids):
+    rig, cam, R, t = setup
+    dets, truth = _clip(rig, cam, R, t, ids)
+    tr = track(dets, rig, cam, "synthetic")
+    np.testing.assert_allclose(tr.xy_surface, truth[tr.frame, :2], atol=1e-7)
+    np.testing.assert_allclose(tr.heading_surface, truth[tr.frame, 2], atol=1e-7)
+    wheels = {tg.wheel for tg in rig.targets if tg.id in ids}
+    assert tr.both.all() == (len(wheels) == 2) and tr.from_big.all() == (wheels == {"big"})
+
+
+def test_two_faces_facing_the_camera_beat_one_squares_tilt(setup):
+    """0.3 px corner noise: the heading from the small wheel's outer and the big wheel's inner face (L0 apart) is
+    several times better than from the small outer face's tilt alone."""
+    rig, cam, R, t = setup
+    errs = {}
+    for ids in ((10,), (10, 13)):
+        dets, truth = _clip(rig, cam, R, t, ids, noise_px=0.3, seed=1)
+        tr = track(dets, rig, cam, "synthetic")
+        dh = tr.heading_surface - truth[tr.frame, 2]
+        errs[ids] = float(np.sqrt(np.mean(dh**2)))
+    assert errs[(10, 13)] < 0.25 * errs[(10,)], errs
+
+
+def test_rig_faces_rules(tmp_path):
+    from pdm.core.errors import ConfigError
+
+    rig = _rig4(tmp_path)
+    assert [t.face for t in rig.targets] == ["outer", "outer", "inner", "inner"]
+    assert [t.normal_sign for t in rig.targets] == [-1, 1, 1, -1]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((tmp_path / "rig4.yaml").read_text().replace("face: inner, size: 36", "face: outer, size: 36"))
+    with pytest.raises(ConfigError, match="once each per face"):
+        load_rig(bad)
+    bad.write_text((tmp_path / "rig4.yaml").read_text().replace("face: inner, size: 36", "face: side, size: 36"))
+    with pytest.raises(ConfigError, match="must be outer or inner"):
+        load_rig(bad)
