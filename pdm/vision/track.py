@@ -39,6 +39,7 @@ __all__ = ["CameraFit", "Track", "camera_pose", "track"]
 
 POSE_FRAMES = 60  # frames pooled for a fixed camera's pose (evenly spread over the clip)
 MOVE_PX = 1.0  # a frame's platform rms under the fixed pose above this (and 4x its own pose's) = a moving camera
+START_RATIO = 10.0  # a quarter-turn start this much worse than the best start is not solved from (_target)
 CORNER_PX = 0.1  # floor on the corner noise [px] (subpixel refinement's accuracy on sharp images)
 
 
@@ -211,11 +212,18 @@ def _target(corners, tgt, cam, R, t, alpha):
         return (uv.reshape(-1, 2) - corners).ravel()
 
     # start from IPPE's spin; where that fit is poor (> 0.5 px rms: a wrong mirror solution), also from the other
-    # three quarter turns (a square's spin is ambiguous by 90 deg) and keep the best
-    sol = least_squares(resid, [centre[0], centre[1], psi0, spin0], method="lm")
+    # three quarter turns (a square's spin is ambiguous by 90 deg) and keep the best -- but only from a quarter turn
+    # that starts within START_RATIO of the best start's cost: one far worse at the start (the usual case: the
+    # fit is poor from H.264 noise on a 20-30 px square, not from a wrong spin) ends in the same or a worse
+    # minimum, and those solves were half of the tracking time (benchmarks/README.md, issue 18)
+    starts = [np.array([centre[0], centre[1], psi0, spin0 + k * np.pi / 2]) for k in range(4)]
+    cost0 = np.array([np.sum(resid(x0) ** 2) for x0 in starts])
+    sol = least_squares(resid, starts[0], method="lm")
     if np.sqrt(2 * sol.cost / 4) > 0.5:
         for k in (1, 2, 3):
-            alt = least_squares(resid, [centre[0], centre[1], psi0, spin0 + k * np.pi / 2], method="lm")
+            if cost0[k] > START_RATIO * cost0.min():
+                continue
+            alt = least_squares(resid, starts[k], method="lm")
             sol = alt if alt.cost < sol.cost else sol
     centre = np.array([sol.x[0], sol.x[1], tgt.height])
     rms = float(np.sqrt(np.mean(sol.fun.reshape(-1, 2) ** 2 * 2)))  # per corner, px
