@@ -19,6 +19,7 @@ __all__ = ["LONG_CLIP", "TrackedSource", "track_file", "tracked_csv", "tracked_s
 
 LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
 ROI_HALF, ROI_SCALE = 160, 3  # px, x: the second look for the wheels' targets, around where they were last seen
+ROI_SCALE_GAP = 4  # x: the third look, in a frame where neither look found a target
 
 
 def _project_origin(d, rig, origin):
@@ -136,6 +137,10 @@ def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> T
                 centre = last if last is not None else _project_origin(d, rig, origin)
                 if centre is not None:
                     d = merge(d, detect_near(det, gray, centre, ROI_HALF, ROI_SCALE, t))
+                    if last is not None and not any(i in d.ids for i in target_ids):
+                        # still a gap: a third look, magnified more (found about half of the sporadic misses
+                        # of a 20-30 px target in rendered clips; only in frames that would be gaps)
+                        d = merge(d, detect_near(det, gray, centre, ROI_HALF, ROI_SCALE_GAP, t))
             seen = [d.find(i) for i in target_ids if d.find(i) is not None]
             if seen:
                 last = np.mean([c.mean(axis=0) for c in seen], axis=0)
