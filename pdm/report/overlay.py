@@ -7,14 +7,13 @@ time)."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from ..io.video import read_frames
-from ..vision.camera import project
-from ..vision.rig import Rig
-from ..vision.track import Track
+if TYPE_CHECKING:  # the fit report imports this module: OpenCV and PyAV load only when a clip is drawn
+    from ..vision.rig import Rig
+    from ..vision.track import Track
 
 __all__ = ["FittedPath", "fit_overlay_png", "fitted_path", "overlay_frames", "overlay_png", "with_fit_overlays"]
 
@@ -36,6 +35,9 @@ def overlay_frames(
     """RGB frames (h, w, 3) of ``video`` with the tracking (and the ``fitted`` path) drawn on; ``only``: just that
     frame index."""
     import cv2
+
+    from ..io.video import read_frames
+    from ..vision.camera import project
 
     cam = rig.camera
     small = rig.target("small")
