@@ -112,3 +112,33 @@ def test_rig_faces_rules(tmp_path):
     bad.write_text((tmp_path / "rig4.yaml").read_text().replace("face: inner, size: 36", "face: side, size: 36"))
     with pytest.raises(ConfigError, match="must be outer or inner"):
         load_rig(bad)
+
+
+def test_rig_sheet_prints_every_face_target_at_true_scale(tmp_path, capsys):
+    """pdm-sim rig sheet: the four-face rig's markers (two A4 pages: a PDF), each label naming its wheel and face;
+    a smaller one on one page as PNG, whose squares' pixel size at 300 dpi is their size in the rig."""
+    import cv2
+
+    from pdm.cli import main
+    from pdm.report.sheet import _layout
+    from pdm.vision.detect import make_detector
+
+    rig = _rig4(tmp_path)
+    labels = [item[5] for page in _layout(rig) for item in page]
+    assert "target 13: big wheel, inner face, centred on the axle" in labels
+    assert "target 10: small wheel, outer face, centred on the axle" in labels
+    pdf = tmp_path / "t.pdf"
+    assert main(["rig", "sheet", str(tmp_path / "rig4.yaml"), "--out", str(pdf)]) == 0
+    assert pdf.read_bytes().startswith(b"%PDF") and pdf.read_bytes().count(b"/Type /Page") >= 2
+    png, small = tmp_path / "t.png", tmp_path / "small.yaml"
+    text = (tmp_path / "rig4.yaml").read_text().replace("size: 60 mm", "size: 30 mm")
+    small.write_text("\n".join(ln for ln in text.splitlines() if "id: 4," not in ln and "id: 5," not in ln))
+    shipped = load_rig(small)  # four 30 mm platform markers and the four face targets: one page
+    assert main(["rig", "sheet", str(small), "--out", str(png)]) == 0
+    img = cv2.imread(str(png), cv2.IMREAD_GRAYSCALE)
+    assert np.allclose(img.shape[:2], (297 / 25.4 * 300, 210 / 25.4 * 300), atol=1)  # A4 at 300 dpi
+    corners, ids, _ = make_detector(shipped.dictionary).detectMarkers(img)
+    found = {int(i): c.reshape(4, 2) for i, c in zip(ids.ravel(), corners)}
+    for t in [*shipped.targets, *shipped.markers]:
+        side = np.mean(np.linalg.norm(np.diff(np.vstack([found[t.id], found[t.id][:1]]), axis=0), axis=1))
+        assert side == pytest.approx(t.size / 0.0254 * 300, rel=0.02), t
