@@ -12,6 +12,7 @@ platform:                      # ArUco markers flat on the surface (size: the bl
   - {id: 4, size: 60 mm, center: [-450 mm, 300 mm]}
   - {id: 5, size: 60 mm, center: [-450 mm, 750 mm]}
 targets:                       # one ArUco marker centred on each wheel's outer face
+  # (face: inner targets are allowed too, but on this object the axle crosses them: docs/tracking.md, Limits)
   - {id: 10, wheel: small, size: 36 mm, height: 29.98 mm, offset: 13.99 mm}
   - {id: 11, wheel: big, size: 46 mm, height: 38.46 mm, offset: 13.99 mm}
 camera:                        # intrinsics (or calibration: camera.yaml) and, for rendering, a pose
