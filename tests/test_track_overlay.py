@@ -88,3 +88,34 @@ def test_fit_video_draws_the_fitted_path(tmp_path, capsys):
     assert "overlay_basic_tracked.png" in names
     assert names.index("overlay_basic_tracked.png") == names.index("residuals_basic_tracked.png") + 1
     assert (out / "overlay_basic_tracked.png").read_bytes() == png.read_bytes()
+
+
+def test_benchmark_readme_quotes_the_incremental_tracking_run():
+    """benchmarks/README.md's "closed loop over more clips" table is the summary of its per-clip records
+    (benchmarks/tracking_i18_30.jsonl, written one line per clip by benchmarks/tracking.py --records)."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from tracking import summarise
+
+    lines = (ROOT / "benchmarks" / "tracking_i18_30.jsonl").read_text().splitlines()
+    recs = [json.loads(line) for line in lines if line.strip()]
+    s = summarise(recs)
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+    section = text[text.index("## Issue 18, continued") :]
+    ok = [r for r in recs if "rms_mm" in r]
+    fits = [r for r in ok if "fit" in r]
+    assert f"after **{len(recs)} of the 30 clips**" in section
+    assert f"({len(recs)} clips, {len(ok)} tracked, {len(fits)} fitted)" in section
+    assert f"median {s['rms_mm_median']:.2f} mm" in section
+    assert f"median {s['rms_heading_deg_median']:.2f} deg" in section
+    assert f"median {s['tracked_fraction_median'] * 100:.1f} %" in section
+    assert f"median {s['track_fps_median']:.1f} frames/s wall" in section
+    hw = {k: s[f"half_width_rel_{k}"] * 100 for k in ("platform.slope", "object.r_small")}
+    assert f"slope {hw['platform.slope']:.2f} %, r_small {hw['object.r_small']:.2f} %" in section
+    for k in ("platform.slope", "object.r_small"):
+        covered = sum(f["fit"][k]["ci95"][0] <= f["fit"][k]["truth"] <= f["fit"][k]["ci95"][1] for f in fits)
+        assert covered == round(s[f"coverage_{k}"] * len(fits))
+    cov = f"{round(s['coverage_platform.slope'] * len(fits))}/{len(fits)} and "
+    assert cov + f"{round(s['coverage_object.r_small'] * len(fits))}/{len(fits)}" in section
