@@ -22,8 +22,8 @@ Each metric mirrors a quantity of the paper (Sec. 5):
   slip velocity along the axle's projection, positive away from P); ``peak_slip_small``/``peak_slip_big`` [m/s] --
   the largest slip speed of each contact: 0 for the rigid models (paper, rolling), measured by the twin and the
   penalty model;
-* ``status`` -- 0 ok, 1 slips, 2 invalid, 3 failed (see :data:`STATUS`); ``flags`` -- bit mask of reasons
-  (see :func:`describe_flags`).
+* ``status`` -- 0 ok, 1 slips, 2 invalid, 3 failed (:class:`pdm.core.flags.Status`); ``flags`` -- bit mask of
+  reasons (:class:`pdm.core.flags.Flag`, :func:`describe_flags`).
 """
 
 from __future__ import annotations
@@ -33,13 +33,17 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .flags import FAILED_MASK, FLAG_TEXT, INVALID_MASK, SLIP_MASK, Flag, Status
+
 __all__ = [
     "DIFFERENTIABLE_OUTPUTS",
     "FLAGS",
     "METRIC_NAMES",
     "OUTPUT_DIMENSIONS",
     "STATUS",
+    "Flag",
     "Metrics",
+    "Status",
     "circle_distance_from_P",
     "describe_flags",
     "distance_from_P",
@@ -47,26 +51,10 @@ __all__ = [
     "make",
 ]
 
-STATUS = ("ok", "slips", "invalid", "failed")
-
-# Reason bits. Invalid inputs first (status 'invalid': the rules of pdm.core.params.RULES), then outcomes.
-FLAGS = {
-    1: "object.r_big must be larger than object.r_small",
-    2: "object sizes out of range (radii, width 1 mm-1 m; axle 1 mm-10 m; axle_radius < r_small; "
-    "density 1-25,000 kg/m^3; axle mass 0-100 kg)",
-    4: "platform.slope must be in (0, 45] deg",
-    8: "friction out of range (0 <= mu_dynamic <= mu_static <= 2; 0 <= rolling_resistance <= 0.5)",
-    16: "object.axle_length must exceed the wheel width and r_big - r_small",
-    32: "does not start rolling: rolling resistance holds it (c_rr cos(alpha) >= tan(slope))",
-    64: "a wheel lifts off the surface",
-    128: "required friction exceeds contact.mu_static",
-    256: "non-finite result",
-    512: "a contact slid in the twin simulation",
-    1024: "simulation or contact-model settings out of range (see pdm.core.params.RULES)",
-}
-INVALID_MASK = 1 | 2 | 4 | 8 | 16 | 32 | 1024
-SLIP_MASK = 64 | 128 | 512
-FAILED_MASK = 256
+#: Status names by value and flag texts by bit: derived views of :class:`~pdm.core.flags.Status` and
+#: :class:`~pdm.core.flags.Flag` (the stored values and texts; see :mod:`pdm.core.flags`).
+STATUS = tuple(s.text for s in Status)
+FLAGS = {int(bit): text for bit, text in FLAG_TEXT.items()}
 
 #: Outputs with derivatives (the others are flags, or slip measurements that only contact models have).
 DIFFERENTIABLE_OUTPUTS = (
@@ -152,8 +140,10 @@ def circle_distance_from_P(R, u, theta):
 def status_from_flags(flags):
     return jnp.where(
         (flags & INVALID_MASK) != 0,
-        2,
-        jnp.where((flags & FAILED_MASK) != 0, 3, jnp.where((flags & SLIP_MASK) != 0, 1, 0)),
+        Status.INVALID,
+        jnp.where(
+            (flags & FAILED_MASK) != 0, Status.FAILED, jnp.where((flags & SLIP_MASK) != 0, Status.SLIPS, Status.OK)
+        ),
     )
 
 
@@ -181,17 +171,18 @@ def make(
     their peak slip speeds [m/s]); None for a model that rolls without slip (all 0)."""
     d_max = R_max - R
     margin = mu_static - mu_required_max
-    lifted = lifted | ((jnp.asarray(flags) & 64) != 0)  # a sampled model (the twin) reports lift-off as its flag
+    # a sampled model (the twin) reports lift-off as its flag
+    lifted = lifted | ((jnp.asarray(flags) & Flag.LIFT_OFF) != 0)
     flags = (
         jnp.asarray(flags, dtype=jnp.int32)
-        | jnp.where(stalled, 32, 0)
-        | jnp.where(lifted, 64, 0)
-        | jnp.where(margin < 0, 128, 0)
-        | jnp.where(slid, 512, 0)
+        | jnp.where(stalled, Flag.NO_START, 0)
+        | jnp.where(lifted, Flag.LIFT_OFF, 0)
+        | jnp.where(margin < 0, Flag.FRICTION_EXCEEDED, 0)
+        | jnp.where(slid, Flag.SLID, 0)
     )
     # a lifted wheel makes the required friction infinite: that is the reason "lifts off", not a failure
     finite = jnp.isfinite(R_max) & jnp.isfinite(a0) & (jnp.isfinite(mu_required_max) | lifted) & ~jnp.isnan(t_quarter)
-    flags = flags | jnp.where(finite | stalled, 0, 256)
+    flags = flags | jnp.where(finite | stalled, 0, Flag.NON_FINITE)
     slips = (flags & SLIP_MASK) != 0
     if window is None:
         d_half, limited = jnp.zeros_like(jnp.asarray(R_max, dtype=float)), jnp.asarray(False)

@@ -20,11 +20,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import ConfigError
+from .flags import Flag
 from .names import did_you_mean
 
 __all__ = [
     "RULES",
     "ContactParams",
+    "Interval",
     "ObjectParams",
     "Params",
     "PenaltyParams",
@@ -32,8 +34,10 @@ __all__ = [
     "SimulationParams",
     "TwinParams",
     "batch",
+    "bounds_of",
     "field_info",
     "get",
+    "interval_of",
     "leaf_paths",
     "no_validation",
     "replace",
@@ -125,112 +129,179 @@ class Rule:
     ``test(*values)`` returns True where the rule holds; it must be False for NaN (write it as a positive
     comparison). ``text`` may refer to the other values as ``{1}``, ``{2}``."""
 
-    bit: int
+    bit: Flag
     paths: tuple[str, ...]
     test: Callable
     text: str
 
 
+@dataclasses.dataclass(frozen=True)
+class Interval:
+    """A one-parameter rule as an interval [SI]: ``lo``/``hi`` None where unbounded, ``lo_closed``/``hi_closed``
+    whether the end itself is allowed. Callable as a :attr:`Rule.test` (False for NaN: positive comparisons), and
+    readable by :func:`bounds_of` -- so the rule and the bounds a fit or a design may step to are one statement."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_closed: bool = True
+    hi_closed: bool = True
+
+    def __call__(self, v):
+        ok = True
+        if self.lo is not None:
+            ok = (v >= self.lo) if self.lo_closed else (v > self.lo)
+        if self.hi is not None:
+            up = (v <= self.hi) if self.hi_closed else (v < self.hi)
+            ok = up if ok is True else ok & up
+        return ok
+
+    def __and__(self, other: Interval) -> Interval:
+        """The intersection of two intervals (the tighter end on each side; open wins at a tie)."""
+
+        def tighter(a, a_closed, b, b_closed, pick):
+            if a is None:
+                return b, b_closed
+            if b is None or a == b:
+                return a, a_closed and (b_closed if b is not None else True)
+            return (a, a_closed) if pick(a, b) == a else (b, b_closed)
+
+        lo, lo_c = tighter(self.lo, self.lo_closed, other.lo, other.lo_closed, max)
+        hi, hi_c = tighter(self.hi, self.hi_closed, other.hi, other.hi_closed, min)
+        return Interval(lo, hi, lo_c, hi_c)
+
+
 def _between(lo, hi):
-    return lambda v: (v >= lo) & (v <= hi)
+    return Interval(lo, hi)
 
 
-def _positive(v):
-    return v > 0
+_positive = Interval(lo=0.0, lo_closed=False)
+_nonnegative = Interval(lo=0.0)
+
+
+def _at_most(hi):
+    return Interval(hi=hi)
+
+
+def _open(lo, hi):
+    return Interval(lo, hi, lo_closed=False, hi_closed=False)
 
 
 def _size_rules(name, lo_text, hi, hi_text):
     path = f"object.{name}"
     return [
-        Rule(2, (path,), _positive, "must be positive"),
-        Rule(2, (path,), _between(1e-3, hi), f"must be between {lo_text} and {hi_text}"),
+        Rule(Flag.SIZE_RANGE, (path,), _positive, "must be positive"),
+        Rule(Flag.SIZE_RANGE, (path,), _between(1e-3, hi), f"must be between {lo_text} and {hi_text}"),
     ]
 
 
+_SET = Flag.SETTINGS_RANGE
 RULES: tuple[Rule, ...] = tuple(
     [
         *_size_rules("r_small", "1 mm", 1.0, "1 m"),
         *_size_rules("r_big", "1 mm", 1.0, "1 m"),
         *_size_rules("wheel_width", "1 mm", 1.0, "1 m"),
         *_size_rules("axle_length", "1 mm", 10.0, "10 m"),
-        Rule(2, ("object.axle_radius",), _positive, "must be positive"),
-        Rule(2, ("object.density",), _positive, "must be positive"),
-        Rule(2, ("object.density",), _between(1.0, 25_000.0), "must be between 1 and 25,000 kg/m^3"),
-        Rule(2, ("object.axle_mass",), lambda v: v >= 0, "must be >= 0"),
-        Rule(2, ("object.axle_mass",), lambda v: v <= 100.0, "must be at most 100 kg"),
+        Rule(Flag.SIZE_RANGE, ("object.axle_radius",), _positive, "must be positive"),
+        Rule(Flag.SIZE_RANGE, ("object.density",), _positive, "must be positive"),
+        Rule(Flag.SIZE_RANGE, ("object.density",), _between(1.0, 25_000.0), "must be between 1 and 25,000 kg/m^3"),
+        Rule(Flag.SIZE_RANGE, ("object.axle_mass",), _nonnegative, "must be >= 0"),
+        Rule(Flag.SIZE_RANGE, ("object.axle_mass",), _at_most(100.0), "must be at most 100 kg"),
         Rule(
-            1,
+            Flag.RADII_ORDER,
             ("object.r_big", "object.r_small"),
             lambda rb, rs: rb > rs,
             "must be larger than object.r_small ({1!r} m)",
         ),
         Rule(
-            16,
+            Flag.AXLE_LENGTH,
             ("object.axle_length", "object.r_big", "object.r_small"),
             lambda L0, rb, rs: L0 > rb - rs,
             "must exceed r_big - r_small (axle tilt < 90 deg)",
         ),
         Rule(
-            16,
+            Flag.AXLE_LENGTH,
             ("object.wheel_width", "object.axle_length"),
             lambda b, L0: b < L0,
             "must be smaller than object.axle_length ({1!r} m)",
         ),
         Rule(
-            2, ("object.axle_radius", "object.r_small"), lambda ra, rs: ra < rs, "must be smaller than object.r_small"
+            Flag.SIZE_RANGE,
+            ("object.axle_radius", "object.r_small"),
+            lambda ra, rs: ra < rs,
+            "must be smaller than object.r_small",
         ),
-        Rule(4, ("platform.slope",), lambda s: (s > 0) & (s < 0.5 * math.pi), "must be in (0, 90) deg"),
+        Rule(Flag.SLOPE_RANGE, ("platform.slope",), _open(0.0, 0.5 * math.pi), "must be in (0, 90) deg"),
         Rule(
-            4,
+            Flag.SLOPE_RANGE,
             ("platform.slope",),
-            lambda s: s <= 0.25 * math.pi,
+            _at_most(0.25 * math.pi),
             "must be at most 45 deg (the paper's slopes are 0.9-4.5 deg)",
         ),
         *[
             r
             for name in ("mu_static", "mu_dynamic")
             for r in (
-                Rule(8, (f"contact.{name}",), lambda v: v >= 0, "must be >= 0"),
-                Rule(8, (f"contact.{name}",), lambda v: v <= 2.0, "must be at most 2"),
+                Rule(Flag.FRICTION_RANGE, (f"contact.{name}",), _nonnegative, "must be >= 0"),
+                Rule(Flag.FRICTION_RANGE, (f"contact.{name}",), _at_most(2.0), "must be at most 2"),
             )
         ],
-        Rule(8, ("contact.rolling_resistance",), lambda v: v >= 0, "must be >= 0"),
-        Rule(8, ("contact.rolling_resistance",), lambda v: v <= 0.5, "must be at most 0.5"),
+        Rule(Flag.FRICTION_RANGE, ("contact.rolling_resistance",), _nonnegative, "must be >= 0"),
+        Rule(Flag.FRICTION_RANGE, ("contact.rolling_resistance",), _at_most(0.5), "must be at most 0.5"),
         Rule(
-            8,
+            Flag.FRICTION_RANGE,
             ("contact.mu_dynamic", "contact.mu_static"),
             lambda md, ms: md <= ms,
             "must not exceed contact.mu_static ({1!r}): kinetic friction is at most the static one",
         ),
-        Rule(1024, ("simulation.duration",), _positive, "must be positive"),
-        Rule(1024, ("simulation.duration",), lambda v: v <= 600.0, "must be at most 600 s"),
-        Rule(1024, ("twin.timestep",), _positive, "must be positive"),
-        Rule(1024, ("twin.timestep",), _between(1e-6, 0.01), "must be between 1 us and 10 ms"),
-        Rule(1024, ("twin.solref_timeconst",), _positive, "must be positive"),
-        Rule(1024, ("twin.solref_timeconst",), lambda v: v <= 1.0, "must be at most 1 s"),
-        Rule(1024, ("twin.solref_dampratio",), _between(1e-3, 100.0), "must be between 0.001 and 100"),
-        Rule(1024, ("twin.solimp_dmin",), lambda v: (v > 0) & (v < 1), "must be in (0, 1)"),
-        Rule(1024, ("twin.solimp_dmax",), lambda v: (v > 0) & (v < 1), "must be in (0, 1)"),
+        Rule(_SET, ("simulation.duration",), _positive, "must be positive"),
+        Rule(_SET, ("simulation.duration",), _at_most(600.0), "must be at most 600 s"),
+        Rule(_SET, ("twin.timestep",), _positive, "must be positive"),
+        Rule(_SET, ("twin.timestep",), _between(1e-6, 0.01), "must be between 1 us and 10 ms"),
+        Rule(_SET, ("twin.solref_timeconst",), _positive, "must be positive"),
+        Rule(_SET, ("twin.solref_timeconst",), _at_most(1.0), "must be at most 1 s"),
+        Rule(_SET, ("twin.solref_dampratio",), _between(1e-3, 100.0), "must be between 0.001 and 100"),
+        Rule(_SET, ("twin.solimp_dmin",), _open(0.0, 1.0), "must be in (0, 1)"),
+        Rule(_SET, ("twin.solimp_dmax",), _open(0.0, 1.0), "must be in (0, 1)"),
         Rule(
-            1024, ("twin.solimp_dmax", "twin.solimp_dmin"), lambda a, b: a >= b, "must be >= twin.solimp_dmin ({1!r})"
+            _SET, ("twin.solimp_dmax", "twin.solimp_dmin"), lambda a, b: a >= b, "must be >= twin.solimp_dmin ({1!r})"
         ),
-        Rule(1024, ("twin.solimp_width",), lambda v: (v > 0) & (v <= 1.0), "must be in (0, 1] m"),
-        Rule(1024, ("twin.impratio",), _between(1e-3, 1e3), "must be between 0.001 and 1000"),
-        Rule(1024, ("twin.slip_ratio",), lambda v: (v > 0) & (v <= 10.0), "must be in (0, 10]"),
-        Rule(1024, ("penalty.stiffness",), _between(1.0, 1e12), "must be between 1 N and 1e12 N (force at 1 mm)"),
-        Rule(1024, ("penalty.exponent",), _between(1.0, 5.0), "must be between 1 and 5"),
-        Rule(1024, ("penalty.damping",), _between(0.0, 1e9), "must be between 0 and 1e9 N s/m"),
-        Rule(1024, ("penalty.penetration",), lambda v: (v > 0) & (v <= 0.01), "must be in (0, 10 mm]"),
-        Rule(1024, ("penalty.stiction_velocity",), lambda v: (v > 0) & (v <= 10.0), "must be in (0, 10 m/s]"),
-        Rule(1024, ("penalty.friction_velocity",), lambda v: (v > 0) & (v <= 100.0), "must be in (0, 100 m/s]"),
+        Rule(_SET, ("twin.solimp_width",), Interval(0.0, 1.0, lo_closed=False), "must be in (0, 1] m"),
+        Rule(_SET, ("twin.impratio",), _between(1e-3, 1e3), "must be between 0.001 and 1000"),
+        Rule(_SET, ("twin.slip_ratio",), Interval(0.0, 10.0, lo_closed=False), "must be in (0, 10]"),
+        Rule(_SET, ("penalty.stiffness",), _between(1.0, 1e12), "must be between 1 N and 1e12 N (force at 1 mm)"),
+        Rule(_SET, ("penalty.exponent",), _between(1.0, 5.0), "must be between 1 and 5"),
+        Rule(_SET, ("penalty.damping",), _between(0.0, 1e9), "must be between 0 and 1e9 N s/m"),
+        Rule(_SET, ("penalty.penetration",), Interval(0.0, 0.01, lo_closed=False), "must be in (0, 10 mm]"),
+        Rule(_SET, ("penalty.stiction_velocity",), Interval(0.0, 10.0, lo_closed=False), "must be in (0, 10 m/s]"),
+        Rule(_SET, ("penalty.friction_velocity",), Interval(0.0, 100.0, lo_closed=False), "must be in (0, 100 m/s]"),
         Rule(
-            1024,
+            _SET,
             ("penalty.friction_velocity", "penalty.stiction_velocity"),
             lambda vd, vs: vd > vs,
             "must exceed penalty.stiction_velocity ({1!r} m/s)",
         ),
     ]
 )
+
+
+def interval_of(path: str) -> Interval:
+    """The allowed interval of one continuous parameter [SI], the intersection of its one-parameter
+    :data:`RULES` (rules relating two parameters, such as r_big > r_small, are not part of it). A parameter
+    without rules is unbounded: ``Interval(None, None)``."""
+    out = Interval()
+    for rule in RULES:
+        if rule.paths == (path,) and isinstance(rule.test, Interval):
+            out = out & rule.test
+    return out
+
+
+def bounds_of(path: str) -> tuple[float | None, float | None]:
+    """(lo, hi) [SI] of a continuous parameter as :data:`RULES` state them (None: unbounded on that side); e.g.
+    ``bounds_of("platform.slope") == (0.0, pi / 4)``. Whether an end is itself allowed: :func:`interval_of`.
+    The one source of the bounds a fit or a design may step to."""
+    iv = interval_of(path)
+    return iv.lo, iv.hi
+
 
 #: Static (compile-time) settings: path -> (lowest, highest) allowed integer (sizes are bounded before allocation).
 STATIC_RANGES = {
@@ -422,9 +493,9 @@ class Params:
 
 def violations(p: Params):
     """Bit mask of broken :data:`RULES` (0 = valid) for one parameter set; jittable (vmap it for a batch).
-    The bits are those of :data:`pdm.core.metrics.FLAGS`."""
+    The bits are :class:`pdm.core.flags.Flag` (texts: :data:`pdm.core.metrics.FLAGS`)."""
 
-    bad = jnp.zeros((), dtype=jnp.int32)
+    bad = jnp.zeros((), dtype=jnp.int32)  # Flag.NONE
     for rule in RULES:
         ok = rule.test(*(jnp.asarray(get(p, q)) for q in rule.paths))
         bad = bad | jnp.where(ok, 0, rule.bit)
