@@ -17,7 +17,6 @@ import pdm
 from pdm.core.geometry import path_radius, tilted_geometry
 from pdm.models import batch as _batch
 from pdm.models.twin import mjcf as _mjcf
-from pdm.models.twin import mjx as _twin_mjx
 from pdm.report.snapshots import render_snapshots
 
 TABLE1_SLOPES_DEG = (0.9, 1.8, 2.7, 3.6, 4.5)
@@ -291,9 +290,9 @@ def mjx_setup(basic):
 def mjx(mjx_setup):
     q, values, _ = mjx_setup
     b, ax = pdm.batch(pdm.replace(q, {"twin.backend": "mjx"}), values)
-    before = _twin_mjx.TRACES["evaluate"]
+    before = _batch._chunk_metrics._cache_size()
     m = _batch.evaluate(b, ax, "twin")
-    return m, _twin_mjx.TRACES["evaluate"] - before
+    return m, _batch._chunk_metrics._cache_size() - before
 
 
 @pytest.mark.slow
@@ -322,9 +321,9 @@ def test_second_mjx_call_does_not_recompile(mjx_setup, mjx):
     assert traces == 1  # one chunk, one compilation
     rev = {k: v[::-1].copy() for k, v in values.items()}
     b, ax = pdm.batch(pdm.replace(q, {"twin.backend": "mjx"}), rev)
-    before = _twin_mjx.TRACES["evaluate"]
+    before = _batch._chunk_metrics._cache_size()
     m2 = _batch.evaluate(b, ax, "twin")
-    assert _twin_mjx.TRACES["evaluate"] == before
+    assert _batch._chunk_metrics._cache_size() == before
     np.testing.assert_allclose(m2.t_quarter[::-1], m1.t_quarter, rtol=1e-12)
 
 

@@ -49,6 +49,7 @@ __all__ = [
     "distance_from_P",
     "from_trajectory",
     "make",
+    "settled",
 ]
 
 #: Status names by value and flag texts by bit: derived views of :class:`~pdm.core.flags.Status` and
@@ -93,6 +94,13 @@ WINDOW_TOL = 0.01
 #: Time after the release from which the contact models (twin, penalty) measure a0 and the friction they use: their
 #: soft contacts' release transient has decayed by then, the acceleration has not changed measurably.
 SETTLE_TIME = 0.05
+
+
+def settled(t):
+    """True from :data:`SETTLE_TIME` on (times ``t`` [s], any shape): the window in which the contact models measure
+    a0 and the friction they use. 1e-12 s of slack: a frame or step time computed as k * dt that should equal
+    SETTLE_TIME must not fall just below it by rounding."""
+    return t >= SETTLE_TIME - 1e-12
 
 
 class Metrics(NamedTuple):

@@ -22,6 +22,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from .rigid import rk4_step
+
 __all__ = ["Swing", "hermite_interp", "integrate", "swing", "theta_max", "time_to"]
 
 _N_QUAD = 48
@@ -205,11 +207,7 @@ def integrate(accel_fn, duration, n_frames: int, substeps: int):
         return jnp.stack([y[1], accel_fn(y[0], y[1])])
 
     def step(y, _):
-        k1 = rhs(y)
-        k2 = rhs(y + 0.5 * dt * k1)
-        k3 = rhs(y + 0.5 * dt * k2)
-        k4 = rhs(y + dt * k3)
-        return y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), None
+        return rk4_step(rhs, y, dt), None
 
     def frame(y, _):
         y, _ = lax.scan(step, y, None, length=substeps)

@@ -36,23 +36,23 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..core import metrics as _metrics
+from ..core import registry as _registry
 from ..core.errors import ConfigError
-from ..core.geometry import path_radius, tilted_geometry
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS
 from ..core.motion import hermite_interp
 from ..core.names import did_you_mean
 from ..core.params import Params, get, leaf_paths, replace
 from ..core.params import batch as make_batch
-from . import paper, penalty, rolling, rows
+from ..core.registry import Capability
+from . import rows
+from .protocol import ChunkPlan
+from .registry import model as _model
 from .twin import analysis as twin_analysis
-from .twin import mjx as twin_mjx
-from .twin import native as twin_native
-from .twin.mjcf import frame_timestep, initial_qpos, model_fields
 
 __all__ = [
-    "ANALYTIC_MODELS",
+    "ANALYTIC_MODELS",  # noqa: F822 (module __getattr__: a view of the registry)
     "DIFFERENTIABLE_OUTPUTS",
-    "MODELS",
+    "MODELS",  # noqa: F822
     "evaluate",
     "jacobian",
     "jacobian_table",
@@ -62,26 +62,41 @@ __all__ = [
     "trajectory_state",
 ]
 
-#: Models that are pure JAX functions of one parameter set (the engine vmaps and jits them).
-ANALYTIC_MODELS = {"paper": paper, "rolling": rolling, "penalty": penalty}
-MODELS = ("paper", "rolling", "twin", "penalty")
 DEFAULT_CHUNK = 32768  # analytical models: rows per compiled call
-NATIVE_MIN_CHUNK = 1024  # native twin: rows per mujoco.batch call (few calls keep the thread pool busy)
 MAX_IN_FLIGHT = 4  # chunks dispatched ahead of the one being copied back: the devices never wait for the host
 
 
+def __getattr__(name: str):
+    """``MODELS`` (every registered name) and ``ANALYTIC_MODELS`` (name -> per-row model object): derived views of
+    the registry (:mod:`pdm.core.registry`), computed on access so that a model registered later is in them."""
+    if name == "MODELS":
+        return _registry.names()
+    if name == "ANALYTIC_MODELS":
+        return {n: _model(n) for n in _registry.analytic_names()}
+    if name == "NATIVE_MIN_CHUNK":
+        from .twin.model import NATIVE_MIN_CHUNK
+
+        return NATIVE_MIN_CHUNK
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def check_model(model: str):
-    if model not in MODELS:
-        raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+    """A :class:`ConfigError` unless ``model`` is registered."""
+    _registry.get(model)
+
+
+def _row_model(model: str, what: str):
+    """The per-row model object of ``model`` (a batched model has no function of one parameter set)."""
+    m = _model(model)
+    if not m.info.has(Capability.ROW_KERNEL):
+        raise ValueError(f"the {model} is a batched simulation: use pdm.{what}(..., model={model!r})")
+    return m
 
 
 # ----------------------------------------------------------------------------------------------- one parameter set
 def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
     """Metrics of one parameter set under an analytical model (jittable; the twin runs batched: :func:`evaluate`)."""
-    check_model(model)
-    if model == "twin":
-        raise ValueError("the twin is a batched simulation: use pdm.evaluate(..., model='twin')")
-    return ANALYTIC_MODELS[model].metrics(p)
+    return _row_model(model, "evaluate").metrics(p)
 
 
 def simulate(p: Params, model: str = "rolling"):
@@ -90,15 +105,15 @@ def simulate(p: Params, model: str = "rolling"):
     Analytical models run as one compiled call per (model, static settings) and process: from host code, the
     trajectory's thousands of small operations would otherwise each dispatch (and first compile) on their own --
     tens of seconds of a fit's report on 2 cores. Inside a JAX transformation the call is inlined as usual."""
-    check_model(model)
-    if model == "twin":
-        return twin_simulate_one(p)[0]
-    return _trajectory(p, model)
+    m = _model(model)
+    if not m.info.has(Capability.ROW_KERNEL):
+        return m.simulate_one(p)[0]
+    return _trajectory(p, m)
 
 
 @functools.partial(jax.jit, static_argnames=("model",))
-def _trajectory(p: Params, model: str):
-    return ANALYTIC_MODELS[model].trajectory(p)
+def _trajectory(p: Params, model):
+    return model.trajectory(p)
 
 
 def trajectory_state(tr, times):
@@ -116,24 +131,24 @@ def state_at(p: Params, times, model: str = "rolling"):
     sampling) for the analytical models; linear for the twin's sampled frames.
     """
     times = jnp.asarray(times, dtype=jnp.result_type(float))
-    if model == "twin":  # the simulation is host code (native MuJoCo or a jitted MJX run); the rest is compiled
+    m = _model(model)
+    if not m.info.has(Capability.ROW_KERNEL):  # a batched simulation is host code (native MuJoCo or a jitted MJX run)
         return _trajectory_state(simulate(p, model), times)
-    check_model(model)
-    return _state_at(p, times, model)
+    return _state_at(p, times, m)
 
 
 _trajectory_state = jax.jit(trajectory_state)
 
 
 @functools.partial(jax.jit, static_argnames=("model",))
-def _state_at(p: Params, times, model: str):
+def _state_at(p: Params, times, model):
     """:func:`state_at` of an analytical model, one compiled call per (model, static settings, shape of times)."""
-    tr = ANALYTIC_MODELS[model].trajectory(p)
+    tr = model.trajectory(p)
     heading, xy = trajectory_state(tr, times)
-    if model in ("paper", "rolling"):
+    if model.info.has(Capability.ON_CIRCLE):
         # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
         xy0 = tr.small_center[0]
-        pivot_r = path_radius(p.object) if model == "paper" else tilted_geometry(p.object).u_s
+        pivot_r = model.pivot_radius(p)
         xy = jnp.stack(
             [
                 xy0[0] - pivot_r + pivot_r * jnp.cos(heading),
@@ -147,21 +162,19 @@ def _state_at(p: Params, times, model: str):
 
 # --------------------------------------------------------------------------------------------------------- kernels
 @dataclasses.dataclass(frozen=True)
-class _Kernel:
-    """The traced metrics of one row (hashable: a static argument of the compiled chunk functions). ``model`` an
-    analytical model, or 'twin' on MJX with its static step layout (``spf`` steps per frame, ``n_frames``)."""
+class _RowKernel:
+    """The traced metrics of one row of a per-row model (hashable: a static argument of the compiled chunk
+    functions; a batched model brings its own kernel, :class:`~pdm.models.protocol.ChunkPlan`). ``blocked``: the
+    chunk is evaluated in cache-sized blocks (:func:`_blocked_vmap`)."""
 
-    model: str
-    spf: int = 0
-    n_frames: int = 0
+    metrics: Callable
+    blocked = True
 
     def __call__(self, p: Params, ctx):
-        if self.model == "twin":
-            return twin_mjx.run_row(ctx, p, self.spf, self.n_frames)[2]
-        return ANALYTIC_MODELS[self.model].metrics(p)
+        return self.metrics(p)
 
 
-def _masked_metrics(p, safe, kernel: _Kernel, ctx):
+def _masked_metrics(p, safe, kernel, ctx):
     q, bad = rows.masked(p, safe)
     return rows.mask_metrics(kernel(q, ctx), bad)
 
@@ -172,13 +185,13 @@ def _masked_metrics(p, safe, kernel: _Kernel, ctx):
 BLOCK_ROWS = 4096
 
 
-def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
+def _blocked_vmap(f, chunk, in_axes, kernel, block: int = 0):
     """``jax.vmap(f, in_axes=(in_axes,))(chunk)``, evaluated in blocks of ``block`` (default :data:`BLOCK_ROWS`)
-    rows by ``lax.map`` for the analytical models when the chunk divides into them (same values, a smaller working
-    set)."""
+    rows by ``lax.map`` for a kernel that is ``blocked`` when the chunk divides into them (same values, a smaller
+    working set)."""
     block = block or BLOCK_ROWS
     size = rows.batch_size(chunk, in_axes)
-    if kernel.model == "twin" or size <= block or size % block:
+    if not kernel.blocked or size <= block or size % block:
         return jax.vmap(f, in_axes=(in_axes,))(chunk)
     nb = size // block
     leaves, tree = jax.tree_util.tree_flatten(chunk)
@@ -194,17 +207,12 @@ def _blocked_vmap(f, chunk, in_axes, kernel: _Kernel, block: int = 0):
 
 
 @functools.partial(jax.jit, static_argnames=("in_axes", "kernel"))
-def _chunk_metrics(chunk, in_axes, safe, ctx, kernel: _Kernel):
-    if kernel.model == "twin":
-        twin_mjx.TRACES["evaluate"] += 1
+def _chunk_metrics(chunk, in_axes, safe, ctx, kernel):
     return _blocked_vmap(lambda p: _masked_metrics(p, safe, kernel, ctx), chunk, in_axes, kernel)
 
 
 @functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "outputs", "wrt", "mode"))
-def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel: _Kernel, outputs, wrt, mode):
-    if kernel.model == "twin":
-        twin_mjx.TRACES["jacobian"] += 1
-
+def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode):
     def one(p):
         x0 = jnp.stack([jnp.asarray(get(p, w), dtype=float) for w in wrt])
 
@@ -225,56 +233,20 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel: _Kernel, outputs, wrt, mo
     return _blocked_vmap(one, chunk, in_axes, kernel, block=max(BLOCK_ROWS // 4, 256))
 
 
-@functools.partial(jax.jit, static_argnames=("in_axes",))
-def _native_inputs(chunk, in_axes, safe):
-    """Per-row model fields (dict of (C, ...)), initial qpos (C, 7) of the rows actually simulated."""
-
-    def one(p):
-        q, _ = rows.masked(p, safe)
-        return model_fields(q), initial_qpos(q)
-
-    return jax.vmap(one, in_axes=(in_axes,))(chunk)
-
-
-@functools.partial(jax.jit, static_argnames=("in_axes",))
-def _native_analyse(chunk, in_axes, safe, rec):
-    def one(p, r):
-        q, bad = rows.masked(p, safe)
-        return rows.mask_metrics(twin_analysis.analyse(q, r)[2], bad)
-
-    return jax.vmap(one, in_axes=(in_axes, 0))(chunk, rec)
-
-
-def _native_record(chunk, in_axes, safe):
-    """The per-frame records of a chunk on native MuJoCo (its rows' model fields written into one template)."""
-    fields, q0 = _native_inputs(chunk, in_axes, safe)
-    return twin_native.native_record(safe, {k: np.asarray(v) for k, v in fields.items()}, np.asarray(q0))
-
-
-def _native_chunk(chunk, in_axes, safe):
-    return _native_analyse(chunk, in_axes, safe, _native_record(chunk, in_axes, safe))
-
-
 def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: bool = False):
-    """(n, chunk size, stand-in, kernel, context) of a batch: the chunking policy of each model."""
-    check_model(model)
+    """(n, the model, stand-in, :class:`~pdm.models.protocol.ChunkPlan`) of a batch: the model's chunking policy."""
+    m = _model(model)
     n = rows.batch_size(params, in_axes)
     p0 = rows.first_row(params, in_axes)
     safe = rows.stand_in(p0)
-    if model != "twin":
+    if m.info.has(Capability.ROW_KERNEL):
         # A batch of one default chunk or less is cut into one chunk per device, dealt round-robin like the rest
         # (a chunk split over the devices by sharding would cross devices inside the blocked lax.map).
         ndev = len(jax.local_devices())
         size = int(chunk_size) if chunk_size else min(DEFAULT_CHUNK, -(-n // ndev))
-        return n, size, safe, _Kernel(model), None
-    rows.check_uniform(in_axes)
-    _, spf = frame_timestep(p0)
-    kernel = _Kernel("twin", spf, int(p0.simulation.n_frames))
-    if p0.twin.backend == "mjx" or derivatives:
-        size = int(chunk_size) if chunk_size else twin_mjx.chunk_rows(p0, n)
-        return n, size, safe, kernel, twin_mjx.template(p0)
-    size = int(chunk_size) if chunk_size else max(1, min(max(int(p0.twin.chunk_size), NATIVE_MIN_CHUNK), n))
-    return n, size, safe, None, None
+        return n, m, safe, ChunkPlan(size, _RowKernel(m.metrics), None)
+    m.check_uniform(in_axes)
+    return n, m, safe, m.plan(p0, n, chunk_size, derivatives)
 
 
 def _traced(tree) -> bool:
@@ -324,15 +296,16 @@ def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | 
     one compiled function serves every chunk. For the twin, ``simulation.duration`` and ``twin.timestep`` must not
     vary within the batch (they set the step count). ``progress(k)`` is called as chunks of k rows finish.
     """
-    n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size)
+    n, m, safe, plan = _setup(params, in_axes, model, chunk_size)
+    kernel = plan.kernel
     if kernel is not None and _traced(params):
         # Under a JAX transformation (jax.grad of a loss over a batch): one traced call, no chunks, no host copy.
-        return _chunk_metrics(params, in_axes, safe, ctx, kernel)
-    if kernel is None:  # native MuJoCo: a host pipeline per chunk
-        run = lambda chunk, _ctx: _native_chunk(chunk, in_axes, safe)  # noqa: E731
+        return _chunk_metrics(params, in_axes, safe, plan.ctx, kernel)
+    if kernel is None:  # a host pipeline per chunk (native MuJoCo)
+        run = lambda chunk, _ctx: m.host_chunk(chunk, in_axes, safe)  # noqa: E731
     else:
         run = lambda chunk, c: _chunk_metrics(chunk, in_axes, safe, c, kernel)  # noqa: E731
-    return _metrics.Metrics(*_map_chunks(params, in_axes, n, size, run, ctx, progress))
+    return _metrics.Metrics(*_map_chunks(params, in_axes, n, plan.size, run, plan.ctx, progress))
 
 
 def jacobian(
@@ -364,19 +337,21 @@ def jacobian(
     for w in wrt:
         if w not in valid:
             raise ConfigError(w, w, f"is not a continuous parameter{did_you_mean(w, valid)}")
-    if model == "twin" and rows.first_row(params, in_axes).twin.derivatives == "central":
-        return _twin_central(params, in_axes, outputs, wrt, chunk_size, progress)
-    n, size, safe, kernel, ctx = _setup(params, in_axes, model, chunk_size, derivatives=True)
-    if model == "twin" and mode == "reverse" and int(rows.first_row(params, in_axes).twin.iterations) != 1:
-        raise ValueError("reverse mode needs twin.iterations = 1 (MJX's constraint solver is a while_loop)")
+    m = _model(model)
+    p0 = rows.first_row(params, in_axes)
+    if m.info.has(Capability.CENTRAL) and m.central_differences(p0):
+        return _central(params, in_axes, model, outputs, wrt, chunk_size, progress)
+    n, m, safe, plan = _setup(params, in_axes, model, chunk_size, derivatives=True)
+    if m.info.has(Capability.BATCHED):
+        m.check_derivatives(p0, mode)
 
     def run(chunk, c):
-        if model == "twin":
-            with twin_mjx.finite_cone_derivatives():  # affects tracing only
-                return _chunk_jacobian(chunk, in_axes, safe, c, kernel, outputs, wrt, mode)
-        return _chunk_jacobian(chunk, in_axes, safe, c, kernel, outputs, wrt, mode)
+        if m.info.has(Capability.BATCHED):
+            with m.derivative_context():  # affects tracing only
+                return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode)
+        return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode)
 
-    y, jac, x = _map_chunks(params, in_axes, n, size, run, ctx, progress)
+    y, jac, x = _map_chunks(params, in_axes, n, plan.size, run, plan.ctx, progress)
     return {"value": y, "jacobian": jac, "x": x, "outputs": outputs, "wrt": wrt}
 
 
@@ -385,9 +360,9 @@ def jacobian(
 FD_REL_STEP = 0.01
 
 
-def _twin_central(params, in_axes, outputs, wrt, chunk_size, progress):
-    """:func:`jacobian` of the twin by central differences of native MuJoCo runs: per row 1 + 2k simulations (each
-    parameter of ``wrt`` stepped by +-1 % of its value), one batch for the whole table."""
+def _central(params, in_axes, model: str, outputs, wrt, chunk_size, progress):
+    """:func:`jacobian` by central differences of the model's host runs (the twin on native MuJoCo): per row
+    1 + 2k simulations (each parameter of ``wrt`` stepped by +-1 % of its value), one batch for the whole table."""
     n = rows.batch_size(params, in_axes)
     p0 = rows.first_row(params, in_axes)
     every = rows.take_rows(params, in_axes, np.arange(n))
@@ -403,10 +378,8 @@ def _twin_central(params, in_axes, outputs, wrt, chunk_size, progress):
         col[:, 1 + 2 * j] += h[:, j]
         col[:, 2 + 2 * j] -= h[:, j]
         big[w] = col.ravel()
-    from ..core.params import batch as make_batch
-
-    b, ax = make_batch(replace(p0, {"twin.backend": "mujoco"}), big)
-    m = evaluate(b, ax, "twin", chunk_size=chunk_size, progress=progress)
+    b, ax = make_batch(_model(model).host_params(p0), big)
+    m = evaluate(b, ax, model, chunk_size=chunk_size, progress=progress)
     y = np.stack([np.asarray(getattr(m, o), dtype=float) for o in outputs], axis=1).reshape(n, reps, len(outputs))
     with np.errstate(invalid="ignore"):  # inf - inf: t_quarter never reached; NaN says "undefined"
         jac = np.stack([(y[:, 1 + 2 * j] - y[:, 2 + 2 * j]) / (2 * h[:, j : j + 1]) for j in range(k)], axis=2)
@@ -445,28 +418,15 @@ def _twin_analyse_batch(chunk, in_axes, safe, rec):
     return jax.vmap(one, in_axes=(in_axes, 0))(chunk, rec)
 
 
-@functools.partial(jax.jit, static_argnames=("in_axes", "spf", "n_frames"))
-def _mjx_record_chunk(mx, chunk, in_axes, safe, spf, n_frames):
-    twin_mjx.TRACES["record"] += 1
-    return jax.vmap(lambda p: twin_mjx.record_row(mx, rows.masked(p, safe)[0], spf, n_frames), in_axes=(in_axes,))(
-        chunk
-    )
-
-
 def twin_record_batch(params: Params, in_axes):
     """Per-frame twin records (:class:`~pdm.models.twin.analysis.TwinRecord`, arrays (N, n_frames, ...)) of a batch
     on ``twin.backend``, in the engine's chunks (invalid rows run on the stand-in)."""
-    n, size, safe, kernel, ctx = _setup(params, in_axes, "twin", None)
-    if kernel is None:
+    n, m, safe, plan = _setup(params, in_axes, "twin", None)
 
-        def run(chunk, _c):
-            return _native_record(chunk, in_axes, safe)
-    else:
+    def run(chunk, c):
+        return m.record_chunk(chunk, in_axes, safe, plan, c)
 
-        def run(chunk, c):
-            return _mjx_record_chunk(c, chunk, in_axes, safe, kernel.spf, kernel.n_frames)
-
-    return twin_analysis.TwinRecord(*_map_chunks(params, in_axes, n, size, run, ctx))
+    return twin_analysis.TwinRecord(*_map_chunks(params, in_axes, n, plan.size, run, plan.ctx))
 
 
 def twin_simulate_batch(params: Params, in_axes):
@@ -481,16 +441,9 @@ def twin_simulate_batch(params: Params, in_axes):
 
 def twin_record_one(p: Params):
     """The per-frame twin record of one parameter set on ``p.twin.backend``."""
-    if p.twin.backend == "mjx":
-        return twin_mjx.record_one(p)
-    fields = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], model_fields(p))
-    rec = twin_native.native_record(p, fields, np.asarray(initial_qpos(p))[None])
-    return twin_analysis.TwinRecord(*(x[0] for x in rec))
+    return _model("twin").record_one(p)
 
 
 def twin_simulate_one(p: Params):
     """(Trajectory, TwinSlip, Metrics) of one parameter set on the twin (see :func:`pdm.models.twin.analysis.analyse`)."""
-    return _twin_analyse_one(p, twin_record_one(p))
-
-
-_twin_analyse_one = jax.jit(twin_analysis.analyse)  # one wrapper: compiled once per shape and process
+    return _model("twin").simulate_one(p)

@@ -18,9 +18,11 @@ import jax.numpy as jnp
 
 from ..core import metrics as _metrics
 from ..core import motion as _motion
-from ..core.geometry import G0, PaperGeometry, paper_geometry
+from ..core import registry as _registry
+from ..core.geometry import G0, PaperGeometry, paper_geometry, path_radius
 from ..core.params import Params
 from ..core.trajectory import Trajectory, to_world
+from .protocol import AnalyticModel
 
 __all__ = ["PaperDynamics", "dynamics", "metrics", "quantities", "trajectory"]
 
@@ -35,8 +37,8 @@ class PaperDynamics(NamedTuple):
         """theta'^2 = V^2 / R^2 = 2 K sin(theta) / R, from (54)."""
         return 2 * self.K * jnp.sin(theta) / self.geo.R
 
-    def accel(self, theta, theta_dot=None, w=None):
-        """theta'' = a(theta) / R with a from (41)."""
+    def accel(self, theta):
+        """theta'' = a(theta) / R with a from (41) (a function of the heading alone)."""
         return self.K * jnp.cos(theta) / self.geo.R
 
 
@@ -96,7 +98,7 @@ def trajectory(p: Params):
     d = dynamics(p)
     g = d.geo
     sim = p.simulation
-    t, th, thd = _motion.integrate(d.accel, sim.duration, sim.n_frames, sim.substeps)
+    t, th, thd = _motion.integrate(lambda th, _rate: d.accel(th), sim.duration, sim.n_frames, sim.substeps)
 
     def on_circle(radius, height):
         x = -g.R + radius * jnp.cos(th)
@@ -123,4 +125,7 @@ def trajectory(p: Params):
     )
 
 
-__all__ += ["PaperQuantities"]
+__all__ += ["MODEL", "PaperQuantities"]
+
+#: This model behind the one interface (:mod:`pdm.models.protocol`); registered in :mod:`pdm.core.registry`.
+MODEL = AnalyticModel(_registry.get("paper"), metrics, trajectory, pivot_radius=lambda p: path_radius(p.object))

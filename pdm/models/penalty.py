@@ -50,7 +50,7 @@ above ~1e6 N/mm^e on light objects, or v_s below ~10 mm/s (friction relaxation r
 more substeps. A run that leaves the stability region penetrates deeper than 1 mm or jumps off the plane (both
 wheels out of contact at once) and is flagged 256 ("failed").
 
-Outputs: :func:`metrics` (:class:`pdm.Metrics`, the shared definitions of :mod:`pdm._metrics`: R_max as the
+Outputs: :func:`metrics` (:class:`pdm.Metrics`, the shared definitions of :mod:`pdm.core.metrics`: R_max as the
 largest distance of the small wheel centre's projection from P over every step, t_quarter by linear
 interpolation of the unwrapped heading between steps, a0 = |v_G| / t at 50 ms as in the twin, mu_required_max the
 largest used |F_t| / F_n from 50 ms to t_quarter; ``slips`` also when a contact slides, i.e. its slip speed exceeds
@@ -66,12 +66,18 @@ import jax
 import jax.numpy as jnp
 
 from ..core import metrics as _metrics
+from ..core import registry as _registry
+from ..core import rolling_dynamics as _rd
+from ..core.flags import Flag
 from ..core.geometry import G0, path_radius, tilted_geometry
+from ..core.metrics import settled
 from ..core.params import Params
+from ..core.rigid import quat_mul, quat_to_mat, rim_contact, rk4_step
 from ..core.trajectory import Trajectory, to_world
-from . import rolling as _rolling
+from .protocol import AnalyticModel
 
 __all__ = [
+    "MODEL",
     "Creep",
     "PenaltyRun",
     "friction_factor",
@@ -115,30 +121,6 @@ def friction_factor(v2, mu_s, mu_d, v_s, v_d):
     speed = jnp.sqrt(jnp.where(inside, v_s * v_s, v2))  # never the norm of a vanishing vector
     high = smoothstep(speed, v_s, mu_s, v_d, mu_d) / speed
     return jnp.where(inside, low, high)
-
-
-def _quat_mul(a, b):
-    w1, x1, y1, z1 = a[0], a[1], a[2], a[3]
-    w2, x2, y2, z2 = b[0], b[1], b[2], b[3]
-    return jnp.stack(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _quat_to_mat(q):
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return jnp.stack(
-        [
-            jnp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)]),
-            jnp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
-            jnp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]),
-        ]
-    )
 
 
 class _Body(NamedTuple):
@@ -197,13 +179,10 @@ class _Contacts(NamedTuple):
 
 
 def _contacts(b: _Body, x, v, q, w) -> _Contacts:
-    rot = _quat_to_mat(q)
+    rot = quat_to_mat(q)
     e_ax = rot[:, 0]
     omega = rot @ w
-    zhat = jnp.array([0.0, 0.0, 1.0])
-    up = zhat - e_ax[2] * e_ax  # in the rim's plane, towards the surface normal; |up|^2 = 1 - e_z^2 > 0
-    up = up / jnp.sqrt(jnp.sum(up * up))
-    side = jnp.where(e_ax[2] >= 0, -1.0, 1.0) * b.half_width  # the lower face of each wheel
+    up, side = rim_contact(e_ax, b.half_width)  # the lowest rim point of each wheel (lower face)
     rel = (b.x_wheel + side)[:, None] * e_ax[None, :] - b.r_wheel[:, None] * up[None, :]  # (2, 3) from the CoG
     point = x[None, :] + rel
     vel = v[None, :] + jnp.cross(omega[None, :], rel)
@@ -233,7 +212,7 @@ def _derivative(b: _Body, s):
     torque_b = c.rot.T @ torque_w
     acc = f_tot / b.M + b.g_vec
     w_dot = (torque_b - jnp.cross(w, b.inertia * w)) / b.inertia
-    q_dot = 0.5 * _quat_mul(q, jnp.concatenate([jnp.zeros(1, w.dtype), w]))
+    q_dot = 0.5 * quat_mul(q, jnp.concatenate([jnp.zeros(1, w.dtype), w]))
     # Dissipated power: friction -F_t . v_t plus the normal force's non-elastic part (F_n - F_el) delta_dot.
     p_diss = -jnp.sum(c.force[:, :2] * c.vel[:, :2]) + jnp.sum((c.normal - c.elastic) * c.delta_dot)
     creep_rate = c.vel @ c.lateral
@@ -241,15 +220,8 @@ def _derivative(b: _Body, s):
 
 
 def _rk4(b: _Body, s, dt):
-    def add(a, k, h):
-        return tuple(ai + h * ki for ai, ki in zip(a, k))
-
-    k1 = _derivative(b, s)
-    k2 = _derivative(b, add(s, k1, 0.5 * dt))
-    k3 = _derivative(b, add(s, k2, 0.5 * dt))
-    k4 = _derivative(b, add(s, k3, dt))
-    out = tuple(si + dt / 6.0 * (a + 2 * bb + 2 * cc + d) for si, a, bb, cc, d in zip(s, k1, k2, k3, k4))
-    x, v, q, w, diss, cr = out
+    """One RK4 step of the state (:func:`pdm.core.rigid.rk4_step`), the quaternion renormalised after it."""
+    x, v, q, w, diss, cr = rk4_step(lambda y: _derivative(b, y), s, dt)
     return (x, v, q / jnp.sqrt(jnp.sum(q * q)), w, diss, cr)
 
 
@@ -258,8 +230,8 @@ def initial_state(p: Params, b: _Body | None = None):
     wheel sinks by its static penetration (N_i / k)^(1/e) 1 mm under the rigid model's release loads N_i, at rest."""
     b = _body(p) if b is None else b
     geo = tilted_geometry(p.object)
-    d = _rolling.dynamics(p)
-    cf = _rolling.contact_forces(d, 0.0, 0.0, d.accel(0.0, 0.0))
+    d = _rd.dynamics(p)
+    cf = _rd.contact_forces(d, 0.0, 0.0, d.accel(0.0, 0.0))
     loads = jnp.stack([cf.N_s, cf.N_b])
     delta0 = DELTA_REF * (jnp.maximum(loads, 0.0) / b.k) ** (1.0 / b.e)
     # Contacts lie on the x axis at rho_i - d_G from the CoG; tilting by phi about y lowers them by phi X_i.
@@ -339,17 +311,9 @@ def _frame_values(b, s, origin, beta):
     }
 
 
-def run(p: Params, record: bool = False) -> PenaltyRun:
-    """Simulate one parameter set over ``simulation.duration``: (n_frames - 1) frames of ``penalty.substeps`` RK4
-    steps each. ``record`` (static) also returns the per-frame trajectory. Pure JAX: jit/vmap/jacfwd it."""
-    b = _body(p)
-    sim = p.simulation
-    n_frames, sub = int(sim.n_frames), int(p.penalty.substeps)
-    dt = sim.duration / ((n_frames - 1) * sub)
-    beta = p.platform.slope
-    R = jnp.asarray(path_radius(p.object), dtype=float)
-    s0 = initial_state(p, b)
-    rot0 = _quat_to_mat(s0[2])
+def _running_start(b: _Body, s0, R):
+    """(the trajectory frame's origin, P, the :class:`_Running` record at the release)."""
+    rot0 = quat_to_mat(s0[2])
     c0 = _small_center(b, s0[0], rot0)
     origin = jnp.stack([c0[0], c0[1], jnp.zeros_like(c0[0])])
     P = origin[:2] - jnp.stack([R, jnp.zeros_like(R)])
@@ -366,49 +330,47 @@ def run(p: Params, record: bool = False) -> PenaltyRun:
         delta_max=jnp.zeros_like(R),
         airborne=jnp.asarray(False),
     )
+    return origin, P, run0
+
+
+def _advance(b: _Body, P, dt, carry, k):
+    """One RK4 step (step index ``k``) and the running metrics updated from the state it reaches."""
     half_pi = 0.5 * jnp.pi
+    s, r = carry
+    t0 = k * dt
+    s1 = _rk4(b, s, dt)
+    t1 = t0 + dt
+    c = _contacts(b, s1[0], s1[1], s1[2], s1[3])
+    th_raw = _heading(c.rot)
+    theta = r.theta + jnp.mod(th_raw - r.theta + jnp.pi, 2 * jnp.pi) - jnp.pi  # unwrap
+    cs = _small_center(b, s1[0], c.rot)
+    dist = jnp.sqrt(jnp.sum((cs[:2] - P) ** 2))
+    crossed = (theta >= half_pi) & (r.theta < half_pi) & jnp.isinf(r.t_quarter)
+    frac = (half_pi - r.theta) / jnp.where(crossed, theta - r.theta, 1.0)
+    t_q = jnp.where(crossed, t0 + frac * dt, r.t_quarter)
+    in_window = settled(t1) & jnp.isinf(r.t_quarter)
+    ft = jnp.sqrt(jnp.sum(c.force[:, :2] ** 2, -1))
+    mu = jnp.max(ft / jnp.where(c.normal > 0, c.normal, 1.0) * (c.normal > 0))
+    speed2 = jnp.sum(c.vel[:, :2] ** 2, -1)
+    speed = jnp.sqrt(jnp.maximum(speed2, 1e-300))
+    a0_now = jnp.isnan(r.a0) & settled(t1)
+    r1 = _Running(
+        theta=theta,
+        dist_max=jnp.maximum(r.dist_max, dist),
+        t_quarter=t_q,
+        mu_max=jnp.where(in_window, jnp.maximum(r.mu_max, mu), r.mu_max),
+        n_min=jnp.where(in_window, jnp.minimum(r.n_min, jnp.min(c.normal)), r.n_min),
+        slid=r.slid | (in_window & jnp.any(speed2 > b.v_s**2)),
+        a0=jnp.where(a0_now, jnp.sqrt(jnp.sum(s1[1] ** 2)) / t1, r.a0),
+        peak_slip=jnp.maximum(r.peak_slip, speed),
+        delta_max=jnp.maximum(r.delta_max, jnp.max(c.delta)),
+        airborne=r.airborne | (jnp.max(c.delta) <= 0),
+    )
+    return (s1, r1), None
 
-    def step(carry, k):
-        s, r = carry
-        t0 = k * dt
-        s1 = _rk4(b, s, dt)
-        t1 = t0 + dt
-        c = _contacts(b, s1[0], s1[1], s1[2], s1[3])
-        th_raw = _heading(c.rot)
-        theta = r.theta + jnp.mod(th_raw - r.theta + jnp.pi, 2 * jnp.pi) - jnp.pi  # unwrap
-        cs = _small_center(b, s1[0], c.rot)
-        dist = jnp.sqrt(jnp.sum((cs[:2] - P) ** 2))
-        crossed = (theta >= half_pi) & (r.theta < half_pi) & jnp.isinf(r.t_quarter)
-        frac = (half_pi - r.theta) / jnp.where(crossed, theta - r.theta, 1.0)
-        t_q = jnp.where(crossed, t0 + frac * dt, r.t_quarter)
-        in_window = (t1 >= SETTLE_TIME - 1e-12) & jnp.isinf(r.t_quarter)
-        ft = jnp.sqrt(jnp.sum(c.force[:, :2] ** 2, -1))
-        mu = jnp.max(ft / jnp.where(c.normal > 0, c.normal, 1.0) * (c.normal > 0))
-        speed2 = jnp.sum(c.vel[:, :2] ** 2, -1)
-        speed = jnp.sqrt(jnp.maximum(speed2, 1e-300))
-        a0_now = jnp.isnan(r.a0) & (t1 >= SETTLE_TIME - 1e-12)
-        r1 = _Running(
-            theta=theta,
-            dist_max=jnp.maximum(r.dist_max, dist),
-            t_quarter=t_q,
-            mu_max=jnp.where(in_window, jnp.maximum(r.mu_max, mu), r.mu_max),
-            n_min=jnp.where(in_window, jnp.minimum(r.n_min, jnp.min(c.normal)), r.n_min),
-            slid=r.slid | (in_window & jnp.any(speed2 > b.v_s**2)),
-            a0=jnp.where(a0_now, jnp.sqrt(jnp.sum(s1[1] ** 2)) / t1, r.a0),
-            peak_slip=jnp.maximum(r.peak_slip, speed),
-            delta_max=jnp.maximum(r.delta_max, jnp.max(c.delta)),
-            airborne=r.airborne | (jnp.max(c.delta) <= 0),
-        )
-        return (s1, r1), None
 
-    def frame(carry, j):
-        carry, _ = jax.lax.scan(step, carry, j * sub + jnp.arange(sub))
-        out = _frame_values(b, carry[0], origin, beta) if record else None
-        if record:
-            out = (out, carry[0][4], carry[1].theta)
-        return carry, out
-
-    (s_end, r_end), rec = jax.lax.scan(frame, (s0, run0), jnp.arange(n_frames - 1))
+def _run_metrics(p: Params, R, s_end, r_end: _Running) -> tuple[_metrics.Metrics, Creep]:
+    """:class:`pdm.Metrics` and :class:`Creep` from the end state and the running record."""
     m = _metrics.make(
         R=R,
         R_max=r_end.dist_max,
@@ -420,18 +382,22 @@ def run(p: Params, record: bool = False) -> PenaltyRun:
         slid=r_end.slid,
         # a penetration beyond MAX_PENETRATION, or the object leaving the plane, means the step exceeded RK4's
         # stability limit: "non-finite result" (status failed)
-        flags=jnp.where((r_end.delta_max > MAX_PENETRATION) | r_end.airborne, 256, 0),
-        window=_rolling.window_reference(p),
+        flags=jnp.where((r_end.delta_max > MAX_PENETRATION) | r_end.airborne, Flag.NON_FINITE, 0),
+        window=_rd.window_reference(p),
         creep=(s_end[5][0], s_end[5][1], r_end.peak_slip[0], r_end.peak_slip[1]),
     )
-    cr = Creep(s_end[5][0], s_end[5][1], r_end.peak_slip[0], r_end.peak_slip[1])
-    if not record:
-        return PenaltyRun(m, cr, None, None, None)
+    return m, Creep(s_end[5][0], s_end[5][1], r_end.peak_slip[0], r_end.peak_slip[1])
+
+
+def _recorded_trajectory(p: Params, b: _Body, s0, origin, theta0, rec):
+    """(Trajectory, dissipated energy per frame, elastic energy per frame) from the per-frame records."""
+    sim, beta = p.simulation, p.platform.slope
+    n_frames = int(sim.n_frames)
     vals, diss, theta = rec
     first = _frame_values(b, s0, origin, beta)
     vals = {k: jnp.concatenate([first[k][None], v], 0) for k, v in vals.items()}
     diss = jnp.concatenate([jnp.zeros(1, diss.dtype), diss])
-    theta = jnp.concatenate([run0.theta[None], theta])
+    theta = jnp.concatenate([theta0[None], theta])
     t = jnp.linspace(0.0, 1.0, n_frames) * sim.duration
     grav = b.M * ((vals["x"] - s0[0][None, :]) @ b.g_vec)
     energy = vals["kinetic"] - grav  # kinetic + gravitational, 0 at the release (contact springs excluded)
@@ -452,7 +418,32 @@ def run(p: Params, record: bool = False) -> PenaltyRun:
         mu_big=vals["mu_big"],
         energy=energy,
     )
-    return PenaltyRun(m, cr, traj, diss, vals["elastic"])
+    return traj, diss, vals["elastic"]
+
+
+def run(p: Params, record: bool = False) -> PenaltyRun:
+    """Simulate one parameter set over ``simulation.duration``: (n_frames - 1) frames of ``penalty.substeps`` RK4
+    steps each. ``record`` (static) also returns the per-frame trajectory. Pure JAX: jit/vmap/jacfwd it."""
+    b = _body(p)
+    sim = p.simulation
+    n_frames, sub = int(sim.n_frames), int(p.penalty.substeps)
+    dt = sim.duration / ((n_frames - 1) * sub)
+    R = jnp.asarray(path_radius(p.object), dtype=float)
+    s0 = initial_state(p, b)
+    origin, P, run0 = _running_start(b, s0, R)
+
+    def frame(carry, j):
+        carry, _ = jax.lax.scan(lambda c, k: _advance(b, P, dt, c, k), carry, j * sub + jnp.arange(sub))
+        if not record:
+            return carry, None
+        return carry, (_frame_values(b, carry[0], origin, p.platform.slope), carry[0][4], carry[1].theta)
+
+    (s_end, r_end), rec = jax.lax.scan(frame, (s0, run0), jnp.arange(n_frames - 1))
+    m, cr = _run_metrics(p, R, s_end, r_end)
+    if not record:
+        return PenaltyRun(m, cr, None, None, None)
+    traj, diss, elastic = _recorded_trajectory(p, b, s0, origin, run0.theta, rec)
+    return PenaltyRun(m, cr, traj, diss, elastic)
 
 
 def metrics(p: Params) -> _metrics.Metrics:
@@ -464,3 +455,7 @@ def metrics(p: Params) -> _metrics.Metrics:
 def trajectory(p: Params) -> Trajectory:
     """The shared :class:`pdm.core.trajectory.Trajectory` (``simulation.n_frames`` samples over the duration; jitted)."""
     return run(p, record=True).trajectory
+
+
+#: This model behind the one interface (:mod:`pdm.models.protocol`); registered in :mod:`pdm.core.registry`.
+MODEL = AnalyticModel(_registry.get("penalty"), metrics, trajectory)

@@ -42,10 +42,13 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from ...core import metrics as _metrics
+from ...core.flags import Flag
 from ...core.geometry import G0, path_radius
+from ...core.metrics import settled
 from ...core.params import Params
+from ...core.rigid import quat_to_mat, rim_contact, safe_norm, unit_quat
+from ...core.rolling_dynamics import window_reference
 from ...core.trajectory import Trajectory, to_world
-from ..rolling import window_reference
 from .mjcf import object_layout
 
 __all__ = ["SETTLE_TIME", "TwinRecord", "TwinSlip", "analyse", "frame_times"]
@@ -76,27 +79,6 @@ class TwinSlip(NamedTuple):
     ratio_big: object
 
 
-def _quat_to_mat(q):
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    n = w * w + x * x + y * y + z * z
-    s = 2.0 / n
-    return jnp.stack(
-        [
-            jnp.stack([1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)], -1),
-            jnp.stack([s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)], -1),
-            jnp.stack([s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
-def _safe_norm(v, axis=-1):
-    """|v| with a zero (not NaN) derivative at v = 0."""
-    sq = jnp.sum(v * v, axis=axis)
-    pos = sq > 0
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
-
-
 def frame_times(p: Params):
     """The sampling grid t_k = k * duration / (n_frames - 1) [s], shape (n_frames,)."""
     n = int(p.simulation.n_frames)
@@ -106,21 +88,26 @@ def frame_times(p: Params):
 def analyse(p: Params, rec: TwinRecord, t=None):
     """Record of one run -> (Trajectory, TwinSlip, Metrics). Pure JAX, one parameter set (vmap for batches)."""
     t = frame_times(p) if t is None else t
+    traj, slip, v_g, e = _kinematics(p, rec, t)
+    finite = jnp.all(jnp.isfinite(jnp.asarray(rec.qpos))) & jnp.all(jnp.isfinite(jnp.asarray(rec.qvel)))
+    return traj, slip, _measure(p, t, traj, slip, v_g, e, finite)
+
+
+def _kinematics(p: Params, rec: TwinRecord, t):
+    """(Trajectory, TwinSlip, CoG velocity (F, 3) [m/s], axle direction (F, 3)) of a record: contact points, their
+    slip, heading, forces and energy in the trajectory frame."""
     lay = object_layout(p)
     hb = 0.5 * p.object.wheel_width
     beta = p.platform.slope
     qpos, qvel = jnp.asarray(rec.qpos), jnp.asarray(rec.qvel)
     x_g, v_g = qpos[:, :3], qvel[:, :3]
-    rot = _quat_to_mat(qpos[:, 3:7])  # (F, 3, 3) body -> surface
+    rot = quat_to_mat(unit_quat(qpos[:, 3:7]))  # (F, 3, 3) body -> surface (a recorded qpos may drift off |q| = 1)
     omega = jnp.einsum("fij,fj->fi", rot, qvel[:, 3:6])  # world-frame angular velocity
     e = rot[:, :, 0]  # axle direction, small -> big
     c_s = x_g + lay["x_small"] * e
     c_b = x_g + lay["x_big"] * e
     # Lowest rim point: on the face towards the small-wheel side while the axle rises (e_z > 0).
-    zhat = jnp.array([0.0, 0.0, 1.0])
-    w = zhat - e[:, 2:3] * e
-    w = w / jnp.maximum(_safe_norm(w)[:, None], 1e-12)
-    side = jnp.where(e[:, 2:3] >= 0, -1.0, 1.0) * hb
+    w, side = rim_contact(e, hb)
 
     def contact(c, r):
         pt = c + side * e - r * w
@@ -142,13 +129,13 @@ def analyse(p: Params, rec: TwinRecord, t=None):
 
     def ratio(f, N):
         pos = N > 0
-        return jnp.where(pos, _safe_norm(f[:, :2]) / jnp.where(pos, N, 1.0), jnp.inf)
+        return jnp.where(pos, safe_norm(f[:, :2]) / jnp.where(pos, N, 1.0), jnp.inf)
 
     mu_s, mu_b = ratio(f_s, N_s), ratio(f_b, N_b)
-    speed_s, speed_b = _safe_norm(vs), _safe_norm(vb)
+    speed_s, speed_b = safe_norm(vs), safe_norm(vb)
 
     def slip_ratio(speed, c):
-        vc = _safe_norm(v_g + jnp.cross(omega, c - x_g))
+        vc = safe_norm(v_g + jnp.cross(omega, c - x_g))
         return jnp.where(vc > 0, speed / jnp.where(vc > 0, vc, 1.0), 0.0)
 
     ratio_s, ratio_b = slip_ratio(speed_s, c_s), slip_ratio(speed_b, c_b)
@@ -172,17 +159,22 @@ def analyse(p: Params, rec: TwinRecord, t=None):
         energy=energy,
     )
     slip = TwinSlip(vs, vb, speed_s, speed_b, ratio_s, ratio_b)
+    return traj, slip, v_g, e
+
+
+def _measure(p: Params, t, traj: Trajectory, slip: TwinSlip, v_g, e, finite) -> _metrics.Metrics:
+    """The metrics of a run from its trajectory and slip (``finite``: the record has no NaN/inf)."""
+    heading, mu_s, mu_b, N_s, N_b = traj.theta, traj.mu_small, traj.mu_big, traj.N_small, traj.N_big
     # Window of the friction bound: before the heading first reaches pi/2 (the whole run if it never does).
     t_q = _metrics.first_crossing_time(t, heading)
-    window = (t <= t_q) & (t >= SETTLE_TIME - 1e-12)
+    window = (t <= t_q) & settled(t)
     mu_req = jnp.max(jnp.where(window, jnp.maximum(mu_s, mu_b), 0.0))
-    slid = jnp.any(window & (jnp.maximum(ratio_s, ratio_b) > p.twin.slip_ratio))
+    slid = jnp.any(window & (jnp.maximum(slip.ratio_small, slip.ratio_big) > p.twin.slip_ratio))
     lifted = jnp.any(window & ((N_s <= 0) | (N_b <= 0)))
-    k_a = jnp.minimum(jnp.argmax(t >= SETTLE_TIME - 1e-12), t.shape[0] - 1)
-    k_a = jnp.where(jnp.any(t >= SETTLE_TIME - 1e-12), k_a, t.shape[0] - 1)
-    a0 = _safe_norm(v_g[k_a]) / jnp.maximum(t[k_a], 1e-300)
-    finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
-    flags = jnp.where(lifted, 64, 0) | jnp.where(finite, 0, 256)
+    k_a = jnp.minimum(jnp.argmax(settled(t)), t.shape[0] - 1)
+    k_a = jnp.where(jnp.any(settled(t)), k_a, t.shape[0] - 1)
+    a0 = safe_norm(v_g[k_a]) / jnp.maximum(t[k_a], 1e-300)
+    flags = jnp.where(lifted, Flag.LIFT_OFF, 0) | jnp.where(finite, 0, Flag.NON_FINITE)
     m = _metrics.from_trajectory(
         t,
         traj.small_center,
@@ -194,7 +186,7 @@ def analyse(p: Params, rec: TwinRecord, t=None):
         slid=slid,
         flags=flags,
         window=window_reference(p),
-        creep=_creep(t, e, vs, vb, speed_s, speed_b),
+        creep=_creep(t, e, slip.v_small, slip.v_big, slip.speed_small, slip.speed_big),
     )
     return traj, slip, m
 
@@ -202,14 +194,14 @@ def analyse(p: Params, rec: TwinRecord, t=None):
 def _creep(t, e, vs, vb, speed_s, speed_b):
     """Lateral creep of each contact [m] (trapezoid integral of its slip velocity along the axle's projection,
     positive away from P) and the peak slip speeds [m/s] after the release transient (:data:`SETTLE_TIME`)."""
-    exy = e[:, :2] / jnp.maximum(_safe_norm(e[:, :2])[:, None], 1e-12)
+    exy = e[:, :2] / jnp.maximum(safe_norm(e[:, :2])[:, None], 1e-12)
     dt = jnp.diff(t)
 
     def integral(v):
         lat = jnp.sum(v * exy, -1)
         return jnp.sum(0.5 * (lat[1:] + lat[:-1]) * dt)
 
-    after = t >= SETTLE_TIME - 1e-12
+    after = settled(t)
     return (
         integral(vs),
         integral(vb),

@@ -1,10 +1,11 @@
-"""MJX backend of the contact twin: the model of :mod:`pdm._mjcf` vmapped over a batch of parameter sets.
+"""MJX backend of the contact twin: the model of :mod:`pdm.models.twin.mjcf` vmapped over a batch of parameter sets.
 
 One compiled ``mjx.Model`` template per set of static settings (cone, condim, integrator, solver iterations,
-step); each row writes its parameter-dependent fields (:func:`pdm._mjcf.model_fields`) into it inside the vmapped
+step); each row writes its parameter-dependent fields (:func:`pdm.models.twin.mjcf.model_fields`) into it inside the vmapped
 function, so a batch in which any continuous fields vary -- slope, friction, radii, width, axle length, density,
 contact parameters -- is one XLA program. Batches are cut into fixed-size chunks (``twin.chunk_size``) padded to
-that size, so every chunk reuses one compilation (:data:`TRACES` counts traces; the tests assert it does not grow).
+that size, so every chunk reuses one compilation (the tests read JAX's own count of compiled shapes,
+``pdm.models.batch._chunk_metrics._cache_size()``, and assert it does not grow).
 With several JAX devices (GPUs, or ``XLA_FLAGS=--xla_force_host_platform_device_count=2`` on CPU) each chunk is
 split across them.
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
+import threading
 
 import jax
 import jax.numpy as jnp
@@ -28,9 +30,7 @@ from ..rows import stand_in
 from .analysis import TwinRecord, analyse
 from .mjcf import build_mjcf, frame_timestep, initial_qpos, model_fields, sensor_forces
 
-__all__ = ["TRACES", "chunk_rows", "finite_cone_derivatives", "record_one", "record_row", "run_row", "template"]
-
-TRACES = {"evaluate": 0, "record": 0, "jacobian": 0}  # incremented only while JAX traces (compiles) a function
+__all__ = ["chunk_rows", "finite_cone_derivatives", "record_one", "record_row", "run_row", "template"]
 
 
 def mjx_module():
@@ -58,7 +58,7 @@ def template(p: Params):
 
 
 def with_fields(mx, fields: dict):
-    """``mx`` with the model fields of one parameter set (keys as in :func:`pdm._mjcf.model_fields`)."""
+    """``mx`` with the model fields of one parameter set (keys as in :func:`pdm.models.twin.mjcf.model_fields`)."""
     top = {k: v for k, v in fields.items() if not k.startswith("opt.") and hasattr(mx, k)}
     opt = mx.opt.replace(**{k[4:]: v for k, v in fields.items() if k.startswith("opt.")})
     return mx.replace(opt=opt, **top)
@@ -111,7 +111,6 @@ def chunk_rows(params: Params, n: int) -> int:
 
 @functools.partial(jax.jit, static_argnames=("spf", "n_frames"))
 def _record_jit(mx, p, spf, n_frames):
-    TRACES["record"] += 1
     return record_row(mx, p, spf, n_frames)
 
 
@@ -141,6 +140,10 @@ class _JnpSqrt0:
         return _sqrt0 if name == "sqrt" else getattr(jnp, name)
 
 
+#: Held while :func:`finite_cone_derivatives` has MJX's solver module patched (reentrant: nested uses are fine).
+_PATCH_LOCK = threading.RLock()
+
+
 @contextlib.contextmanager
 def finite_cone_derivatives():
     """While tracing derivatives: MJX's elliptic-cone line search takes sqrt of each contact's squared tangential
@@ -148,17 +151,23 @@ def finite_cone_derivatives():
     for one step); sqrt's infinite derivative there times a zero tangent is NaN, and it would poison every
     derivative from then on. Swapping in a sqrt with derivative 0 at 0 changes no value. The swap is local to
     MJX's solver module and undone after tracing; if MJX's layout changes it is skipped (NaNs are then
-    reported by :func:`jacobian`)."""
+    reported by :func:`pdm.models.batch.jacobian`).
+
+    Why a patch: MJX offers no option for this (its solver calls ``jp.sqrt`` on the squared force directly, and a
+    custom_jvp on our side cannot reach a quantity computed inside the solver). The swap is confined: it holds
+    :data:`_PATCH_LOCK` while in force, so two threads tracing derivatives never see each other's half-restored
+    module, and it is restored on any exit (exceptions included); evaluation never enters it."""
     try:
         from mujoco.mjx._src import solver
     except ImportError:  # pragma: no cover - other MJX layout
         yield
         return
-    if getattr(solver, "jp", None) is not jnp:
-        yield
-        return
-    solver.jp = _JnpSqrt0()
-    try:
-        yield
-    finally:
-        solver.jp = jnp
+    with _PATCH_LOCK:
+        if getattr(solver, "jp", None) is not jnp:
+            yield
+            return
+        solver.jp = _JnpSqrt0()
+        try:
+            yield
+        finally:
+            solver.jp = jnp

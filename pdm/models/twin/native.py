@@ -29,7 +29,7 @@ def native_record(p0: Params, fields: dict, qpos0, nthread: int | None = None) -
     """Run a batch on native MuJoCo and record every frame.
 
     ``p0`` supplies the static settings, the step and the frame count; ``fields`` maps model field names to
-    per-simulation arrays (N, ...) (from :func:`pdm._mjcf.model_fields`), ``qpos0`` is (N, 7). Returns a
+    per-simulation arrays (N, ...) (from :func:`pdm.models.twin.mjcf.model_fields`), ``qpos0`` is (N, 7). Returns a
     :class:`TwinRecord` of arrays (N, n_frames, ...); a simulation MuJoCo stops (an error or a warning such as
     a diverging acceleration) is NaN after the release, so its row is flagged "failed".
     """

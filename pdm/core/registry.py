@@ -1,0 +1,134 @@
+"""The model registry's metadata: every fidelity level's name, display name, capabilities, settings section and
+the module that defines it -- without importing a single kernel (no JAX model code), so that the layers that may
+not import :mod:`pdm.models` (``io``, and anything that only needs names) read the same list.
+
+:mod:`pdm.models.registry` resolves a name to the model object (:class:`pdm.models.protocol.Model`) by importing
+:attr:`ModelInfo.module` on first use. Adding a model is one new module that defines ``MODEL`` and one
+:func:`register` line in :data:`_BUILTIN` below (``docs/architecture.md``: a walkthrough).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+from .errors import ConfigError
+
+__all__ = [
+    "Capability",
+    "ModelInfo",
+    "analytic_names",
+    "get",
+    "names",
+    "register",
+    "unregister",
+    "uses",
+]
+
+
+class Capability(enum.IntFlag):
+    """What a model offers; the engine (:mod:`pdm.models.batch`) and every caller ask these, never a name."""
+
+    #: ``metrics(p)`` and ``trajectory(p)`` are pure JAX functions of ONE parameter set (vmappable, jittable)
+    ROW_KERNEL = 1
+    #: a batched pipeline over whole chunks (a simulator with a per-batch template, or host code)
+    BATCHED = 2
+    #: forward-mode derivatives of its metrics (``jax.jacfwd``)
+    FORWARD = 4
+    #: reverse-mode derivatives (``jax.jacrev``); the twin only with one solver iteration
+    REVERSE = 8
+    #: central differences of its own (host) runs (``twin.derivatives: central``)
+    CENTRAL = 16
+    #: several backends, chosen by the ``backend`` field of its settings section
+    BACKENDS = 32
+    #: the small wheel centre moves exactly on a circle about a pivot (``pivot_radius(p)``): state_at places it
+    ON_CIRCLE = 64
+    #: compliant contacts: slip is measured (creep, peak slip speeds); the rigid models report 0
+    CONTACT = 128
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelInfo:
+    """One registered model. ``name`` the value of ``--model`` / a spec's ``model:``; ``display`` how a person
+    reads it (table headers, plot legends); ``module`` the dotted module defining ``MODEL``; ``section`` the
+    :class:`pdm.core.params.Params` section of its own settings (``"twin"``, ``"penalty"``) or None."""
+
+    name: str
+    display: str
+    module: str
+    capabilities: Capability
+    section: str | None = None
+
+    def has(self, cap: Capability) -> bool:
+        """True when the model has every capability in ``cap``."""
+        return (self.capabilities & cap) == cap
+
+    @property
+    def analytic(self) -> bool:
+        """A pure-JAX per-row model (metrics and trajectory of one parameter set, no batched pipeline)."""
+        return self.has(Capability.ROW_KERNEL)
+
+
+_REGISTRY: dict[str, ModelInfo] = {}
+
+
+def register(info: ModelInfo) -> ModelInfo:
+    """Add a model (a second one of the same name is refused: unregister it first)."""
+    if info.name in _REGISTRY:
+        raise ValueError(f"model {info.name!r} is already registered")
+    _REGISTRY[info.name] = info
+    return info
+
+
+def unregister(name: str) -> None:
+    """Remove a model (tests register a toy model and remove it again)."""
+    _REGISTRY.pop(name, None)
+
+
+_C = Capability
+_BUILTIN = (
+    ModelInfo("paper", "paper model", "pdm.models.paper", _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE),
+    ModelInfo("rolling", "rolling", "pdm.models.rolling", _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE),
+    ModelInfo(
+        "twin",
+        "twin",
+        "pdm.models.twin.model",
+        _C.BATCHED | _C.FORWARD | _C.REVERSE | _C.CENTRAL | _C.BACKENDS | _C.CONTACT,
+        section="twin",
+    ),
+    ModelInfo(
+        "penalty",
+        "penalty",
+        "pdm.models.penalty",
+        _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.CONTACT,
+        section="penalty",
+    ),
+)
+for _info in _BUILTIN:
+    register(_info)
+
+
+def names() -> tuple[str, ...]:
+    """Every registered model name, in registration order (paper, rolling, twin, penalty, then any added)."""
+    return tuple(_REGISTRY)
+
+
+def analytic_names() -> tuple[str, ...]:
+    """The pure-JAX per-row models (:attr:`ModelInfo.analytic`)."""
+    return tuple(n for n, i in _REGISTRY.items() if i.analytic)
+
+
+def get(name: str) -> ModelInfo:
+    """The :class:`ModelInfo` of ``name``; a :class:`ConfigError` naming the choices otherwise."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ConfigError("model", name, "must be one of " + ", ".join(_REGISTRY)) from None
+
+
+def uses(path: str, model: str) -> bool:
+    """Whether ``model`` reads the parameter at ``path``: a settings section of a model (``twin.``, ``penalty.``)
+    belongs to that model and no other; ``simulation.`` is read by all (the run's window)."""
+    sec = path.partition(".")[0]
+    owners = {i.section for i in _REGISTRY.values() if i.section}
+    return sec not in owners or get(model).section == sec
