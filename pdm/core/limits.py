@@ -23,7 +23,9 @@ import math
 import os
 from typing import NamedTuple
 
+from . import registry as _registry
 from .errors import ConfigError
+from .registry import Stepping
 
 __all__ = [
     "MAX_CHUNKS",
@@ -42,7 +44,8 @@ MAX_CHUNKS = 20_000  # chunk files in one results folder (each is a file, a mani
 #: Model steps a second on a 2-core machine (one step: one sample of a rigid model, one RK4 step of the penalty
 #: model, one MuJoCo step of the twin), the fast end of what was measured (README: the twin's 400-row map,
 #: 4.8e6 steps, in ~2 min; the penalty model's 1,000 runs, 1.2e7 steps, in 15-30 s): the estimate errs short.
-STEPS_PER_SECOND = {"paper": 5e8, "rolling": 2e8, "penalty": 5e5, "twin": 5e4}
+#: (A view of :attr:`pdm.core.registry.ModelInfo.steps_per_second` of the built-in models.)
+STEPS_PER_SECOND = {n: _registry.get(n).steps_per_second for n in _registry.names()}
 BYTES_PER_VALUE_ON_DISK = 8 * 2 + 12  # a value in a chunk file and summary.parquet (8 each), ~12 in summary.csv
 
 
@@ -78,9 +81,10 @@ def steps_per_row(model: str, n_frames: int, duration: float, substeps: int, tim
     """Integration steps of one row (see the module docstring). ``n_frames`` samples over ``duration`` [s];
     ``substeps`` the penalty model's RK4 steps per frame; ``timestep`` [s] the twin's largest step."""
     frames = max(int(n_frames) - 1, 1)
-    if model == "penalty":
+    stepping = _registry.get(model).stepping
+    if stepping == Stepping.SUBSTEPS:
         return float(frames) * int(substeps)
-    if model == "twin":
+    if stepping == Stepping.TIMESTEP:
         interval = float(duration) / frames
         return float(frames) * max(1, math.ceil(interval / float(timestep) - 1e-9))
     return float(n_frames)
@@ -100,7 +104,7 @@ def check_work(field: str, value, model: str, rows: int, per_row: float) -> Work
     """The :class:`Work` of ``rows`` rows of ``per_row`` steps of ``model``; beyond :func:`max_minutes` a one-line
     :class:`ConfigError` on ``field`` (the setting that makes it large, shown as the user wrote ``value``) with
     the estimate and the setting that lifts the limit."""
-    rate = STEPS_PER_SECOND.get(model, min(STEPS_PER_SECOND.values()))
+    rate = _registry.get(model).steps_per_second if model in _registry.names() else min(STEPS_PER_SECOND.values())
     work = Work(model, int(rows), float(per_row), rows * per_row / rate)
     limit = max_minutes()
     if work.seconds > limit * 60:

@@ -17,6 +17,7 @@ from .errors import ConfigError
 __all__ = [
     "Capability",
     "ModelInfo",
+    "Stepping",
     "analytic_names",
     "get",
     "names",
@@ -45,6 +46,18 @@ class Capability(enum.IntFlag):
     ON_CIRCLE = 64
     #: compliant contacts: slip is measured (creep, peak slip speeds); the rigid models report 0
     CONTACT = 128
+    #: the paper's geometry (no axle tilt: :func:`pdm.core.geometry.paper_geometry`); the others use the tilted one
+    PAPER_GEOMETRY = 256
+
+
+class Stepping(enum.IntEnum):
+    """How one row's model steps are counted (:func:`pdm.core.limits.steps_per_row`): ``FRAMES`` one step per
+    trajectory sample (closed forms); ``SUBSTEPS`` (n_frames - 1) x the section's ``substeps`` (fixed-step RK4);
+    ``TIMESTEP`` (n_frames - 1) x the steps per frame at the section's largest ``timestep`` (a simulator)."""
+
+    FRAMES = 0
+    SUBSTEPS = 1
+    TIMESTEP = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +71,9 @@ class ModelInfo:
     module: str
     capabilities: Capability
     section: str | None = None
+    #: model steps a second on a 2-core machine, the fast end of what was measured (core.limits: work estimates)
+    steps_per_second: float = 5e5
+    stepping: Stepping = Stepping.FRAMES
 
     def has(self, cap: Capability) -> bool:
         """True when the model has every capability in ``cap``."""
@@ -86,15 +102,31 @@ def unregister(name: str) -> None:
 
 
 _C = Capability
+# Steps a second: README's measurements (the twin's 400-row map, 4.8e6 steps, in ~2 min; the penalty model's
+# 1,000 runs, 1.2e7 steps, in 15-30 s), the fast end, so that a work estimate errs short.
 _BUILTIN = (
-    ModelInfo("paper", "paper model", "pdm.models.paper", _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE),
-    ModelInfo("rolling", "rolling", "pdm.models.rolling", _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE),
+    ModelInfo(
+        "paper",
+        "paper model",
+        "pdm.models.paper",
+        _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE | _C.PAPER_GEOMETRY,
+        steps_per_second=5e8,
+    ),
+    ModelInfo(
+        "rolling",
+        "rolling",
+        "pdm.models.rolling",
+        _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE,
+        steps_per_second=2e8,
+    ),
     ModelInfo(
         "twin",
         "twin",
         "pdm.models.twin.model",
         _C.BATCHED | _C.FORWARD | _C.REVERSE | _C.CENTRAL | _C.BACKENDS | _C.CONTACT,
         section="twin",
+        steps_per_second=5e4,
+        stepping=Stepping.TIMESTEP,
     ),
     ModelInfo(
         "penalty",
@@ -102,6 +134,8 @@ _BUILTIN = (
         "pdm.models.penalty",
         _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.CONTACT,
         section="penalty",
+        steps_per_second=5e5,
+        stepping=Stepping.SUBSTEPS,
     ),
 )
 for _info in _BUILTIN:
