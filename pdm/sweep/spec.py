@@ -50,6 +50,8 @@ from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, leaf_paths
+from ..core.registry import Capability
+from ..core.registry import get as model_info
 from ..core.units import parse_quantity
 from ..models.batch import MODELS
 
@@ -616,7 +618,7 @@ def build_spec(
 
     chunk_size = doc.get("chunk_size")
     if chunk_size is None:
-        chunk_size = int(base.twin.chunk_size) if model == "twin" else DEFAULT_CHUNK
+        chunk_size = int(base.twin.chunk_size) if model_info(model).has(Capability.BATCHED) else DEFAULT_CHUNK
     chunk_size = _as_int("chunk_size", chunk_size, 1)
     if chunk_size > MAX_CHUNK:
         raise ConfigError("chunk_size", chunk_size, f"must be at most {MAX_CHUNK:,d}")
