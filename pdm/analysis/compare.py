@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
 from ..core.metrics import OUTPUT_DIMENSIONS
@@ -49,7 +50,9 @@ QUANTITIES = {
 _SLOPE_RANGE_DEG = (0.05, 30.0)
 
 
-_LABELS = {"paper": "paper model"}
+def _label(model: str) -> str:
+    """A model's display name (the registry's), the name itself for one not registered."""
+    return _registry.get(model).display if model in _registry.names() else model
 
 
 # -------------------------------------------------------------------------------------------------- evaluation
@@ -331,7 +334,7 @@ def _evaluate_table(spec, model: str):
     as one batch."""
     import pandas as pd
 
-    if model == "twin":
+    if _registry.get(model).has(_registry.Capability.BATCHED):
         exp = expand_spec(spec)
         m = evaluate(exp.params, exp.in_axes, model)
         df = pd.DataFrame({k: np.asarray(v) for k, v in m._asdict().items()})
@@ -381,14 +384,14 @@ def compare_table(
     # Sources: computed at the stated settings, then results folders (same table name).
     sources: dict[str, Any] = {}
     for model in models:
-        sources[_LABELS.get(model, model)] = _evaluate_table(respec([f"model={model}"]), model)
+        sources[_label(model)] = _evaluate_table(respec([f"model={model}"]), model)
     for model, overrides in extra:
-        label = f"{_LABELS.get(model, model)} [{', '.join(overrides)}]"
+        label = f"{_label(model)} [{', '.join(overrides)}]"
         sources[label] = _evaluate_table(respec([f"model={model}", *overrides]), model)
     for man, summary in results:
         if man.get("name") != spec.name or man.get("status") != "complete":
             continue
-        label = _LABELS.get(man["model"], man["model"])
+        label = _label(man["model"])
         suffix = _override_label(spec.doc, man.get("spec", {}))
         if suffix:
             label = f"{label} [{suffix}]"

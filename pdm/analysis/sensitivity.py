@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import MATERIAL_PATH
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS
 from ..core.params import Params, batch, get, leaf_paths, replace
@@ -223,8 +224,7 @@ MAX_IMPUTED_FRACTION = 0.02
 def model_uses(path: str, model: str) -> bool:
     """Whether ``model`` reads the parameter at ``path``: a section named after a model (``twin.``, ``penalty.``)
     holds that model's own settings and no other model's; ``simulation.`` is the run's window, not physics."""
-    sec = path.partition(".")[0]
-    return sec not in _batch.MODELS or sec == model
+    return _registry.uses(path, model)
 
 
 def comparable_range(path: str, base_value: float) -> tuple[float, float, str]:

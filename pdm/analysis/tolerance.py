@@ -31,6 +31,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.geometry import path_radius
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, STATUS, distance_from_P
 from ..core.params import batch, replace
@@ -99,7 +100,7 @@ def trajectories(tspec: ToleranceSpec, cols: Mapping[str, np.ndarray], rows: np.
     base = tspec.sweep.base
     upd = {p: np.asarray(cols[p])[rows] for p in tspec.paths}
     nom_b, nom_ax = batch(base, {tspec.paths[0]: [tspec.nominal[0]]})
-    if model == "twin":
+    if _registry.get(model).has(_registry.Capability.BATCHED):
         tr = _batch.twin_simulate_batch(*batch(base, upd))[0]
         trn = _batch.twin_simulate_batch(nom_b, nom_ax)[0]
         t = np.asarray(trn.t[0])
