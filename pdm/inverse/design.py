@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import config_paths, resolved_inputs, unknown_path_error
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
@@ -315,7 +316,8 @@ def design(problem: DesignProblem) -> Design:
         raise ConfigError("free", [], "name at least one free parameter")
     if not problem.targets:
         raise ConfigError("targets", [], "give at least one target")
-    if problem.model not in ("rolling", "paper"):
+    info = _registry.get(problem.model) if problem.model in _registry.names() else None
+    if info is None or not info.has(_registry.Capability.ROW_KERNEL) or info.has(_registry.Capability.CONTACT):
         raise ConfigError("model", problem.model, "designs are optimised in the rolling or paper model")
     names = tuple(problem.names)
     full, value_and_grad = _compiled(problem.model, names)

@@ -39,6 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.data import MEASURABLE, SummaryTable, TrackedRun
 from ..core.errors import ConfigError
 from ..core.jsonsafe import json_number
@@ -118,7 +119,7 @@ def _track_pred(static: _Static, ds: _DataStatic, x, base: Params, a, times):
     """Model heading [rad] (k,) and small-centre xy [m] (k, 2) at data times ``times`` [s] (model time = t - tau)."""
     p = _run_params(static, ds, x, base, a["ov"])
     tau = a["offset"] if ds.offset_index is None else x[ds.offset_index]
-    if static.model == "twin":
+    if _registry.get(static.model).has(_registry.Capability.BATCHED):
         return _twin_state(a["mx"], p, times - tau, ds.spf)
     heading, xyz = state_at(p, times - tau, static.model)
     return heading, xyz[..., :2]
@@ -141,7 +142,7 @@ def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a):
     """Model metrics {name: (n_runs,)} of a summary table's runs (blank setting cells keep the run's base value)."""
     p = _run_params(static, ds, x, base, a["ov"])
     paths, vals = ds.settings_paths, a["settings"]
-    if static.model == "twin":
+    if _registry.get(static.model).has(_registry.Capability.BATCHED):
 
         def metrics_of(q):
             return _twin_run(a["mx"], q, ds.spf)[2]
@@ -267,7 +268,7 @@ class FitProblem:
             cont = {k: v for k, v in d.overrides.items() if not field_info(k)["static"]}
             stat = tuple(sorted((k, v) for k, v in d.overrides.items() if field_info(k)["static"]))
             spf = 0
-            if self.model == "twin":
+            if _registry.get(self.model).has(_registry.Capability.BATCHED):
                 spf = frame_timestep(self._concrete(d))[1]
             if d.kind == "trajectory":
                 sets.append(
@@ -306,7 +307,7 @@ class FitProblem:
         for d, ds in zip(self.datasets, self.static().sets):
             ov = jnp.asarray([float(d.overrides[k]) for k in ds.ov_paths], dtype=float)
             extra = {}
-            if self.model == "twin":
+            if _registry.get(self.model).has(_registry.Capability.BATCHED):
                 extra["mx"] = twin_mjx.template(self._concrete(d))
             if d.kind == "trajectory":
                 run: TrackedRun = d.data
@@ -483,7 +484,11 @@ def fit(problem: FitProblem) -> FitResult:
     finite = bool(np.isfinite(rss) and np.all(np.isfinite(x)) and not np.any(np.abs(r) >= BIG_RESIDUAL))
     converged = finite and gn_ok and rank_ok and res["reason"] in ("gtol", "ftol", "linesearch")
     msg = _verdict(res, finite, gn_ok, rank_ok, pred, rss, at_bound)
-    if res["reason"] == "nonfinite" and problem.model == "twin" and problem.base.twin.cone == "elliptic":
+    if (
+        res["reason"] == "nonfinite"
+        and _registry.get(problem.model).has(_registry.Capability.BATCHED)
+        and problem.base.twin.cone == "elliptic"
+    ):
         msg += " -- MJX's derivatives through the elliptic friction cone are not finite: use twin.cone=pyramidal"
     hist = [
         {"iteration": i, "cost": float(h[0]), "grad_inf": float(h[1])} for i, h in enumerate(res["history"].tolist())

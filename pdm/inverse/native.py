@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.params import batch, replace
 from ..models.batch import trajectory_state, twin_simulate_batch
 from .free import BIG_RESIDUAL, dx_dz, to_x
@@ -31,7 +32,9 @@ FD_TIME_STEP = 1e-4  # s, for the time offsets
 
 def supported(problem) -> bool:
     """Whether a problem can use the native finite-difference objective: the twin model, tracked runs only."""
-    return problem.model == "twin" and all(d.kind == "trajectory" for d in problem.datasets)
+    return _registry.get(problem.model).has(_registry.Capability.CENTRAL) and all(
+        d.kind == "trajectory" for d in problem.datasets
+    )
 
 
 @jax.jit

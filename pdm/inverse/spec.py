@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import config_paths, parse_value, unknown_path_error
 from ..core.data import MEASURABLE, SummaryTable, TrackedRun
 from ..core.errors import ConfigError
@@ -270,7 +271,7 @@ def build_problem(
             d = dataclasses.replace(d, overrides=ov)
         fixed.append(d)
     opt = optimizer if isinstance(optimizer, Optimizer) else Optimizer.from_mapping(optimizer)
-    if model == "twin":
+    if _registry.get(model).has(_registry.Capability.BACKENDS):  # fits differentiate on MJX
         base = replace(base, {"twin.backend": "mjx"})
     return FitProblem(
         base=base,
