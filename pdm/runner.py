@@ -33,13 +33,15 @@ import jax
 import numpy as np
 
 from .analysis import sensitivity as _sens
+from .core import registry as _registry
 from .core.config import MATERIAL_PATH, resolved_inputs
 from .core.errors import ConfigError, UsageError
+from .core.flags import Flag, Status
 from .core.geometry import paper_geometry, tilted_geometry
 from .core.jaxsetup import default_cache_dir, setup_jax
 from .core.jsonsafe import json_number
 from .core.limits import Work, check_chunks, check_disk, check_work, steps_per_row
-from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, STATUS, describe_flags
+from .core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES, describe_flags
 from .core.params import Params, batch, replace
 from .core.params import get as get_path
 from .inverse.fit import fit
@@ -239,8 +241,8 @@ def _rows_failed(job: _ChunkJob, messages) -> dict:
     res = {k: np.full(n, np.nan) for k in METRIC_NAMES}
     res["slips"] = np.zeros(n, bool)
     res["window_limited"] = np.zeros(n, bool)
-    res["status"] = np.full(n, 3, np.int32)
-    res["flags"] = np.full(n, 256, np.int32)
+    res["status"] = np.full(n, Status.FAILED, np.int32)
+    res["flags"] = np.full(n, Flag.NON_FINITE, np.int32)
     res["error"] = np.broadcast_to(np.asarray(messages, dtype=object), (n,)).copy()
     res["extra"] = {k: np.full(n, np.nan) for k in job.extra_names}
     return res
@@ -286,7 +288,7 @@ def _worker_evaluate(job: _ChunkJob) -> dict[str, np.ndarray]:
     if not _WORKER_READY:
         setup_jax()
         _WORKER_READY = True
-    if job.model == "twin" and int(getattr(job.base.twin, "threads", 1)) == 0:
+    if _registry.get(job.model).has(_registry.Capability.BATCHED) and int(getattr(job.base.twin, "threads", 1)) == 0:
         # The native twin would start one thread per core in every worker: use the worker's own thread count.
         try:
             from distributed import get_worker
@@ -434,9 +436,12 @@ def estimate_work(p: Params, model: str, rows: int, cols: Mapping[str, np.ndarra
         dt = min(dt, float(np.min(cols["twin.timestep"])))
     per_row = steps_per_row(model, int(sim.n_frames), duration, int(p.penalty.substeps), dt)
     field, value = {
-        "twin": ("twin.timestep", f"{dt:g} s over {duration:g} s"),
-        "penalty": ("penalty.substeps", f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames"),
-    }.get(model, ("simulation.n_frames", int(sim.n_frames)))
+        _registry.Stepping.TIMESTEP: ("twin.timestep", f"{dt:g} s over {duration:g} s"),
+        _registry.Stepping.SUBSTEPS: (
+            "penalty.substeps",
+            f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames",
+        ),
+    }.get(_registry.get(model).stepping, ("simulation.n_frames", int(sim.n_frames)))
     return check_work(field, value, model, rows, per_row)
 
 
@@ -715,7 +720,7 @@ def run_one(params: Params, model: str) -> dict:
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))
-    mass, inertia = _mass_inertia(params.object, model == "paper")
+    mass, inertia = _mass_inertia(params.object, _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY))
     mass, inertia = float(mass), np.asarray(inertia)
 
     num = json_number
@@ -727,7 +732,7 @@ def run_one(params: Params, model: str) -> dict:
     for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):  # 0 for the rigid models
         out[k] = num(getattr(m, k))
     out["slips"] = bool(m.slips)
-    out["status"] = STATUS[int(m.status)]
+    out["status"] = Status(int(m.status)).text
     out["reason"] = describe_flags(int(m.flags))
     out["mass"] = num(mass)
     out["inertia"] = [[num(v) for v in row] for row in inertia.tolist()]
