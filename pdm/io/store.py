@@ -39,6 +39,7 @@ import numpy as np
 
 from ..core.config import MATERIAL_PATH, resolved_inputs
 from ..core.errors import ConfigError, UsageError
+from ..core.flags import Status
 from ..core.metrics import FLAGS, OUTPUT_DIMENSIONS, STATUS, describe_flags
 from ..core.params import field_info
 from ..core.units import DIMENSIONS
@@ -357,7 +358,7 @@ def chunk_table(spec: SweepSpec, cols: Mapping[str, np.ndarray], start: int, sto
     errors = res.get("error")
     failed = None if errors is None else np.array([e is not None for e in errors], bool)
     if failed is not None and failed.any():
-        codes = np.where(failed, 3, codes)
+        codes = np.where(failed, Status.FAILED, codes)
         for i in np.flatnonzero(failed):  # one dictionary entry per distinct failure message
             if errors[i] not in reasons:
                 reasons.append(errors[i])

@@ -14,6 +14,7 @@ from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.metrics import OUTPUT_DIMENSIONS
 from ..core.params import field_info
+from ..core.registry import names as model_names
 from ..core.units import parse_number, parse_quantity, parse_unit
 from .examples import shipped_table_specs
 from .files import read_text
@@ -90,7 +91,7 @@ def _result_dirs(paths: Iterable[Path]) -> list[Path]:
 
 def default_models() -> list[str]:
     """The models a comparison evaluates when none are named: paper, rolling, the twin and the penalty model."""
-    return ["paper", "rolling", "twin", "penalty"]
+    return list(model_names())
 
 
 def _table(spec_path: Path, results, models, fit, tol_t, tol_R, extra=()):
