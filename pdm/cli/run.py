@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from ..core.errors import UsageError
+from ..core.registry import names as model_names
 from .common import check_output_path, start_jax
 
 # The heavy modules (JAX, MuJoCo, matplotlib behind them) are imported inside cmd_run: `pdm-sim run --help` and
@@ -16,7 +17,7 @@ __all__ = ["register"]
 def register(sub):
     p = sub.add_parser("run", help="simulate one object (paper model, rolling model, twin or penalty model)")
     p.add_argument("config", help="YAML config (e.g. configs/paper_basic.yaml)")
-    p.add_argument("--model", default="rolling", help="paper | rolling | twin | penalty (default rolling)")
+    p.add_argument("--model", default="rolling", help=" | ".join(model_names()) + " (default rolling)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     p.add_argument("--plot", metavar="FILE.png", help="path on the surface, theta(t), V(theta) vs (54)")
