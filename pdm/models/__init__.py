@@ -1,4 +1,5 @@
-"""The fidelity levels (paper, rolling, twin) behind one interface, and the one batch engine."""
+"""The fidelity levels (paper, rolling, twin, penalty) behind one protocol (:mod:`.protocol`), resolved by name
+(:mod:`.registry`, metadata in :mod:`pdm.core.registry`), and the one batch engine (:mod:`.batch`)."""
 
 from ..core.lazy import lazy_exports
 
@@ -11,6 +12,7 @@ _EXPORTS = {
     "metrics": ".batch",
     "simulate": ".batch",
     "state_at": ".batch",
+    "model": ".registry",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
