@@ -188,7 +188,10 @@ BLOCK_ROWS = 4096
 def _blocked_vmap(f, chunk, in_axes, kernel, block: int = 0):
     """``jax.vmap(f, in_axes=(in_axes,))(chunk)``, evaluated in blocks of ``block`` (default :data:`BLOCK_ROWS`)
     rows by ``lax.map`` for a kernel that is ``blocked`` when the chunk divides into them (same values, a smaller
-    working set)."""
+    working set).
+
+    Why not ``jax.lax.map(f, rows, batch_size=block)``: measured slower here (benchmarks/README.md, issue 20:
+    262,144 rolling rows 17.8 s against 10.2 s for this reshape-and-map, same session, loaded 2-core machine)."""
     block = block or BLOCK_ROWS
     size = rows.batch_size(chunk, in_axes)
     if not kernel.blocked or size <= block or size % block:
