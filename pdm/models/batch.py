@@ -170,7 +170,7 @@ class _RowKernel:
     metrics: Callable
     blocked = True
 
-    def __call__(self, p: Params, ctx):
+    def __call__(self, p: Params, _ctx):  # the kernel interface (p, ctx); a per-row model has no context
         return self.metrics(p)
 
 

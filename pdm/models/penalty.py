@@ -279,7 +279,7 @@ def _small_center(b: _Body, x, rot):
     return x + b.x_wheel[0] * rot[:, 0]
 
 
-def _frame_values(b, s, origin, beta):
+def _frame_values(b, s, origin):
     """Per-frame record (a Trajectory row without t, theta, theta_dot, energy) plus the elastic energy."""
     x, v, q, w = s[0], s[1], s[2], s[3]
     c = _contacts(b, x, v, q, w)
@@ -394,7 +394,7 @@ def _recorded_trajectory(p: Params, b: _Body, s0, origin, theta0, rec):
     sim, beta = p.simulation, p.platform.slope
     n_frames = int(sim.n_frames)
     vals, diss, theta = rec
-    first = _frame_values(b, s0, origin, beta)
+    first = _frame_values(b, s0, origin)
     vals = {k: jnp.concatenate([first[k][None], v], 0) for k, v in vals.items()}
     diss = jnp.concatenate([jnp.zeros(1, diss.dtype), diss])
     theta = jnp.concatenate([theta0[None], theta])
@@ -436,7 +436,7 @@ def run(p: Params, record: bool = False) -> PenaltyRun:
         carry, _ = jax.lax.scan(lambda c, k: _advance(b, P, dt, c, k), carry, j * sub + jnp.arange(sub))
         if not record:
             return carry, None
-        return carry, (_frame_values(b, carry[0], origin, p.platform.slope), carry[0][4], carry[1].theta)
+        return carry, (_frame_values(b, carry[0], origin), carry[0][4], carry[1].theta)
 
     (s_end, r_end), rec = jax.lax.scan(frame, (s0, run0), jnp.arange(n_frames - 1))
     m, cr = _run_metrics(p, R, s_end, r_end)
