@@ -71,6 +71,7 @@ import pdm  # noqa: E402
 from pdm.models import batch as _batch  # noqa: E402
 from pdm.models import rows as _rows  # noqa: E402
 from pdm.models.twin import mjcf as _mjcf  # noqa: E402
+from pdm.models.twin import model as _twin_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -182,7 +183,7 @@ def bare_rollout_case(p, n, threads):
     nstep = steps_of(p)
     template = _mjcf.compile_model(p, sensors=True, timestep=dt)
     b, ax = batch_of(p, n)
-    fields, q0 = _batch._native_inputs(b, ax, _rows.stand_in(_rows.first_row(b, ax)))
+    fields, q0 = _twin_model._native_inputs(b, ax, _rows.stand_in(_rows.first_row(b, ax)))
     fields = {k: np.asarray(v) for k, v in fields.items()}
     models = []
     for i in range(n):
