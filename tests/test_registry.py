@@ -37,9 +37,7 @@ def _metrics_of(p):
     k = _k(p)
     R = path_radius(p.object)
     t_q = _motion.swing(lambda th: 2 * k * jnp.sin(th), jnp.pi).time_at_heading(0.5 * jnp.pi)
-    return _metrics.make(
-        R=R, R_max=R, t_quarter=t_q, a0=k * R, mu_required_max=0.0 * R, mu_static=p.contact.mu_static
-    )
+    return _metrics.make(R=R, R_max=R, t_quarter=t_q, a0=k * R, mu_required_max=0.0 * R, mu_static=p.contact.mu_static)
 
 
 def _trajectory_of(p):
@@ -52,9 +50,7 @@ def _trajectory_of(p):
                       nan, nan, nan, nan, nan)  # fmt: skip
 
 
-INFO = ModelInfo(
-    "pointmass", "point mass", __name__, Capability.ROW_KERNEL | Capability.FORWARD | Capability.ON_CIRCLE
-)
+INFO = ModelInfo("pointmass", "point mass", __name__, Capability.ROW_KERNEL | Capability.FORWARD | Capability.ON_CIRCLE)
 MODEL = AnalyticModel(INFO, _metrics_of, _trajectory_of, pivot_radius=lambda p: path_radius(p.object))
 
 
