@@ -188,7 +188,7 @@ def _measure(p: Params, t, traj: Trajectory, slip: TwinSlip, v_g, e, finite) -> 
         window=window_reference(p),
         creep=_creep(t, e, slip.v_small, slip.v_big, slip.speed_small, slip.speed_big),
     )
-    return traj, slip, m
+    return m
 
 
 def _creep(t, e, vs, vb, speed_s, speed_b):
