@@ -13,14 +13,15 @@
   :data:`MAX_IN_FLIGHT` ahead of the one being collected; inside an analytical model's chunk, ``lax.map`` over
   cache-sized blocks of :data:`BLOCK_ROWS` rows.
 
-What differs per model is only the *kernel*, the function of one row: the analytical models' ``metrics(p)``; the
-twin on MJX ``analyse(record_row(template, p))``; the twin on native MuJoCo a host pipeline (its model fields, a
-``mujoco.batch`` rollout, the same analysis). The twin's derivatives are always MJX forward mode at the twin's
+What differs per model is only the *kernel*, the function of one row: a per-row model's ``metrics(p)``; a batched
+model's :class:`~pdm.models.protocol.ChunkPlan` kernel (the twin on MJX: ``analyse(record_row(template, p))``) or
+its host pipeline (the twin on native MuJoCo: its model fields, a ``mujoco.batch`` rollout, the same analysis). The twin's derivatives are always MJX forward mode at the twin's
 settings, whichever backend runs its forward pass (native MuJoCo has no derivatives); see ``docs/twin.md`` for
 which of them are reliable.
 
-Adding a model: a module with ``metrics(p) -> Metrics`` and ``trajectory(p) -> Trajectory`` (pure JAX, one
-parameter set), listed in :data:`ANALYTIC_MODELS`; ``docs/architecture.md`` says the rest.
+The engine asks the model object (:mod:`pdm.models.registry`, :mod:`pdm.models.protocol`) for its capabilities
+and kernels, never its name. Adding a model: one module defining ``MODEL`` and one line in
+:mod:`pdm.core.registry`; ``docs/architecture.md`` walks through it.
 """
 
 from __future__ import annotations
