@@ -32,6 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.errors import ConfigError
 from ..core.geometry import path_radius, tilted_geometry
 from ..core.params import batch, field_info, get, replace
@@ -53,7 +54,9 @@ __all__ = [
 _SLOPE_RANGE_DEG = (0.05, 30.0)
 
 
-_LABELS = {"paper": "paper model"}
+def _label(model: str) -> str:
+    """A model's display name (the registry's), the name itself for one not registered."""
+    return _registry.get(model).display if model in _registry.names() else model
 
 
 class FindingKind(enum.Enum):
@@ -246,7 +249,7 @@ def _evaluate_table(spec, model: str):
     as one batch."""
     import pandas as pd
 
-    if model == "twin":
+    if _registry.get(model).has(_registry.Capability.BATCHED):
         exp = expand_spec(spec)
         m = evaluate(exp.params, exp.in_axes, model)
         df = pd.DataFrame({k: np.asarray(v) for k, v in m._asdict().items()})
@@ -334,14 +337,14 @@ def _sources(spec, samples, ref, respec, results, models, extra) -> dict[str, An
     (model, overrides) runs, then the finished results folders of this table that hold every row."""
     sources: dict[str, Any] = {}
     for model in models:
-        sources[_LABELS.get(model, model)] = _evaluate_table(respec([f"model={model}"]), model)
+        sources[_label(model)] = _evaluate_table(respec([f"model={model}"]), model)
     for model, overrides in extra:
-        label = f"{_LABELS.get(model, model)} [{', '.join(overrides)}]"
+        label = f"{_label(model)} [{', '.join(overrides)}]"
         sources[label] = _evaluate_table(respec([f"model={model}", *overrides]), model)
     for man, summary in results:
         if man.get("name") != spec.name or man.get("status") != "complete":
             continue
-        label = _LABELS.get(man["model"], man["model"])
+        label = _label(man["model"])
         suffix = _override_label(spec.doc, man.get("spec", {}))
         if suffix:
             label = f"{label} [{suffix}]"

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import sensitivity as _sens
+from ..core.flags import Flag, Status
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
 from ..core.params import Params, batch
 from ..io.store import ChunkResult
@@ -113,8 +114,8 @@ def rows_failed(job: ChunkJob, messages) -> ChunkResult:
     res = {k: np.full(n, np.nan) for k in METRIC_NAMES}
     res["slips"] = np.zeros(n, bool)
     res["window_limited"] = np.zeros(n, bool)
-    res["status"] = np.full(n, 3, np.int32)
-    res["flags"] = np.full(n, 256, np.int32)
+    res["status"] = np.full(n, Status.FAILED, np.int32)
+    res["flags"] = np.full(n, Flag.NON_FINITE, np.int32)
     errors = np.broadcast_to(np.asarray(messages, dtype=object), (n,)).copy()
     return ChunkResult(res, errors, {k: np.full(n, np.nan) for k in job.extra_names})
 

@@ -10,6 +10,7 @@ import os
 from collections.abc import Iterable
 from typing import Any, NamedTuple
 
+from ..core import registry as _registry
 from ..core.errors import UsageError
 from ..core.jaxsetup import default_cache_dir, setup_jax
 from ..core.params import replace
@@ -56,7 +57,7 @@ def worker_evaluate(job: ChunkJob) -> ChunkResult:
     if not _WORKER_READY:
         setup_jax()
         _WORKER_READY = True
-    if job.model == "twin" and int(getattr(job.base.twin, "threads", 1)) == 0:
+    if _registry.get(job.model).has(_registry.Capability.BATCHED) and int(getattr(job.base.twin, "threads", 1)) == 0:
         # The native twin would start one thread per core in every worker: use the worker's own thread count.
         try:
             from distributed import get_worker

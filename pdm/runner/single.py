@@ -9,10 +9,12 @@ import sys
 import jax
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import resolved_inputs
+from ..core.flags import Status
 from ..core.geometry import paper_geometry, tilted_geometry
 from ..core.jsonsafe import json_number
-from ..core.metrics import STATUS, describe_flags
+from ..core.metrics import describe_flags
 from ..core.params import Params, batch
 from ..inverse.fit import fit
 from ..io import specs as _specs
@@ -47,7 +49,7 @@ def run_one(params: Params, model: str) -> dict:
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))
-    mass, inertia = _mass_inertia(params.object, model == "paper")
+    mass, inertia = _mass_inertia(params.object, _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY))
     mass, inertia = float(mass), np.asarray(inertia)
 
     num = json_number
@@ -59,7 +61,7 @@ def run_one(params: Params, model: str) -> dict:
     for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):  # 0 for the rigid models
         out[k] = num(getattr(m, k))
     out["slips"] = bool(m.slips)
-    out["status"] = STATUS[int(m.status)]
+    out["status"] = Status(int(m.status)).text
     out["reason"] = describe_flags(int(m.flags))
     out["mass"] = num(mass)
     out["inertia"] = [[num(v) for v in row] for row in inertia.tolist()]

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import MATERIAL_PATH
 from ..core.errors import ConfigError, UsageError
 from ..core.limits import Work, check_chunks, check_disk, check_work, steps_per_row
@@ -51,9 +52,12 @@ def estimate_work(p: Params, model: str, rows: int, cols: Mapping[str, np.ndarra
         dt = min(dt, float(np.min(cols["twin.timestep"])))
     per_row = steps_per_row(model, int(sim.n_frames), duration, int(p.penalty.substeps), dt)
     field, value = {
-        "twin": ("twin.timestep", f"{dt:g} s over {duration:g} s"),
-        "penalty": ("penalty.substeps", f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames"),
-    }.get(model, ("simulation.n_frames", int(sim.n_frames)))
+        _registry.Stepping.TIMESTEP: ("twin.timestep", f"{dt:g} s over {duration:g} s"),
+        _registry.Stepping.SUBSTEPS: (
+            "penalty.substeps",
+            f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames",
+        ),
+    }.get(_registry.get(model).stepping, ("simulation.n_frames", int(sim.n_frames)))
     return check_work(field, value, model, rows, per_row)
 
 

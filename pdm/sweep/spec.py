@@ -49,6 +49,8 @@ from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, leaf_paths
+from ..core.registry import Capability
+from ..core.registry import get as model_info
 from ..models.batch import MODELS
 from .parameters import DISTRIBUTIONS, PARAM_KEYS, ParamSpec, _as_int, parse_parameters
 
@@ -522,7 +524,7 @@ def _materials_used(swept: list[ParamSpec], fixed: Mapping[str, Any], materials:
 def _parse_chunk_size(chunk_size, base: Params, model: str) -> int:
     """``chunk_size:`` (default: the twin's ``twin.chunk_size``, else :data:`DEFAULT_CHUNK`), 1..:data:`MAX_CHUNK`."""
     if chunk_size is None:
-        chunk_size = int(base.twin.chunk_size) if model == "twin" else DEFAULT_CHUNK
+        chunk_size = int(base.twin.chunk_size) if model_info(model).has(Capability.BATCHED) else DEFAULT_CHUNK
     chunk_size = _as_int("chunk_size", chunk_size, 1)
     if chunk_size > MAX_CHUNK:
         raise ConfigError("chunk_size", chunk_size, f"must be at most {MAX_CHUNK:,d}")

@@ -10,6 +10,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ...core.config import MATERIAL_PATH
+from ...core.flags import Status
 from ...core.metrics import STATUS, describe_flags
 from ...sweep.spec import SweepSpec
 
@@ -58,7 +59,7 @@ def chunk_table(spec: SweepSpec, cols: Mapping[str, np.ndarray], start: int, sto
     errors = res.errors
     failed = None if errors is None else np.array([e is not None for e in errors], bool)
     if failed is not None and failed.any():
-        codes = np.where(failed, 3, codes)
+        codes = np.where(failed, Status.FAILED, codes)
         for i in np.flatnonzero(failed):  # one dictionary entry per distinct failure message
             if errors[i] not in reasons:
                 reasons.append(errors[i])
