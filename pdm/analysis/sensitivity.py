@@ -75,7 +75,9 @@ def local_sensitivity(
     ``in_axes``) at every row of a batch, through the batch engine (:func:`pdm.models.batch.jacobian`: exact
     forward-mode AD for the analytical models, MJX forward mode for the twin). Returns columns
     ``grad.<out>.<param>`` and ``elasticity.<out>.<param>``, each of shape (N,); invalid rows are NaN."""
-    if chunk_size is None and model != "twin":
+    if chunk_size is None and not _registry.get(model).has(
+        _registry.Capability.BATCHED
+    ):  # a batched model picks its own
         chunk_size = 8192
     res = _batch.jacobian(params, in_axes, model, outputs, wrt, chunk_size=chunk_size, progress=progress)
     return derivative_columns(res)
@@ -303,7 +305,9 @@ def base_point_sensitivity(spec):
     import pandas as pd
 
     wrt = [p for p in leaf_paths() if not p.startswith("simulation.") and model_uses(p, spec.model)]
-    if spec.model == "twin":
+    if _registry.get(spec.model).has(
+        _registry.Capability.BATCHED
+    ):  # MJX derivatives: docs/twin.md says which are reliable
         wrt = [p for p in wrt if p in ("platform.slope", "object.r_small", "object.r_big", "contact.mu_static")]
     b, axes = batch(spec.base, {"platform.slope": [float(spec.base.platform.slope)]})
     cols = local_sensitivity(b, axes, spec.model, DIFFERENTIABLE_OUTPUTS, wrt)
@@ -408,7 +412,7 @@ def path_table(spec, table, samples):
         row = table[table["sample"] == s].iloc[0]
         upd = {c: float(row[c]) for c in spec.numeric_columns if c != MATERIAL_PATH}
         p = replace(spec.base, upd)
-        model = spec.model if spec.model != "twin" else "rolling"
+        model = "rolling" if _registry.get(spec.model).has(_registry.Capability.BATCHED) else spec.model
         tr = _batch.simulate(p, model)
         xy = np.asarray(tr.small_center)
         frame = {

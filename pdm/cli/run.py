@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from ..core import registry as _registry
 from ..core.errors import UsageError
 from ..core.registry import names as model_names
 from .common import check_output_path, start_jax
@@ -118,7 +119,9 @@ def cmd_run(args) -> int:
             if args.video:
                 phase("rendering the video (MuJoCo offscreen)")
                 qpos = None
-                if args.model == "twin":  # the twin's own state: its wheels' spin (and slip) as simulated
+                if _registry.get(args.model).has(
+                    _registry.Capability.BATCHED
+                ):  # the twin's own state: its wheels' spin (and slip) as simulated
                     from ..models.batch import twin_record_one
 
                     qpos = twin_record_one(params).qpos

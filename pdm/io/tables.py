@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.compare import Comparison, FindingKind, at_common_slope, compare_table, cross_table
+from ..core import registry as _registry
 from ..core.config import config_paths
 from ..core.errors import ConfigError
 from ..core.metrics import OUTPUT_DIMENSIONS
@@ -164,7 +165,7 @@ def compare(
             # Re-run the table at the slope its rows point to, beside the stated one.
             first, slope = t.findings, t.common_slope
             over = (f"platform.slope={slope:g} deg",)
-            again = tuple((m, over) for m in ("rolling", "twin", "penalty") if m in models)
+            again = tuple((m, over) for m in models if not _registry.get(m).has(_registry.Capability.PAPER_GEOMETRY))
             if progress is not None:
                 progress(f"compare: {Path(sp).stem} again at {over[0]}")
             t = _table(Path(sp), results, models, fit, tol_t, tol_R, extra=again)
