@@ -453,16 +453,14 @@ def _common_slope(fits) -> tuple[float, Finding] | None:
         return None
     s = fits["slope_for_t"].to_numpy(dtype=float)
     stated = fits["stated_slope"].to_numpy(dtype=float)
-    if not (np.all(np.isfinite(s)) and np.ptp(np.degrees(s)) < 0.15 and np.all(np.abs(np.degrees(s - stated)) > 0.3)):
+    if not (np.all(np.isfinite(s)) and np.ptp(_deg(s)) < 0.15 and np.all(np.abs(_deg(s - stated)) > 0.3)):
         return None
     text = (
         f"all {len(s)} unreproduced rows fit one slope, {_deg(s.min()):.2f}-{_deg(s.max()):.2f} deg "
         f"(rolling model, t_pi/2), not the stated {deg_list(stated)}: the table was most likely computed at "
         f"{_deg(np.median(s)):.1f} deg"
     )
-    return round(float(np.degrees(np.median(s))), 1), Finding(
-        FindingKind.COMMON_SLOPE, "t_quarter", None, text, "rolling"
-    )
+    return round(float(_deg(np.median(s))), 1), Finding(FindingKind.COMMON_SLOPE, "t_quarter", None, text, "rolling")
 
 
 def at_common_slope(t: TableComparison, slope_deg: float) -> Finding:

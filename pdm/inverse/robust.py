@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core.flags import Status
 from ..core.params import bounds_of, get, no_validation, replace
 from ..models.batch import evaluate
 from ..sweep.tolerance import Requirement, ToleranceSpec, deviations, mc_scores
@@ -93,7 +94,7 @@ def smoothed_yield(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray,
             cols[p] = centre + dev[:, i]
         b, ax = _traced_batch(base, cols)
         m = evaluate(b, ax, model)
-        ok = (m.status == 0).astype(float)
+        ok = (m.status == Status.OK).astype(float)
         s = ok
         for r in tspec.requirements:
             s = s * _indicator(r, getattr(m, r.metric), smooth)
@@ -125,7 +126,7 @@ def p95_deviation(tspec: ToleranceSpec, free: tuple[str, ...], dev: np.ndarray, 
             cols[p] = centre_p + dev[:, i]
         m = evaluate(*_traced_batch(base, cols), model)
         y = getattr(m, req.metric)
-        ok = (m.status == 0) & jnp.isfinite(y)
+        ok = (m.status == Status.OK) & jnp.isfinite(y)
         d = jnp.where(ok, jnp.abs(jnp.where(ok, y, centre) - centre), 10.0 * half)
         return jnp.percentile(d, q)
 

@@ -10,6 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..core.units import display
 from ..vision.detect import detect, detect_near, make_detector, merge
 from ..vision.track import Track, track
 from .rig import load_rig
@@ -62,7 +63,11 @@ def tracked_csv(tr: Track, source: str, rig: str | None = None) -> str:
         "t [s],x [mm],y [mm],heading [deg],sigma_xy [mm],sigma_heading [deg]",
     ]
     for t, (x, y), h, s, sh in zip(
-        tr.t, tr.xy * 1e3, np.degrees(tr.heading), tr.sigma_xy * 1e3, np.degrees(tr.sigma_heading)
+        tr.t,
+        display(tr.xy, "length"),
+        display(tr.heading, "angle"),
+        display(tr.sigma_xy, "length"),
+        display(tr.sigma_heading, "angle"),
     ):
         lines.append(f"{t:.6f},{x:.4f},{y:.4f},{h:.4f},{s:.4f},{sh:.4f}")
     return "\n".join(lines) + "\n"

@@ -247,65 +247,76 @@ def _pooled(s) -> float:
     return float(np.sqrt(np.sum(np.square(s))) / len(s))
 
 
+def _axle_tilt(rig: Rig) -> float:
+    """The axle's tilt [rad] from a small-wheel and a big-wheel target's heights (face centres on the axle line,
+    L0 +/- the offsets apart on the surface); 0 without a target on each wheel."""
+    ts, tb = [g for g in rig.targets if g.wheel == "small"], [g for g in rig.targets if g.wheel == "big"]
+    if not (ts and tb):
+        return 0.0
+    s0, b0 = ts[0], tb[0]
+    run = rig.axle_length + b0.normal_sign * b0.offset - s0.normal_sign * s0.offset
+    return float(np.arctan2(b0.height - s0.height, run))
+
+
+def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: float, alpha: float):
+    """One frame's row (frame, t, x, y, heading, sigma_xy, sigma_heading, both wheels seen, big wheel only), or
+    None when no object target is found in it."""
+    f = float(cam.K[1, 1])
+    seen = []  # (target, face centre (3,), axle direction (2,), residual px, distance m)
+    for tgt in rig.targets:
+        c = d.find(tgt.id)
+        if c is not None:
+            got = _target(c, tgt, cam, R, t, alpha)
+            if got is not None:
+                seen.append((tgt, *got))
+    if not seen:
+        return None
+    sm = [v for v in seen if v[0].wheel == "small"]
+    bg = [v for v in seen if v[0].wheel == "big"]
+    if sm and bg:  # face centres of both wheels: all on the axle line, ~L0 apart
+        e = _unit_xy(np.mean([v[1] for v in bg], axis=0) - np.mean([v[1] for v in sm], axis=0))
+    else:  # one wheel's faces only: the heading from the squares' own tilt
+        e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
+    if not np.all(np.isfinite(e)):
+        return None
+    sig = []
+    for _tgt, centre, _n, res, dist in seen:
+        ray = centre - camera_center(R, t)
+        grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
+        sig.append(float(np.hypot(res, p_rms) * dist / f / grazing))
+    sig_s = [sg for v, sg in zip(seen, sig) if v[0].wheel == "small"]
+    sig_b = [sg for v, sg in zip(seen, sig) if v[0].wheel == "big"]
+
+    if sm:
+        xy = _wheel_centre(sm, e)
+        s_xy = _pooled(sig_s)
+    else:
+        xy = _wheel_centre(bg, e) - rig.axle_length * e
+    if sm and bg:
+        s_h = float(np.hypot(_pooled(sig_s), _pooled(sig_b)) / rig.axle_length)
+    else:
+        tgt, _c, _n, res, dist = seen[0]
+        s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
+        if not sm:
+            s_xy = float(np.hypot(_pooled(sig_b), rig.axle_length * s_h))
+    return (i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, bool(sm and bg), not sm)
+
+
 def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, per_frame: bool = False) -> Track:
     """Track a clip (module docstring). ``dets``: per frame, in time order. Raises ConfigError (one line naming
     ``source``) on missing platform markers, a moving camera, object targets never found, no motion, or too few
     tracked frames after the release."""
     camfit = camera_pose(dets, rig, cam, source, per_frame)
-    targets = list(rig.targets)
-    f = float(cam.K[1, 1])
-    # the axle's tilt from a small-wheel and a big-wheel target's heights (face centres on the axle line, L0 +/- the
-    # offsets apart on the surface)
-    alpha = 0.0
-    ts, tb = [g for g in targets if g.wheel == "small"], [g for g in targets if g.wheel == "big"]
-    if ts and tb:
-        s0, b0 = ts[0], tb[0]
-        run = rig.axle_length + b0.normal_sign * b0.offset - s0.normal_sign * s0.offset
-        alpha = float(np.arctan2(b0.height - s0.height, run))
+    alpha = _axle_tilt(rig)
     rows = []
     for i, d in enumerate(dets):
         R, t = camfit.R[i], camfit.t[i]
         if not np.all(np.isfinite(R)):
             continue
         p_rms = camfit.rms[i] if np.isfinite(camfit.rms[i]) else float(np.nanmedian(camfit.rms))
-        seen = []  # (target, face centre (3,), axle direction (2,), residual px, distance m)
-        for tgt in targets:
-            c = d.find(tgt.id)
-            if c is not None:
-                got = _target(c, tgt, cam, R, t, alpha)
-                if got is not None:
-                    seen.append((tgt, *got))
-        if not seen:
-            continue
-        sm = [v for v in seen if v[0].wheel == "small"]
-        bg = [v for v in seen if v[0].wheel == "big"]
-        if sm and bg:  # face centres of both wheels: all on the axle line, ~L0 apart
-            e = _unit_xy(np.mean([v[1] for v in bg], axis=0) - np.mean([v[1] for v in sm], axis=0))
-        else:  # one wheel's faces only: the heading from the squares' own tilt
-            e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
-        if not np.all(np.isfinite(e)):
-            continue
-        sig = []
-        for _tgt, centre, _n, res, dist in seen:
-            ray = centre - camera_center(R, t)
-            grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
-            sig.append(float(np.hypot(res, p_rms) * dist / f / grazing))
-        sig_s = [sg for v, sg in zip(seen, sig) if v[0].wheel == "small"]
-        sig_b = [sg for v, sg in zip(seen, sig) if v[0].wheel == "big"]
-
-        if sm:
-            xy = _wheel_centre(sm, e)
-            s_xy = _pooled(sig_s)
-        else:
-            xy = _wheel_centre(bg, e) - rig.axle_length * e
-        if sm and bg:
-            s_h = float(np.hypot(_pooled(sig_s), _pooled(sig_b)) / rig.axle_length)
-        else:
-            tgt, _c, _n, res, dist = seen[0]
-            s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
-            if not sm:
-                s_xy = float(np.hypot(_pooled(sig_b), rig.axle_length * s_h))
-        rows.append((i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, bool(sm and bg), not sm))
+        row = _frame_row(i, d, rig, cam, R, t, p_rms, alpha)
+        if row is not None:
+            rows.append(row)
     if not rows:
         ids = ", ".join(str(t.id) for t in rig.targets)
         raise ConfigError(source, f"{len(dets)} frames", f"object targets never found (expected ArUco IDs {ids})")
