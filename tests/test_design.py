@@ -63,6 +63,7 @@ def test_targets_met_in_rolling_model_and_twin(basic, targets):
     assert out["params"]["object.r_small"] == pytest.approx(d.values["object.r_small"])
 
 
+@pytest.mark.slow  # ~12 s of compiles; test_cli_design_spec_json_and_plot keeps the design command in the fast subset
 def test_radius_target_and_underdetermined_design_stays_near_start(basic):
     d = _design.design(_design.build_design(basic, ["R=1000 mm"], FREE, twin_check=False))
     assert d.feasible

@@ -150,6 +150,7 @@ def test_paper_table1_calibration():
     assert cmp["explained"]["paper (base)"]["table1"]["t_quarter"] > 0.7
 
 
+@pytest.mark.slow  # ~7 s; test_cli_fit_spec_json_and_report keeps fit in the fast subset
 def test_bounds_are_respected_and_reported(basic):
     problem = _specs.build_fit_problem(
         basic,
