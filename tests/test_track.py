@@ -486,3 +486,27 @@ def test_photo_folder_with_exif_times(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "times.csv" in err and "not in img005.jpg" in err, err
     assert not c.exists()
+
+
+@pytest.mark.slow
+def test_shipped_clip_fit_is_what_the_docs_say(capsys):
+    """The README's "From a video" and docs/tracking.md quote the fit of the shipped clip: values and 95 % intervals
+    as `pdm-sim fit --video` gives them (the rolling model; the clip was rendered at 2.7 deg, 30 mm)."""
+    import json
+    import math
+    import re
+
+    args = ["fit", "--video", str(ROOT / "videos" / "basic.mp4"), "--rig", str(RIG), "--base",
+            str(ROOT / "configs" / "paper_basic.yaml"), "--free", "platform.slope", "--free", "object.r_small", "--json"]  # fmt: skip
+    assert main(args) == 0
+    r = json.loads(capsys.readouterr().out)
+    slope, rs = math.degrees(r["params"]["platform.slope"]), r["params"]["object.r_small"] * 1e3
+    (s_lo, s_hi), (r_lo, r_hi) = r["ci95"]["platform.slope"], r["ci95"]["object.r_small"]
+    doc = (ROOT / "docs" / "tracking.md").read_text()
+    quoted = (
+        f"slope {slope:.4f} deg\n(95 % [{math.degrees(s_lo):.3f}, {math.degrees(s_hi):.3f}]) and r_small {rs:.3f} mm "
+        f"(95 % [{r_lo * 1e3:.2f}, {r_hi * 1e3:.2f}];"
+    )
+    assert quoted in doc, quoted
+    assert f"the fit gives {slope:.4f} deg and {rs:.3f} mm" in re.sub(r"\s+", " ", (ROOT / "README.md").read_text())
+    assert s_lo < math.radians(2.7) < s_hi and r_lo < 0.030 < r_hi
