@@ -57,6 +57,17 @@ def overlay_frames(
             o, x, y = project(axes, cam, R, t).round().astype(int)
             cv2.arrowedLine(img, tuple(o), tuple(x), (230, 40, 40), 2, cv2.LINE_AA, tipLength=0.15)
             cv2.arrowedLine(img, tuple(o), tuple(y), (40, 180, 40), 2, cv2.LINE_AA, tipLength=0.15)
+            for tip, name, colour in ((x, "x", (230, 40, 40)), (y, "y", (40, 180, 40))):  # the surface frame's axes
+                cv2.putText(
+                    img,
+                    name,
+                    tuple((tip + 0.25 * (tip - o) - [5, -5]).astype(int)),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    0.6,
+                    colour,
+                    2,
+                    cv2.LINE_AA,
+                )
             for m in rig.markers:
                 c = project(m.corners(), cam, R, t).round().astype(np.int32)
                 cv2.polylines(img, [c], True, (40, 120, 230), 1, cv2.LINE_AA)
@@ -68,6 +79,10 @@ def overlay_frames(
                 cv2.putText(
                     img, f"fitted ({fitted.label})", (10, 52), cv2.FONT_HERSHEY_SIMPLEX, 0.7, FIT_COLOUR, 2, cv2.LINE_AA
                 )
+            cv2.putText(
+                img, "tracked (circle: 3 sigma)", (10, 80 if fit3 is not None else 52),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.7, (250, 200, 0), 2, cv2.LINE_AA,
+            )  # fmt: skip
             done = tr.frame <= i
             if done.any():
                 pts = project(path3[done], cam, R, t).round().astype(np.int32)
