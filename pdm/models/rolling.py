@@ -14,20 +14,9 @@ Assumptions (all of them):
   rigid body with two point contacts; we report the split that minimises the larger of the two wheels' required
   friction coefficients, i.e. the least friction with which rolling without slip is possible.
 
-Kinematics and dynamics (:mod:`pdm.core.rolling_dynamics`, summarised). Both contact points have zero velocity, so the instantaneous axis is the line through them. It lies on
-the surface and contains the point A where the axle's line meets the surface; A is on the axle (body-fixed) and on
-the surface, hence fixed: the object turns about the normal through A with one degree of freedom, its heading
-theta, and angular velocity omega = -theta' cot(alpha) e1 (e1 along the axle's projection).
-
-Dynamics. Kinetic energy T = J theta'^2 / 2 with J = cos^2(alpha) (I_a cot^2(alpha) + I_t) (I_a axial, I_t
-transverse about A); potential V = -M g sin(beta) d_G sin(theta). Equation of motion (theta' >= 0):
-
-    J theta'' = G cos(theta) - C (H0 + H1 sin(theta) + H2 theta'^2),
-
-G = M g sin(beta) d_G, C = c_rr cos(alpha), and sum_i rho_i N_i = H0 + H1 sin(theta) + H2 theta'^2 from the moment
-balance. With w = theta'^2 this is linear, dw/dtheta = P(theta) - q w, and integrates in closed form; without
-rolling resistance it is the energy integral w = 2 G sin(theta) / J (the exact counterpart of the paper's (54)).
-Contact forces follow from Newton-Euler in the heading frame (e1, e2, n) given theta, theta', theta''.
+Kinematics, the equation of motion J theta'' = G cos(theta) - C (H0 + H1 sin(theta) + H2 theta'^2) and the contact
+forces are derived once, in :mod:`pdm.core.rolling_dynamics` (shared with the penalty model and the twin's window
+reference); this module turns them into the trajectory and the metrics.
 """
 
 from __future__ import annotations
