@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_track import _face_corners as _square  # one square-on-a-face construction for both files
 
 from pdm.io.rig import load_rig
 from pdm.vision.camera import look_at, project
@@ -28,17 +29,6 @@ def _rig4(tmp_path):
     f = tmp_path / "rig4.yaml"
     f.write_text(text)
     return load_rig(f)
-
-
-def _square(centre, normal, size, spin):
-    n = normal / np.linalg.norm(normal)
-    a = np.cross(n, [0.0, 0.0, 1.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(n, a)
-    u = np.cos(spin) * a + np.sin(spin) * b
-    v = np.cross(n, u)
-    h = size / 2
-    return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
 
 
 def _clip(rig, cam, R, t, ids, n=50, noise_px=0.0, seed=0):
