@@ -52,6 +52,9 @@ __all__ = [
 ]
 
 _SLOPE_RANGE_DEG = (0.05, 30.0)
+#: The model the paper's unreproduced rows are refitted with (the slope for t_pi/2, c_rr): named once, chosen on
+#: purpose -- the exact rigid reference, cheap enough to refit each row.
+FIT_MODEL = "rolling"
 
 
 def _label(model: str) -> str:
@@ -429,7 +432,7 @@ def _fit_row(spec, ref, trows, labels, i: int, tol_t: float, tol_R: float) -> di
     bound = 2 * float(g.u_s) - R
     row = {"row": labels[i], "stated_slope": float(base.platform.slope)}
     t_star = float(ref["t_quarter"].iloc[i])
-    rm = _RowModel(base, "rolling")
+    rm = _RowModel(base, FIT_MODEL)
     row["slope_for_t"] = _nan(_fit_slope(rm, "t_quarter", t_star))
     row["crr_for_t"] = _nan(_fit_crr(rm, t_star))
     if "R_max" in ref:
@@ -460,7 +463,7 @@ def _common_slope(fits) -> tuple[float, Finding] | None:
         f"(rolling model, t_pi/2), not the stated {deg_list(stated)}: the table was most likely computed at "
         f"{_deg(np.median(s)):.1f} deg"
     )
-    return round(float(_deg(np.median(s))), 1), Finding(FindingKind.COMMON_SLOPE, "t_quarter", None, text, "rolling")
+    return round(float(_deg(np.median(s))), 1), Finding(FindingKind.COMMON_SLOPE, "t_quarter", None, text, FIT_MODEL)
 
 
 def at_common_slope(t: TableComparison, slope_deg: float) -> Finding:
@@ -525,7 +528,7 @@ def _fit_finding(row, ref, i, label, tol_R) -> Finding:
             how = "without rolling resistance" if crr < 1e-6 else f"with c_rr {crr:.2e}"
             bits.append(f"t_pi/2 and R_max together at slope {_deg(row['joint_slope']):.3f} deg {how}")
     text = f"row {label}: not reproduced at its stated settings; " + "; ".join(bits)
-    return Finding(FindingKind.UNREPRODUCED_ROW, "t_quarter", label, text, "rolling")
+    return Finding(FindingKind.UNREPRODUCED_ROW, "t_quarter", label, text, FIT_MODEL)
 
 
 def _consistency_checks(spec, ref, labels, trows) -> list[Finding]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.compare import Comparison, FindingKind, at_common_slope, compare_table, cross_table
+from ..analysis.compare import FIT_MODEL, Comparison, FindingKind, at_common_slope, compare_table, cross_table
 from ..core import registry as _registry
 from ..core.config import config_paths
 from ..core.errors import ConfigError
@@ -161,7 +161,7 @@ def compare(
             fits = " and the fits" if fit else ""
             progress(f"compare: {Path(sp).stem}: the {', '.join(models)} models{fits}")
         t = _table(Path(sp), results, models, fit, tol_t, tol_R)
-        if t.common_slope is not None and "rolling" in models and "platform.slope" not in t.spec.swept_paths:
+        if t.common_slope is not None and FIT_MODEL in models and "platform.slope" not in t.spec.swept_paths:
             # Re-run the table at the slope its rows point to, beside the stated one.
             first, slope = t.findings, t.common_slope
             over = (f"platform.slope={slope:g} deg",)
