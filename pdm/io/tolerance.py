@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..core.errors import ConfigError
-from ..core.names import did_you_mean
+from ..core.names import check_choice, did_you_mean
 from ..inverse.robust import OBJECTIVES, quantile_metric
 from ..sweep.spec import check_size
 from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
@@ -211,12 +211,7 @@ def load_robust(path: str | Path, overrides=None) -> RobustPlan | None:
     bounds = _robust_bounds(block.get("free") or {})
     n_grad = _int("robust.n_gradient", block.get("n_gradient", 1024), 16, 1 << 16)
     objective = block.get("objective", "yield")
-    if objective not in OBJECTIVES:
-        raise ConfigError(
-            "robust.objective",
-            objective,
-            f"must be one of {', '.join(OBJECTIVES)}{did_you_mean(str(objective), OBJECTIVES)}",
-        )
+    check_choice("robust.objective", objective, OBJECTIVES)
     if objective == "p95":
         try:
             quantile_metric(tspec)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..core.config import MATERIAL_PATH, config_paths, parse_value, unknown_path_error
 from ..core.errors import ConfigError
-from ..core.names import did_you_mean
+from ..core.names import check_choice, did_you_mean
 from ..core.params import field_info
 from ..core.units import parse_quantity
 
@@ -172,12 +172,7 @@ def _parse_range(path: str, body: Mapping, method: str, field: str, parse) -> Pa
     with distribution normal (min/max optionally truncate); a grid needs ``num:`` and cannot grid a normal.
     ``parse(key, raw)`` reads one value of the entry (SI)."""
     dist = body.get("distribution", "uniform")
-    if dist not in DISTRIBUTIONS:
-        raise ConfigError(
-            f"{field}.distribution",
-            dist,
-            f"must be one of {', '.join(DISTRIBUTIONS)}{did_you_mean(dist, DISTRIBUTIONS)}",
-        )
+    check_choice(f"{field}.distribution", dist, DISTRIBUTIONS)
     lo = parse("min", body["min"]) if "min" in body else None
     hi = parse("max", body["max"]) if "max" in body else None
     mu = sigma = None

@@ -47,7 +47,7 @@ from ..core.config import (
 )
 from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
-from ..core.names import did_you_mean
+from ..core.names import check_choice, did_you_mean
 from ..core.params import Params, field_info, leaf_paths
 from ..core.registry import Capability
 from ..core.registry import get as model_info
@@ -417,15 +417,13 @@ def _parse_name(name) -> str:
 
 def _parse_model(model) -> str:
     """``model:``: one of the registered models."""
-    if model not in MODELS:
-        raise ConfigError("model", model, f"must be one of {', '.join(MODELS)}{did_you_mean(model, MODELS)}")
+    check_choice("model", model, MODELS)
     return model
 
 
 def _parse_method(method) -> str:
     """``method:``: grid, random, lhs or sobol."""
-    if method not in METHODS:
-        raise ConfigError("method", method, f"must be one of {', '.join(METHODS)}{did_you_mean(method, METHODS)}")
+    check_choice("method", method, METHODS)
     return method
 
 

@@ -46,7 +46,7 @@ import numpy as np
 from ..core.config import MATERIAL_PATH, config_paths, unknown_path_error
 from ..core.errors import ConfigError
 from ..core.metrics import OUTPUT_DIMENSIONS
-from ..core.names import did_you_mean
+from ..core.names import check_choice, did_you_mean
 from ..core.params import RULES, field_info, get
 from ..core.units import DIMENSIONS, parse_quantity
 from .spec import MAX_ROWS, ParamSpec, SweepSpec, build_spec, digest
@@ -230,12 +230,7 @@ def _parse_tolerance(path: str, body, nominal: float) -> Tolerance:
         if k not in DIST_KEYS:
             raise ConfigError(f"{field}.{k}", body[k], f"is not a tolerance key{did_you_mean(str(k), DIST_KEYS)}")
     dist = body.get("distribution", "uniform")
-    if dist not in DISTRIBUTIONS:
-        raise ConfigError(
-            f"{field}.distribution",
-            dist,
-            f"must be one of {', '.join(DISTRIBUTIONS)}{did_you_mean(str(dist), DISTRIBUTIONS)}",
-        )
+    check_choice(f"{field}.distribution", dist, DISTRIBUTIONS)
     need = {"uniform": ("tolerance",), "triangular": ("tolerance",), "normal": ("sigma",)}.get(
         dist, ("sigma", "tolerance")
     )
