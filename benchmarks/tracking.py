@@ -41,6 +41,7 @@ HIDDEN = {  # name: (low, high) SI, fit bounds, display scale, unit
 }
 
 
+IN_VIEW = 0.95  # a target is in view when this fraction of its black square is in the image and not hidden
 FACE_YAW = math.radians(-65.0)  # camera yaw looking along the small wheel's outer-face normal mid-run (heading ~25 deg)
 
 
@@ -71,12 +72,13 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_ran
     rig_file = tmp / f"rig{i}.yaml"
     rig_file.write_text(_rig_yaml(rig))
     video = tmp / f"clip{i}.mp4"
-    gt = render_run(p, traj, rig, video, cam, pose, seed=i)
+    gt = render_run(p, traj, rig, video, cam, pose, seed=i, visible=True)
     return {
         "truth": truth,
         "world": world,
         "video": video,
         "rig_file": rig_file,
+        "rig": rig,
         "gt": gt,
         "camera": {"elevation_deg": math.degrees(elev), "yaw_deg": math.degrees(yaw), "distance_m": dist},
         "render": render._asdict(),
@@ -92,8 +94,8 @@ def _rig_yaml(rig) -> str:
     lines.append("targets:")
     for t in rig.targets:
         lines.append(
-            f"  - {{id: {t.id}, wheel: {t.wheel}, face: {t.face}, size: {mm(t.size)}, height: {mm(t.height)}, "
-            f"offset: {mm(t.offset)}}}"
+            f"  - {{id: {t.id}, wheel: {t.wheel}, face: {t.face}, mount: {t.mount}, size: {mm(t.size)}, "
+            f"height: {mm(t.height)}, offset: {mm(t.offset)}, lift: {mm(t.lift)}}}"
         )
     c = rig.camera
     lines += ["camera:", f"  width: {c.width}", f"  height: {c.height}", f"  fovy: {math.degrees(c.fovy)!r} deg"]
@@ -116,6 +118,15 @@ def _append(path, rec) -> None:
             fh.flush()
 
 
+def _pooled_in_view(ok, key):
+    """The fraction over all clips' in-view frames (each clip's fraction weighted by its in-view frames)."""
+    rows = [(r[key], r["in_view_fraction"]) for r in ok if r.get(key) is not None]
+    if not rows:
+        return None
+    v, w = np.array(rows).T
+    return float(np.sum(v * w) / np.sum(w))
+
+
 def summarise(recs, duration=None, yaw_range=None) -> dict:
     """The summary of clip records (this run's, or those read back from a ``--records`` file)."""
     ok = [r for r in recs if "rms_mm" in r]
@@ -129,6 +140,9 @@ def summarise(recs, duration=None, yaw_range=None) -> dict:
         "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
         "rms_heading_deg_median": med("rms_heading_deg"),
         "tracked_fraction_median": med("tracked_fraction"),
+        "tracked_in_view_all": _pooled_in_view(ok, "tracked_in_view"),
+        "both_in_view_all": _pooled_in_view(ok, "both_in_view"),
+        "in_view_fraction_median": med("in_view_fraction") if all("in_view_fraction" in r for r in ok) else None,
         "track_fps_median": med("track_fps"),
         "render_s_per_frame_median": float(np.median([r["render_s"] / r["frames"] for r in recs])) if recs else None,
     }
@@ -214,6 +228,15 @@ def main(argv=None) -> int:
             dh = tr.heading_surface - gt.heading[tr.frame]
             dh -= 2 * np.pi * np.round(dh / (2 * np.pi))
             after = int(np.sum(gt.t >= 0))
+            # in view: a target of each wheel with its black square at least IN_VIEW inside the image and unhidden
+            # (the renderer's segmentation); the issue's ">= 98 % of the frames where both targets are in view"
+            wheel = np.array([t.wheel for t in clip["rig"].targets])
+            seen = gt.visible >= IN_VIEW
+            in_view = (gt.t >= 0) & seen[:, wheel == "small"].any(axis=1) & seen[:, wheel == "big"].any(axis=1)
+            written = np.zeros(len(gt.t), bool)
+            written[tr.frame] = True
+            both = np.zeros(len(gt.t), bool)
+            both[tr.frame[tr.both]] = True
             rec = {
                 "i": i,
                 "truth": clip["truth"],
@@ -224,6 +247,9 @@ def main(argv=None) -> int:
                 "render_s": gt.seconds,
                 "track_fps": len(gt.t) / track_s,
                 "tracked_fraction": len(tr.t) / after,
+                "in_view_fraction": float(np.sum(in_view) / after),
+                "tracked_in_view": float(np.mean(written[in_view])) if in_view.any() else None,
+                "both_in_view": float(np.mean(both[in_view])) if in_view.any() else None,
                 "both_fraction": float(np.mean(tr.both)),
                 "small_seen_fraction": float(np.mean(~tr.from_big)),
                 "rms_mm_small_seen": _rms_where(err, tr, "small"),
@@ -259,7 +285,8 @@ def main(argv=None) -> int:
             f = rec.get("fit", {})
             print(
                 f"[{i + 1}/{args.clips}] rms {rec['rms_mm']:.2f} mm, heading {rec['rms_heading_deg']:.2f} deg, "
-                f"tracked {rec['tracked_fraction']:.1%}, {rec['track_fps']:.0f} fps, render {rec['render_s']:.0f} s; "
+                f"tracked {rec['tracked_fraction']:.1%} (in view {rec['in_view_fraction']:.0%}, of those "
+                f"{rec['tracked_in_view'] or 0:.1%}), {rec['track_fps']:.0f} fps, render {rec['render_s']:.0f} s; "
                 + " ".join(
                     f"{k.split('.')[-1]} {(v['value'] - v['truth']) / v['truth']:+.2%}"
                     f"{'' if v['ci95'][0] <= v['truth'] <= v['ci95'][1] else ' (missed)'}"

@@ -11,10 +11,16 @@ platform:                      # ArUco markers flat on the surface (size: the bl
   - {id: 3, size: 60 mm, center: [-450 mm, -150 mm]}
   - {id: 4, size: 60 mm, center: [-450 mm, 300 mm]}
   - {id: 5, size: 60 mm, center: [-450 mm, 750 mm]}
-targets:                       # one ArUco marker centred on each wheel's outer face
-  # (face: inner targets are allowed too, but on this object the axle crosses them: docs/tracking.md, Limits)
-  - {id: 10, wheel: small, size: 36 mm, height: 29.98 mm, offset: 13.99 mm}
-  - {id: 11, wheel: big, size: 46 mm, height: 38.46 mm, offset: 13.99 mm}
+targets:                       # level rider cards on bearings (docs/tracking.md): they do not spin and face up
+  # outer: on the stub axle beyond each wheel's outer face, the card's plane through the axle line;
+  # inner: on the axle between the wheels, lift (the bearing's radius) above it. Looking along the axle from
+  # either side a camera still sees two cards on the axle, one of each wheel.
+  # offset: from the card's centre along the axle to its wheel's centre; height: the axle's height under the
+  # card's centre (both projected on / above the surface). Targets on the wheels' faces: mount: face.
+  - {id: 10, wheel: small, face: outer, mount: rider, size: 48 mm, height: 28.68 mm, offset: 51 mm}
+  - {id: 11, wheel: big, face: outer, mount: rider, size: 48 mm, height: 39.76 mm, offset: 51 mm}
+  - {id: 12, wheel: small, face: inner, mount: rider, size: 48 mm, height: 32.34 mm, offset: 53 mm, lift: 5 mm}
+  - {id: 13, wheel: big, face: inner, mount: rider, size: 48 mm, height: 36.10 mm, offset: 53 mm, lift: 5 mm}
 camera:                        # intrinsics (or calibration: camera.yaml) and, for rendering, a pose
   width: 1280
   height: 720

@@ -31,37 +31,54 @@ def _face_corners(centre, normal, size, spin):
     return np.array([centre - h * u + h * v, centre + h * u + h * v, centre + h * u - h * v, centre - h * u - h * v])
 
 
+def _card_corners(centre, axle, size, roll, lift=0.0):
+    """3-D corners of a rider card over the axle point ``centre``: its normal the level one (perpendicular to the
+    axle direction ``axle``, nearest +z) turned by ``roll`` about the axle, the card ``lift`` along that normal,
+    its right edge along the axle (towards the big wheel)."""
+    e = axle / np.linalg.norm(axle)
+    n = np.array([0.0, 0.0, 1.0]) - e[2] * e
+    n /= np.linalg.norm(n)
+    n = np.cos(roll) * n + np.sin(roll) * np.cross(e, n)  # Rodrigues about e (n is perpendicular to it)
+    v = np.cross(n, e)
+    c, h = centre + lift * n, size / 2
+    return np.array([c - h * e + h * v, c + h * e + h * v, c + h * e - h * v, c - h * e - h * v])
+
+
+def _corners(tgt, centre, e3, spin, roll):
+    """A target's 3-D corners: a face square (spinning with the wheel) or a rider card (rolled, not spinning)."""
+    if tgt.rider:
+        return _card_corners(centre, e3, tgt.size, roll, tgt.lift)
+    return _face_corners(centre, tgt.normal_sign * e3, tgt.size, spin)
+
+
 def _tilt(rig):
-    """The axle's tilt implied by the rig's target heights (both faces' centres lie on the axle line)."""
-    s, b = rig.target("small"), rig.target("big")
-    return np.arctan2(b.height - s.height, rig.axle_length + s.offset + b.offset)
+    """The axle's tilt implied by the rig's target heights (the axle's heights under two targets' centres)."""
+    s, b = rig.targets[0], rig.targets[1]
+    return np.arctan2(b.height - s.height, rig.axle_position(b) - rig.axle_position(s))
 
 
 def _synthetic_clip(rig, cam, R, t, n=60, noise_px=0.0, seed=0, hide_big=False):
-    """Detections of an object rolling on a circle (heading 0 -> 60 deg) after 10 frames at rest."""
+    """Detections of all the rig's targets while the object rolls on a circle (heading 0 -> 60 deg) after 10
+    frames at rest; the rider cards swing about the axle by up to 3 deg. ``hide_big``: no big-wheel target."""
     rng = np.random.default_rng(seed)
-    small, big = rig.target("small"), rig.target("big")
     alpha = _tilt(rig)
     R0 = 0.852
     dets, truth = [], []
     for k in range(n):
         tt = k / 30.0 - 10 / 30.0
         th = 0.0 if tt <= 0 else np.radians(60.0) * min(1.0, (tt / 1.6) ** 2)
-        e = np.array([np.cos(th), np.sin(th), 0.0])
+        e = np.array([np.cos(th), np.sin(th)])
         e3 = np.array([np.cos(alpha) * np.cos(th), np.cos(alpha) * np.sin(th), np.sin(alpha)])  # the tilted axle
         sc = np.array([-R0 + R0 * np.cos(th), R0 * np.sin(th)])  # small centre on the surface
-        fs = np.array([*(sc - small.offset * e[:2]), small.height])
-        fb = np.array([*(sc + (rig.axle_length + big.offset) * e[:2]), big.height])
-        ids, corners = [], []
-        for m in rig.markers:
-            ids.append(m.id)
-            corners.append(project(m.corners(), cam, R, t))
-        spin = -th * R0 / 0.03
-        ids.append(small.id)
-        corners.append(project(_face_corners(fs, -e3, small.size, spin), cam, R, t))
-        if not hide_big:
-            ids.append(big.id)
-            corners.append(project(_face_corners(fb, e3, big.size, spin), cam, R, t))
+        ids = [m.id for m in rig.markers]
+        corners = [project(m.corners(), cam, R, t) for m in rig.markers]
+        spin, roll = -th * R0 / 0.03, np.radians(3.0) * np.sin(0.4 * k)
+        for tgt in rig.targets:
+            if hide_big and tgt.wheel == "big":
+                continue
+            centre = np.array([*(sc + rig.axle_position(tgt) * e), tgt.height])
+            ids.append(tgt.id)
+            corners.append(project(_corners(tgt, centre, e3, spin, roll), cam, R, t))
         c = np.array(corners) + rng.normal(0, noise_px, (len(ids), 4, 2))
         dets.append(Detections(tt, np.array(ids), c))
         truth.append((tt, *sc, th))
@@ -152,7 +169,9 @@ def test_bad_rig_files(tmp_path, capsys, old, new, needle):
 
 def test_rig_sizes_are_parsed_with_units():
     rig = load_rig(RIG)
-    assert rig.markers[0].size == pytest.approx(0.06) and rig.target("small").height == pytest.approx(0.02998)
+    assert rig.markers[0].size == pytest.approx(0.06) and rig.target("small", "outer", "rider").height == pytest.approx(
+        0.02868
+    )
     assert len(rig.markers) >= 4 and rig.camera.width == 1280
 
 
@@ -224,8 +243,8 @@ def _draw(canvas, img, corners_uv):
 
 
 def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=None, size=(1280, 720)):
-    """(video path, rig path): markers drawn by homography from the shipped rig's camera pose; the object's small
-    target slides down the slope after 10 frames. ``move_at``: the camera shifts by 5 cm from that frame on."""
+    """(video path, rig path): markers drawn by homography from the shipped rig's camera pose; the object's
+    rider cards slide down the slope after 10 frames. ``move_at``: the camera shifts by 5 cm from that frame on."""
     import cv2
 
     from pdm.io.video import write_video
@@ -236,7 +255,7 @@ def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=Non
     text = RIG.read_text().replace("width: 1280", f"width: {size[0]}").replace("height: 720", f"height: {size[1]}")
     rig_file = tmp_path / "rig.yaml"
     rig_file.write_text(text)
-    small = rig.target("small")
+    cards = (rig.target("small", "outer", "rider"), rig.target("big", "outer", "rider"))
     frames = []
     for k in range(n_frames):
         pos = np.array(rig.pose.position) + ([0.05, 0, 0] if move_at is not None and k >= move_at else 0.0)
@@ -249,10 +268,11 @@ def _write_synthetic(tmp_path, n_frames=40, markers=6, targets=True, move_at=Non
         if targets:
             tt = max(0, k - 10) / 30.0
             y = 0.5 * 0.3 * tt**2
-            centre = np.array([-small.offset, y, small.height])
             a = _tilt(rig)
-            sq = _face_corners(centre, -np.array([np.cos(a), 0.0, np.sin(a)]), small.size * 1.2, 0.0)
-            _draw(canvas, marker_image(rig.dictionary, small.id, 120, 0.1), project(sq, cam, R, t))
+            for card, x in zip(cards, (-cards[0].offset, rig.axle_length + cards[1].offset)):
+                sq = _corners(card, np.array([x, y, card.height]), np.array([np.cos(a), 0.0, np.sin(a)]), 0.0, 0.0)
+                sq = sq.mean(0) + (1 + 2 * card.margin) * (sq - sq.mean(0))  # the printed card: its white border
+                _draw(canvas, marker_image(rig.dictionary, card.id, 120, card.margin), project(sq, cam, R, t))
         frames.append(cv2.cvtColor(canvas, cv2.COLOR_GRAY2RGB))
     video = tmp_path / "clip.mp4"
     write_video(video, frames, 30, crf=10)
@@ -275,7 +295,8 @@ def test_synthetic_clip_is_tracked_through_the_cli(tmp_path, capsys):
     t_clip = run.t + summary["t_release"]
     truth = 0.5 * 0.3 * np.clip(t_clip - 10 / 30, 0, None) ** 2
     err = np.hypot(run.xy[:, 0], run.xy[:, 1] - truth)
-    assert np.sqrt(np.mean(err**2)) < 1e-3 and err.max() < 2.5e-3  # a 27 px target after H.264: ~1 mm
+    # two ~35 px cards after H.264: 0.64 mm rms, mostly the rest position (ten identical frames: one draw of the noise)
+    assert np.sqrt(np.mean(err**2)) < 1e-3 and err.max() < 2.5e-3
     # a second run refuses nothing and writes the same file (pdm-sim's own output)
     before = out.read_bytes()
     assert main(["track", str(video), "--rig", str(rig_file), "--out", str(out)]) == 0

@@ -17,17 +17,20 @@ from pdm.vision.rig import intrinsics_from_fov
 from pdm.vision.track import track
 
 ROOT = Path(__file__).resolve().parents[1]
-FOUR = """
-  - {id: 12, wheel: small, face: inner, size: 36 mm, height: 30.02 mm, offset: 13.99 mm}
-  - {id: 13, wheel: big, face: inner, size: 46 mm, height: 38.42 mm, offset: 13.99 mm}
+FOUR = """targets:
+  - {id: 10, wheel: small, size: 36 mm, height: 29.98 mm, offset: 13.99 mm}
+  - {id: 11, wheel: big, size: 46 mm, height: 38.46 mm, offset: 13.99 mm}
+  - {id: 12, wheel: small, face: inner, size: 36 mm, height: 30.97 mm, offset: 13.99 mm}
+  - {id: 13, wheel: big, face: inner, size: 46 mm, height: 37.48 mm, offset: 13.99 mm}
 """
 
 
 def _rig4(tmp_path):
+    """The shipped rig with a target on each wheel's outer and inner face instead of its rider cards."""
     text = (ROOT / "rigs" / "basic.yaml").read_text()
-    text = text.replace("offset: 13.99 mm}\ncamera:", "offset: 13.99 mm}" + FOUR.rstrip() + "\ncamera:")
+    start, end = text.index("targets:"), text.index("camera:")
     f = tmp_path / "rig4.yaml"
-    f.write_text(text)
+    f.write_text(text[:start] + FOUR + text[end:])
     return load_rig(f)
 
 

@@ -188,32 +188,39 @@ def load_rig(path: str | Path) -> Rig:
             if abs(ma.center[0] - mb.center[0]) < gap and abs(ma.center[1] - mb.center[1]) < gap:
                 raise ConfigError(f"{f} platform[{a}]", f"id {ma.id}", f"overlaps the marker with id {mb.id}")
     tg = doc["targets"]
-    if not isinstance(tg, list) or not 1 <= len(tg) <= 4:
-        raise ConfigError(f"{f} targets", tg, "must be a list of one to four targets (wheel: small, big)")
+    if not isinstance(tg, list) or not 1 <= len(tg) <= 8:
+        raise ConfigError(f"{f} targets", tg, "must be a list of one to eight targets (wheel: small, big)")
     targets = []
     for k, tdoc in enumerate(tg):
         w = f"{f} targets[{k}]"
-        allowed = ("id", "wheel", "face", "size", "height", "offset")
+        allowed = ("id", "wheel", "face", "mount", "size", "height", "offset", "lift")
         _keys(tdoc, allowed, ("id", "wheel", "size", "height", "offset"), w)
         i = _int(tdoc["id"], f"{w}.id", 0, n_ids - 1)
         claim(i, w)
-        face = tdoc.get("face", "outer")
+        face, mount = tdoc.get("face", "outer"), tdoc.get("mount", "face")
         if face not in ("outer", "inner"):
             raise ConfigError(f"{w}.face", face, "must be outer or inner")
+        if mount not in ("face", "rider"):
+            raise ConfigError(f"{w}.mount", mount, "must be face or rider")
         if tdoc["wheel"] not in ("small", "big"):
             raise ConfigError(f"{w}.wheel", tdoc["wheel"], "must be small or big, once each")
-        if any(t.wheel == tdoc["wheel"] and t.face == face for t in targets):
-            raise ConfigError(f"{w}.wheel", tdoc["wheel"], f"must be small or big, once each per face ({face})")
+        if any((t.wheel, t.face, t.mount) == (tdoc["wheel"], face, mount) for t in targets):
+            raise ConfigError(f"{w}.wheel", tdoc["wheel"], f"must be small or big, once each per face ({face} {mount})")
         size = _len(tdoc["size"], f"{w}.size")
         height = _len(tdoc["height"], f"{w}.height")
         offset = _len(tdoc["offset"], f"{w}.offset")
+        lift = _len(tdoc["lift"], f"{w}.lift") if "lift" in tdoc else 0.0
         if not 0.002 <= size <= 1:
             raise ConfigError(f"{w}.size", tdoc["size"], "must be from 2 mm to 1 m")
         if not 0 < height <= 2:
             raise ConfigError(f"{w}.height", tdoc["height"], "must be above the surface, at most 2 m")
         if not 0 <= offset <= 1:
             raise ConfigError(f"{w}.offset", tdoc["offset"], "must be from 0 to 1 m")
-        targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face)))
+        if lift and mount != "rider":
+            raise ConfigError(f"{w}.lift", tdoc["lift"], "is for a rider card only (a face target has none)")
+        if not 0 <= lift <= 0.1:
+            raise ConfigError(f"{w}.lift", tdoc["lift"], "must be from 0 to 100 mm")
+        targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face), str(mount), lift))
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))

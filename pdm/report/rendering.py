@@ -1,5 +1,6 @@
 """A simulated run rendered as a video for people and for tests (MuJoCo's own offscreen ``mujoco.Renderer``),
-with the rig's ArUco markers textured on the platform and on the wheels' outer faces, seen from the rig's camera.
+with the rig's ArUco markers textured on the platform, on the wheels' faces and on the rider cards (level cards on
+the stub axles beyond the outer faces), seen from the rig's camera.
 
 ``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default: Mesa's software rasteriser on machines without a
 GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``), tried in that order. The GL context is made
@@ -8,7 +9,8 @@ here (:class:`_Offscreen`), so it does not matter whether ``mujoco`` was importe
 The object's pose per frame comes from the twin's own free-joint state (``qpos``: its wheels' spin, slip and
 tilt as simulated) or, for the rigid models, from the :class:`~pdm.Trajectory` (the wheel centres give the axle;
 the spin about the axle, which no trajectory records, is the rolling spin -arc length / r_small). :func:`render_run` returns the ground truth (small wheel centre, heading per frame)
-that the tracking tests and benchmarks compare with.
+that the tracking tests and benchmarks compare with, and on request (``visible=True``: a second, segmentation
+render per frame) how much of each target's square the camera sees.
 """
 
 from __future__ import annotations
@@ -29,36 +31,53 @@ from ..vision.camera import look_at
 from ..vision.detect import marker_image
 from ..vision.rig import CameraModel, CameraPose, Rig, Target
 
-__all__ = ["GroundTruth", "default_pose", "render_frames", "render_run", "target_geometry"]
+__all__ = ["GroundTruth", "axle_height", "default_pose", "render_frames", "render_run", "target_geometry", "target_rig"]
 
 MARGIN = 0.25  # white paper around each platform marker, a fraction of its side (the detector needs a quiet zone)
-FACE_MARGIN = 0.1  # the same around a wheel-face target (the face is only a little larger than the marker)
+CARD_THICKNESS = 0.0015  # m: a rider card (printed card on a stiff backing)
+STUB_RADIUS = 0.0015  # m: the stub axle that carries a rider card's bearing
 
 
 class GroundTruth(NamedTuple):
     """Per rendered frame (F,): ``t`` [s] after the release (the lead-in is t < 0), the small wheel centre ``xy``
-    (F, 2) [m] and the ``heading`` [rad] in the surface frame; ``seconds`` of rendering."""
+    (F, 2) [m] and the ``heading`` [rad] in the surface frame; ``seconds`` of rendering; ``visible`` (F, targets)
+    the fraction of each rig target's black square inside the image and not hidden (NaN: not asked for; filled
+    while the frames are drawn)."""
 
     t: np.ndarray
     xy: np.ndarray
     heading: np.ndarray
     seconds: float
+    visible: np.ndarray | None = None
 
 
 def target_geometry(p: Params, traj) -> dict:
     """Height above the surface and offset (surface-projected, to the wheel centre) of the face centres [m] at the
-    release, for a rig file: ``{("small", "outer"): (height, offset), ... for both wheels and faces,
-    "axle_length": L0}``."""
+    release, for a rig file: ``{("small", "outer"): (height, offset), ...`` for both wheels and faces,
+    ``"axle_length": L0}``; a rider card: :func:`axle_height`."""
+    hb = 0.5 * float(p.object.wheel_width)
+    out: dict = {"axle_length": _axle(traj)[2]}
+    for wheel in ("small", "big"):
+        for face in ("outer", "inner"):
+            t = Target(0, 0.0, wheel, 0.0, 0.0, face)
+            out[(wheel, face)] = (axle_height(traj, t, hb), hb * _axle(traj)[3])
+    return out
+
+
+def _axle(traj):
+    """(small centre (3,), axle direction e (3,), L0, cos(alpha)) at the release."""
     sc, bc = np.asarray(traj.small_center)[0], np.asarray(traj.big_center)[0]
     e = (bc - sc) / np.linalg.norm(bc - sc)
-    hb = 0.5 * float(p.object.wheel_width)
-    off = hb * float(np.hypot(e[0], e[1]))
-    out: dict = {"axle_length": float(np.hypot(*(bc - sc)[:2]))}
-    for wheel, c in (("small", sc), ("big", bc)):
-        for face in ("outer", "inner"):
-            sign = Target(0, 0.0, wheel, 0.0, 0.0, face).normal_sign
-            out[(wheel, face)] = (float(c[2] + sign * hb * e[2]), off)
-    return out
+    return sc, e, float(np.hypot(*(bc - sc)[:2])), float(np.hypot(e[0], e[1]))
+
+
+def axle_height(traj, t: Target, along: float | None = None) -> float:
+    """The axle line's height [m] at the release under target ``t``'s centre, ``along`` [m] along the axle from
+    its wheel's centre (default: the target's surface-projected ``offset``) on its side."""
+    sc, e, L0, flat = _axle(traj)
+    d = t.offset / flat if along is None else along
+    base = sc[2] + (L0 / flat * e[2] if t.wheel == "big" else 0.0)
+    return float(base + t.normal_sign * d * e[2])
 
 
 def default_pose(traj, elevation: float = 0.785, yaw: float = -0.524, distance=None) -> CameraPose:
@@ -103,14 +122,42 @@ def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> 
             f'<geom type="plane" size="{_f(h)} {_f(h)} 0.01" pos="{_f(m.center[0])} {_f(m.center[1])} 0.0002" '
             f'material="m{m.id}"/>'
         )
-    faces = []
+    faces, cards = [], []
+    alpha = float(lay["alpha"])
     for t in rig.targets:
         sign = t.normal_sign
-        x = (xs if t.wheel == "small" else xb) + sign * hb
         f = tex / f"m{t.id}.png"
         assets.append(f'<texture name="t{t.id}" type="2d" file="{f}"/><material name="m{t.id}" texture="t{t.id}"/>')
+        h = 0.5 * t.size * (1 + 2 * t.margin)
+        if t.rider:  # in the rider body: origin at the small wheel's centre, x along the axle, z level (up)
+            x = (0.0 if t.wheel == "small" else xb - xs) + sign * t.offset / np.cos(alpha)
+            z = t.lift
+            cards.append(
+                f'<geom type="box" size="{_f(h)} {_f(h)} {_f(CARD_THICKNESS / 2)}" pos="{_f(x)} 0 {_f(z - CARD_THICKNESS / 2 - 3e-4)}" '
+                f'rgba="0.95 0.95 0.93 1" contype="0" conaffinity="0"/>'
+            )
+            cards.append(
+                f'<geom name="target{t.id}" type="plane" size="{_f(h)} {_f(h)} 0.01" pos="{_f(x)} 0 {_f(z)}" '
+                f'material="m{t.id}" contype="0" conaffinity="0"/>'
+            )
+            if t.face == "inner":  # the bearing on the axle that carries the card, under its middle
+                cards.append(
+                    f'<geom type="cylinder" size="{_f(max(z - CARD_THICKNESS, STUB_RADIUS))} {_f(0.3 * h)}" '
+                    f'pos="{_f(x)} 0 0" zaxis="1 0 0" rgba="0.35 0.35 0.38 1" contype="0" conaffinity="0"/>'
+                )
+                continue
+            # the stub axle ends in the bearing at the card's inner edge: the card reaches out from there, its
+            # centre on the axle line produced (a counterweight under it keeps it level)
+            stub = 0.5 * max(t.offset / np.cos(alpha) - h - hb, 1e-4)
+            xw = (xs if t.wheel == "small" else xb) + sign * (hb + stub)
+            faces.append(
+                f'<geom type="cylinder" size="{_f(STUB_RADIUS)} {_f(stub)}" pos="{_f(xw)} 0 0" zaxis="1 0 0" '
+                f'rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>'
+            )
+            continue
+        x = (xs if t.wheel == "small" else xb) + sign * hb
         faces.append(
-            f'<geom type="plane" size="{_f(0.5 * t.size * (1 + 2 * FACE_MARGIN))} {_f(0.5 * t.size * (1 + 2 * FACE_MARGIN))} 0.01" pos="{_f(x + sign * 3e-4)} 0 0" '
+            f'<geom name="target{t.id}" type="plane" size="{_f(h)} {_f(h)} 0.01" pos="{_f(x + sign * 3e-4)} 0 0" '
             f'zaxis="{sign} 0 0" material="m{t.id}" contype="0" conaffinity="0"/>'
         )
     nl = "\n    "
@@ -132,6 +179,9 @@ def _xml(p: Params, rig: Rig, cam: CameraModel, pose: CameraPose, tex: Path) -> 
       <geom type="cylinder" size="{_f(sz[2, 0])} {_f(sz[2, 1])}" pos="{_f(pos[2, 0])} 0 0" zaxis="1 0 0" rgba="0.92 0.92 0.9 1" contype="0" conaffinity="0"/>
       <geom type="capsule" size="{_f(sz[3, 0])} {_f(sz[3, 1])}" pos="{_f(pos[3, 0])} 0 0" zaxis="1 0 0" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
       {nl.join(faces)}
+    </body>
+    <body name="riders" mocap="true">
+      {nl.join(cards)}
     </body>
     <camera name="cam" pos="{" ".join(repr(float(v)) for v in pose.position)}"
             xyaxes="{" ".join(repr(float(v)) for v in right)} {" ".join(repr(float(v)) for v in up)}"
@@ -176,6 +226,26 @@ def _poses(p: Params, traj, times, qpos=None):
     return np.array(pos), np.array(quat), s[:, :2], np.unwrap(heading)
 
 
+def _rider_poses(p: Params, traj, times):
+    """The rider body's position (the small wheel's centre) and quaternion per time [s]: x along the axle (from
+    the wheel centres), z the level normal -- the world's up (tilted by the slope towards -y in the surface
+    frame) less its component along the axle: a card hanging on a bearing stays level under gravity."""
+    t = np.asarray(traj.t)
+    tc = np.clip(times, t[0], t[-1])
+    sc, bc = np.asarray(traj.small_center), np.asarray(traj.big_center)
+    s = np.stack([np.interp(tc, t, sc[:, k]) for k in range(3)], 1)
+    b = np.stack([np.interp(tc, t, bc[:, k]) for k in range(3)], 1)
+    slope = float(p.platform.slope)
+    up = np.array([0.0, -np.sin(slope), np.cos(slope)])
+    quat = []
+    for i in range(len(tc)):
+        e = (b[i] - s[i]) / np.linalg.norm(b[i] - s[i])
+        z = up - (up @ e) * e
+        z /= np.linalg.norm(z)
+        quat.append(_quat(np.stack([e, np.cross(z, e), z], axis=1)))
+    return s, np.array(quat)
+
+
 class _Offscreen:
     """MuJoCo's offscreen rendering with a headless GL context made here (EGL, else OSMesa; ``MUJOCO_GL`` first
     when it names one of them), not through ``mujoco.Renderer``, whose backend is fixed when ``mujoco`` is first
@@ -217,6 +287,28 @@ class _Offscreen:
         mujoco.mjr_readPixels(self.buf, None, self.rect, self.con)
         return np.flipud(self.buf)  # OpenGL's rows run bottom-up
 
+    def segment(self, data) -> np.ndarray:
+        """(h, w) int: the geom id seen at each pixel (-1: none), from MuJoCo's segmentation render (decoded as
+        ``mujoco.Renderer`` does: colour = scene geom index + 1, mapped to the geom's object id)."""
+        import mujoco
+
+        flags = (mujoco.mjtRndFlag.mjRND_SEGMENT, mujoco.mjtRndFlag.mjRND_IDCOLOR)
+        for f in flags:
+            self.scene.flags[f] = 1
+        try:
+            img = self.render(data).astype(np.uint32)
+        finally:
+            for f in flags:
+                self.scene.flags[f] = 0
+        seg = img[..., 0] + img[..., 1] * 256 + img[..., 2] * 65536
+        n = self.scene.ngeom
+        seg[seg >= n + 1] = 0
+        lut = np.full(n + 1, -1, np.int64)
+        geoms = self.scene.geoms[:n]
+        is_geom = np.array([g.objtype == mujoco.mjtObj.mjOBJ_GEOM for g in geoms], bool)
+        lut[np.array([g.segid for g in geoms], int)[is_geom] + 1] = np.array([g.objid for g in geoms], int)[is_geom]
+        return lut[seg]
+
     def __enter__(self):
         return self
 
@@ -225,10 +317,30 @@ class _Offscreen:
         self.ctx.free()
 
 
-def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0, qpos=None):
+def _square_pixels(model, data, gid: int, side: float, cam: CameraModel, R, t) -> np.ndarray:
+    """(h, w) bool: the pixels of geom ``gid``'s centred square of ``side`` [m] (its black square) in the image."""
+    import cv2
+
+    from ..vision.camera import project
+
+    h = 0.5 * side
+    local = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+    world = data.geom_xpos[gid] + local @ data.geom_xmat[gid].reshape(3, 3).T
+    uv = project(world, cam, R, t)
+    mask = np.zeros((cam.height, cam.width), np.uint8)
+    if np.all(np.isfinite(uv)) and np.all((R @ world.T + t[:, None])[2] > 0):
+        cv2.fillConvexPoly(mask, np.round(uv * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
+def render_frames(
+    p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose, seed: int = 0, qpos=None, visible: bool = False
+):
     """(iterator of RGB uint8 (h, w, 3) frames, GroundTruth without ``seconds``) of a run: ``rig.render.lead_in`` s
     at rest, then the run at ``rig.render.fps``; realism from ``rig.render`` (noise, motion blur, light).
-    ``qpos`` (F, 7): the twin's own state on ``traj.t`` (see :func:`_poses`), else the rolling spin."""
+    ``qpos`` (F, 7): the twin's own state on ``traj.t`` (see :func:`_poses`), else the rolling spin.
+    ``visible``: also fill ``GroundTruth.visible`` as the frames are drawn (a segmentation render per frame, of
+    the frame's middle sub-frame: the fraction of each target's square that is in the image and not hidden)."""
     import mujoco
 
     rs = rig.render
@@ -237,7 +349,8 @@ def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose,
     times = (np.arange(n_lead + int(np.floor(dur * rs.fps + 1e-9)) + 1) - n_lead) / rs.fps
     sub = (np.arange(rs.blur) / rs.blur - 0.5 * (rs.blur - 1) / rs.blur) * (0.5 / rs.fps)  # shutter: half a frame
     _, _, xy, heading = _poses(p, traj, np.maximum(times, 0.0))
-    truth = GroundTruth(times, xy, heading, 0.0)
+    seen = np.full((len(times), len(rig.targets)), np.nan)
+    truth = GroundTruth(times, xy, heading, 0.0, seen)
 
     def frames():
         import cv2
@@ -247,20 +360,29 @@ def render_frames(p: Params, traj, rig: Rig, cam: CameraModel, pose: CameraPose,
             for m in rig.markers:
                 cv2.imwrite(str(tex / f"m{m.id}.png"), marker_image(rig.dictionary, m.id, 240, MARGIN))
             for t in rig.targets:
-                cv2.imwrite(str(tex / f"m{t.id}.png"), marker_image(rig.dictionary, t.id, 240, FACE_MARGIN))
+                cv2.imwrite(str(tex / f"m{t.id}.png"), marker_image(rig.dictionary, t.id, 240, t.margin))
             model = mujoco.MjModel.from_xml_string(_xml(p, rig, cam, pose, tex))
             data = mujoco.MjData(model)
+            gids = [model.geom(f"target{t.id}").id for t in rig.targets]
+            Rc, tc = look_at(pose.position, pose.look_at)
             rng = np.random.default_rng(seed)
             with _Offscreen(model, cam.width, cam.height) as r:
-                for t0 in times:
+                for i, t0 in enumerate(times):
                     ts = np.maximum(t0 + sub, 0.0)
                     pos, quat, _, _ = _poses(p, traj, ts, qpos)
+                    rpos, rquat = _rider_poses(p, traj, ts)
                     acc = np.zeros((cam.height, cam.width, 3))
                     for k in range(len(ts)):
                         data.mocap_pos[0], data.mocap_quat[0] = pos[k], quat[k]
+                        data.mocap_pos[1], data.mocap_quat[1] = rpos[k], rquat[k]
                         mujoco.mj_kinematics(model, data)
                         mujoco.mj_camlight(model, data)  # cameras and lights: not part of mj_kinematics
                         acc += r.render(data)
+                        if visible and k == len(ts) // 2:
+                            ids = r.segment(data)
+                            for j, (g, tg) in enumerate(zip(gids, rig.targets)):
+                                full = _square_pixels(model, data, g, tg.size, cam, Rc, tc)
+                                seen[i, j] = float(np.sum(full & (ids == g)) / max(np.sum(full), 1))
                     img = acc / len(ts)
                     if rs.noise > 0:
                         img = img + rng.normal(0.0, rs.noise, img.shape)
@@ -279,11 +401,12 @@ def render_run(
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
     qpos=None,
+    visible: bool = False,
 ) -> GroundTruth:
     """Render a run to an H.264 MP4 at ``out`` (written atomically) and return its ground truth; ``qpos``: the
-    twin's own state (:func:`render_frames`)."""
+    twin's own state, ``visible``: the targets' visible fractions too (:func:`render_frames`)."""
     start = time.perf_counter()
-    frames, truth = render_frames(p, traj, rig, cam, pose, seed, qpos)
+    frames, truth = render_frames(p, traj, rig, cam, pose, seed, qpos, visible)
 
     def counted():
         for i, f in enumerate(frames):
@@ -297,7 +420,13 @@ def render_run(
 
 def target_rig(rig: Rig, p: Params, traj) -> Rig:
     """``rig`` with its object targets' heights, offsets and L0 set from the object of ``p`` (what a user measures
-    on the real object; used where a run is rendered and tracked at known parameters)."""
+    on the real object; used where a run is rendered and tracked at known parameters). A rider card keeps the
+    rig's offset (where it sits on the axle) and gets the axle's height there."""
     g = target_geometry(p, traj)
-    targets = tuple(Target(t.id, t.size, t.wheel, *g[(t.wheel, t.face)], t.face) for t in rig.targets)
+    targets = tuple(
+        t._replace(height=axle_height(traj, t))
+        if t.rider
+        else t._replace(height=g[(t.wheel, t.face)][0], offset=g[(t.wheel, t.face)][1])
+        for t in rig.targets
+    )
     return rig._replace(targets=targets, axle_length=g["axle_length"])

@@ -27,7 +27,8 @@ def _items(rig: Rig):
         x, y = (v * 1e3 for v in m.center)
         yield m.id, m.size * 1e3, 0.25, f"platform {m.id}: centre ({x:.0f}, {y:.0f}) mm, top edge down the slope"
     for t in rig.targets:
-        yield t.id, t.size * 1e3, 0.1, f"target {t.id}: {t.wheel} wheel, {t.face} face, centred on the axle"
+        where = f"{t.face} rider card, right edge towards the big wheel" if t.rider else f"{t.face} face"
+        yield t.id, t.size * 1e3, t.margin, f"target {t.id}: {t.wheel} wheel, {where}, centred on the axle"
 
 
 def _layout(rig: Rig):

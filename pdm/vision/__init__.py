@@ -2,7 +2,7 @@
 
 * :mod:`.rig` -- the rig's types (platform markers, object targets, the camera) and where its points are;
 * :mod:`.camera` -- the pinhole camera (OpenCV conventions), a look-at pose, projection, viewing rays on a plane;
-* :mod:`.detect` -- ArUco detection with subpixel corners, target centres;
+* :mod:`.detect` -- ArUco detection (contour-refined corners), target centres;
 * :mod:`.track` -- a clip's detections -> the camera's pose, wheel centres in the surface frame, sigma, release;
 * :mod:`.calibrate` -- intrinsics and distortion from a ChArUco board's views.
 

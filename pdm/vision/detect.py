@@ -1,4 +1,4 @@
-"""ArUco detection on grey images (OpenCV's ``cv2.aruco.ArucoDetector``, subpixel corner refinement)."""
+"""ArUco detection on grey images (OpenCV's ``cv2.aruco.ArucoDetector``, contour corner refinement)."""
 
 from __future__ import annotations
 
@@ -48,10 +48,12 @@ def marker_image(dictionary: str, marker_id: int, pixels: int, margin: float = 0
 
 
 def make_detector(dictionary: str):
-    """An ArucoDetector with subpixel corner refinement (corners to ~0.1 px on sharp images)."""
+    """An ArucoDetector with contour corner refinement: each corner the intersection of lines fitted to the
+    square's edge pixels. On rendered H.264 clips (benchmarks/README.md, issue 18) it roughly halved the wheel
+    centre's error against OpenCV's corner-by-corner subpixel refinement (which a foreshortened, compressed
+    20-40 px square biases by a few tenths of a pixel, and with it the camera's pose)."""
     params = cv2.aruco.DetectorParameters()
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    params.cornerRefinementWinSize = 3
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR
     return cv2.aruco.ArucoDetector(aruco_dictionary(dictionary), params)
 
 

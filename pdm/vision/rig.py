@@ -31,10 +31,20 @@ class Marker(NamedTuple):
 
 
 class Target(NamedTuple):
-    """An object target: ArUco ``id`` of side ``size`` [m], centred on the axle on the ``face`` ('outer' |
-    'inner') of ``wheel`` ('small' | 'big'). ``height`` [m]: its centre's height above the surface; ``offset`` [m]:
-    the distance, projected on the surface, from its centre along the axle to the wheel's centre (b/2 cos(alpha)
-    for a face)."""
+    """An object target: ArUco ``id`` of side ``size`` [m], centred on the axle line of ``wheel`` ('small' |
+    'big'), on the side ``face`` ('outer' | 'inner') of that wheel, by its ``mount``:
+
+    * ``'face'``: printed on the wheel's face (it spins with the wheel);
+    * ``'rider'``: a level card on a bearing, so it does not spin, facing up -- seen from above and from any yaw.
+      An outer rider sits on the stub axle beyond the outer face, its plane containing the axle line (``lift`` 0:
+      its centre stays on the axle whatever it rolls about it); an inner rider sits on the axle between the
+      wheels, ``lift`` [m] above the axle line (the bearing's radius), which the tracker fits out with the card's
+      roll. One camera looking along the axle from either side sees the near wheel's outer and the far wheel's
+      inner rider: two points on the axle, on both wheels.
+
+    ``height`` [m]: the axle line's height above the surface under the target's centre (a face or an outer rider:
+    the centre's own height); ``offset`` [m]: the distance, projected on the surface, from the target's centre
+    along the axle to the wheel's centre (b/2 cos(alpha) for a face)."""
 
     id: int
     size: float
@@ -42,12 +52,31 @@ class Target(NamedTuple):
     height: float
     offset: float
     face: str = "outer"
+    mount: str = "face"
+    lift: float = 0.0
+
+    @property
+    def rider(self) -> bool:
+        return self.mount == "rider"
 
     @property
     def normal_sign(self) -> int:
-        """The face's outward normal along the axle direction e (small -> big wheel): -1 for the small wheel's
-        outer and the big wheel's inner face (they face the same way, L0 apart), +1 for the other two."""
+        """Which way from the wheel's centre along the axle direction e (small -> big wheel) the target sits (a
+        face's outward normal): -1 for the small wheel's outer and the big wheel's inner side (they face the
+        same way, L0 apart), +1 for the other two."""
         return -1 if (self.wheel == "small") == (self.face == "outer") else 1
+
+    @property
+    def axle_position(self) -> float:
+        """Where the target's centre sits along the axle [m], surface-projected, from the small wheel's centre
+        towards the big one's (add L0 for the big wheel's: :meth:`Rig.axle_positions`)."""
+        return self.normal_sign * self.offset
+
+    @property
+    def margin(self) -> float:
+        """White border printed around the black square, a fraction of its side (the detector needs a quiet zone;
+        a face is only a little larger than its marker, a rider card has room)."""
+        return 0.2 if self.rider else 0.1
 
 
 class CameraModel(NamedTuple):
@@ -89,7 +118,7 @@ class RenderSettings(NamedTuple):
 
 class Rig(NamedTuple):
     """A whole rig: ArUco ``dictionary`` name (cv2.aruco, e.g. 'DICT_4X4_50'), platform ``markers`` (>= 4),
-    object ``targets`` (up to one per wheel face), ``axle_length`` [m] (L0: the wheel centres' distance projected on the
+    object ``targets`` (up to one per wheel, side and mount), ``axle_length`` [m] (L0: the wheel centres' distance projected on the
     surface), the ``camera`` (None: unknown), its optional ``pose`` and the render settings."""
 
     dictionary: str
@@ -101,8 +130,12 @@ class Rig(NamedTuple):
     render: RenderSettings = RenderSettings()
     source: str = ""
 
-    def target(self, wheel: str, face: str = "outer") -> Target | None:
-        return next((t for t in self.targets if t.wheel == wheel and t.face == face), None)
+    def target(self, wheel: str, face: str = "outer", mount: str = "face") -> Target | None:
+        return next((t for t in self.targets if (t.wheel, t.face, t.mount) == (wheel, face, mount)), None)
+
+    def axle_position(self, t: Target) -> float:
+        """Target ``t``'s centre along the axle [m] (surface-projected) from the small wheel's centre."""
+        return t.axle_position + (self.axle_length if t.wheel == "big" else 0.0)
 
     @property
     def marker_ids(self) -> tuple[int, ...]:

@@ -40,7 +40,7 @@ __all__ = ["CameraFit", "Track", "camera_pose", "track"]
 POSE_FRAMES = 60  # frames pooled for a fixed camera's pose (evenly spread over the clip)
 MOVE_PX = 1.0  # a frame's platform rms under the fixed pose above this (and 4x its own pose's) = a moving camera
 START_RATIO = 10.0  # a quarter-turn start this much worse than the best start is not solved from (_target)
-CORNER_PX = 0.1  # floor on the corner noise [px] (subpixel refinement's accuracy on sharp images)
+CORNER_PX = 0.1  # floor on the corner noise [px] (corner refinement's accuracy on sharp images)
 
 
 class CameraFit(NamedTuple):
@@ -170,19 +170,66 @@ def _face_corners(centre, psi, spin, alpha, outward, half):
     return centre + half * np.array([-u + v, u + v, u - v, -u - v])
 
 
-def _target(corners, tgt, cam, R, t, alpha):
-    """(face centre (3,), axle direction (2,) on the surface, residual px, distance m) of one target in one frame.
+def _rider_corners(centre, psi, roll, alpha, half, lift=0.0):
+    """World corners (4, 3) of a rider card whose axle point is ``centre``: the card lies ``lift`` above the axle
+    (heading ``psi``, tilt ``alpha``) along its normal, the level one (perpendicular to the axle, nearest the
+    surface normal) rolled by ``roll`` about the axle; printed with its right edge along the axle towards the big
+    wheel (u = e), top edge v = n x e."""
+    e = np.array([np.cos(alpha) * np.cos(psi), np.cos(alpha) * np.sin(psi), np.sin(alpha)])
+    n0 = np.array([-np.sin(alpha) * np.cos(psi), -np.sin(alpha) * np.sin(psi), np.cos(alpha)])  # z less z.e e
+    w = np.cross(e, n0)
+    n = np.cos(roll) * n0 - np.sin(roll) * w
+    v = np.cross(n, e)
+    return centre + lift * n + half * np.array([-e + v, e + v, e - v, -e - v])
 
-    Start: the centre from the viewing ray of the diagonals' intersection meeting the plane z = height, the
-    normal from the square's own pose (IPPE, the flatter of its two mirror solutions). Then a 4-parameter least
-    squares over the 8 corner coordinates -- centre (x, y) on that plane, the axle's heading and the spin -- with
-    the face's normal along the axle (tilt ``alpha`` known from the rig's heights): far better conditioned than
-    the free 6-DOF pose of a 20-30 px square.
+
+def _rider(corners, tgt, cam, R, t, alpha, centre):
+    """A rider card's least squares: its axle point (x, y) on the plane z = height, heading and roll about the
+    axle, over its 8 corner coordinates; the start from the card's own pose (IPPE: the solution nearer level; its
+    x-axis is the axle). Returns (axle point (3,), axle direction (2,), residual px per corner)."""
+    from scipy.optimize import least_squares
+
+    h = 0.5 * tgt.size
+    sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+    n_out, rvecs, _tv, _errs = cv2.solvePnPGeneric(
+        sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
+    )
+    axes = [R.T @ cv2.Rodrigues(rvecs[k])[0] for k in range(n_out)]
+    best = max(axes, key=lambda a: a[2, 2])  # its z-axis (the card's normal) nearest up
+    psi0 = float(np.arctan2(best[1, 0], best[0, 0]))
+    rvec = cv2.Rodrigues(R)[0]
+
+    def resid(x):
+        pts = _rider_corners(np.array([x[0], x[1], tgt.height]), x[2], x[3], alpha, h, tgt.lift)
+        uv, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), rvec, t, cam.K, cam.dist)
+        return (uv.reshape(-1, 2) - corners).ravel()
+
+    # the start's centre: the card centre's ray met at its own height, less the lift (level start)
+    start = np.array([centre[0], centre[1], psi0, 0.0])
+    sol = least_squares(resid, start, method="lm")
+    rms = float(np.sqrt(np.mean(sol.fun.reshape(-1, 2) ** 2 * 2)))
+    return np.array([sol.x[0], sol.x[1], tgt.height]), np.array([np.cos(sol.x[2]), np.sin(sol.x[2])]), rms
+
+
+def _target(corners, tgt, cam, R, t, alpha):
+    """(face centre (3,), axle direction (2,) on the surface, residual px, distance m) of one target in one frame
+    (a rider card: :func:`_rider`).
+
+        Start: the centre from the viewing ray of the diagonals' intersection meeting the plane z = height, the
+        normal from the square's own pose (IPPE, the flatter of its two mirror solutions). Then a 4-parameter least
+        squares over the 8 corner coordinates -- centre (x, y) on that plane, the axle's heading and the spin -- with
+        the face's normal along the axle (tilt ``alpha`` known from the rig's heights): far better conditioned than
+        the free 6-DOF pose of a 20-30 px square.
     """
     from scipy.optimize import least_squares
 
     ideal = undistort(corners, cam)
-    centre = rays_to_plane(square_center(ideal)[None], cam, R, t, tgt.height)[0]
+    centre = rays_to_plane(square_center(ideal)[None], cam, R, t, tgt.height + tgt.lift)[0]
+    if not np.all(np.isfinite(centre)):
+        return None
+    if tgt.rider:
+        centre, e, rms = _rider(corners, tgt, cam, R, t, alpha, centre)
+        return centre, e, max(rms, CORNER_PX), float(np.linalg.norm(centre - camera_center(R, t)))
     h = 0.5 * tgt.size
     sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
     n_out, rvecs, _tvecs, errs = cv2.solvePnPGeneric(
@@ -237,32 +284,54 @@ def _unit_xy(v):
     return v / n if n > 0 else np.full(2, np.nan)
 
 
-def _wheel_centre(group, e):
-    """A wheel's centre (2,) from its seen faces (target, face centre, ...): each moved along the axle ``e``."""
-    return np.mean([v[1][:2] - v[0].normal_sign * v[0].offset * e for v in group], axis=0)
-
-
 def _pooled(s) -> float:
     """The sigma of the mean of independent estimates of sigmas ``s``."""
     return float(np.sqrt(np.sum(np.square(s))) / len(s))
 
 
 def _axle_tilt(rig: Rig) -> float:
-    """The axle's tilt [rad] from a small-wheel and a big-wheel target's heights (face centres on the axle line,
-    L0 +/- the offsets apart on the surface); 0 without a target on each wheel."""
+    """The axle's tilt [rad] from a small-wheel and a big-wheel target's heights (the axle line's heights under
+    their centres, :meth:`Rig.axle_position` apart on the surface); 0 without a target on each wheel."""
     ts, tb = [g for g in rig.targets if g.wheel == "small"], [g for g in rig.targets if g.wheel == "big"]
     if not (ts and tb):
         return 0.0
     s0, b0 = ts[0], tb[0]
-    run = rig.axle_length + b0.normal_sign * b0.offset - s0.normal_sign * s0.offset
-    return float(np.arctan2(b0.height - s0.height, run))
+    return float(np.arctan2(b0.height - s0.height, rig.axle_position(b0) - rig.axle_position(s0)))
+
+
+BASE_MIN = 0.02  # m: targets at least this far apart along the axle give the heading by a line through them
+
+
+def _axle_line(pos, pts, sig):
+    """Weighted least squares of points ``pts`` (k, 2) [m] at axle positions ``pos`` (k,) [m] with sigmas ``sig``
+    (k,) on a line p = c + s e: (c (2,): the small wheel's centre, e (2,) unit, sigma of c [m], of the heading
+    [rad]), from the parameters' covariance (A^T W A)^-1."""
+    k = len(pos)
+    A = np.zeros((2 * k, 4))
+    A[0::2, 0], A[1::2, 1], A[0::2, 2], A[1::2, 3] = 1.0, 1.0, pos, pos
+    w = np.repeat(1.0 / np.square(sig), 2)
+    N = A.T @ (A * w[:, None])
+    cov = np.linalg.inv(N)
+    x = cov @ (A.T @ (w * pts.ravel()))
+    g = float(np.linalg.norm(x[2:]))
+    return (
+        x[:2],
+        x[2:] / g,
+        float(np.sqrt(0.5 * (cov[0, 0] + cov[1, 1]))),
+        float(np.sqrt(0.5 * (cov[2, 2] + cov[3, 3])) / g),
+    )
 
 
 def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: float, alpha: float):
     """One frame's row (frame, t, x, y, heading, sigma_xy, sigma_heading, both wheels seen, big wheel only), or
-    None when no object target is found in it."""
+    None when no object target is found in it.
+
+    Every target's centre (a rider card's axle point) lies on the axle line at its known axle position: where
+    they span at least ``BASE_MIN`` along the axle (two faces or cards, of one wheel or both) a weighted line
+    through them gives the small wheel's centre and the heading; a single one gives its wheel's point and the
+    heading from its own square (a card's in-plane direction, a face's tilt)."""
     f = float(cam.K[1, 1])
-    seen = []  # (target, face centre (3,), axle direction (2,), residual px, distance m)
+    seen = []  # (target, centre on the axle (3,), axle direction (2,), residual px, distance m)
     for tgt in rig.targets:
         c = d.find(tgt.id)
         if c is not None:
@@ -271,35 +340,26 @@ def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: f
                 seen.append((tgt, *got))
     if not seen:
         return None
-    sm = [v for v in seen if v[0].wheel == "small"]
-    bg = [v for v in seen if v[0].wheel == "big"]
-    if sm and bg:  # face centres of both wheels: all on the axle line, ~L0 apart
-        e = _unit_xy(np.mean([v[1] for v in bg], axis=0) - np.mean([v[1] for v in sm], axis=0))
-    else:  # one wheel's faces only: the heading from the squares' own tilt
-        e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
-    if not np.all(np.isfinite(e)):
-        return None
     sig = []
     for _tgt, centre, _n, res, dist in seen:
         ray = centre - camera_center(R, t)
         grazing = max(abs(ray[2]) / np.linalg.norm(ray), 0.1)  # the ray's elevation stretches the error
         sig.append(float(np.hypot(res, p_rms) * dist / f / grazing))
-    sig_s = [sg for v, sg in zip(seen, sig) if v[0].wheel == "small"]
-    sig_b = [sg for v, sg in zip(seen, sig) if v[0].wheel == "big"]
-
-    if sm:
-        xy = _wheel_centre(sm, e)
-        s_xy = _pooled(sig_s)
-    else:
-        xy = _wheel_centre(bg, e) - rig.axle_length * e
-    if sm and bg:
-        s_h = float(np.hypot(_pooled(sig_s), _pooled(sig_b)) / rig.axle_length)
-    else:
+    pos = np.array([rig.axle_position(v[0]) for v in seen])
+    pts = np.array([v[1][:2] for v in seen])
+    sm = any(v[0].wheel == "small" for v in seen)
+    both = sm and any(v[0].wheel == "big" for v in seen)
+    if np.ptp(pos) >= BASE_MIN:
+        xy, e, s_xy, s_h = _axle_line(pos, pts, np.array(sig))
+    else:  # one place on the axle: the heading from the square's own direction
+        e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
+        if not np.all(np.isfinite(e)):
+            return None
+        xy = np.mean(pts - pos[:, None] * e, axis=0)
         tgt, _c, _n, res, dist = seen[0]
-        s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # tilt from a square ~size px wide
-        if not sm:
-            s_xy = float(np.hypot(_pooled(sig_b), rig.axle_length * s_h))
-    return (i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, bool(sm and bg), not sm)
+        s_h = float(np.hypot(res, p_rms) / (tgt.size * f / dist) * 2.0)  # from a square ~size px wide
+        s_xy = float(np.hypot(_pooled(sig), abs(float(np.mean(pos))) * s_h))
+    return (i, d.t, xy[0], xy[1], np.arctan2(e[1], e[0]), s_xy, s_h, bool(both), not sm)
 
 
 def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, per_frame: bool = False) -> Track:
