@@ -139,6 +139,8 @@ def summarise(recs, duration=None, yaw_range=None) -> dict:
         "rms_mm_median": med("rms_mm"),
         "rms_mm_all": float(np.sqrt(np.mean([r["rms_mm"] ** 2 for r in ok]))) if ok else None,
         "rms_heading_deg_median": med("rms_heading_deg"),
+        "rms_heading_deg_all": float(np.sqrt(np.mean([r["rms_heading_deg"] ** 2 for r in ok]))) if ok else None,
+        "rms_mm_worst": float(max(r["rms_mm"] for r in ok)) if ok else None,
         "tracked_fraction_median": med("tracked_fraction"),
         "tracked_in_view_all": _pooled_in_view(ok, "tracked_in_view"),
         "both_in_view_all": _pooled_in_view(ok, "both_in_view"),
