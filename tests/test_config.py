@@ -114,6 +114,16 @@ def test_replace_and_batch(basic):
         pdm.batch(basic, {"platform.slope": [0.01, 0.02], "object.r_small": [0.03]})
 
 
+def test_replace_reads_unit_strings_or_refuses_them(basic):
+    """A string for a numeric leaf is a quantity (the Python API reads what a person types as the CLI does)."""
+    p = pdm.replace(basic, {"simulation.duration": "0.8 s", "platform.slope": "3 deg"})
+    assert p.simulation.duration == pytest.approx(0.8) and p.platform.slope == pytest.approx(math.radians(3))
+    for path, text in (("platform.slope", "2.7"), ("object.r_small", "30"), ("simulation.duration", "fast")):
+        with pytest.raises(pdm.ConfigError, match=path):
+            pdm.replace(basic, {path: text})
+    assert pdm.replace(basic, {"twin.integrator": "rk4"}).twin.integrator == "rk4"  # a text option stays text
+
+
 def test_unknown_path_in_replace(basic):
     with pytest.raises(pdm.ConfigError, match=r"did you mean 'platform\.slope'"):
         pdm.replace(basic, {"platform.slop": 0.1})

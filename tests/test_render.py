@@ -127,3 +127,31 @@ def test_twin_renders_its_own_state(tmp_path, capsys):
         n = sum(1 for _ in c.decode(s))
         assert (s.codec_context.width, s.codec_context.height) == (320, 240)
     assert n == 3 + 4 + 1  # 0.3 s lead-in and 0.4 s of the run at the config's 10 fps
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_low_camera_along_the_axle_sees_a_rider_card_of_each_wheel(side):
+    """The shipped rig's claim (docs/tracking.md, rider cards): from 25 deg elevation looking along the axle, from
+    either side, the far wheel hides its outer card but its inner card shows over the near wheel, and the near
+    wheel's outer card is in full view -- by MuJoCo's segmentation render of the first frame."""
+    import math
+
+    import pdm
+    from pdm.io.rig import load_rig
+    from pdm.report.rendering import render_frames, target_rig
+    from pdm.vision.rig import CameraPose, intrinsics_from_fov
+
+    p = pdm.replace(pdm.load_config(ROOT / "configs" / "paper_basic.yaml"), {"simulation.duration": "0.05 s"})
+    traj = pdm.simulate(p, "rolling")
+    rig = target_rig(load_rig(ROOT / "rigs" / "basic.yaml"), p, traj)
+    mid = np.array([0.1065, 0.0, 0.03])  # the axle's middle
+    el = math.radians(25.0)
+    pos = mid + 0.7 * np.array([side * math.cos(el), 0.0, math.sin(el)])
+    cam = intrinsics_from_fov(640, 360, math.radians(35.0))
+    frames, truth = render_frames(p, traj, rig, cam, CameraPose(tuple(pos), tuple(mid)), visible=True)
+    next(frames)
+    frames.close()
+    seen = {(t.wheel, t.face): float(v) for t, v in zip(rig.targets, truth.visible[0])}
+    near, far = ("big", "small") if side > 0 else ("small", "big")
+    assert seen[(near, "outer")] > 0.95 and seen[(far, "inner")] > 0.95, seen
+    assert seen[(far, "outer")] < 0.5, seen  # behind its own wheel

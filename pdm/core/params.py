@@ -539,8 +539,12 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
     """Return a copy of ``params`` with dotted-path updates applied: ``replace(p, {"platform.slope": 0.05})``.
 
     Keyword form uses ``__`` for the dot: ``replace(p, platform__slope=0.05)``. Unknown paths raise
-    :class:`ConfigError` naming the closest valid one.
+    :class:`ConfigError` naming the closest valid one. Numbers are SI; a string for a numeric leaf is read as a
+    quantity with its unit (``{"simulation.duration": "0.8 s"}``, :func:`pdm.core.units.parse_quantity`), never
+    passed on as text.
     """
+    from .units import parse_quantity  # here: core.units' table names these leaves' dimensions
+
     upd = dict(updates or {})
     upd.update({k.replace("__", "."): v for k, v in kw.items()})
     by_sec: dict[str, dict[str, Any]] = {}
@@ -548,6 +552,10 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
     for path, v in upd.items():
         if path not in valid:
             raise ConfigError(path, v, f"is not a parameter{did_you_mean(path, valid)}")
+        if isinstance(v, str):
+            info = field_info(path)
+            if not info.get("static") and "dim" in info:
+                v = parse_quantity(v, info["dim"], path)
         sec, name = _split(path)
         by_sec.setdefault(sec, {})[name] = v
     new = {sec: dataclasses.replace(getattr(params, sec), **fields) for sec, fields in by_sec.items()}

@@ -8,6 +8,7 @@ rig (print at 100 %, "actual size"). Each marker is labelled with its ID and whe
 from __future__ import annotations
 
 import io
+import textwrap
 
 import numpy as np
 
@@ -27,8 +28,11 @@ def _items(rig: Rig):
         x, y = (v * 1e3 for v in m.center)
         yield m.id, m.size * 1e3, 0.25, f"platform {m.id}: centre ({x:.0f}, {y:.0f}) mm, top edge down the slope"
     for t in rig.targets:
-        where = f"{t.face} rider card, right edge towards the big wheel" if t.rider else f"{t.face} face"
-        yield t.id, t.size * 1e3, t.margin, f"target {t.id}: {t.wheel} wheel, {where}, centred on the axle"
+        if t.rider:
+            label = f"target {t.id}: {t.wheel} wheel, {t.face} rider card; right edge towards the big wheel"
+        else:
+            label = f"target {t.id}: {t.wheel} wheel, {t.face} face, centred on the axle"
+        yield t.id, t.size * 1e3, t.margin, label
 
 
 def _layout(rig: Rig):
@@ -73,7 +77,8 @@ def rig_sheet(rig: Rig, fmt: str) -> bytes:
             img = marker_image(rig.dictionary, mid, 600, margin)
             ax.imshow(img, cmap="gray", vmin=0, vmax=255, extent=(x, x + side, y, y + side), interpolation="nearest")
             ax.add_patch(plt.Rectangle((x, y), side, side, fill=False, lw=0.3, ls=":", color="0.6"))
-            ax.text(x, y - 2.5, label, fontsize=5.5, va="top")
+            # wrapped to the item's width (5.5 pt: about 1 mm a character), at most two lines in the row gap
+            ax.text(x, y - 2.5, textwrap.fill(label, max(20, int(side / 1.05))), fontsize=5.5, va="top")
         # scale bar: 100 mm, ticks every 10 mm
         ax.plot([EDGE, EDGE + 100], [EDGE + 8, EDGE + 8], color="k", lw=1.2)
         for t in np.arange(0, 101, 10):
