@@ -153,6 +153,12 @@ def test_moving_camera_is_refused_or_tracked_per_frame(setup):
         ("center: [400 mm, 300 mm]", "center: [410 mm, -140 mm]", "overlaps"),
         ("{id: 0, size: 60 mm", "{id: 0, size: 60", "unit"),
         ("DICT_4X4_50", "DICT_NOPE", "dictionary"),
+        ("mount: rider, size: 48 mm, height: 28.68", "mount: hanger, size: 48 mm, height: 28.68", "face or rider"),
+        ("mount: rider, size: 48 mm, height: 28.68 mm, offset: 51 mm}", "mount: face, size: 48 mm, "
+         "height: 28.68 mm, offset: 51 mm, lift: 5 mm}", "rider card only"),  # fmt: skip
+        ("lift: 5 mm}", "lift: 5}", "unit"),
+        ("face: inner, mount: rider, size: 48 mm, height: 32.34", "face: outer, mount: rider, size: 48 mm, "
+         "height: 32.34", "once each per face"),  # fmt: skip
     ],
 )
 def test_bad_rig_files(tmp_path, capsys, old, new, needle):

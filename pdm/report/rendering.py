@@ -1,6 +1,6 @@
 """A simulated run rendered as a video for people and for tests (MuJoCo's own offscreen ``mujoco.Renderer``),
 with the rig's ArUco markers textured on the platform, on the wheels' faces and on the rider cards (level cards on
-the stub axles beyond the outer faces), seen from the rig's camera.
+bearings: on the stub axles beyond the outer faces and on the axle between the wheels), seen from the rig's camera.
 
 ``MUJOCO_GL`` picks the OpenGL backend: ``egl`` (the default: Mesa's software rasteriser on machines without a
 GPU, Debian ``libegl1 libgl1-mesa-dri``) or ``osmesa`` (``libosmesa6``), tried in that order. The GL context is made

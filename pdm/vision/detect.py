@@ -54,6 +54,10 @@ def make_detector(dictionary: str):
     20-40 px square biases by a few tenths of a pixel, and with it the camera's pose)."""
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR
+    # correct as many bits as the dictionary allows (its maxCorrectionBits: 1 for DICT_4X4_50, whose codes are
+    # >= 4 bits apart): OpenCV's default rate 0.6 corrects none there, and one wrong cell of a far,
+    # foreshortened platform marker lost it (a clip of the issue-18 benchmark kept 3 of 6; benchmarks/README.md)
+    params.errorCorrectionRate = 1.0
     return cv2.aruco.ArucoDetector(aruco_dictionary(dictionary), params)
 
 

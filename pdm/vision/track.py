@@ -5,14 +5,16 @@
    worse than ``MOVE_PX`` (and 5x the median) under that pose shows a camera that moved: refused, or with
    ``per_frame`` a pose solved for every frame.
 2. Each object target's centre: the diagonals' intersection of its undistorted corners, its viewing ray
-   intersected with the plane at the target's height (not a floor homography, which is off by the height's
-   parallax). The face's normal (the axle's direction) from the target's own pose (``SOLVEPNP_IPPE_SQUARE``),
-   then refined by a least-squares fit of the square on its face (centre on that plane, heading, spin).
-3. The axle's heading from the face centres of both wheels where targets of both are seen (all face centres lie
-   on the axle line), else from the visible faces' normals; the small wheel's centre from its own targets, else
-   from the big wheel's minus L0 along the axle. A frame where no target is seen is a gap (counted, never
-   filled). Up to four targets (both faces of each wheel): the small wheel's outer and the big wheel's inner face
-   point the same way, so one camera sees two points on the axle L0 apart from either side.
+   intersected with the plane at the target's height (+ a rider card's lift; not a floor homography, which is off
+   by the height's parallax), then a least-squares fit of the square over its 8 corner coordinates: a rider
+   card's axle point, heading and roll about the axle (:func:`_rider`), a face's centre, heading and spin with
+   its normal along the axle (start: the square's own pose, ``SOLVEPNP_IPPE_SQUARE``).
+3. Every target's centre lies on the axle line at a known place along it (:meth:`Rig.axle_position`): where the
+   seen ones span at least ``BASE_MIN`` of the axle, a weighted straight line through them gives the small wheel's
+   centre and the heading (:func:`_axle_line`); a single one gives its wheel's point and the heading from its
+   own square. A frame where no target is seen is a gap (counted, never filled). The shipped rig's four rider
+   cards (two beyond the outer faces, two between the wheels) give any camera, from any yaw, two points on the
+   axle of different wheels.
 4. sigma: the reprojection residual of the target's and the platform's points [px] at the point's distance.
 5. Release: the start of motion (displacement over max(1 mm, 6 x the rest noise)), refined by a least-squares
    fit of uniform acceleration from rest, d = a/2 (t - t0)^2, over the first 50 mm.
