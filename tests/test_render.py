@@ -155,3 +155,27 @@ def test_a_low_camera_along_the_axle_sees_a_rider_card_of_each_wheel(side):
     near, far = ("big", "small") if side > 0 else ("small", "big")
     assert seen[(near, "outer")] > 0.95 and seen[(far, "inner")] > 0.95, seen
     assert seen[(far, "outer")] < 0.5, seen  # behind its own wheel
+
+
+def test_the_shipped_rigs_cards_sit_where_the_geometry_puts_them():
+    """rigs/basic.yaml and docs/tracking.md quote the rider cards' axle heights (and the faces' centres) for the
+    paper's object: they are what the rolling model's release pose gives (to the 0.01 mm they are written to)."""
+    import re
+
+    import pdm
+    from pdm.io.rig import load_rig
+    from pdm.report.rendering import target_geometry, target_rig
+
+    p = pdm.load_config(ROOT / "configs" / "paper_basic.yaml")
+    traj = pdm.simulate(p, "rolling")
+    rig = load_rig(ROOT / "rigs" / "basic.yaml")
+    made = target_rig(rig, p, traj)
+    doc = re.sub(r"\s+", " ", (ROOT / "docs" / "tracking.md").read_text())
+    for t, m in zip(rig.targets, made.targets):
+        assert abs(t.height - m.height) < 0.006e-3, (t, m.height)
+        assert f"{m.height * 1e3:.2f}" in doc
+    g = target_geometry(p, traj)
+    faces = [g[(w, f)][0] * 1e3 for f in ("outer", "inner") for w in ("small", "big")]
+    assert "outer faces' centres are at {:.2f} mm and {:.2f} mm, the inner faces' at {:.2f} and {:.2f} mm".format(
+        *faces
+    ) in doc
