@@ -154,11 +154,17 @@ def test_moving_camera_is_refused_or_tracked_per_frame(setup):
         ("{id: 0, size: 60 mm", "{id: 0, size: 60", "unit"),
         ("DICT_4X4_50", "DICT_NOPE", "dictionary"),
         ("mount: rider, size: 48 mm, height: 28.68", "mount: hanger, size: 48 mm, height: 28.68", "face or rider"),
-        ("mount: rider, size: 48 mm, height: 28.68 mm, offset: 51 mm}", "mount: face, size: 48 mm, "
-         "height: 28.68 mm, offset: 51 mm, lift: 5 mm}", "rider card only"),  # fmt: skip
+        (
+            "mount: rider, size: 48 mm, height: 28.68 mm, offset: 51 mm}",
+            "mount: face, size: 48 mm, height: 28.68 mm, offset: 51 mm, lift: 5 mm}",
+            "rider card only",
+        ),
         ("lift: 5 mm}", "lift: 5}", "unit"),
-        ("face: inner, mount: rider, size: 48 mm, height: 32.34", "face: outer, mount: rider, size: 48 mm, "
-         "height: 32.34", "once each per face"),  # fmt: skip
+        (
+            "face: inner, mount: rider, size: 48 mm, height: 32.34",
+            "face: outer, mount: rider, size: 48 mm, height: 32.34",
+            "once each per face",
+        ),
     ],
 )
 def test_bad_rig_files(tmp_path, capsys, old, new, needle):
@@ -537,3 +543,43 @@ def test_shipped_clip_fit_is_what_the_docs_say(capsys):
     assert quoted in doc, quoted
     assert f"the fit gives {slope:.4f} deg and {rs:.3f} mm" in re.sub(r"\s+", " ", (ROOT / "README.md").read_text())
     assert s_lo < math.radians(2.7) < s_hi and r_lo < 0.030 < r_hi
+
+
+def test_the_benchmark_numbers_quoted_are_the_records():
+    """docs/tracking.md and benchmarks/README.md quote the 30-clip rider benchmark: its summary, recomputed from the
+    records it wrote (benchmarks/tracking_riders_30.jsonl), gives those numbers."""
+    import json
+    import re
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from tracking import summarise
+
+    recs = [json.loads(line) for line in (ROOT / "benchmarks" / "tracking_riders_30.jsonl").read_text().splitlines()]
+    s = summarise(recs)
+    ok = [r for r in recs if "rms_mm" in r]
+    rms = [r["rms_mm"] for r in ok]
+    head = [r["rms_heading_deg"] for r in ok]
+    doc = re.sub(r"\s+", " ", (ROOT / "docs" / "tracking.md").read_text())
+    bench = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text())
+    for text in (
+        f"**{s['rms_mm_median']:.2f} mm rms** (median over clips; {min(rms):.2f}-{max(rms):.2f} mm)",
+        f"**{s['rms_heading_deg_median']:.3f} deg** ({min(head):.3f}-{max(head):.3f} deg)",
+        f"**{100 * s['tracked_in_view_all']:.1f} %** of the frames",
+        f"({100 * s['both_in_view_all']:.1f} % with cards of both wheels), all {len(ok)} clips tracked",
+        f"median {s['track_fps_median']:.0f} frames/s",
+        f"median half-widths {100 * s['half_width_rel_platform.slope']:.2f} % and "
+        f"{100 * s['half_width_rel_object.r_small']:.2f} %",
+    ):
+        assert text in doc, text
+    cov = [round(s[f"coverage_{k}"] * len(ok)) for k in ("platform.slope", "object.r_small")]
+    assert f"slope in {cov[0]} and r_small in {cov[1]} of the {len(recs)} clips" in doc
+    for text in (
+        f"median {s['rms_mm_median']:.2f} mm ({min(rms):.2f}-{max(rms):.2f} mm); {s['rms_mm_all']:.2f} mm over all",
+        f"median {s['rms_heading_deg_median']:.3f} deg ({min(head):.3f}-{max(head):.3f} deg)",
+        f"{100 * s['tracked_in_view_all']:.1f} % of the in-view frames",
+        f"{cov[0]}/{len(recs)} ({100 * s['coverage_platform.slope']:.1f} %) and {cov[1]}/{len(recs)}",
+        f"slope {100 * s['half_width_rel_platform.slope']:.2f} %, r_small {100 * s['half_width_rel_object.r_small']:.2f} %",
+        f"{s['render_s_per_frame_median']:.3f} s/frame",
+    ):
+        assert text in bench, text
