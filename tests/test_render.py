@@ -176,6 +176,7 @@ def test_the_shipped_rigs_cards_sit_where_the_geometry_puts_them():
         assert f"{m.height * 1e3:.2f}" in doc
     g = target_geometry(p, traj)
     faces = [g[(w, f)][0] * 1e3 for f in ("outer", "inner") for w in ("small", "big")]
-    assert "outer faces' centres are at {:.2f} mm and {:.2f} mm, the inner faces' at {:.2f} and {:.2f} mm".format(
-        *faces
-    ) in doc
+    assert (
+        "outer faces' centres are at {:.2f} mm and {:.2f} mm, the inner faces' at {:.2f} and {:.2f} mm".format(*faces)
+        in doc
+    )
