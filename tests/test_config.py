@@ -122,6 +122,9 @@ def test_replace_reads_unit_strings_or_refuses_them(basic):
         with pytest.raises(pdm.ConfigError, match=path):
             pdm.replace(basic, {path: text})
     assert pdm.replace(basic, {"twin.integrator": "rk4"}).twin.integrator == "rk4"  # a text option stays text
+    assert pdm.replace(basic, {"simulation.n_frames": "201"}).simulation.n_frames == 201
+    with pytest.raises(pdm.ConfigError, match="whole number"):
+        pdm.replace(basic, {"simulation.n_frames": "2e2"})
 
 
 def test_unknown_path_in_replace(basic):

@@ -174,6 +174,9 @@ def test_the_shipped_rigs_cards_sit_where_the_geometry_puts_them():
     for t, m in zip(rig.targets, made.targets):
         assert abs(t.height - m.height) < 0.006e-3, (t, m.height)
         assert f"{m.height * 1e3:.2f}" in doc
+    from pdm.models.twin.mjcf import object_layout
+
+    assert f"axle tilt {np.degrees(float(object_layout(p)['alpha'])):.3f} deg" in doc
     g = target_geometry(p, traj)
     faces = [g[(w, f)][0] * 1e3 for f in ("outer", "inner") for w in ("small", "big")]
     assert (

@@ -160,6 +160,8 @@ def test_moving_camera_is_refused_or_tracked_per_frame(setup):
             "rider card only",
         ),
         ("lift: 5 mm}", "lift: 5}", "unit"),
+        ("offset: 51 mm}", "offset: 51 mm, lift: 2 mm}", "must be 0 for an outer rider"),
+        ("lift: 5 mm}", "lift: 0 mm}", "inner rider rests on its bearing"),
         (
             "face: inner, mount: rider, size: 48 mm, height: 32.34",
             "face: outer, mount: rider, size: 48 mm, height: 32.34",
@@ -575,7 +577,7 @@ def test_the_benchmark_numbers_quoted_are_the_records():
     cov = [round(s[f"coverage_{k}"] * len(ok)) for k in ("platform.slope", "object.r_small")]
     assert f"slope in {cov[0]} and r_small in {cov[1]} of the {len(recs)} clips" in doc
     for text in (
-        f"median {s['rms_mm_median']:.2f} mm ({min(rms):.2f}-{max(rms):.2f} mm); {s['rms_mm_all']:.2f} mm over all",
+        f"median {s['rms_mm_median']:.2f} mm ({min(rms):.2f}-{max(rms):.2f} mm); {s['rms_mm_all']:.2f} mm rms of",
         f"median {s['rms_heading_deg_median']:.3f} deg ({min(head):.3f}-{max(head):.3f} deg)",
         f"{100 * s['tracked_in_view_all']:.1f} % of the in-view frames",
         f"{cov[0]}/{len(recs)} ({100 * s['coverage_platform.slope']:.1f} %) and {cov[1]}/{len(recs)}",
@@ -583,3 +585,15 @@ def test_the_benchmark_numbers_quoted_are_the_records():
         f"{s['render_s_per_frame_median']:.3f} s/frame",
     ):
         assert text in bench, text
+
+
+def test_axle_line_is_the_rigs_straight_line():
+    """Rig.axle_line: the shipped rig's four heights lie on one line (to their 0.01 mm figures) whose height at
+    the small wheel's centre and tilt are the geometry's (30.47 mm, 2.015 deg: docs/tracking.md)."""
+    rig = load_rig(RIG)
+    h0, tilt = rig.axle_line()
+    assert h0 == pytest.approx(30.474e-3, abs=0.01e-3) and np.degrees(tilt) == pytest.approx(2.015, abs=0.002)
+    for t in rig.targets:
+        assert abs(h0 + np.tan(tilt) * rig.axle_position(t) - t.height) < 0.006e-3
+    one = rig._replace(targets=rig.targets[:1])
+    assert one.axle_line() == (pytest.approx(rig.targets[0].height), 0.0)

@@ -37,8 +37,7 @@ def _rig4(tmp_path):
 def _clip(rig, cam, R, t, ids, n=50, noise_px=0.0, seed=0):
     """Detections of the targets ``ids`` while the object rolls on a circle (heading 0 -> 40 deg after 10 frames)."""
     rng = np.random.default_rng(seed)
-    s, b = rig.target("small"), rig.target("big")
-    alpha = np.arctan2(b.height - s.height, rig.axle_length + s.offset + b.offset)
+    alpha = rig.axle_line()[1]  # the tilt of the rig's four heights (0.01 mm figures: not quite on one line)
     dets, truth = [], []
     for k in range(n):
         tt = (k - 10) / 30.0

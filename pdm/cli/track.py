@@ -83,7 +83,7 @@ def cmd_track(args) -> int:
     if len(tr.t) < 0.5 * after:
         print(
             f"pdm-sim track: warning: only {len(tr.t)} of {after} frames after the release were tracked: the wheels' "
-            "face targets need the camera near the axle's direction and below ~50 deg elevation (docs/tracking.md)",
+            "which targets a camera sees from where: docs/tracking.md, Limits",
             file=sys.stderr,
         )
     if args.overlay:

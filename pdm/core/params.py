@@ -22,6 +22,7 @@ import numpy as np
 from .errors import ConfigError
 from .flags import Flag
 from .names import did_you_mean
+from .units import parse_quantity
 
 __all__ = [
     "RULES",
@@ -543,8 +544,6 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
     quantity with its unit (``{"simulation.duration": "0.8 s"}``, :func:`pdm.core.units.parse_quantity`), never
     passed on as text.
     """
-    from .units import parse_quantity  # here: core.units' table names these leaves' dimensions
-
     upd = dict(updates or {})
     upd.update({k.replace("__", "."): v for k, v in kw.items()})
     by_sec: dict[str, dict[str, Any]] = {}
@@ -556,6 +555,10 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
             info = field_info(path)
             if not info.get("static") and "dim" in info:
                 v = parse_quantity(v, info["dim"], path)
+            elif info.get("kind") == "int":
+                if not v.strip().lstrip("+-").isdigit():
+                    raise ConfigError(path, v, "must be a whole number")
+                v = int(v)
         sec, name = _split(path)
         by_sec.setdefault(sec, {})[name] = v
     new = {sec: dataclasses.replace(getattr(params, sec), **fields) for sec, fields in by_sec.items()}

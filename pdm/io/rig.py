@@ -203,9 +203,13 @@ def load_rig(path: str | Path) -> Rig:
         if mount not in ("face", "rider"):
             raise ConfigError(f"{w}.mount", mount, "must be face or rider")
         if tdoc["wheel"] not in ("small", "big"):
-            raise ConfigError(f"{w}.wheel", tdoc["wheel"], "must be small or big, once each")
+            raise ConfigError(f"{w}.wheel", tdoc["wheel"], "must be small or big")
         if any((t.wheel, t.face, t.mount) == (tdoc["wheel"], face, mount) for t in targets):
-            raise ConfigError(f"{w}.wheel", tdoc["wheel"], f"must be small or big, once each per face ({face} {mount})")
+            raise ConfigError(
+                f"{w}.wheel",
+                f"{tdoc['wheel']}, {face}, {mount}",
+                "one target per wheel, face and mount (once each per face and mount)",
+            )
         size = _len(tdoc["size"], f"{w}.size")
         height = _len(tdoc["height"], f"{w}.height")
         offset = _len(tdoc["offset"], f"{w}.offset")
@@ -218,8 +222,12 @@ def load_rig(path: str | Path) -> Rig:
             raise ConfigError(f"{w}.offset", tdoc["offset"], "must be from 0 to 1 m")
         if lift and mount != "rider":
             raise ConfigError(f"{w}.lift", tdoc["lift"], "is for a rider card only (a face target has none)")
-        if not 0 <= lift <= 0.1:
-            raise ConfigError(f"{w}.lift", tdoc["lift"], "must be from 0 to 100 mm")
+        if mount == "rider" and face == "outer" and lift:
+            raise ConfigError(f"{w}.lift", tdoc["lift"], "must be 0 for an outer rider (its plane holds the axle line)")
+        if mount == "rider" and face == "inner" and not 0 < lift <= 0.1:
+            raise ConfigError(
+                f"{w}.lift", tdoc.get("lift", "0"), "an inner rider rests on its bearing above the axle: 0 to 100 mm"
+            )
         targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face), str(mount), lift))
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")

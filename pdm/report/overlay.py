@@ -40,8 +40,7 @@ def overlay_frames(
     from ..vision.camera import project
 
     cam = rig.camera
-    small = rig.target("small")
-    height = small.height if small is not None else 0.0
+    height = rig.axle_line()[0]  # the small wheel's centre's height: where the axle line meets it
     path3 = np.concatenate([tr.xy_surface, np.full((len(tr.t), 1), height)], axis=1)
     fit3 = None
     if fitted is not None:

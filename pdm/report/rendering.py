@@ -293,19 +293,19 @@ class _Offscreen:
         import mujoco
 
         flags = (mujoco.mjtRndFlag.mjRND_SEGMENT, mujoco.mjtRndFlag.mjRND_IDCOLOR)
+        saved = self.scene.flags.copy()
         for f in flags:
             self.scene.flags[f] = 1
         try:
             img = self.render(data).astype(np.uint32)
         finally:
-            for f in flags:
-                self.scene.flags[f] = 0
+            self.scene.flags[:] = saved
         seg = img[..., 0] + img[..., 1] * 256 + img[..., 2] * 65536
         n = self.scene.ngeom
         seg[seg >= n + 1] = 0
         lut = np.full(n + 1, -1, np.int64)
         geoms = self.scene.geoms[:n]
-        is_geom = np.array([g.objtype == mujoco.mjtObj.mjOBJ_GEOM for g in geoms], bool)
+        is_geom = np.array([g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.segid != -1 for g in geoms], bool)
         lut[np.array([g.segid for g in geoms], int)[is_geom] + 1] = np.array([g.objid for g in geoms], int)[is_geom]
         return lut[seg]
 
@@ -317,8 +317,10 @@ class _Offscreen:
         self.ctx.free()
 
 
-def _square_pixels(model, data, gid: int, side: float, cam: CameraModel, R, t) -> np.ndarray:
-    """(h, w) bool: the pixels of geom ``gid``'s centred square of ``side`` [m] (its black square) in the image."""
+def _square_seen(data, gid: int, side: float, ids: np.ndarray, cam: CameraModel, R, t) -> float:
+    """The fraction of geom ``gid``'s centred square of ``side`` [m] (a marker's black square) that the camera
+    sees: its pixels inside the image where the segmentation ``ids`` (h, w) shows that geom, over all its pixels
+    (the polygon rasterised on its own canvas, so a part outside the image counts as unseen; 0 behind the camera)."""
     import cv2
 
     from ..vision.camera import project
@@ -326,11 +328,24 @@ def _square_pixels(model, data, gid: int, side: float, cam: CameraModel, R, t) -
     h = 0.5 * side
     local = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
     world = data.geom_xpos[gid] + local @ data.geom_xmat[gid].reshape(3, 3).T
+    if not np.all((R @ world.T + t[:, None])[2] > 0):
+        return 0.0
     uv = project(world, cam, R, t)
-    mask = np.zeros((cam.height, cam.width), np.uint8)
-    if np.all(np.isfinite(uv)) and np.all((R @ world.T + t[:, None])[2] > 0):
-        cv2.fillConvexPoly(mask, np.round(uv * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
-    return mask.astype(bool)
+    if not np.all(np.isfinite(uv)):
+        return 0.0
+    lo = np.floor(uv.min(axis=0)).astype(int) - 1
+    hi = np.ceil(uv.max(axis=0)).astype(int) + 2
+    if np.any(hi - lo > 4 * max(cam.width, cam.height)):  # a square seen edge-on from very near: not in view
+        return 0.0
+    mask = np.zeros((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
+    cv2.fillConvexPoly(mask, np.round((uv - lo) * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+    full = int(mask.sum())
+    x0, y0 = max(lo[0], 0), max(lo[1], 0)
+    x1, y1 = min(hi[0], cam.width), min(hi[1], cam.height)
+    if full == 0 or x1 <= x0 or y1 <= y0:
+        return 0.0
+    part = mask[y0 - lo[1] : y1 - lo[1], x0 - lo[0] : x1 - lo[0]].astype(bool)
+    return float(np.sum(part & (ids[y0:y1, x0:x1] == gid))) / full
 
 
 def render_frames(
@@ -381,8 +396,7 @@ def render_frames(
                         if visible and k == len(ts) // 2:
                             ids = r.segment(data)
                             for j, (g, tg) in enumerate(zip(gids, rig.targets)):
-                                full = _square_pixels(model, data, g, tg.size, cam, Rc, tc)
-                                seen[i, j] = float(np.sum(full & (ids == g)) / max(np.sum(full), 1))
+                                seen[i, j] = _square_seen(data, g, tg.size, ids, cam, Rc, tc)
                     img = acc / len(ts)
                     if rs.noise > 0:
                         img = img + rng.normal(0.0, rs.noise, img.shape)

@@ -1,5 +1,5 @@
-"""The rig (docs/tracking.md): fiducial markers flat on the platform and targets on the object's wheel faces,
-plus the camera. Types only, SI units; ``pdm.io.rig`` reads and validates the YAML file.
+"""The rig (docs/tracking.md): fiducial markers flat on the platform and targets on the object's axle line (rider
+cards, or squares on the wheels' faces), plus the camera. Types only, SI units; ``pdm.io.rig`` reads and validates the YAML file.
 
 Surface frame (the frame of ``--trajectory`` and of tracked-run CSVs): x along the initial axle (from the small
 towards the big wheel), y down the slope, z the surface normal, origin under the small wheel's centre at the
@@ -69,7 +69,7 @@ class Target(NamedTuple):
     @property
     def axle_position(self) -> float:
         """Where the target's centre sits along the axle [m], surface-projected, from the small wheel's centre
-        towards the big one's (add L0 for the big wheel's: :meth:`Rig.axle_positions`)."""
+        towards the big one's (add L0 for the big wheel's: :meth:`Rig.axle_position`)."""
         return self.normal_sign * self.offset
 
     @property
@@ -136,6 +136,17 @@ class Rig(NamedTuple):
     def axle_position(self, t: Target) -> float:
         """Target ``t``'s centre along the axle [m] (surface-projected) from the small wheel's centre."""
         return t.axle_position + (self.axle_length if t.wheel == "big" else 0.0)
+
+    def axle_line(self) -> tuple[float, float]:
+        """(height [m] of the axle line above the small wheel's centre's foot, tilt [rad]) at rest: the straight
+        line through the targets' (axle position, height) by least squares; with all targets at one place on the
+        axle, that height and tilt 0."""
+        pos = np.array([self.axle_position(t) for t in self.targets])
+        h = np.array([t.height for t in self.targets])
+        if np.ptp(pos) < 1e-6:
+            return float(np.mean(h)), 0.0
+        slope, h0 = np.polyfit(pos, h, 1)
+        return float(h0), float(np.arctan(slope))
 
     @property
     def marker_ids(self) -> tuple[int, ...]:

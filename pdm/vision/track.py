@@ -214,14 +214,14 @@ def _rider(corners, tgt, cam, R, t, alpha, centre):
 
 
 def _target(corners, tgt, cam, R, t, alpha):
-    """(face centre (3,), axle direction (2,) on the surface, residual px, distance m) of one target in one frame
-    (a rider card: :func:`_rider`).
+    """(centre on the axle (3,), axle direction (2,) on the surface, residual px, distance m) of one target in
+    one frame; a rider card: :func:`_rider`.
 
-        Start: the centre from the viewing ray of the diagonals' intersection meeting the plane z = height, the
-        normal from the square's own pose (IPPE, the flatter of its two mirror solutions). Then a 4-parameter least
-        squares over the 8 corner coordinates -- centre (x, y) on that plane, the axle's heading and the spin -- with
-        the face's normal along the axle (tilt ``alpha`` known from the rig's heights): far better conditioned than
-        the free 6-DOF pose of a 20-30 px square.
+    A face: start from the centre from the viewing ray of the diagonals' intersection meeting the plane z =
+    height, the normal from the square's own pose (IPPE, the flatter of its two mirror solutions). Then a
+    4-parameter least squares over the 8 corner coordinates -- centre (x, y) on that plane, the axle's heading and
+    the spin -- with the face's normal along the axle (tilt ``alpha`` known from the rig's heights): far better
+    conditioned than the free 6-DOF pose of a 20-30 px square.
     """
     from scipy.optimize import least_squares
 
@@ -245,8 +245,6 @@ def _target(corners, tgt, cam, R, t, alpha):
         score = abs(normal[2]) + (1.0 if best is not None and err > 2.0 * best[2] + 0.5 else 0.0)
         if best is None or score < best[0]:
             best = (score, normal, err, xaxis)
-    if not np.all(np.isfinite(centre)):
-        return None
     outward = float(tgt.normal_sign)
     e0 = outward * best[1]
     psi0 = float(np.arctan2(e0[1], e0[0]))
@@ -292,36 +290,34 @@ def _pooled(s) -> float:
 
 
 def _axle_tilt(rig: Rig) -> float:
-    """The axle's tilt [rad] from a small-wheel and a big-wheel target's heights (the axle line's heights under
-    their centres, :meth:`Rig.axle_position` apart on the surface); 0 without a target on each wheel."""
-    ts, tb = [g for g in rig.targets if g.wheel == "small"], [g for g in rig.targets if g.wheel == "big"]
-    if not (ts and tb):
-        return 0.0
-    s0, b0 = ts[0], tb[0]
-    return float(np.arctan2(b0.height - s0.height, rig.axle_position(b0) - rig.axle_position(s0)))
+    """The axle's tilt [rad]: the slope of the line through the targets' (axle position, height)
+    (:meth:`Rig.axle_line`); 0 with all targets at one place on the axle."""
+    return rig.axle_line()[1]
 
 
 BASE_MIN = 0.02  # m: targets at least this far apart along the axle give the heading by a line through them
 
 
 def _axle_line(pos, pts, sig):
-    """Weighted least squares of points ``pts`` (k, 2) [m] at axle positions ``pos`` (k,) [m] with sigmas ``sig``
-    (k,) on a line p = c + s e: (c (2,): the small wheel's centre, e (2,) unit, sigma of c [m], of the heading
-    [rad]), from the parameters' covariance (A^T W A)^-1."""
-    k = len(pos)
-    A = np.zeros((2 * k, 4))
-    A[0::2, 0], A[1::2, 1], A[0::2, 2], A[1::2, 3] = 1.0, 1.0, pos, pos
-    w = np.repeat(1.0 / np.square(sig), 2)
-    N = A.T @ (A * w[:, None])
-    cov = np.linalg.inv(N)
-    x = cov @ (A.T @ (w * pts.ravel()))
-    g = float(np.linalg.norm(x[2:]))
-    return (
-        x[:2],
-        x[2:] / g,
-        float(np.sqrt(0.5 * (cov[0, 0] + cov[1, 1]))),
-        float(np.sqrt(0.5 * (cov[2, 2] + cov[3, 3])) / g),
-    )
+    """Points ``pts`` (k, 2) [m] at known axle positions ``pos`` (k,) [m] (at least two places), sigmas ``sig``
+    (k,) [m] -> (small wheel's centre c (2,), axle direction e (2,), sigma of c [m], of the heading [rad]).
+
+    The direction: the weighted least-squares line p = c + s g (the slope g of the points against their
+    positions); then, the positions being known, c = the weighted mean of p_k - s_k e with e = g / |g| (not the
+    line's own intercept, whose free scale |g| would stretch an extrapolation to the small wheel by the error of
+    |g|). Sigmas: of the slope, sqrt(1 / sum w (s - s_w)^2) / |g| for the heading; of c, the weighted mean's plus
+    the lever |s_w| times the heading's (s_w the weighted mean position).
+    """
+    w = 1.0 / np.square(sig)
+    s_w = float(np.sum(w * pos) / np.sum(w))
+    S = float(np.sum(w * (pos - s_w) ** 2))
+    p_w = np.sum(w[:, None] * pts, axis=0) / np.sum(w)
+    g = np.sum((w * (pos - s_w))[:, None] * (pts - p_w), axis=0) / S
+    n = float(np.linalg.norm(g))
+    e = g / n
+    c = np.sum(w[:, None] * (pts - pos[:, None] * e), axis=0) / np.sum(w)
+    s_h = float(np.sqrt(1.0 / S) / n)
+    return c, e, float(np.hypot(np.sqrt(1.0 / np.sum(w)), abs(s_w) * s_h)), s_h
 
 
 def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: float, alpha: float):
@@ -353,6 +349,8 @@ def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: f
     both = sm and any(v[0].wheel == "big" for v in seen)
     if np.ptp(pos) >= BASE_MIN:
         xy, e, s_xy, s_h = _axle_line(pos, pts, np.array(sig))
+        if not (np.all(np.isfinite(xy)) and np.all(np.isfinite(e))):
+            return None
     else:  # one place on the axle: the heading from the square's own direction
         e = _unit_xy(np.sum([v[2] for v in seen], axis=0))
         if not np.all(np.isfinite(e)):
@@ -388,8 +386,8 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
     keep = tt >= first
     gaps = int(np.sum([1 for i in range(len(dets)) if dets[i].t >= first]) - np.sum(keep))
     # The rig's x-axis is the initial axle by convention (the object is laid along it): positions are shifted to the
-    # rest position but not turned by the measured rest heading, which from one small target's tilt carries a bias
-    # of ~1 deg (a 1 deg turn moves a point 150 mm away by 2.6 mm). The heading column is counted from rest.
+    # rest position but not turned by the measured rest heading, which with one target in view carries its square's
+    # direction error (a 1 deg turn moves a point 150 mm away by 2.6 mm). The heading column is counted from rest.
     out_xy = xy[keep] - p0
     return Track(
         t=tt[keep] - t_rel,
