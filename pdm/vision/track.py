@@ -172,6 +172,17 @@ def _face_corners(centre, psi, spin, alpha, outward, half):
     return centre + half * np.array([-u + v, u + v, u - v, -u - v])
 
 
+def _square_poses(corners, size: float, cam: CameraModel):
+    """A square target's own poses from its 4 corners (``SOLVEPNP_IPPE_SQUARE``: a flat square has two mirror
+    solutions): (count, rvecs, reprojection errors or None), in ArUco's object frame (x right, y up, z out)."""
+    h = 0.5 * size
+    sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+    n_out, rvecs, _tvecs, errs = cv2.solvePnPGeneric(
+        sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
+    )
+    return n_out, rvecs, errs
+
+
 def _rider_corners(centre, psi, roll, alpha, half, lift=0.0):
     """World corners (4, 3) of a rider card whose axle point is ``centre``: the card lies ``lift`` above the axle
     (heading ``psi``, tilt ``alpha``) along its normal, the level one (perpendicular to the axle, nearest the
@@ -192,10 +203,7 @@ def _rider(corners, tgt, cam, R, t, alpha, centre):
     from scipy.optimize import least_squares
 
     h = 0.5 * tgt.size
-    sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
-    n_out, rvecs, _tv, _errs = cv2.solvePnPGeneric(
-        sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
-    )
+    n_out, rvecs, _errs = _square_poses(corners, tgt.size, cam)
     axes = [R.T @ cv2.Rodrigues(rvecs[k])[0] for k in range(n_out)]
     best = max(axes, key=lambda a: a[2, 2])  # its z-axis (the card's normal) nearest up
     psi0 = float(np.arctan2(best[1, 0], best[0, 0]))
@@ -233,10 +241,7 @@ def _target(corners, tgt, cam, R, t, alpha):
         centre, e, rms = _rider(corners, tgt, cam, R, t, alpha, centre)
         return centre, e, max(rms, CORNER_PX), float(np.linalg.norm(centre - camera_center(R, t)))
     h = 0.5 * tgt.size
-    sq = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
-    n_out, rvecs, _tvecs, errs = cv2.solvePnPGeneric(
-        sq, corners.reshape(4, 1, 2), cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE
-    )
+    n_out, rvecs, errs = _square_poses(corners, tgt.size, cam)
     best = None
     for k in range(n_out):
         Rm = cv2.Rodrigues(rvecs[k])[0]
