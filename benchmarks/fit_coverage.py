@@ -62,8 +62,9 @@ PARAMS = {  # name: (low, high) of the hidden value [SI], fit bounds, display sc
 DURATION, FPS = 4.0, 30.0
 
 
-def make_run(rng, i: int, tmp: Path, base, worlds=None):
-    """One run of the fixed-world study: world ``i mod len(worlds)``, 1-2 free parameters of PARAMS, 30 Hz."""
+def make_run(rng, i: int, tmp: Path, base, worlds=None, noise=(0.5e-3, 1.0e-3)):
+    """One run of the fixed-world study: world ``i mod len(worlds)``, 1-2 free parameters of PARAMS, 30 Hz, noise
+    sigma uniform in ``noise`` [m]."""
     worlds = worlds or WORLDS
     world = worlds[i % len(worlds)]
     names = list(PARAMS)
@@ -71,7 +72,7 @@ def make_run(rng, i: int, tmp: Path, base, worlds=None):
     free_names = sorted(rng.choice(names, size=k, replace=False).tolist(), key=names.index)
     truth = {n: float(rng.uniform(*PARAMS[n][0])) for n in free_names}
     tau = float(rng.uniform(0.0, 1 / FPS))
-    sigma = float(rng.uniform(0.5e-3, 1.0e-3))
+    sigma = float(rng.uniform(*noise))
     return _tracked_run(rng, i, tmp, base, world, truth, tau, sigma, FPS, {})
 
 
@@ -216,6 +217,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=100, help="number of runs (default 100)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--noise",
+        nargs=2,
+        type=float,
+        default=(0.5, 1.0),
+        metavar=("LO", "HI"),
+        help="the fixed-world study's noise sigma, uniform from LO to HI mm (default 0.5 1)",
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     ap.add_argument("--runs", metavar="FILE.json", help="write every run's record here")
     ap.add_argument("--summarise", metavar="FILE.json", help="only summarise the records of an earlier --runs file")
@@ -289,7 +298,14 @@ def main(argv=None) -> int:
             elif args.exact_cases:
                 run = make_exact_run(rng, i, Path(tmpd), base)
             else:
-                run = make_run(rng, i, Path(tmpd), base, HELD_OUT_WORLDS if args.held_out else None)
+                run = make_run(
+                    rng,
+                    i,
+                    Path(tmpd),
+                    base,
+                    HELD_OUT_WORLDS if args.held_out else None,
+                    tuple(1e-3 * v for v in args.noise),
+                )
             ts = time.perf_counter()
             known = pdm.replace(base, run.get("fixed") or {})  # the object's known settings, not the world's contact
             prob = build_fit_problem(known, [run["entry"]], run["free_spec"])  # the default intervals

@@ -8,7 +8,8 @@ random light and sensor noise, H.264), tracked by ``pdm.io.tracking.track_file``
 (free: slope, r_small and the release time).
 
     nice -n 5 python benchmarks/tracking.py --clips 30 [--duration 2.5] [--yaw-range 180] [--seed 0] [--no-fit]
-        [--frames DIR] [--json]
+        [--frames DIR] [--records FILE.jsonl] [--json]
+    python benchmarks/tracking.py --explain I [--json]     # where clip I's fit error comes from (explain())
 
 Prints one line per clip and a summary; ``--json`` prints one JSON object as the last line: rms position error
 [mm] and heading error [deg] against the renderer's ground truth, the fraction of frames after the release that
@@ -45,28 +46,38 @@ IN_VIEW = 0.95  # a target is in view when this fraction of its black square is 
 FACE_YAW = math.radians(-65.0)  # camera yaw looking along the small wheel's outer-face normal mid-run (heading ~25 deg)
 
 
+def draw_clip(rng, yaw_range=math.pi) -> dict:
+    """A clip's random draws, in the order the records were made (so that ``--explain`` can skip clips without
+    rendering them): hidden truth, camera elevation, yaw and distance, sensor noise and light."""
+    truth = {k: float(rng.uniform(*v[0])) for k, v in HIDDEN.items()}
+    elev = math.radians(rng.uniform(25, 70))
+    yaw = FACE_YAW + rng.uniform(-yaw_range, yaw_range)
+    dist = float(rng.uniform(1.0, 2.0))
+    noise, light = float(rng.uniform(0.5, 3.0)), float(rng.uniform(0.5, 1.0))
+    return {"truth": truth, "elevation": elev, "yaw": yaw, "distance": dist, "noise": noise, "light": light}
+
+
 def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_range=math.pi, rig_path=None):
     import pdm
     from pdm.io.rig import load_rig
     from pdm.report.rendering import render_run, target_rig
     from pdm.vision.rig import CameraPose, intrinsics_from_fov
 
-    truth = {k: float(rng.uniform(*v[0])) for k, v in HIDDEN.items()}
+    draw = draw_clip(rng, yaw_range)
+    truth = draw["truth"]
     world = WORLDS[i % len(WORLDS)]
     p = pdm.replace(base, {**truth, **world, "twin.backend": "mujoco"})
     p = pdm.replace(p, {"simulation.duration": duration, "simulation.n_frames": round(duration / 0.005) + 1})
     traj = pdm.simulate(p, "twin")
     rig = target_rig(load_rig(rig_path or ROOT / "rigs" / "basic.yaml"), p, traj)
-    elev = math.radians(rng.uniform(25, 70))
-    yaw = FACE_YAW + rng.uniform(-yaw_range, yaw_range)
-    dist = float(rng.uniform(1.0, 2.0))
+    elev, yaw, dist = draw["elevation"], draw["yaw"], draw["distance"]
     centre = np.array([0.0, 0.3, 0.0])  # the middle of the rig's platform markers
     d = np.array([math.sin(yaw) * math.cos(elev), -math.cos(yaw) * math.cos(elev), math.sin(elev)])
     pose = CameraPose(tuple(centre + dist * d), tuple(centre))
     half_w = 0.5 * 0.95 / 0.5  # the markers' ~0.95 m span over half the width (issue 18: >= 50 %)
     fovy = 2 * math.atan(half_w / dist * height / width)
     cam = intrinsics_from_fov(width, height, fovy)
-    render = rig.render._replace(noise=float(rng.uniform(0.5, 3.0)), light=float(rng.uniform(0.5, 1.0)))
+    render = rig.render._replace(noise=draw["noise"], light=draw["light"])
     rig = rig._replace(camera=cam, pose=pose, render=render)
     # the rig file the tracker reads: the shipped one with this object's target heights and this camera
     rig_file = tmp / f"rig{i}.yaml"
@@ -164,6 +175,79 @@ def summarise(recs, duration=None, yaw_range=None) -> dict:
     return summary
 
 
+def _fit_csv(base, text: str, path: Path, truth: dict) -> dict:
+    """Fit a tracked-run CSV ``text`` the way the benchmark does: {parameter: (relative error, relative
+    half-width of the 95 % interval)}."""
+    from pdm.inverse.fit import fit
+    from pdm.io.specs import build_fit_problem
+
+    path.write_text(text)
+    free = {
+        k: {"initial": f"{v[2] * (v[0][0] + v[0][1]) / 2:.6g} {v[3]}", "bounds": list(v[1])} for k, v in HIDDEN.items()
+    }
+    entry = {"file": str(path), "label": "run", "time_offset": {"initial": "0 s", "bounds": ["-0.1 s", "0.1 s"]}}
+    res = fit(build_fit_problem(base, [entry], free))
+    return {
+        k: ((res.values[k] - truth[k]) / truth[k], (res.ci95[k][1] - res.ci95[k][0]) / 2 / truth[k]) for k in HIDDEN
+    }
+
+
+def explain(i: int, seed: int, duration: float, yaw_range: float, base) -> dict:
+    """Where clip ``i``'s fit error comes from: the same fit on (a) the tracked run, (b) the clip tracked with the
+    true camera pose, (c) the renderer's truth at the tracked frames without noise (the model form alone) and
+    (d) that truth with 0.25 mm of white noise (benchmarks/README.md, issue 18); and the tracked path's scale
+    error against the truth. Returns {"fits": {name: {parameter: (relative error, relative half-width)}},
+    "scale_error": relative}."""
+    import pdm.vision.track as vt
+    from pdm.io.tracking import _CACHE, track_file, tracked_csv
+    from pdm.vision.camera import look_at
+
+    rng = np.random.default_rng(seed)
+    for _ in range(i):
+        draw_clip(rng, yaw_range)
+    out = {}
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = Path(tmpd)
+        clip = make_clip(rng, i, tmp, base, duration, yaw_range=yaw_range)
+        gt, truth = clip["gt"], clip["truth"]
+        tr = track_file(str(clip["video"]), str(clip["rig_file"]), progress=False)
+        out["tracked"] = _fit_csv(base, tracked_csv(tr, str(clip["video"])), tmp / "a.csv", truth)
+        # the tracked path's scale against the truth: a similarity fit (Umeyama) of one to the other
+        P, Q = tr.xy_surface - tr.xy_surface.mean(0), gt.xy[tr.frame] - gt.xy[tr.frame].mean(0)
+        sv = np.linalg.svd(Q.T @ P, compute_uv=False)
+        scale_error = float(np.sum(sv) / np.sum(P**2) - 1.0)
+        # (b) the tracker's pose step replaced by the renderer's camera (a diagnostic only)
+        R, t = look_at(clip["rig"].pose.position, clip["rig"].pose.look_at)
+        solve = vt.camera_pose
+
+        def true_pose(dets, *a, **k):
+            fitted = solve(dets, *a, **k)
+            return fitted._replace(R=np.repeat(R[None], len(dets), 0), t=np.repeat(t[None], len(dets), 0))
+
+        vt.camera_pose = true_pose
+        try:
+            _CACHE.clear()
+            tr_true = track_file(str(clip["video"]), str(clip["rig_file"]), progress=False)
+        finally:
+            vt.camera_pose = solve
+            _CACHE.clear()
+        out["tracked, true camera pose"] = _fit_csv(
+            base, tracked_csv(tr_true, str(clip["video"])), tmp / "b.csv", truth
+        )
+        rest = int(np.argmin(np.abs(gt.t)))
+        k = tr.frame
+        for name, sigma in (("truth, no noise", 0.0), ("truth + 0.25 mm white noise", 0.25e-3)):
+            noise = np.random.default_rng(1)
+            xy = gt.xy[k] - gt.xy[rest] + noise.normal(0.0, sigma, (len(k), 2))
+            hd = gt.heading[k] - gt.heading[rest] + noise.normal(0.0, math.sqrt(2) * sigma / 0.213, len(k))
+            rows = ["t [s],x [mm],y [mm],heading [deg]"]
+            rows += [
+                f"{gt.t[j]:.6f},{1e3 * a:.4f},{1e3 * b:.4f},{math.degrees(h):.5f}" for j, (a, b), h in zip(k, xy, hd)
+            ]
+            out[name] = _fit_csv(base, "\n".join(rows) + "\n", tmp / "c.csv", truth)
+    return {"fits": out, "scale_error": scale_error}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--clips", type=int, default=30)
@@ -184,12 +268,33 @@ def main(argv=None) -> int:
         help="append each clip's record here as one JSON line as soon as it is done (a partial run still counts)",
     )
     ap.add_argument("--frames", metavar="DIR", help="save each clip's middle frame here as PNG (to look at)")
+    ap.add_argument(
+        "--explain",
+        type=int,
+        metavar="I",
+        help="re-make clip I (0-based) only and fit it four ways: where its error comes from (see explain())",
+    )
     args = ap.parse_args(argv)
 
     import pdm
 
     pdm.setup_jax()
     from _machine import machine
+
+    if args.explain is not None:
+        base = pdm.load_config(ROOT / "configs" / "paper_basic.yaml")
+        got = explain(args.explain, args.seed, args.duration, math.radians(args.yaw_range), base)
+        print(f"tracked path's scale against the truth: {100 * got['scale_error']:+.3f} %")
+        for name, per in got["fits"].items():
+            print(
+                f"{name:30s} "
+                + "  ".join(
+                    f"{k.split('.')[-1]} {100 * e:+.3f} % (half-width {100 * h:.3f} %)" for k, (e, h) in per.items()
+                )
+            )
+        if args.json:
+            print(json.dumps({"clip": args.explain, "seed": args.seed, **got}))
+        return 0
 
     from pdm.inverse.fit import fit
     from pdm.io.specs import build_fit_problem

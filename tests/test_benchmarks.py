@@ -163,3 +163,24 @@ def test_fit_coverage_exact_cases_table_quotes_its_runs():
     assert round(float(shift)) == 7 and round(float(vis)) == 1
     doc = (ROOT / "docs" / "fit_design.md").read_text()
     assert "moves r_small by 7 um" in doc and "about\n   1 squared sigma" in doc
+
+
+def test_fit_coverage_low_noise_paragraph_quotes_its_runs():
+    """benchmarks/fit_coverage.md, "Low noise": the default interval's coverage and half-widths at 0.1-0.3 mm,
+    recomputed from its records (and every run's noise within that range)."""
+    fc = _fit_coverage()
+    records = json.loads((BENCH / "fit_coverage_lownoise_runs.json").read_text())
+    assert len(records) == 60 and all(0.1e-3 <= r["sigma_xy"] <= 0.3e-3 for r in records)
+    got = fc.summarise(records)["methods"]["ar1+model-form"]
+    md = re.sub(r"\s+", " ", (BENCH / "fit_coverage.md").read_text())
+    part = md[md.index("## Low noise") :]
+    cov = {p: got[p] for p in ("platform.slope", "object.r_small", "object.axle_length")}
+    n = {p: sum(1 for r in records if p in r["free"]) for p in cov}
+    k = {p: round(cov[p]["coverage"] * n[p]) for p in cov}
+    assert (
+        f"covered the slope in {k['platform.slope']} of {n['platform.slope']} runs, r_small "
+        f"in {k['object.r_small']}/{n['object.r_small']} and the axle length in "
+        f"{k['object.axle_length']}/{n['object.axle_length']}"
+    ) in part
+    hws = ", ".join(f"{100 * cov[p]['median_half_width']:.2f} %" for p in cov)
+    assert f"(median half-widths {hws})" in part

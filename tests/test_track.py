@@ -597,3 +597,25 @@ def test_axle_line_is_the_rigs_straight_line():
         assert abs(h0 + np.tan(tilt) * rig.axle_position(t) - t.height) < 0.006e-3
     one = rig._replace(targets=rig.targets[:1])
     assert one.axle_line() == (pytest.approx(rig.targets[0].height), 0.0)
+
+
+def test_the_explained_clip_quoted_is_its_record():
+    """benchmarks/README.md's table of where clip 8's slope error comes from quotes
+    ``benchmarks/tracking.py --explain 8 --json`` (benchmarks/tracking_explain_clip8.json)."""
+    import json
+    import re
+
+    rec = json.loads((ROOT / "benchmarks" / "tracking_explain_clip8.json").read_text())
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+    bench = re.sub(r"\s+", " ", text)
+    rows = {
+        "tracked": "the tracked run",
+        "tracked, true camera pose": "the same clip tracked with the true camera pose",
+        "truth, no noise": "the renderer's truth at the tracked frames, no noise",
+        "truth + 0.25 mm white noise": "the truth + 0.25 mm white noise",
+    }
+    for key, label in rows.items():
+        err, hw = rec["fits"][key]["platform.slope"]
+        row = next(line for line in text.splitlines() if line.startswith(f"| {label}"))
+        assert row.endswith(f"| {100 * err:+.3f} % | {100 * hw:.3f} % |"), (key, row)
+    assert f"scale error of only {100 * rec['scale_error']:+.3f} %" in bench
