@@ -619,3 +619,31 @@ def test_the_explained_clip_quoted_is_its_record():
         row = next(line for line in text.splitlines() if line.startswith(f"| {label}"))
         assert row.endswith(f"| {100 * err:+.3f} % | {100 * hw:.3f} % |"), (key, row)
     assert f"scale error of only {100 * rec['scale_error']:+.3f} %" in bench
+
+
+def test_the_diagonal_centre_experiment_quoted_is_its_record():
+    """benchmarks/README.md's paragraph on the cards' position from the diagonals (tracking_riders_30_diag.jsonl)."""
+    import json
+    import re
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from tracking import summarise
+
+    recs = [json.loads(x) for x in (ROOT / "benchmarks" / "tracking_riders_30_diag.jsonl").read_text().splitlines()]
+    s = summarise(recs)
+    n = len(recs)
+    miss = [
+        abs(f["value"] - f["truth"]) / f["truth"]
+        for f in (r["fit"]["platform.slope"] for r in recs)
+        if not f["ci95"][0] <= f["truth"] <= f["ci95"][1]
+    ]
+    bench = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text())
+    text = (
+        f"covered {round(s['coverage_platform.slope'] * n)}/{n} and {round(s['coverage_object.r_small'] * n)}/{n}, "
+        f"but with the slope's errors alike (median {100 * s['error_rel_median_platform.slope']:.3f} %, misses up to "
+        f"{100 * max(miss):.2f} %) and wider intervals (median {100 * s['half_width_rel_platform.slope']:.2f} %), at a "
+        f"worse position (median {s['rms_mm_median']:.2f} mm, worst clip {s['rms_mm_worst']:.2f} mm) and heading "
+        f"({s['rms_heading_deg_median']:.3f} deg)"
+    )
+    assert text in bench, text
