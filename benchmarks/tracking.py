@@ -59,7 +59,7 @@ def draw_clip(rng, yaw_range=math.pi) -> dict:
 
 def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_range=math.pi, rig_path=None):
     import pdm
-    from pdm.io.rig import load_rig
+    from pdm.io.rig import load_rig, rig_yaml
     from pdm.report.rendering import render_run, target_rig
     from pdm.vision.rig import CameraPose, intrinsics_from_fov
 
@@ -81,7 +81,7 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_ran
     rig = rig._replace(camera=cam, pose=pose, render=render)
     # the rig file the tracker reads: the shipped one with this object's target heights and this camera
     rig_file = tmp / f"rig{i}.yaml"
-    rig_file.write_text(_rig_yaml(rig))
+    rig_file.write_text(rig_yaml(rig))
     video = tmp / f"clip{i}.mp4"
     gt = render_run(p, traj, rig, video, cam, pose, seed=i, visible=True)
     return {
@@ -95,22 +95,6 @@ def make_clip(rng, i, tmp: Path, base, duration, width=1280, height=720, yaw_ran
         "render": render._asdict(),
         "fovy_deg": math.degrees(fovy),
     }
-
-
-def _rig_yaml(rig) -> str:
-    mm = lambda v: f"{v * 1e3:.6f} mm"  # noqa: E731
-    lines = [f"dictionary: {rig.dictionary}", f"axle_length: {mm(rig.axle_length)}", "platform:"]
-    for m in rig.markers:
-        lines.append(f"  - {{id: {m.id}, size: {mm(m.size)}, center: [{mm(m.center[0])}, {mm(m.center[1])}]}}")
-    lines.append("targets:")
-    for t in rig.targets:
-        lines.append(
-            f"  - {{id: {t.id}, wheel: {t.wheel}, face: {t.face}, mount: {t.mount}, size: {mm(t.size)}, "
-            f"height: {mm(t.height)}, offset: {mm(t.offset)}, lift: {mm(t.lift)}}}"
-        )
-    c = rig.camera
-    lines += ["camera:", f"  width: {c.width}", f"  height: {c.height}", f"  fovy: {math.degrees(c.fovy)!r} deg"]
-    return "\n".join(lines) + "\n"
 
 
 def _rms_where(err, tr, which):

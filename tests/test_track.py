@@ -647,3 +647,32 @@ def test_the_diagonal_centre_experiment_quoted_is_its_record():
         f"({s['rms_heading_deg_median']:.3f} deg)"
     )
     assert text in bench, text
+
+
+def test_rig_yaml_reads_back_as_the_rig(tmp_path):
+    """pdm.io.rig.rig_yaml -> load_rig is the identity (to float rounding through mm), for the shipped rig and for
+    one with a distorted camera, no pose and face targets."""
+    from pdm.io.rig import rig_yaml
+    from pdm.vision.rig import Target
+
+    shipped = load_rig(RIG)
+    faces = shipped._replace(
+        targets=(Target(10, 0.036, "small", 0.02998, 0.01399), Target(13, 0.046, "big", 0.03748, 0.01399, "inner")),
+        camera=shipped.camera._replace(dist=np.array([0.1, -0.02, 0.001, 0.0, 0.003])),
+        pose=None,
+    )
+    for k, rig in enumerate((shipped, faces)):
+        f = tmp_path / f"rig{k}.yaml"
+        f.write_text(rig_yaml(rig))
+        back = load_rig(f)
+        assert back.dictionary == rig.dictionary and back.axle_length == pytest.approx(rig.axle_length, rel=1e-12)
+        assert [m.id for m in back.markers] == [m.id for m in rig.markers]
+        np.testing.assert_allclose([m.center for m in back.markers], [m.center for m in rig.markers], rtol=1e-12)
+        for a, b in zip(back.targets, rig.targets):
+            assert (a.id, a.wheel, a.face, a.mount) == (b.id, b.wheel, b.face, b.mount)
+            np.testing.assert_allclose([a.size, a.height, a.offset, a.lift], [b.size, b.height, b.offset, b.lift])
+        np.testing.assert_allclose(back.camera.K, rig.camera.K, rtol=1e-12)
+        np.testing.assert_allclose(back.camera.dist, rig.camera.dist)
+        assert (back.pose is None) == (rig.pose is None) and back.render == rig.render
+        if rig.pose is not None:
+            np.testing.assert_allclose(back.pose.position, rig.pose.position, rtol=1e-12)

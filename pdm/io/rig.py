@@ -17,7 +17,7 @@ from ..vision.detect import aruco_dictionary
 from ..vision.rig import CameraModel, CameraPose, Marker, RenderSettings, Rig, Target, intrinsics_from_fov
 from .files import read_yaml
 
-__all__ = ["CONFIG_CAMERA_KEYS", "camera_yaml", "config_camera", "load_camera", "load_rig"]
+__all__ = ["CONFIG_CAMERA_KEYS", "camera_yaml", "config_camera", "load_camera", "load_rig", "rig_yaml"]
 
 MAX_MARKERS = 1000
 MAX_PIXELS = 8192  # a side of the camera's image
@@ -232,6 +232,38 @@ def load_rig(path: str | Path) -> Rig:
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))
+
+
+def rig_yaml(rig: Rig) -> str:
+    """The text of a rig file that :func:`load_rig` reads back as ``rig`` (lengths in mm, full float precision;
+    the camera as fx/fy/cx/cy and distortion, its pose and the render settings when the rig has them): a rig made
+    or changed in code -- a benchmark's, with heights set from a simulated object -- written for the tracker."""
+
+    def mm(v) -> str:
+        return f"{float(v) * 1e3!r} mm"
+
+    lines = [f"dictionary: {rig.dictionary}", f"axle_length: {mm(rig.axle_length)}", "platform:"]
+    for m in rig.markers:
+        lines.append(f"  - {{id: {m.id}, size: {mm(m.size)}, center: [{mm(m.center[0])}, {mm(m.center[1])}]}}")
+    lines.append("targets:")
+    for t in rig.targets:
+        lift = f", lift: {mm(t.lift)}" if t.lift else ""
+        lines.append(
+            f"  - {{id: {t.id}, wheel: {t.wheel}, face: {t.face}, mount: {t.mount}, size: {mm(t.size)}, "
+            f"height: {mm(t.height)}, offset: {mm(t.offset)}{lift}}}"
+        )
+    cam = [] if rig.camera is None else camera_yaml(rig.camera).splitlines()[1:]
+    if rig.pose is not None:
+        cam += [f"position: [{', '.join(mm(v) for v in rig.pose.position)}]"]
+        cam += [f"look_at: [{', '.join(mm(v) for v in rig.pose.look_at)}]"]
+    if cam:
+        lines += ["camera:", *(f"  {c}" for c in cam)]
+    r = rig.render
+    lines.append(
+        f"render: {{fps: {r.fps!r}, lead_in: {r.lead_in!r} s, noise: {r.noise!r}, blur: {r.blur}, "
+        f"light: {r.light!r}, crf: {r.crf}}}"
+    )
+    return "\n".join(lines) + "\n"
 
 
 #: What a run config's ``camera:`` section may set (``pdm-sim run CONFIG --video``; docs/tracking.md).
