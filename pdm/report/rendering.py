@@ -56,11 +56,12 @@ def target_geometry(p: Params, traj) -> dict:
     release, for a rig file: ``{("small", "outer"): (height, offset), ...`` for both wheels and faces,
     ``"axle_length": L0}``; a rider card: :func:`axle_height`."""
     hb = 0.5 * float(p.object.wheel_width)
-    out: dict = {"axle_length": _axle(traj)[2]}
+    _sc, _e, L0, flat = _axle(traj)
+    out: dict = {"axle_length": L0}
     for wheel in ("small", "big"):
         for face in ("outer", "inner"):
             t = Target(0, 0.0, wheel, 0.0, 0.0, face)
-            out[(wheel, face)] = (axle_height(traj, t, hb), hb * _axle(traj)[3])
+            out[(wheel, face)] = (axle_height(traj, t, hb), hb * flat)
     return out
 
 
