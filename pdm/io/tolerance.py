@@ -19,7 +19,7 @@ from ..sweep.spec import check_size
 from ..sweep.tolerance import ToleranceSpec, build_tolerance_spec, is_tolerance_doc
 from .config import load_materials, parse_overrides
 from .files import read_yaml
-from .specs import memory_budget, read_base
+from .spec_files import memory_budget, read_base
 
 __all__ = [
     "TOLERANCE_FILES",
