@@ -1,5 +1,5 @@
 """Coverage of the fit's 95% intervals when the data are not made by the fitted model (issue 12; recorded in
-benchmarks/fit_coverage.md, not run in CI).
+benchmarks/records/fit_coverage.md, not run in CI).
 
 Each run: hidden "true" values drawn at random -- 1 or 2 free parameters among platform.slope, object.r_small and
 object.axle_length, plus the release time (time offset) -- a 4 s run of the MuJoCo twin (native backend) in one
@@ -13,7 +13,7 @@ Issue 22 modes: ``--random-worlds`` draws every run's contact world, frame rate,
 physical parameters from stated ranges (:func:`draw_random_setup`; evaluation seed ``EVAL_SEED``);
 ``--issue-cases`` re-makes the issue's two missed cases; ``--exact-cases`` the example's set-up with data made by
 the rolling model itself and by the base-contact twin. ``--summarise FILE --markdown`` prints the tables
-benchmarks/fit_coverage.md quotes (``--prior-sd S`` re-weights the model-form term at another prior amplitude).
+benchmarks/records/fit_coverage.md quotes (``--prior-sd S`` re-weights the model-form term at another prior amplitude).
 
     nice -n 5 python benchmarks/fit_coverage.py --n 100 [--seed 0] [--json] [--runs out.json]
     nice -n 5 python benchmarks/fit_coverage.py --random-worlds --n 60 --seed 2022 --runs out.json --json
@@ -231,7 +231,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--markdown",
         action="store_true",
-        help="with --summarise: print the tables benchmarks/fit_coverage.md quotes (ar1 family and gauss-newton)",
+        help="with --summarise: print the tables benchmarks/records/fit_coverage.md quotes (ar1 family and gauss-newton)",
     )
     ap.add_argument("--before", action="store_true", help="with --markdown: records made before issue 22")
     ap.add_argument(
@@ -514,7 +514,7 @@ MARKDOWN_ROWS_BEFORE = {
 
 
 def markdown_table(methods: dict, names: dict, params=None) -> list[str]:
-    """Markdown lines of a coverage table (what benchmarks/fit_coverage.md quotes; tests/test_benchmarks.py checks
+    """Markdown lines of a coverage table (what benchmarks/records/fit_coverage.md quotes; tests/test_benchmarks.py checks
     that the file contains them): one row per ``names`` entry {method: label}, one column per parameter with
     "coverage%, median half-width" (time offset in ms), n in the header; parameters without runs are left out."""
     params = params or [p for p in [*RANDOM_PARAMS, "time_offset[run]"] if any(p in methods[m] for m in names)]

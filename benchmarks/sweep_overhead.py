@@ -1,4 +1,4 @@
-"""Sweep machinery overhead and end-to-end sweep timings (results in benchmarks/sweep.md).
+"""Sweep machinery overhead and end-to-end sweep timings (results in benchmarks/records/sweep.md).
 
     python benchmarks/sweep_overhead.py            # everything (~10 min on 2 cores, the twin sweeps dominate)
     python benchmarks/sweep_overhead.py --quick    # smaller twin sweep, fewer repeats

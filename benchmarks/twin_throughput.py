@@ -5,7 +5,7 @@
     python benchmarks/twin_throughput.py --quick         # small batches, short horizon (a minute or two)
     python benchmarks/twin_throughput.py --host-devices 2    # MJX split over 2 XLA host devices (both cores)
     python benchmarks/twin_throughput.py --device gpu --batches 4096,8192,16384,32768
-    python benchmarks/twin_throughput.py --study         # settings study of benchmarks/twin.md (native + MJX check)
+    python benchmarks/twin_throughput.py --study         # settings study of benchmarks/records/twin.md (native + MJX check)
 
 env-steps/s = simulations x physics steps / wall time of the backend's call (records, frame sampling and the
 metrics included), best of ``--repeats`` runs; compile time = first call minus a warm call. The horizon is

@@ -1,5 +1,5 @@
 # Calibrate the penalty model's friction regularisation (ADAMS's stiction transition velocity v_s) to the paper's
-# Table 1 (MSC.ADAMS, five slopes), ADAMS's contact defaults otherwise (pdm/_penalty.py, benchmarks/penalty.md).
+# Table 1 (MSC.ADAMS, five slopes), ADAMS's contact defaults otherwise (pdm/_penalty.py, benchmarks/records/penalty.md).
 #   pdm-sim fit configs/fit_paper_table1_penalty.yaml --out out/fit_table1_penalty
 # benchmarks/penalty_study.py does the same fit by scipy least squares, leaving out the 2.7 deg t_pi/2 that breaks
 # the table's t ~ 1/sqrt(sin beta) scaling (this spec keeps every entry).

@@ -3,7 +3,7 @@
 # 1 % step, twin.derivatives: central; checked against MJX's forward mode in tests/test_twin_sensitivity.py).
 #   pdm-sim sensitivity sweeps/twin_sensitivity_map.yaml --out results/twin_sensitivity_map
 #   pdm-sim report results/twin_sensitivity_map
-# Time on the 2-core development machine: see benchmarks/twin.md ("twin sensitivity map").
+# Time on the 2-core development machine: see benchmarks/records/twin.md ("twin sensitivity map").
 name: twin_sensitivity_map
 description: "Contact twin: 20 x 20 sensitivity map of slope x small-wheel radius (local derivatives)"
 base: ../configs/paper_basic.yaml

@@ -2,7 +2,7 @@
 
 Benchmarks are not run in CI (they time things); these tests only check that every script still imports against
 today's package (a renamed module once broke two of them silently), that the coverage study runs end to end on a
-tiny fixed-seed sample and prints one JSON object last, and that ``benchmarks/fit_coverage.md`` quotes what its
+tiny fixed-seed sample and prints one JSON object last, and that ``benchmarks/records/fit_coverage.md`` quotes what its
 recorded runs (``fit_coverage_runs.json``) give.
 """
 
@@ -71,9 +71,9 @@ def test_fit_coverage_record_quotes_its_runs():
         import fit_coverage
     finally:
         sys.path.remove(str(BENCH))
-    records = json.loads((BENCH / "fit_coverage_runs.json").read_text())
+    records = json.loads((BENCH / "records" / "fit_coverage_runs.json").read_text())
     summary = fit_coverage.summarise(records)
-    md = (BENCH / "fit_coverage.md").read_text()
+    md = (BENCH / "records" / "fit_coverage.md").read_text()
     assert f"{len(records)} runs, all converged; {summary['warned']} with a residual-structure warning" in md
     params = ["platform.slope", "object.r_small", "object.axle_length", "time_offset[run]"]
     for key, title in (("methods", "**All runs:**"), ("methods_unwarned", "**Runs without a residual-structure")):
@@ -96,7 +96,7 @@ def _fit_coverage():
 
 
 def test_random_worlds_are_drawn_from_the_stated_ranges():
-    """Issue 22's random-world study: every draw within the ranges benchmarks/fit_coverage.md states (cone,
+    """Issue 22's random-world study: every draw within the ranges benchmarks/records/fit_coverage.md states (cone,
     0.1-2 ms step, impratio 1-25, solref 2-20 ms, damping 0.3-1.5, noise 0.3-2 mm, 30-240 fps, 2-4 free parameters
     with the time offset, never both radii), and both cones and every frame rate occur."""
     import numpy as np
@@ -133,11 +133,11 @@ def test_fit_coverage_issue22_tables_quote_their_runs(records, title, rows, prio
     """Every row of issue 22's coverage tables (all converged runs, the unwarned ones, the warned ones) is what
     ``fit_coverage.py --summarise FILE --markdown`` prints from the recorded runs."""
     fc = _fit_coverage()
-    recs = json.loads((BENCH / records).read_text())
+    recs = json.loads((BENCH / "records" / records).read_text())
     for sd in prior_sds:
         fc.reweight(recs, sd)
     summary = fc.summarise(recs)
-    md = (BENCH / "fit_coverage.md").read_text()
+    md = (BENCH / "records" / "fit_coverage.md").read_text()
     part = md[md.index(title) :]
     part = part[: part.index("\n### ", 1)] if "\n### " in part[1:] else part
     for key in ("methods", "methods_unwarned", "methods_warned"):
@@ -154,8 +154,8 @@ def test_fit_coverage_exact_cases_table_quotes_its_runs():
     fit_coverage_exact_runs.json --markdown`` prints, and docs/fit_design.md's "7 um" for the base contact's
     invisible r_small shift is that table's (rounded)."""
     fc = _fit_coverage()
-    recs = json.loads((BENCH / "fit_coverage_exact_runs.json").read_text())
-    md = (BENCH / "fit_coverage.md").read_text()
+    recs = json.loads((BENCH / "records" / "fit_coverage_exact_runs.json").read_text())
+    md = (BENCH / "records" / "fit_coverage.md").read_text()
     for line in fc.exact_table(recs) + fc.member_table(recs):
         assert line in md, line
     base = next(ln for ln in fc.member_table(recs) if ln.startswith("| base |"))
@@ -166,13 +166,13 @@ def test_fit_coverage_exact_cases_table_quotes_its_runs():
 
 
 def test_fit_coverage_low_noise_paragraph_quotes_its_runs():
-    """benchmarks/fit_coverage.md, "Low noise": the default interval's coverage and half-widths at 0.1-0.3 mm,
+    """benchmarks/records/fit_coverage.md, "Low noise": the default interval's coverage and half-widths at 0.1-0.3 mm,
     recomputed from its records (and every run's noise within that range)."""
     fc = _fit_coverage()
-    records = json.loads((BENCH / "fit_coverage_lownoise_runs.json").read_text())
+    records = json.loads((BENCH / "records" / "fit_coverage_lownoise_runs.json").read_text())
     assert len(records) == 60 and all(0.1e-3 <= r["sigma_xy"] <= 0.3e-3 for r in records)
     got = fc.summarise(records)["methods"]["ar1+model-form"]
-    md = re.sub(r"\s+", " ", (BENCH / "fit_coverage.md").read_text())
+    md = re.sub(r"\s+", " ", (BENCH / "records" / "fit_coverage.md").read_text())
     part = md[md.index("## Low noise") :]
     cov = {p: got[p] for p in ("platform.slope", "object.r_small", "object.axle_length")}
     n = {p: sum(1 for r in records if p in r["free"]) for p in cov}
@@ -184,3 +184,14 @@ def test_fit_coverage_low_noise_paragraph_quotes_its_runs():
     ) in part
     hws = ", ".join(f"{100 * cov[p]['median_half_width']:.2f} %" for p in cov)
     assert f"(median half-widths {hws})" in part
+
+
+def test_benchmarks_folder_is_scripts_readme_and_indexed_records():
+    """benchmarks/ holds the scripts and one README; every record lives in benchmarks/records/ and is listed in its
+    index (benchmarks/records/README.md) -- a record nobody can trace to a command is not kept."""
+    top = {p.name for p in BENCH.iterdir() if p.name not in {"__pycache__", "records"}}
+    assert {n for n in top if not n.endswith(".py")} == {"README.md"}
+    index = (BENCH / "records" / "README.md").read_text()
+    for rec in (BENCH / "records").iterdir():
+        if rec.name != "README.md":
+            assert f"`{rec.name}`" in index or f"[{rec.name}]({rec.name})" in index, rec.name

@@ -177,7 +177,7 @@ def test_ar1_coverage_with_smooth_misfit_plus_noise_fixed_seed():
     assert cov["hac"] < 0.55, cov  # measured 0.44
     # measured 0.59: rho is underestimated from the residuals of a fit that absorbed part of the misfit (a REML
     # fit of the same model, tried, reached 0.84 here but covered less on the twin-made data of
-    # benchmarks/fit_coverage.md, where the model-form term carries most of the width)
+    # benchmarks/records/fit_coverage.md, where the model-form term carries most of the width)
     assert cov["ar1"] > 0.5, cov
     assert cov["ar1"] - cov["hac"] > 0.1, cov
 

@@ -162,11 +162,11 @@ def test_sensitivity_rerun_of_a_finished_folder_says_complete(tmp_path, capsys):
 
 
 def test_readme_twin_map_time_is_the_benchmarks():
-    """The README's time for the twin's 20 x 20 map is the one benchmarks/twin.md measured (and says where)."""
+    """The README's time for the twin's 20 x 20 map is the one benchmarks/records/twin.md measured (and says where)."""
     readme = (ROOT / "README.md").read_text()
     line = next(ln for ln in readme.splitlines() if "twin_sensitivity_map.yaml" in ln and "pdm-sim sensitivity" in ln)
-    assert "1 min 47 s, 2 cores: benchmarks/twin.md" in line
-    assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "twin.md").read_text()
+    assert "1 min 47 s, 2 cores: benchmarks/records/twin.md" in line
+    assert "| **1 min 47 s** |" in (ROOT / "benchmarks" / "records" / "twin.md").read_text()
 
 
 @pytest.mark.slow
@@ -188,7 +188,7 @@ def test_latency_benchmark_prints_one_json_record():
 
 def test_latency_table_quotes_the_recorded_runs():
     """Every before/after number in benchmarks/README.md's issue-21 table is a recorded run of latency.py."""
-    rec = json.loads((ROOT / "benchmarks" / "latency_runs.json").read_text())
+    rec = json.loads((ROOT / "benchmarks" / "records" / "latency_runs.json").read_text())
     readme = (ROOT / "benchmarks" / "README.md").read_text()
     table = readme[readme.index("## Issue 21: first answers") : readme.index("**Where the time went")]
     # every command, before and after, cold and warm where the table has both (not a count: a new run is welcome)

@@ -430,34 +430,6 @@ def test_fit_video_needs_a_rig(tmp_path, capsys):
     assert "--rig" in capsys.readouterr().err and not (tmp_path / "r.csv").exists()
 
 
-def test_benchmark_readme_quotes_the_recorded_tracking_runs():
-    """benchmarks/README.md's issue-18 numbers are those of the recorded benchmark runs (benchmarks/tracking_*.json)."""
-    import json
-
-    text = (ROOT / "benchmarks" / "README.md").read_text()
-
-    def summary(name):
-        return json.loads((ROOT / "benchmarks" / name).read_text().strip().splitlines()[-1])["summary"]
-
-    s = summary("tracking_yaw45.json")
-    assert f"median {s['rms_mm_median']:.2f} mm" in text
-    assert f"median {s['rms_heading_deg_median']:.2f} deg" in text
-    assert f"slope {s['half_width_rel_platform.slope'] * 100:.2f} %" in text
-    assert f"r_small {s['half_width_rel_object.r_small'] * 100:.2f} %" in text
-    assert f"median {s['track_fps_median']:.0f} frames/s" in text
-    r = summary("tracking_yaw45_refined.json")
-    assert f"median {r['rms_mm_median']:.2f} mm" in text and f"median {r['rms_heading_deg_median']:.2f} deg" in text
-    f = summary("tracking_yaw45_refined_fit.json")
-    assert f"median {f['track_fps_median']:.0f} frames/s" in text
-    assert (
-        f"slope {f['half_width_rel_platform.slope'] * 100:.2f} %, r_small {f['half_width_rel_object.r_small'] * 100:.2f} %"
-        in text
-    )
-    assert f["coverage_platform.slope"] == f["coverage_object.r_small"] == 1.0 and f["tracked_clips"] == 4
-    a = summary("tracking_anyyaw.json")
-    assert a["clips"] == 4 and a["tracked_clips"] == 2 and "2 of 4 clips refused" in text
-
-
 @pytest.mark.slow
 def test_photo_folder_with_times(tmp_path, capsys):
     """A folder of photos (the paper's snapshots, say) with times.csv tracks like the clip it came from."""
@@ -549,7 +521,7 @@ def test_shipped_clip_fit_is_what_the_docs_say(capsys):
 
 def test_the_benchmark_numbers_quoted_are_the_records():
     """docs/tracking.md and benchmarks/README.md quote the 30-clip rider benchmark: its summary, recomputed from the
-    records it wrote (benchmarks/tracking_riders_30.jsonl), gives those numbers."""
+    records it wrote (benchmarks/records/tracking_riders_30.jsonl), gives those numbers."""
     import json
     import re
     import sys
@@ -557,7 +529,10 @@ def test_the_benchmark_numbers_quoted_are_the_records():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from tracking import summarise
 
-    recs = [json.loads(line) for line in (ROOT / "benchmarks" / "tracking_riders_30.jsonl").read_text().splitlines()]
+    recs = [
+        json.loads(line)
+        for line in (ROOT / "benchmarks" / "records" / "tracking_riders_30.jsonl").read_text().splitlines()
+    ]
     s = summarise(recs)
     ok = [r for r in recs if "rms_mm" in r]
     rms = [r["rms_mm"] for r in ok]
@@ -601,11 +576,11 @@ def test_axle_line_is_the_rigs_straight_line():
 
 def test_the_explained_clip_quoted_is_its_record():
     """benchmarks/README.md's table of where clip 8's slope error comes from quotes
-    ``benchmarks/tracking.py --explain 8 --json`` (benchmarks/tracking_explain_clip8.json)."""
+    ``benchmarks/tracking.py --explain 8 --json`` (benchmarks/records/tracking_explain_clip8.json)."""
     import json
     import re
 
-    rec = json.loads((ROOT / "benchmarks" / "tracking_explain_clip8.json").read_text())
+    rec = json.loads((ROOT / "benchmarks" / "records" / "tracking_explain_clip8.json").read_text())
     text = (ROOT / "benchmarks" / "README.md").read_text()
     bench = re.sub(r"\s+", " ", text)
     rows = {
@@ -630,7 +605,10 @@ def test_the_diagonal_centre_experiment_quoted_is_its_record():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from tracking import summarise
 
-    recs = [json.loads(x) for x in (ROOT / "benchmarks" / "tracking_riders_30_diag.jsonl").read_text().splitlines()]
+    recs = [
+        json.loads(x)
+        for x in (ROOT / "benchmarks" / "records" / "tracking_riders_30_diag.jsonl").read_text().splitlines()
+    ]
     s = summarise(recs)
     n = len(recs)
     miss = [

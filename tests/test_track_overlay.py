@@ -92,14 +92,14 @@ def test_fit_video_draws_the_fitted_path(tmp_path, capsys):
 
 def test_benchmark_readme_quotes_the_incremental_tracking_run():
     """benchmarks/README.md's "closed loop over more clips" table is the summary of its per-clip records
-    (benchmarks/tracking_i18_30.jsonl, written one line per clip by benchmarks/tracking.py --records)."""
+    (benchmarks/records/tracking_i18_30.jsonl, written one line per clip by benchmarks/tracking.py --records)."""
     import json
     import sys
 
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from tracking import summarise
 
-    lines = (ROOT / "benchmarks" / "tracking_i18_30.jsonl").read_text().splitlines()
+    lines = (ROOT / "benchmarks" / "records" / "tracking_i18_30.jsonl").read_text().splitlines()
     recs = [json.loads(line) for line in lines if line.strip()]
     s = summarise(recs)
     text = (ROOT / "benchmarks" / "README.md").read_text()

@@ -183,7 +183,7 @@ def test_low_friction_slips_where_the_rolling_model_says(native):
 def test_energy_is_not_created(basic, scenarios, native):
     """Kinetic + gravitational energy (0 at the release) never rises above the start by more than the explicit
     Euler integrator's first-order error: measured 0.4% of the gravity work at dt = 0.5 ms, halving with dt
-    (benchmarks/twin.md); the bound is 1%. With MuJoCo's implicitfast integrator (native only) it never rises at
+    (benchmarks/records/twin.md); the bound is 1%. With MuJoCo's implicitfast integrator (native only) it never rises at
     all, and sliding dissipates a large share."""
     rows = scenarios[0]
     traj, names = native.traj, native.names

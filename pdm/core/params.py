@@ -429,7 +429,7 @@ class TwinParams:
     per core), ``max_contacts`` (MJX keeps the deepest N contacts, 0: all), ``derivatives`` (how the batch engine
     differentiates the twin: ``mjx`` forward mode, or ``central`` differences of native MuJoCo runs at a 1 %
     relative step -- faster on a CPU, checked against MJX in the tests). Defaults chosen by measurement
-    (benchmarks/twin.md): on the basic test they keep t_quarter within 0.05% and R_max within 0.6 mm of a
+    (benchmarks/records/twin.md): on the basic test they keep t_quarter within 0.05% and R_max within 0.6 mm of a
     converged reference, and both backends integrate them identically.
     """
 
@@ -465,10 +465,10 @@ class PenaltyParams:
     ``stiction_velocity`` v_s, ``contact.mu_dynamic`` from ``friction_velocity`` v_d (m/s) on.
     Defaults: ADAMS's contact defaults for the normal force (1e5 N/mm^2.2, 10 N s/mm, 0.1 mm: Adams Solver,
     "Building models: contacts"), and the friction transition fitted to the paper's Table 1 (v_s = 57.1 mm/s,
-    v_d = 10 v_s; ``benchmarks/penalty_study.py``, benchmarks/penalty.md): with them ``pdm-sim compare`` shows the
+    v_d = 10 v_s; ``benchmarks/penalty_study.py``, benchmarks/records/penalty.md): with them ``pdm-sim compare`` shows the
     reproduction -- Table 1 as the calibration, Tables 2-3 as predictions.
     Static: ``substeps``, RK4 steps per trajectory frame (step = duration / ((n_frames - 1) substeps); 20: 0.5 ms
-    at the default 10 ms frames, see benchmarks/penalty.md for the convergence study and the stability limit).
+    at the default 10 ms frames, see benchmarks/records/penalty.md for the convergence study and the stability limit).
     """
 
     stiffness: Any = _leaf(1.0e5, "force", "the force at 1 mm penetration")

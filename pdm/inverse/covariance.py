@@ -154,7 +154,7 @@ def structure_warning(diag: dict) -> str | None:
         + ". Independent noise gives a lag-1 autocorrelation near 0 and Durbin-Watson near 2: the model does not"
         " describe these data to within their noise (model error), so the plain Gauss-Newton intervals are too"
         " narrow; the intervals reported here are widened for it (the model-form term carries the misfit the"
-        " data show), but in benchmarks/fit_coverage.md such fits were off by up to 15%. Check the residual plots"
+        " data show), but in benchmarks/records/fit_coverage.md such fits were off by up to 15%. Check the residual plots"
         " and the model's assumptions (no slip, rigid contact) before using these values."
     )
 
@@ -303,7 +303,7 @@ def ar1_covariance(J, r, layout: Layout):
     error. This model takes the correlation length and the misfit's share from the residuals and the long-run
     variance from the model: a smooth misfit (rho near 1) widens the interval by up to sqrt((1 + rho) / (1 - rho))
     on its share; independent residuals give the Gauss-Newton covariance back. Chosen over a REML fit of the same
-    model (slower, and lower coverage in benchmarks/fit_coverage.md)."""
+    model (slower, and lower coverage in benchmarks/records/fit_coverage.md)."""
     J, r = np.asarray(J, dtype=float), np.asarray(r, dtype=float)
     m, n = J.shape
     dof = m / max(m - n, 1)

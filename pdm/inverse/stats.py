@@ -164,7 +164,7 @@ def misfit_scale(r, layout: Layout, r_twin) -> float:
 SCALE_MAX = 100.0
 
 # The contact bracket of the model-form term (issue 22): the twin re-made at the base config's contact and at
-# each end of the ranges a real surface's contact can take (the ranges of benchmarks/fit_coverage.md's random-world
+# each end of the ranges a real surface's contact can take (the ranges of benchmarks/records/fit_coverage.md's random-world
 # study: cone pyramidal / elliptic, time step 0.1-2 ms, impratio 1-25, solref time constant 2-20 ms, damping
 # ratio 0.3-1.5), one setting at a time. Each member's discrepancy from the fitted model is one basis vector of
 # the discrepancy (:func:`discrepancy_term`).

@@ -43,7 +43,7 @@ Integration: classical RK4 at a fixed step, ``penalty.substeps`` steps per traje
 metrics ride along in the carry. RK4 rather than a symplectic scheme: the model is strongly dissipative (friction,
 contact damping), the contact force is C^1 in the state, and a fourth-order method reaches the 1e-4 relative
 accuracy the comparisons need at a step set by the contact's natural frequency, not by accuracy
-(``benchmarks/penalty.md``: convergence study). Stability needs omega_n dt < ~2.8 with the contact's natural
+(``benchmarks/records/penalty.md``: convergence study). Stability needs omega_n dt < ~2.8 with the contact's natural
 frequency omega_n = sqrt(e N / (delta m)) (delta the static penetration): ~2400 rad/s for the wooden object at
 ADAMS's default stiffness, so the default 20 substeps (0.5 ms at 10 ms frames) keep a factor 2.3; stiffnesses
 above ~1e6 N/mm^e on light objects, or v_s below ~10 mm/s (friction relaxation rate 1.5 mu_s N / (v_s m)), need

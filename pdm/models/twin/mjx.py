@@ -103,7 +103,7 @@ def run_row(mx, p: Params, spf: int, n_frames: int):
 
 def chunk_rows(params: Params, n: int) -> int:
     """Rows per compiled call: ``twin.chunk_size`` (default 128: XLA's CPU code is fastest per env-step at a
-    vmapped width of 64-128, 157k env-steps/s vs 97k at 1024, see benchmarks/twin.md; on a GPU use thousands).
+    vmapped width of 64-128, 157k env-steps/s vs 97k at 1024, see benchmarks/records/twin.md; on a GPU use thousands).
     A smaller batch is padded only to the next power of two, so that small batches stay cheap while the number
     of distinct compiled shapes stays logarithmic."""
     return min(int(params.twin.chunk_size), 1 << max(0, (n - 1).bit_length()))
