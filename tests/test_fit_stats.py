@@ -207,13 +207,15 @@ def test_diagnostics_and_warning():
     lay = _fit_stats.Layout([0] * 2 * T, np.repeat(np.arange(T), 2), [0, 1] * T, ["run"], [T])
     white = rng.normal(size=2 * T)
     d = _fit_stats.diagnostics(white, lay)
-    assert not d["run"]["structured"] and _fit_stats.structure_warning(d) is None
+    assert not d["run"].structured and _fit_stats.structure_warning(d) is None
+    assert d["run"].frames == T and d["run"].heading is None and list(d["run"].components()) == ["x", "y"]
     for c in ("x", "y"):
-        assert abs(d["run"][c]["lag1"]) < 0.3
-        assert d["run"][c]["durbin_watson"] == pytest.approx(2 * (1 - d["run"][c]["lag1"]), abs=0.1)
+        v = getattr(d["run"], c)
+        assert abs(v.lag1) < 0.3
+        assert v.durbin_watson == pytest.approx(2 * (1 - v.lag1), abs=0.1)
     smooth = white + 3 * np.repeat(np.sin(np.linspace(0, 6, T)), 2)
     d = _fit_stats.diagnostics(smooth, lay)
-    assert d["run"]["structured"] and d["run"]["x"]["lag1"] > 0.7 and d["run"]["x"]["durbin_watson"] < 0.6
+    assert d["run"].structured and d["run"].x.lag1 > 0.7 and d["run"].x.durbin_watson < 0.6
     w = _fit_stats.structure_warning(d)
     assert w and "run" in w and "model error" in w
 

@@ -155,8 +155,8 @@ def test_run_json_has_the_other_models_keys_and_creep():
     from pdm.runner import run_one as run_result
 
     p = Params()
-    out = run_result(p, "penalty")
-    ref = run_result(p, "rolling")
+    out = run_result(p, "penalty").to_json()
+    ref = run_result(p, "rolling").to_json()
     assert set(ref) <= set(out)
     for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):
         assert out[k] is not None and out[k] > 0

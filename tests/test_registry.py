@@ -87,6 +87,36 @@ def test_settings_sections_belong_to_their_model():
     assert all(registry.uses("platform.slope", m) for m in registry.names())
 
 
+def test_a_model_says_which_sections_it_reads():
+    """uses() asks the model's declared sections, not the section's name: a model that reads only the object
+    and the platform is not handed the contact settings, and one registered later answers at call time."""
+    lean = ModelInfo("lean", "lean", __name__, Capability.ROW_KERNEL, reads=("object", "platform"))
+    registry.register(lean)
+    try:
+        assert registry.uses("platform.slope", "lean") and not registry.uses("contact.mu_static", "lean")
+        assert not registry.uses("simulation.duration", "lean") and not registry.uses("twin.timestep", "lean")
+        from pdm.analysis.sensitivity import model_uses
+
+        assert model_uses("object.r_small", "lean") and not model_uses("contact.rolling_resistance", "lean")
+    finally:
+        registry.unregister("lean")
+    assert registry.get("twin").sections == (*registry.SHARED_SECTIONS, "twin")
+
+
+def test_a_model_registered_after_import_is_a_choice_everywhere(pointmass, tmp_path):
+    """The spec readers and the command line take the registry's names at call time (no copies bound at
+    import): a sweep spec naming the toy is accepted, a misspelt name lists it among the choices."""
+    from pdm.io.specs import load_spec
+
+    spec = load_spec(
+        {"name": "pm", "model": pointmass, "method": "grid", "parameters": {"platform.slope": {"values": ["2 deg"]}}},
+        base_dir=tmp_path,
+    )
+    assert spec.model == pointmass
+    with pytest.raises(ConfigError, match="pointmass"):
+        load_spec({"name": "pm", "model": "pointmas", "method": "grid", "parameters": {}}, base_dir=tmp_path)
+
+
 def test_a_fifth_model_runs_through_the_engine(pointmass):
     assert pointmass in _batch.MODELS and pointmass in _batch.ANALYTIC_MODELS
     base = pdm.Params()

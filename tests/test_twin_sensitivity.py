@@ -47,7 +47,7 @@ def test_twin_sweep_local_sensitivity_matches_central_differences(tmp_path, caps
             hi = _run_twin({**base, w: f"{x * (1 + FD_REL)} {unit}"})
             lo = _run_twin({**base, w: f"{x * (1 - FD_REL)} {unit}"})
             for o, tol in RTOL.items():
-                fd = (hi[o] - lo[o]) / (2 * FD_REL * x)
+                fd = (hi.value(o) - lo.value(o)) / (2 * FD_REL * x)
                 ad = float(row[f"grad.{o}.{w}"])
                 assert ad == pytest.approx(fd, rel=tol), (o, w, ad, fd)
     man = json.loads((out / "manifest.json").read_text())

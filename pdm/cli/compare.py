@@ -38,10 +38,12 @@ def register(sub):
 
 
 def cmd_compare(args) -> int:
+    from ..core.registry import names
     from ..core.units import parse_quantity
     from ..io.files import atomic_write
     from ..io.tables import compare, default_models
-    from ..models.batch import MODELS
+
+    MODELS = names()  # at call time: a model registered after import is a choice too
     from ..report.compare import comparison_dict, markdown
     from ..runner import Phases
 

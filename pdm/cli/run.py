@@ -30,14 +30,16 @@ def register(sub):
     p.set_defaults(func=cmd_run)
 
 
-def _print_human(res: dict):
+def _print_human(res):
+    """The text of ``pdm-sim run`` (a :class:`pdm.runner.RunResult`) in the paper's units."""
     from ..core.units import display_unit
 
-    p = res["params"]
+    p = res.params
     mm, mm_k = display_unit("length")
     deg, deg_k = display_unit("angle")
 
-    def f(x, dim=None, fmt=".4g", scale=1.0, unit=""):
+    def f(name_or_value, dim=None, fmt=".4g", scale=1.0, unit=""):
+        x = res.value(name_or_value) if isinstance(name_or_value, str) else name_or_value
         if dim is not None:
             unit, scale = display_unit(dim)
         return "n/a" if x is None else f"{x * scale:{fmt}} {unit}".rstrip()
@@ -45,38 +47,37 @@ def _print_human(res: dict):
     def q(path):
         return f"{p[path] * mm_k:g} {mm}"
 
-    print(f"model            {res['model']}")
+    print(f"model            {res.model}")
     print(
         f"object           r_small {q('object.r_small')}, r_big {q('object.r_big')}, b {q('object.wheel_width')}, "
-        f"L0 {q('object.axle_length')}, mass {f(res['mass'], 'mass')}"
+        f"L0 {q('object.axle_length')}, mass {f(res.mass, 'mass')}"
     )
     print(f"slope            {p['platform.slope'] * deg_k:g} {deg}, mu_static {p['contact.mu_static']:g}")
-    print(f"R (eq. 7)        {f(res['R'], 'length', '.1f')}")
-    win = " (window ends before a half turn)" if res.get("window_limited") else ""
-    print(
-        f"R_max            {f(res['R_max'], 'length', '.1f')}   (over {f(p['simulation.duration'], 'time', 'g')}){win}"
-    )
+    print(f"R (eq. 7)        {f('R', 'length', '.1f')}")
+    win = " (window ends before a half turn)" if bool(res.metrics.window_limited) else ""
+    print(f"R_max            {f('R_max', 'length', '.1f')}   (over {f(p['simulation.duration'], 'time', 'g')}){win}")
     # d_rel is a fraction, shown as a percentage (not a unit conversion)
-    print(f"d_max            {f(res['d_max'], 'length', '.1f')}   d_rel {f(res['d_rel'], None, '.3f', 100, '%')}")
-    print(f"t_quarter        {f(res['t_quarter'], 'time', '.4f')}")
-    print(f"a0               {f(res['a0'], 'acceleration', '.4f')}")
-    print(f"mu_required_max  {f(res['mu_required_max'], None, '.4f')}   margin {f(res['slip_margin'], None, '.4f')}")
-    print(f"status           {res['status']}" + (f" ({res['reason']})" if res["reason"] else ""))
+    print(f"d_max            {f('d_max', 'length', '.1f')}   d_rel {f('d_rel', None, '.3f', 100, '%')}")
+    print(f"t_quarter        {f('t_quarter', 'time', '.4f')}")
+    print(f"a0               {f('a0', 'acceleration', '.4f')}")
+    print(f"mu_required_max  {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
+    print(f"status           {res.status.text}" + (f" ({res.reason})" if res.reason else ""))
 
 
 def cmd_run(args) -> int:
+    from ..core.registry import names
     from ..io.config import load_config
     from ..io.examples import examples_root
     from ..io.files import atomic_write
     from ..io.outputs import check_distinct_targets, trajectory_csv
     from ..io.rig import config_camera, load_rig
-    from ..models.batch import MODELS, simulate
+    from ..models.batch import simulate
     from ..report.figures import run_figure
     from ..report.snapshots import render_snapshots
     from ..runner import Phases, run_one
 
-    if args.model not in MODELS:
-        raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(MODELS)}")
+    if args.model not in names():
+        raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(names())}")
     check_distinct_targets(
         [
             ("--plot", args.plot),
@@ -127,7 +128,7 @@ def cmd_run(args) -> int:
                     qpos = twin_record_one(params).qpos
                 render_run(params, traj, rig, args.video, rig.camera, rig.pose, qpos=qpos)
     if args.json:
-        print(json.dumps(res, indent=2, allow_nan=False))
+        print(json.dumps(res.to_json(), indent=2, allow_nan=False))
     else:
         _print_human(res)
         for path in (args.plot, args.trajectory, args.snapshots, args.video):

@@ -67,9 +67,9 @@ def cmd_tolerance(args) -> int:
         doc = {
             "results": str(out),
             "info": info,
-            "stats": prod["stats"].to_dict(orient="records"),
-            "yield": prod["yield"].to_dict(orient="records"),
-            "halving": prod["halving"].to_dict(orient="records"),
+            "stats": prod.stats.to_dict(orient="records"),
+            "yield": prod.yields.to_dict(orient="records"),
+            "halving": prod.halving.to_dict(orient="records"),
         }
         print(json.dumps(json_safe(doc), allow_nan=False))
         return 0
@@ -79,14 +79,14 @@ def cmd_tolerance(args) -> int:
         f"{tspec.sweep.name}: {info['n_samples']:,d} Monte Carlo samples ({c['ok']:,d} ok, {c['slips']:,d} slip, "
         f"{c['invalid']:,d} invalid, {c['failed']:,d} failed) in {time.perf_counter() - t0:.1f} s{done}"
     )
-    for r in prod["stats"].itertuples():
+    for r in prod.stats.itertuples():
         unit, f = display_unit(OUTPUT_DIMENSIONS.get(r.output, "dimensionless"))
         print(
             f"  {r.output:16s} mean {r.mean * f:.5g} std {r.std * f:.3g} (linearised {r.std_lin * f:.3g}) "
             f"p5-p95 [{r.p5 * f:.5g}, {r.p95 * f:.5g}] {unit}"
             + (f"  ! {r.flag}" if isinstance(r.flag, str) and r.flag else "")
         )
-    for r in prod["yield"].to_dict(orient="records"):
+    for r in prod.yields.to_dict(orient="records"):
         print(
             f"  yield {r['requirement']}: {r['yield']:.4f} (95 % interval {r['low']:.4f}-{r['high']:.4f}, "
             f"{int(r['k']):,d} of {int(r['n']):,d})"

@@ -15,6 +15,7 @@ import enum
 from .errors import ConfigError
 
 __all__ = [
+    "SHARED_SECTIONS",
     "Capability",
     "ModelInfo",
     "Stepping",
@@ -60,20 +61,33 @@ class Stepping(enum.IntEnum):
     TIMESTEP = 2
 
 
+#: The sections of the shared parameters (the object, the platform, the contact, the run's window) that every
+#: built-in model reads; a model's own settings section (``twin``, ``penalty``) is read by that model alone.
+SHARED_SECTIONS = ("object", "platform", "contact", "simulation")
+
+
 @dataclasses.dataclass(frozen=True)
 class ModelInfo:
     """One registered model. ``name`` the value of ``--model`` / a spec's ``model:``; ``display`` how a person
     reads it (table headers, plot legends); ``module`` the dotted module defining ``MODEL``; ``section`` the
-    :class:`pdm.core.params.Params` section of its own settings (``"twin"``, ``"penalty"``) or None."""
+    :class:`pdm.core.params.Params` section of its own settings (``"twin"``, ``"penalty"``) or None; ``reads`` the
+    sections of shared parameters it reads (its own ``section`` is always read): what a sensitivity map varies,
+    what a report lists as its inputs (:func:`uses`)."""
 
     name: str
     display: str
     module: str
     capabilities: Capability
     section: str | None = None
+    reads: tuple[str, ...] = SHARED_SECTIONS
     #: model steps a second on a 2-core machine, the fast end of what was measured (core.limits: work estimates)
     steps_per_second: float = 5e5
     stepping: Stepping = Stepping.FRAMES
+
+    @property
+    def sections(self) -> tuple[str, ...]:
+        """Every :class:`pdm.core.params.Params` section this model reads: ``reads`` and its own settings."""
+        return (*self.reads, self.section) if self.section and self.section not in self.reads else self.reads
 
     def has(self, cap: Capability) -> bool:
         """True when the model has every capability in ``cap``."""
@@ -161,8 +175,6 @@ def get(name: str) -> ModelInfo:
 
 
 def uses(path: str, model: str) -> bool:
-    """Whether ``model`` reads the parameter at ``path``: a settings section of a model (``twin.``, ``penalty.``)
-    belongs to that model and no other; ``simulation.`` is read by all (the run's window)."""
-    sec = path.partition(".")[0]
-    owners = {i.section for i in _REGISTRY.values() if i.section}
-    return sec not in owners or get(model).section == sec
+    """Whether ``model`` reads the parameter at ``path`` (a dotted path such as ``twin.timestep``): asked of the
+    model's :attr:`ModelInfo.sections`, at call time, so a model registered later answers too."""
+    return path.partition(".")[0] in get(model).sections

@@ -21,6 +21,7 @@ product.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +31,8 @@ __all__ = [
     "WARN_RHO",
     "WARN_SIGMAS",
     "Layout",
+    "SeriesStats",
+    "TrajectoryDiagnostics",
     "ar1_covariance",
     "bandwidth",
     "bandwidths",
@@ -118,18 +121,45 @@ def durbin_watson(e) -> float:
     return float(np.sum(np.diff(e) ** 2) / den) if den > 0 else 2.0
 
 
-def diagnostics(r, layout: Layout) -> dict:
-    """Residual structure per trajectory: {label: {component: {"lag1": rho_1, "durbin_watson": DW}, "frames": T,
-    "structured": bool}} for components x, y (and heading), in frame order. ``r`` (m,) weighted residuals."""
+class SeriesStats(NamedTuple):
+    """The time structure of one residual series: lag-1 autocorrelation (about 0 for independent residuals) and
+    the Durbin-Watson statistic (about 2 (1 - rho_1))."""
+
+    lag1: float
+    durbin_watson: float
+
+
+class TrajectoryDiagnostics(NamedTuple):
+    """One trajectory's residual structure: its frame count, whether any component is structured (the rule of
+    :func:`structured`) and the statistics of each component (None where the data have no such component)."""
+
+    frames: int
+    structured: bool
+    x: SeriesStats | None = None
+    y: SeriesStats | None = None
+    heading: SeriesStats | None = None
+
+    def components(self) -> dict[str, SeriesStats]:
+        """The components present, in the order x, y, heading."""
+        return {c: v for c in ("x", "y", "heading") if (v := getattr(self, c)) is not None}
+
+
+def diagnostics(r, layout: Layout) -> dict[str, TrajectoryDiagnostics]:
+    """Residual structure per trajectory label (:class:`TrajectoryDiagnostics`) for components x, y (and heading),
+    in frame order. ``r`` (m,) weighted residuals."""
     r = np.asarray(r, dtype=float)
     names = {0: "x", 1: "y", 2: "heading"}
-    out = {label: {"frames": layout.n_frames[b], "structured": False} for b, label in enumerate(layout.labels)}
+    comps: dict[str, dict] = {label: {} for label in layout.labels}
+    flagged = dict.fromkeys(layout.labels, False)
     for b, c, sel in layout.series():
         e = r[sel]
-        entry = out[layout.labels[b]]
-        entry[names[c]] = {"lag1": lag1_autocorrelation(e), "durbin_watson": durbin_watson(e)}
-        entry["structured"] |= structured(e)
-    return out
+        label = layout.labels[b]
+        comps[label][names[c]] = SeriesStats(lag1_autocorrelation(e), durbin_watson(e))
+        flagged[label] |= structured(e)
+    return {
+        label: TrajectoryDiagnostics(int(layout.n_frames[b]), bool(flagged[label]), **comps[label])
+        for b, label in enumerate(layout.labels)
+    }
 
 
 def structured(e) -> bool:
@@ -138,13 +168,13 @@ def structured(e) -> bool:
     return bool(lag1_autocorrelation(e) > max(WARN_RHO, WARN_SIGMAS / math.sqrt(max(np.size(e), 1))))
 
 
-def structure_warning(diag: dict) -> str | None:
+def structure_warning(diag: dict[str, TrajectoryDiagnostics]) -> str | None:
     """A plain-language warning when any trajectory's residuals are correlated in time, else None."""
     bad = []
     for label, entry in diag.items():
-        if entry.get("structured"):
-            rhos = [entry[c]["lag1"] for c in ("x", "y", "heading") if c in entry]
-            dws = [entry[c]["durbin_watson"] for c in ("x", "y", "heading") if c in entry]
+        if entry.structured:
+            rhos = [v.lag1 for v in entry.components().values()]
+            dws = [v.durbin_watson for v in entry.components().values()]
             bad.append(f"{label} (lag-1 autocorrelation up to {max(rhos):.2f}, Durbin-Watson down to {min(dws):.2f})")
     if not bad:
         return None

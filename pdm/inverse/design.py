@@ -41,7 +41,8 @@ from ..core.geometry import tilted_geometry
 from ..core.lazy import lazy_exports
 from ..core.params import Params, batch, replace
 from ..core.units import display_unit
-from ..models.batch import ANALYTIC_MODELS, evaluate, simulate, state_at
+from ..models.batch import evaluate, simulate, state_at
+from ..models.registry import model as model_object
 from .free import FreeParam, Transform, dx_dz, to_x
 from .optimize import Optimizer, minimize
 
@@ -192,7 +193,7 @@ def _quantities(model: str, names: tuple, x, base: Params, slots, t_sim):
     """q = [R, R_max, t_quarter, a0, (heading, x, y) at each time slot] [SI], the metrics, the total mass [kg] and
     the parameter set. The time targets come from a trajectory over ``t_sim`` [s] (601 frames, RK4)."""
     p = replace(base, {n: x[i] for i, n in enumerate(names)})
-    m = ANALYTIC_MODELS[model].metrics(p)
+    m = model_object(model).metrics(p)  # looked up at call time: models registered later too
     heading, xyz = state_at(replace(p, {"simulation.duration": t_sim}), slots, model)
     q = jnp.concatenate(
         [jnp.stack([m.R, m.R_max, m.t_quarter, m.a0]), jnp.stack([heading, xyz[:, 0], xyz[:, 1]], -1).ravel()]

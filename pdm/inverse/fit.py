@@ -43,7 +43,8 @@ from ..core import registry as _registry
 from ..core.data import SummaryTable, TrackedRun
 from ..core.errors import ConfigError
 from ..core.params import Params, field_info, get, replace
-from ..models.batch import ANALYTIC_MODELS, state_at, trajectory_state
+from ..models.batch import state_at, trajectory_state
+from ..models.registry import model as model_object
 from ..models.twin import mjx as twin_mjx
 from ..models.twin.mjcf import frame_timestep
 from . import native as _native
@@ -177,7 +178,7 @@ def _summary_pred(static: _Static, ds: _DataStatic, x, base: Params, a: SummaryA
         def metrics_of(q):
             return _twin_run(a.mx, q, ds.spf)[2]
     else:
-        metrics_of = ANALYTIC_MODELS[static.model].metrics
+        metrics_of = model_object(static.model).metrics  # at call time: models registered later too
 
     def one(row):
         q = replace(p, {k: jnp.where(jnp.isnan(row[i]), get(p, k), row[i]) for i, k in enumerate(paths)})

@@ -16,7 +16,6 @@ from ..core.errors import ConfigError
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, get, replace
 from ..core.units import parse_quantity
-from ..models.batch import MODELS
 from .fit import Dataset, FitProblem, frames_for
 from .free import FreeParam, make_free
 from .optimize import Optimizer
@@ -252,12 +251,13 @@ def build_problem(
     content, file path) with entries as checked by :func:`check_data_entry` (file, kind, label, set, noise,
     use_heading, time_offset, window, metrics); ``free`` {path: initial | {initial, bounds}}. Reading the files
     is :func:`pdm.io.specs.build_fit_problem`'s job."""
-    if model not in MODELS:
-        raise ConfigError("model", model, "must be one of " + ", ".join(MODELS))
+    models = _registry.names()  # at call time: a model registered after import is a choice too
+    if model not in models:
+        raise ConfigError("model", model, "must be one of " + ", ".join(models))
     compare = (compare,) if isinstance(compare, str) else tuple(compare or ())
     for c in compare:
-        if c not in MODELS:
-            raise ConfigError("compare", c, "must list models among " + ", ".join(MODELS))
+        if c not in models:
+            raise ConfigError("compare", c, "must list models among " + ", ".join(models))
     if covariance not in ("estimated", "known"):
         raise ConfigError("covariance", covariance, "must be estimated or known")
     if derivatives not in ("auto", "forward", "central"):

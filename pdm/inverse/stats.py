@@ -388,8 +388,8 @@ class Uncertainty:
     interval method (with ``+model-form`` when that term is added); ``description`` one sentence on how the intervals
     were made; ``covariance`` (n, n) the total (statistical + model-form); ``stderr`` (n,) and ``ci95`` n bounded
     (lo, hi) from it; ``stderr_statistical`` (n,) and ``covariance_statistical`` (n, n) the method's alone;
-    ``model_form`` (:class:`ModelForm` or None); ``diagnostics`` {trajectory label: {component: {"lag1",
-    "durbin_watson"}, "frames", "structured"}} (:func:`pdm.inverse.covariance.diagnostics`); ``warning`` a sentence
+    ``model_form`` (:class:`ModelForm` or None); ``diagnostics`` {trajectory label:
+    :class:`~pdm.inverse.covariance.TrajectoryDiagnostics`} (:func:`pdm.inverse.covariance.diagnostics`); ``warning`` a sentence
     when residuals show structure in time, else None; ``bandwidth`` the Bartlett bandwidth [frames] per
     trajectory; ``candidates`` {method[+model-form variant]: :class:`Candidate`} for the chosen method, Gauss-Newton
     and those the settings ask for."""
@@ -402,7 +402,7 @@ class Uncertainty:
     stderr_statistical: np.ndarray
     covariance_statistical: np.ndarray
     model_form: ModelForm | None
-    diagnostics: dict
+    diagnostics: dict  # trajectory label -> pdm.inverse.covariance.TrajectoryDiagnostics
     warning: str | None
     bandwidth: list
     candidates: dict
@@ -467,7 +467,7 @@ def _model_form(problem, x, r, layout: Layout, refit: Callable | None, st: dict)
         if disc is None and mf == "twin":
             raise ValueError(
                 "intervals.model_form: twin: the model-form term needs tracked runs, an analytical "
-                "fitted model and MuJoCo (pdm._twin)"
+                "fitted model and MuJoCo (pdm.models.twin)"
             )
     return _Systematic(shifts, patterns, disc, legacy, scale)
 
@@ -609,6 +609,13 @@ def to_json(unc: Uncertainty | None, names: Sequence[str]) -> dict:
             c: {"stderr": by_name(v.stderr), "ci95": {k: [num(a), num(b)] for k, (a, b) in zip(names, v.ci95)}}
             for c, v in unc.candidates.items()
         },
-        "diagnostics": unc.diagnostics,
+        "diagnostics": {
+            label: {
+                "frames": d.frames,
+                "structured": d.structured,
+                **{c: {"lag1": num(v.lag1), "durbin_watson": num(v.durbin_watson)} for c, v in d.components().items()},
+            }
+            for label, d in unc.diagnostics.items()
+        },
         "warning": unc.warning,
     }

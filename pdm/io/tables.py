@@ -141,8 +141,8 @@ def compare(
             if d.resolve() in named:  # a folder the user named: say what is wrong with it
                 raise
             continue  # unfinished runs inside a folder of results are not sources
-        man = folder["manifest"]
-        results.append((man, folder["summary"]))
+        man = folder.manifest
+        results.append((man, folder.summary))
         if man.get("reference"):
             sp = Path(man.get("spec_file") or "")
             if not sp.is_file():

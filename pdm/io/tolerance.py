@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from ..core.errors import ConfigError
 from ..core.names import check_choice, did_you_mean
@@ -23,7 +23,10 @@ from .spec_files import memory_budget, read_base
 
 __all__ = [
     "TOLERANCE_FILES",
+    "Halving",
     "RobustPlan",
+    "ToleranceFolder",
+    "ToleranceInfo",
     "is_tolerance_folder",
     "load_robust",
     "load_tolerance_spec",
@@ -89,25 +92,89 @@ def tolerance_spec_from_manifest(man: Mapping, results: str | Path) -> Tolerance
     )
 
 
-def read_tolerance_folder(results: str | Path) -> dict:
-    """The tolerance products of a finished folder: DataFrames ``stats``, ``yield``, ``shares``, ``halving``,
-    ``bands``, ``paths`` and the ``info`` mapping (``tolerance.json``). A missing product is a one-line error."""
+class Halving(NamedTuple):
+    """The tolerance whose halving buys the most yield, and the yield it buys (a fraction)."""
+
+    parameter: str
+    gain: float
+
+
+class ToleranceInfo(NamedTuple):
+    """``tolerance.json``, the tolerance stage's summary: sample counts by status (``ok``, ``slips``, ``invalid``,
+    ``failed``), the Monte Carlo size, whether the nominal point slips, the first requirement's yield
+    (``yield``, ``low``, ``high``), the best halving (or None), the nominal path's R (m; None without paths),
+    the stage's seconds; ``raw`` the mapping as stored (what ``--json`` prints)."""
+
+    counts: Mapping[str, int]
+    n_samples: int
+    nominal_slips: bool
+    yield_: Mapping[str, float]
+    best_halving: Halving | None
+    R_nominal: float | None
+    seconds: float | None
+    raw: Mapping
+
+    @classmethod
+    def from_json(cls, doc: Mapping, where: str) -> ToleranceInfo:
+        try:
+            best = doc.get("best_halving")
+            return cls(
+                counts={str(k): int(v) for k, v in doc["counts"].items()},
+                n_samples=int(doc["n_samples"]),
+                nominal_slips=bool(doc.get("nominal_slips", False)),
+                yield_={str(k): float(v) for k, v in (doc.get("yield") or {}).items()},
+                best_halving=Halving(str(best["parameter"]), float(best["gain"])) if best else None,
+                R_nominal=None if doc.get("R_nominal") is None else float(doc["R_nominal"]),
+                seconds=None if doc.get("seconds") is None else float(doc["seconds"]),
+                raw=dict(doc),
+            )
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise ConfigError("results", where, "tolerance.json does not read: damaged? rerun with --resume") from None
+
+
+class ToleranceFolder(NamedTuple):
+    """The tolerance products of a finished folder (:data:`TOLERANCE_FILES`): DataFrames of the statistics, the
+    yields, the variance shares, the halving gains, the path bands and the sampled paths, and the summary."""
+
+    stats: Any
+    yields: Any
+    shares: Any
+    halving: Any
+    bands: Any
+    paths: Any
+    info: ToleranceInfo
+
+
+def read_tolerance_folder(results: str | Path) -> ToleranceFolder:
+    """The tolerance products of a finished folder (:class:`ToleranceFolder`). A missing or damaged product is a
+    one-line error."""
     import pandas as pd
 
     results = Path(results)
-    out = {}
     for name in TOLERANCE_FILES:
-        p = results / name
-        if not p.is_file():
+        if not (results / name).is_file():
             raise ConfigError("results", str(results), f"has no {name}: the tolerance stage did not finish (--resume)")
-        key = name.split(".")[0].removeprefix("tolerance_")
-        if name.endswith(".csv"):
-            out[key] = pd.read_csv(p)
-        elif name.endswith(".parquet"):
-            out[key] = pd.read_parquet(p)
-        else:
-            out["info"] = json.loads(p.read_text())
-    return out
+
+    def table(name):
+        return pd.read_csv(results / name) if name.endswith(".csv") else pd.read_parquet(results / name)
+
+    try:
+        info = json.loads((results / "tolerance.json").read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        raise ConfigError(
+            "results", str(results), "tolerance.json does not read: damaged? rerun with --resume"
+        ) from None
+    if not isinstance(info, Mapping):
+        raise ConfigError("results", str(results), "tolerance.json does not read: damaged? rerun with --resume")
+    return ToleranceFolder(
+        stats=table("tolerance_stats.csv"),
+        yields=table("tolerance_yield.csv"),
+        shares=table("tolerance_shares.csv"),
+        halving=table("tolerance_halving.csv"),
+        bands=table("tolerance_bands.parquet"),
+        paths=table("tolerance_paths.parquet"),
+        info=ToleranceInfo.from_json(info, str(results)),
+    )
 
 
 ROBUST_KEYS = (

@@ -44,10 +44,12 @@ def png_bytes(fig, dpi: int = 110, tight: bool = True) -> bytes:
     return buf.getvalue()
 
 
-def run_figure(params, model: str, traj, result: dict) -> bytes:
-    """Four panels: path (Fig. 8), distance from P (Fig. 9), theta(t) (Fig. 12), V(theta) vs (54) (Fig. 14); PNG."""
+def run_figure(params, model: str, traj, result) -> bytes:
+    """Four panels: path (Fig. 8), distance from P (Fig. 9), theta(t) (Fig. 12), V(theta) vs (54) (Fig. 14); PNG.
+    ``result``: the run's :class:`pdm.runner.RunResult`."""
     plt = mpl()
-    R = float(result["R"])
+    R = float(result.metrics.R)
+    t_q, R_max, mu = (result.value(k) for k in ("t_quarter", "R_max", "mu_required_max"))
     t = np.asarray(traj.t)
     th = np.asarray(traj.theta)
     xy = np.asarray(traj.small_center)[:, :2]
@@ -86,8 +88,8 @@ def run_figure(params, model: str, traj, result: dict) -> bytes:
     a.legend(fontsize=8)
     a = ax[1, 0]
     a.plot(t, display(th, "angle"))
-    if result.get("t_quarter"):
-        a.axvline(result["t_quarter"], color="tab:red", ls=":", label=f"t_quarter = {result['t_quarter']:.3f} s")
+    if t_q:
+        a.axvline(t_q, color="tab:red", ls=":", label=f"t_quarter = {t_q:.3f} s")
         a.legend(fontsize=8)
     a.axhline(90, color="k", lw=0.6)
     a.set_xlabel("t [s]")
@@ -105,9 +107,9 @@ def run_figure(params, model: str, traj, result: dict) -> bytes:
     a.set_title("Velocity against angle, Fig. 14")
     a.legend(fontsize=8)
     fig.suptitle(
-        f"R = {display(R, 'length'):.1f} mm, R_max = {display(result['R_max'], 'length'):.1f} mm, "
-        f"t_quarter = {result['t_quarter'] or float('nan'):.3f} s, mu_required_max = "
-        f"{result['mu_required_max'] or float('nan'):.3f} ({result['status']})"
+        f"R = {display(R, 'length'):.1f} mm, R_max = {display(R_max or float('nan'), 'length'):.1f} mm, "
+        f"t_quarter = {t_q or float('nan'):.3f} s, mu_required_max = "
+        f"{mu or float('nan'):.3f} ({result.status.text})"
     )
     fig.tight_layout()
     return png_bytes(fig)

@@ -154,8 +154,8 @@ def figures(result) -> dict[str, bytes]:
                 ax2.plot(run.t, eh, ".", ms=2, color="C2", label="heading")
                 ax2.set_ylabel(f"heading: model - data [{DEG}]", color="C2")
             ax.legend(loc="upper left")
-            diag = result.uncertainty.diagnostics.get(d.label, {}) if result.uncertainty else {}
-            lag = ", ".join(f"{c} {diag[c]['lag1']:.2f}" for c in ("x", "y", "heading") if c in diag)
+            diag = result.uncertainty.diagnostics.get(d.label) if result.uncertainty else None
+            lag = ", ".join(f"{c} {v.lag1:.2f}" for c, v in diag.components().items()) if diag else ""
             ax.set_title(
                 f"{d.label}: residuals vs time" + (f" (lag-1 autocorrelation {lag})" if lag else ""), fontsize=9
             )

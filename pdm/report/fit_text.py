@@ -29,10 +29,8 @@ def _lines(unc: Uncertainty | None, names: Sequence[str], dims: Sequence[str], f
             f"{b}Model-form term{b} ({mf.other}{how}; systematic, added in quadrature): " + "; ".join(parts) + "."
         )
     for label, e in unc.diagnostics.items():
-        cs = [
-            f"{c}: lag-1 {e[c]['lag1']:+.2f}, DW {e[c]['durbin_watson']:.2f}" for c in ("x", "y", "heading") if c in e
-        ]
-        out.append(f"{b}Residual autocorrelation{b} {label} ({e['frames']} frames): " + "; ".join(cs) + ".")
+        cs = [f"{c}: lag-1 {v.lag1:+.2f}, DW {v.durbin_watson:.2f}" for c, v in e.components().items()]
+        out.append(f"{b}Residual autocorrelation{b} {label} ({e.frames} frames): " + "; ".join(cs) + ".")
     if unc.warning:
         out.append(f"{b}Warning{b}: {unc.warning}")
     return out

@@ -83,19 +83,16 @@ def render(results: str | Path, stem: str = "report"):
         folder = read_folder(results)
     except ConfigError as e:
         raise ConfigError("report", str(results), f"is not a finished sweep folder ({e.rule})") from None
-    man, df = folder["manifest"], folder["summary"]
+    man, df = folder.manifest, folder.summary
     if is_tolerance_folder(man):  # pdm-sim tolerance: its own page (pdm.report.tolerance)
         from .tolerance import render_tolerance
 
         return render_tolerance(results, folder, stem)
     spec = spec_from_manifest(man, results)
-    base = folder.get("base_sensitivity")
-    ref = read_reference(folder["reference_file"]) if "reference_file" in folder else None  # SI, plain names
-    method, sob = None, None
-    for m in ("sobol", "morris"):
-        if m in folder:
-            method, sob = m, folder[m]
-    paths = folder.get("paths")
+    base = folder.base_sensitivity
+    ref = read_reference(folder.reference_file) if folder.reference_file is not None else None  # SI, plain names
+    method, sob = folder.indices
+    paths = folder.paths
     outputs = [o for o in SHOW if o in df and o not in ("R", "d_max_half_turn")]
     figs = Figures(stem)
     xs = [p.path for p in spec.parameters if p.path in df and p.path != "object.material"]
@@ -155,7 +152,7 @@ def _html(man, spec, df, base, sob, method, figs, comparison_html, folder, resul
         f"results folder <code>{e(str(results))}</code>; spec hash {e(str(man.get('spec_hash', ''))[:12])}; "
         f"pdm-sim {e(str(man.get('versions', {}).get('pdm-sim', '')))}</p>",
     ]
-    if not folder.get("sensitivity_complete", True):
+    if not folder.sensitivity_complete:
         parts.append(
             "<div class='warn'>The sensitivity stage of this folder did not finish: derivative-based "
             "figures may be missing (run <code>pdm-sim sensitivity SPEC --resume</code>).</div>"

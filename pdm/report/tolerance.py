@@ -22,6 +22,7 @@ import numpy as np
 
 from ..analysis.tolerance import APPARENT
 from ..core.units import display
+from ..io.store import SweepFolder
 from ..io.tolerance import read_tolerance_folder, tolerance_spec_from_manifest
 from .figures import mpl
 from .formatting import fmt, output_display, param_display
@@ -248,14 +249,14 @@ def _shares_table(shares) -> str:
     return table(rows, ["metric", "tolerance", "rank", "share (linearised)", "Sobol' total", "+-"])
 
 
-def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
+def render_tolerance(results: str | Path, folder: SweepFolder, stem: str = "report"):
     """(HTML text, [(png name, caption, bytes)]) of a finished tolerance folder (``folder`` from
     :func:`pdm.io.store.read_folder`)."""
     results = Path(results)
-    man = folder["manifest"]
+    man = folder.manifest
     tspec = tolerance_spec_from_manifest(man, results)
     prod = read_tolerance_folder(results)
-    figs = _tolerance_figures(folder["summary"], prod, tspec, stem)
+    figs = _tolerance_figures(folder.summary, prod, tspec, stem)
     e = html.escape
     parts = [
         *page_head(f"pdm-sim tolerance report: {tspec.sweep.name}"),
@@ -267,13 +268,13 @@ def render_tolerance(results: str | Path, folder: dict, stem: str = "report"):
         + "".join(f"<li>{k}</li>" for k in _key_findings(prod))
         + "</ul></div>",
         "<h2>Tolerances</h2>" + _tol_table(tspec),
-        "<h2>Yield</h2>" + _yield_table(prod["yield"]),
+        "<h2>Yield</h2>" + _yield_table(prod.yields),
         "<h2>Figures</h2>",
         *figures_html(figs.items),
         "<h2>Metrics: Monte Carlo beside the delta method</h2><p class='note'>Flagged where the linearised std differs "
         "from the Monte Carlo one by more than 5 %, the mean moved by more than 0.25 std, or samples slip.</p>"
-        + _stats_table(prod["stats"]),
-        "<h2>Which tolerance matters</h2>" + _shares_table(prod["shares"]),
+        + _stats_table(prod.stats),
+        "<h2>Which tolerance matters</h2>" + _shares_table(prod.shares),
         "<h2>The nominal object</h2>" + settings_table(tspec.sweep),
         "</body></html>",
     ]
@@ -284,8 +285,8 @@ def _tolerance_figures(df, prod, tspec, stem: str) -> Figures:
     """The bands, the histograms and the ranking of a tolerance folder (``prod`` from
     :func:`pdm.io.tolerance.read_tolerance_folder`, ``df`` its summary)."""
     figs = Figures(stem)
-    if len(prod["bands"]):
-        fig = bands_figure(prod["bands"], prod["paths"], float(prod["info"]["R_nominal"]))
+    if len(prod.bands):
+        fig = bands_figure(prod.bands, prod.paths, float(prod.info.R_nominal))
         fig.tight_layout()
         figs.add(
             fig,
@@ -293,8 +294,8 @@ def _tolerance_figures(df, prod, tspec, stem: str) -> Figures:
             f"Path and R(t) bands of {tspec.n_paths} samples about the nominal path "
             "(p5-p95 dark, min-max light; the grey lines are 64 of the sampled paths).",
         )
-    _fig_hist(figs, df, prod["stats"], tspec.requirements, tspec.n_samples)
-    _fig_ranking(figs, prod["shares"], prod["halving"])
+    _fig_hist(figs, df, prod.stats, tspec.requirements, tspec.n_samples)
+    _fig_ranking(figs, prod.shares, prod.halving)
     return figs
 
 
@@ -302,19 +303,19 @@ def _key_findings(prod) -> list[str]:
     """The key findings (HTML): the yield with its interval, the sample counts, the best halving, and the band
     of each main metric (p5-p95, Monte Carlo and linearised std) in the paper's units."""
     e = html.escape
-    info = prod["info"]
-    c = info["counts"]
-    y0 = prod["yield"].iloc[0]
+    info = prod.info
+    c = info.counts
+    y0 = prod.yields.iloc[0]
     key = [
         f"Yield ({e(str(y0['requirement']))}): <b>{fmt(y0['yield'], 4)}</b>, 95 % interval {fmt(y0['low'], 4)} - "
         f"{fmt(y0['high'], 4)} over {int(y0['n']):,d} Monte Carlo samples.",
         f"Samples: {c['ok']:,d} ok, {c['slips']:,d} slip, {c['invalid']:,d} invalid, {c['failed']:,d} failed "
         "(slipping and invalid samples fail the yield; they are counted, not dropped).",
     ]
-    if info.get("best_halving"):
-        b = info["best_halving"]
-        key.append(f"Halving the tolerance of <b>{e(b['parameter'])}</b> buys the most yield: {b['gain']:+.4f}.")
-    for r in prod["stats"].to_dict(orient="records"):
+    if info.best_halving is not None:
+        b = info.best_halving
+        key.append(f"Halving the tolerance of <b>{e(b.parameter)}</b> buys the most yield: {b.gain:+.4f}.")
+    for r in prod.stats.to_dict(orient="records"):
         if r["output"] in KEY_ROWS:
             unit, f = output_display(r["output"])
             key.append(

@@ -1,10 +1,13 @@
-"""One run (``pdm-sim run``): every metric of one parameter set, its mass and inertia, as the JSON document
-``--json`` prints; and a fit spec run from its file (``pdm-sim fit SPEC``)."""
+"""One run (``pdm-sim run``): every metric of one parameter set, its mass and inertia (:class:`RunResult`, which
+the command line serialises); and a fit spec run from its file (``pdm-sim fit SPEC``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 import jax
 import numpy as np
@@ -14,14 +17,14 @@ from ..core.config import resolved_inputs
 from ..core.flags import Status
 from ..core.geometry import paper_geometry, tilted_geometry
 from ..core.jsonsafe import json_number
-from ..core.metrics import describe_flags
+from ..core.metrics import Metrics, describe_flags
 from ..core.params import Params, batch
 from ..inverse.fit import fit
 from ..io import specs as _specs
 from ..models import batch as _batch
 from .sweep import estimate_work
 
-__all__ = ["fit_spec", "run_one"]
+__all__ = ["RunResult", "fit_spec", "run_one"]
 
 
 @functools.partial(jax.jit, static_argnames=("paper",))
@@ -35,8 +38,56 @@ def _mass_inertia(obj, paper: bool):
     return g.M, g.inertia_about_cog()
 
 
-def run_one(params: Params, model: str) -> dict:
-    """Everything ``pdm-sim run --json`` prints, for one parameter set (SI units; non-finite values as None)."""
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """One run of one parameter set (:func:`run_one`): every metric (``metrics``, a one-row
+    :class:`~pdm.core.metrics.Metrics` of NumPy scalars, SI), the object's mass (kg) and 3x3 inertia about its CoG
+    (kg m^2, the path-based frame of Fig. 6, signs as in (50)), and the resolved inputs (SI, by dotted path).
+    :meth:`to_json` is the document ``pdm-sim run --json`` prints."""
+
+    model: str
+    metrics: Metrics
+    mass: float
+    inertia: np.ndarray
+    params: Mapping[str, Any]
+
+    @property
+    def status(self) -> Status:
+        return Status(int(self.metrics.status))
+
+    @property
+    def reason(self) -> str:
+        return describe_flags(int(self.metrics.flags))
+
+    def value(self, name: str) -> float | None:
+        """A metric as a float, None where it is not finite (what the JSON document and the text show as n/a)."""
+        return json_number(getattr(self.metrics, name))
+
+    def to_json(self) -> dict:
+        """The ``--json`` document: SI units, non-finite values as None (key order as documented in the README)."""
+        m, num = self.metrics, json_number
+        out = {"model": self.model}
+        for k in JSON_METRICS:
+            out[k] = num(getattr(m, k))
+        out["window_limited"] = bool(m.window_limited)
+        for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):  # 0 for the rigid models
+            out[k] = num(getattr(m, k))
+        out["slips"] = bool(m.slips)
+        out["status"] = self.status.text
+        out["reason"] = self.reason
+        out["mass"] = num(self.mass)
+        out["inertia"] = [[num(v) for v in row] for row in np.asarray(self.inertia).tolist()]
+        out["params"] = dict(self.params)
+        return out
+
+
+#: The metrics of the ``--json`` document before ``window_limited``, in the README's order.
+JSON_METRICS = ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin", "d_max_half_turn")
+
+
+def run_one(params: Params, model: str) -> RunResult:
+    """Every metric of one parameter set, its mass and inertia (:class:`RunResult`; ``.to_json()`` is what
+    ``pdm-sim run --json`` prints)."""
 
     _batch.check_model(model)
     work = estimate_work(params, model, 1)
@@ -50,23 +101,7 @@ def run_one(params: Params, model: str) -> dict:
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))
     mass, inertia = _mass_inertia(params.object, _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY))
-    mass, inertia = float(mass), np.asarray(inertia)
-
-    num = json_number
-    out = {"model": model}
-    for k in ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin"):
-        out[k] = num(getattr(m, k))
-    out["d_max_half_turn"] = num(m.d_max_half_turn)
-    out["window_limited"] = bool(m.window_limited)
-    for k in ("creep_small", "creep_big", "peak_slip_small", "peak_slip_big"):  # 0 for the rigid models
-        out[k] = num(getattr(m, k))
-    out["slips"] = bool(m.slips)
-    out["status"] = Status(int(m.status)).text
-    out["reason"] = describe_flags(int(m.flags))
-    out["mass"] = num(mass)
-    out["inertia"] = [[num(v) for v in row] for row in inertia.tolist()]
-    out["params"] = resolved_inputs(params)
-    return out
+    return RunResult(model, m, float(mass), np.asarray(inertia), resolved_inputs(params))
 
 
 def fit_spec(path, overrides=None):

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core import registry as _registry
 from ..core.config import (
     MATERIAL_FIELDS,
     MATERIAL_PATH,
@@ -51,7 +52,6 @@ from ..core.names import check_choice, did_you_mean
 from ..core.params import Params, field_info, leaf_paths
 from ..core.registry import Capability
 from ..core.registry import get as model_info
-from ..models.batch import MODELS
 from .parameters import DISTRIBUTIONS, PARAM_KEYS, ParamSpec, _as_int, parse_parameters
 
 __all__ = [
@@ -417,7 +417,7 @@ def _parse_name(name) -> str:
 
 def _parse_model(model) -> str:
     """``model:``: one of the registered models."""
-    check_choice("model", model, MODELS)
+    check_choice("model", model, _registry.names())  # at call time: models registered later count
     return model
 
 

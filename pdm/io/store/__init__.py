@@ -41,7 +41,7 @@ from .layout import (
     versions,
 )
 from .manifest import MANIFEST_FIELDS, REQUIRED_FIELDS, STATUSES, check_manifest, new_manifest, spec_differences
-from .readers import load_results, read_folder
+from .readers import SweepFolder, load_results, read_folder
 from .sink import Sink
 
 _netcdf_engine = netcdf_engine  # the name tests/test_sensitivity_report.py imports (before the split)
@@ -62,6 +62,7 @@ __all__ = [
     "Opened",
     "ResultsStore",
     "Sink",
+    "SweepFolder",
     "check_manifest",
     "chunk_path",
     "chunk_table",

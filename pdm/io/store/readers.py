@@ -3,14 +3,17 @@ checked against the SHA-256 its run recorded."""
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from ...core.errors import ConfigError
 from .layout import MANIFEST
 from .manifest import read_manifest
 from .verify import finished_problem, layout_problem
 
-__all__ = ["load_results", "read_folder", "read_table"]
+__all__ = ["SweepFolder", "load_results", "read_folder", "read_table"]
 
 
 def load_results(out: str | Path):
@@ -33,12 +36,40 @@ def read_table(path: Path, kind: str):
         ) from None
 
 
-def read_folder(results: str | Path) -> dict:
-    """Everything a report or a comparison reads from a finished results folder, without the spec's files:
-    ``manifest``, ``summary`` (DataFrame) and, where present, ``base_sensitivity``, ``sobol``/``morris``,
-    ``paths`` (DataFrames), ``reference_file`` (the copied reference table's path) and ``sensitivity_complete``.
-    Every file is first checked against the SHA-256 the run recorded: an edited or damaged one is a one-line
-    :class:`ConfigError` with the way out (``--resume`` rebuilds it)."""
+@dataclasses.dataclass(frozen=True)
+class SweepFolder:
+    """A finished results folder as the report and the comparison read it (every file checked against its SHA-256).
+
+    ``manifest`` is the folder's own record (``manifest.json``: the spec as run, versions, chunk checksums);
+    ``summary`` the per-combination table (pandas DataFrame, SI); the sensitivity products are DataFrames or None
+    where the spec had no ``sensitivity:`` block (``sobol`` / ``morris``: whichever method it named);
+    ``reference_file`` the copied reference table or None; ``sensitivity_complete`` False only when a
+    sensitivity stage was asked for and did not finish."""
+
+    path: Path
+    manifest: Mapping[str, Any]
+    summary: Any
+    base_sensitivity: Any = None
+    sobol: Any = None
+    morris: Any = None
+    paths: Any = None
+    reference_file: Path | None = None
+    sensitivity_complete: bool = True
+
+    @property
+    def indices(self) -> tuple[str | None, Any]:
+        """(method, table) of the global indices: ("sobol", DataFrame), ("morris", DataFrame) or (None, None)."""
+        if self.morris is not None:
+            return "morris", self.morris
+        if self.sobol is not None:
+            return "sobol", self.sobol
+        return None, None
+
+
+def read_folder(results: str | Path) -> SweepFolder:
+    """Everything a report or a comparison reads from a finished results folder, without the spec's files
+    (:class:`SweepFolder`). Every file is first checked against the SHA-256 the run recorded: an edited or damaged
+    one is a one-line :class:`ConfigError` with the way out (``--resume`` rebuilds it)."""
     results = Path(results)
     if not results.is_dir():
         raise ConfigError("results", str(results), "is not a folder")
@@ -51,15 +82,20 @@ def read_folder(results: str | Path) -> dict:
     if problem is not None:
         raise ConfigError("results", str(results), f"{problem}: rerun its sweep with --resume to rebuild it")
     files = man.get("files") or {}
-    out = {"manifest": man, "summary": read_table(results / "summary.parquet", "parquet")}
-    for name in ("base_sensitivity", "sobol", "morris"):
-        if (results / f"{name}.csv").is_file():
-            out[name] = read_table(results / f"{name}.csv", "csv")
+    tables = {
+        name: read_table(results / f"{name}.csv", "csv")
+        for name in ("base_sensitivity", "sobol", "morris")
+        if (results / f"{name}.csv").is_file()
+    }
     if (results / "paths.parquet").is_file():
-        out["paths"] = read_table(results / "paths.parquet", "parquet")
+        tables["paths"] = read_table(results / "paths.parquet", "parquet")
     ref = results / files.get("reference", "reference.csv")
-    if ref.is_file():
-        out["reference_file"] = ref
     info = man.get("sensitivity_results") or {}
-    out["sensitivity_complete"] = bool(info.get("complete")) or not man.get("sensitivity")
-    return out
+    return SweepFolder(
+        path=results,
+        manifest=man,
+        summary=read_table(results / "summary.parquet", "parquet"),
+        reference_file=ref if ref.is_file() else None,
+        sensitivity_complete=bool(info.get("complete")) or not man.get("sensitivity"),
+        **tables,
+    )
