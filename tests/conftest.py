@@ -11,6 +11,13 @@ import pdm  # noqa: E402
 
 CONFIGS = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs"
 
+#: What "the same number" means between two batch shapes (a chunk of 5 rows vs one call of 12; vmap over 1 row vs
+#: many): XLA promises no bit-identical float64 results across shapes -- the vectorised loop's remainder and the
+#: order of a fused reduction change with the shape -- and on a 2-core AMD EPYC 1 ulp (4.4e-16 relative) was
+#: seen. 8 ulp is "a few" with room; anything a model gets wrong is orders of magnitude above it. The same shape
+#: in another process (resume, Dask workers) stays bit-identical and is compared exactly.
+ULP_RTOL = 8 * float(np.finfo(np.float64).eps)
+
 
 def tree_allclose(a, b, rtol=1e-7, atol=0.0):
     """True when two pytrees have the same structure and all leaves are close (NaNs equal)."""
@@ -27,4 +34,4 @@ def basic():
     return pdm.load_config(CONFIGS / "paper_basic.yaml")
 
 
-__all__ = ["CONFIGS", "tree_allclose"]
+__all__ = ["CONFIGS", "ULP_RTOL", "tree_allclose"]

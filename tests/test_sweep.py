@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import ULP_RTOL
 
 import pdm
 from pdm.cli import main
@@ -242,8 +243,12 @@ def test_run_writes_store_and_equals_bare_evaluate(tmp_path):
     ]
     exp = expand_spec(spec)
     m = pdm.evaluate(exp.params, exp.in_axes, "paper")
+    # One evaluate of 12 rows against chunks of 5: XLA promises no bit-identical results across batch shapes (a
+    # vectorised loop's remainder, a fused reduction's order), and on a 2-core AMD EPYC 2 of 12 t_quarter differ by
+    # 1 ulp; a few ulp of float64 is the honest statement. Bit-equality holds, and is checked, for the same chunk
+    # shape: the CSV round-trip and the grid below, and the resume / Dask tests (same chunks, other processes).
     for k in ("R", "R_max", "t_quarter"):
-        np.testing.assert_array_equal(df[k].to_numpy(), np.asarray(getattr(m, k)))
+        np.testing.assert_allclose(df[k].to_numpy(), np.asarray(getattr(m, k)), rtol=ULP_RTOL, atol=0)
     assert set(df["status"]) == {"ok"} and df["reason"].fillna("").eq("").all()
     csv = pd.read_csv(tmp_path / "o" / "summary.csv")
     np.testing.assert_array_equal(csv["t_quarter"].to_numpy(), df["t_quarter"].to_numpy())  # CSV round-trips exactly

@@ -12,9 +12,9 @@ from .common import start_jax
 __all__ = ["add_run_flags", "register"]
 
 
-def add_run_flags(p):
-    """Flags shared by ``sweep`` and ``sensitivity``."""
-    p.add_argument("spec", help="sweep spec (e.g. sweeps/table1_slope.yaml)")
+def add_run_flags(p, spec_help: str = "sweep spec (e.g. sweeps/table1_slope.yaml)"):
+    """Flags shared by ``sweep``, ``sensitivity`` and ``tolerance``: the spec, the results folder and how to run."""
+    p.add_argument("spec", help=spec_help)
     p.add_argument("--out", metavar="DIR", help="results folder (default results/<name>)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in DIR (same spec only)")
     p.add_argument("--overwrite", action="store_true", help="write into a non-empty folder that is not pdm-sim's")

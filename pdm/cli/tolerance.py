@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from .common import start_jax
+from .sweep import add_run_flags
 
 __all__ = ["register"]
 
@@ -20,12 +21,7 @@ def register(sub):
         "the yield of the requirements with its interval, variance shares and path bands to DIR. "
         "See docs/tolerances.md.",
     )
-    p.add_argument("spec", help="tolerance spec (e.g. sweeps/tolerance_basic.yaml)")
-    p.add_argument("--out", metavar="DIR", help="results folder (default results/<name>)")
-    p.add_argument("--resume", action="store_true", help="continue an interrupted run in DIR (same spec only)")
-    p.add_argument("--overwrite", action="store_true", help="write into a non-empty folder that is not pdm-sim's")
-    p.add_argument("--scheduler", metavar="ADDRESS|local:N", help="Dask scheduler address, or local:N worker processes")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE", help="as for sweep")
+    add_run_flags(p, "tolerance spec (e.g. sweeps/tolerance_basic.yaml)")
     p.add_argument(
         "--tolerance",
         dest="tolerances",
@@ -35,7 +31,6 @@ def register(sub):
         help="add or replace a tolerance: object.r_small='+/- 0.05 mm'",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object (SI) instead of the summary lines")
-    p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(func=cmd_tolerance)
 
 

@@ -257,9 +257,6 @@ def frame_timestep(p: Params) -> tuple[float, int]:
     return interval / n, n
 
 
-SENSOR_SIZE = 2 * 9  # per wheel: force 3, normal 3, tangent 3
-
-
 def sensor_forces(sensordata, xp=jnp):
     """Force of the floor on each wheel, world (= surface) frame, from the contact sensors' data (..., 18).
 
