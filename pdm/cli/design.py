@@ -163,9 +163,10 @@ def _problem(args):
 
 
 def cmd_design(args) -> int:
+    from ..core.jsonsafe import fingerprint
     from ..inverse.design import design
     from ..io.files import atomic_write
-    from ..io.outputs import claim_folder
+    from ..io.outputs import claim_folder, stamp_folder
     from ..io.tolerance import load_robust
     from ..report.figures import design_figure
     from ..report.tolerance import robust_figure
@@ -174,8 +175,8 @@ def cmd_design(args) -> int:
     check_output_path(args.plot, (".png",), "--plot", args.overwrite)
     problem = _problem(args)
     robust = load_robust(args.spec, args.overrides) if args.spec else None  # the robust: block (tolerances)
-    if args.out:
-        claim_folder(args.out, "design", args.overwrite)
+    if args.out:  # a folder holding another design's results is refused (or replaced with --overwrite)
+        claim_folder(args.out, "design", args.overwrite, fingerprint((problem, robust)))
     start_jax()
     with Phases() as phase:
         twin = " and its check in the twin" if problem.twin_check else ""
@@ -193,6 +194,7 @@ def cmd_design(args) -> int:
         atomic_write(Path(args.out) / "design.png", design_figure(d))
         if rep is not None:
             atomic_write(Path(args.out) / "design_robust.png", robust_figure(rep))
+        stamp_folder(args.out, "design", fingerprint((problem, robust)))
     if args.plot:
         atomic_write(args.plot, design_figure(d))
     if args.json:

@@ -117,7 +117,7 @@ def _write_overlay(args, result):
 def cmd_fit(args) -> int:
     from ..inverse.fit import fit
     from ..io.files import atomic_write
-    from ..io.outputs import claim_folder
+    from ..io.outputs import claim_folder, stamp_folder
     from ..io.specs import load_fit_spec
     from ..report.fit import print_human, render
     from ..runner import Phases
@@ -159,14 +159,15 @@ def cmd_fit(args) -> int:
             problem = dataclasses.replace(problem, derivatives=args.derivatives)
     else:
         problem = _problem_from_flags(args)
-    if args.out:
-        claim_folder(args.out, "fit", args.overwrite)  # before the work: a folder that is not ours is refused now
+    if args.out:  # before the work: a folder that is not ours, or holds another fit, is refused now
+        claim_folder(args.out, "fit", args.overwrite, problem.fingerprint())
     with Phases() as phase:
         phase(f"fit: {len(problem.free)} free parameters, {problem.model} model (compiling, then L-BFGS)")
         result = fit(problem)
     if args.out:
         for name, data in render(result).items():
             atomic_write(Path(args.out) / name, data)
+        stamp_folder(args.out, "fit", problem.fingerprint())
     if args.overlay:
         _write_overlay(args, result)
     if args.json:

@@ -88,6 +88,11 @@ def parse_target(spec, tol: float, field: str) -> Target:
     time = parse_quantity(spec["time"], "time", f"{field}.time") if "time" in allowed else None
     if time is not None and not time > 0:
         raise ConfigError(f"{field}.time", spec["time"], "must be positive")
+    # A time no run can reach (the window's rule: simulation.duration <= 600 s) is refused, not "met" by a
+    # design whose simulation stops first.
+    longest = bounds_of("simulation.duration")[1]
+    if time is not None and time > longest:
+        raise ConfigError(f"{field}.time", spec["time"], f"must be at most {longest:g} s (the longest simulated run)")
     if name == "point":
         value = (parse_quantity(spec["x"], "length", f"{field}.x"), parse_quantity(spec["y"], "length", f"{field}.y"))
     elif name == "heading":
@@ -98,6 +103,10 @@ def parse_target(spec, tol: float, field: str) -> Target:
         value = parse_quantity(spec["value"], _METRIC_TARGETS[name], f"{field}.value")
         if not value > 0:
             raise ConfigError(f"{field}.value", spec["value"], "must be positive")
+        if _METRIC_TARGETS[name] == "time" and value > longest:
+            raise ConfigError(
+                f"{field}.value", spec["value"], f"must be at most {longest:g} s (the longest simulated run)"
+            )
     return Target(name, value, time, t_tol)
 
 

@@ -42,6 +42,7 @@ import numpy as np
 from ..core import registry as _registry
 from ..core.data import SummaryTable, TrackedRun
 from ..core.errors import ConfigError
+from ..core.jsonsafe import fingerprint
 from ..core.params import Params, field_info, get, replace
 from ..models.batch import state_at, trajectory_state
 from ..models.registry import model as model_object
@@ -278,6 +279,11 @@ class FitProblem:
     @property
     def names(self) -> list[str]:
         return [f.name for f in self.free]
+
+    def fingerprint(self) -> str:
+        """SHA-256 of everything that decides the result (the base values, model, free parameters, every data
+        array and setting): two problems with the same fingerprint give the same fit."""
+        return fingerprint(self)
 
     @property
     def m(self) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.params import bounds_of, field_info
+from ..core.units import format_quantity
 
 __all__ = ["BIG_RESIDUAL", "FreeParam", "Transform", "TransformArrays", "default_bounds", "dx_dz", "make_free", "to_x"]
 
@@ -64,6 +65,15 @@ def make_free(name: str, initial: float, lower=None, upper=None, dim: str | None
     if dim is None:
         dim = "time" if name.startswith("time_offset") else field_info(name).get("dim", "dimensionless")
     dlo, dhi = default_bounds(name)
+    # Stated bounds may narrow the parameter's valid range, never widen it: a fit stepping to 50 deg of slope
+    # would evaluate parameter sets the validity rules refuse (and report them as a result).
+    for b, limit, outside in ((lower, dlo, lambda b, lim: b < lim), (upper, dhi, lambda b, lim: b > lim)):
+        if b is not None and limit is not None and outside(b, limit):
+            lo_t = "-inf" if dlo is None else format_quantity(dlo, dim)
+            hi_t = "inf" if dhi is None else format_quantity(dhi, dim)
+            raise ConfigError(
+                f"free.{name}.bounds", [lower, upper], f"must lie within {name}'s valid range [{lo_t}, {hi_t}]"
+            )
     lo = dlo if lower is None else lower
     hi = dhi if upper is None else upper
     return FreeParam(name, float(initial), lo, hi, dim, _typical_scale(float(initial), lo, hi, dim))

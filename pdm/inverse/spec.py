@@ -11,11 +11,12 @@ import numpy as np
 
 from ..core import registry as _registry
 from ..core.config import config_paths, parse_value, unknown_path_error
-from ..core.data import MEASURABLE, SummaryTable, TrackedRun
+from ..core.data import MEASURABLE, SummaryTable, TrackedRun, implausible
 from ..core.errors import ConfigError
+from ..core.geometry import path_radius
 from ..core.names import did_you_mean
 from ..core.params import Params, field_info, get, replace
-from ..core.units import parse_quantity
+from ..core.units import format_quantity, parse_quantity
 from .fit import Dataset, FitProblem, frames_for
 from .free import FreeParam, make_free
 from .optimize import Optimizer
@@ -47,7 +48,14 @@ def param_quantity(path: str, raw, field: str) -> float:
 
 
 def _parse_free(path: str, spec, base: Params, field: str) -> FreeParam:
-    if path not in config_paths() or path == "object.material":
+    if path == "object.material":  # a choice from a table, not a number an optimiser can move
+        raise ConfigError(
+            field,
+            spec,
+            "is a choice of material, not a continuous parameter: fit object.density (or the friction) "
+            "instead, or run one fit per material with --set object.material=NAME",
+        )
+    if path not in config_paths():
         raise unknown_path_error(path, spec)
     if field_info(path)["static"]:
         raise ConfigError(field, spec, f"{path} is a static setting and cannot be fitted")
@@ -137,7 +145,30 @@ def _parse_dataset(entry: Mapping, data, path: Path, base: Params, free: list[Fr
     noise = as_mapping(entry.get("noise"), f"{field}.noise")
     if isinstance(data, TrackedRun):
         return _tracked_dataset(entry, data, label, overrides, noise, free, field)
+    _check_summary_rows(data, replace(base, overrides), path)
     return _summary_dataset(entry, data, path, label, overrides, noise, free, field)
+
+
+def _check_summary_rows(tab: SummaryTable, base: Params, path: Path) -> None:
+    """Every row of a summary table is a valid parameter set (its settings through :data:`pdm.core.params.RULES`)
+    and its measured values could be a run of it (:func:`pdm.core.data.implausible`): a one-line ConfigError
+    naming the row otherwise, before any fitting."""
+    for i, row in enumerate(tab.labels):
+        where = f"{path.name} row {row}"
+        values = {k: float(v[i]) for k, v in tab.settings.items() if np.isfinite(v[i])}
+        try:
+            p = replace(base, values)
+        except ConfigError as e:  # the value as the table means it (degrees, mm), not its SI form
+            shown = e.value
+            if isinstance(e.value, float) and e.field in config_paths():
+                shown = format_quantity(e.value, field_info(e.field)["dim"])
+            raise ConfigError(where, shown, f"{e.field} {e.rule}") from None
+        R, slope = float(path_radius(p.object)), float(p.platform.slope)
+        for m, v in tab.measured.items():
+            if not np.isnan(v[i]):  # blank = not measured
+                why = implausible(m, float(v[i]), R, slope)
+                if why is not None:
+                    raise ConfigError(where, m, why)
 
 
 def _tracked_dataset(entry: Mapping, data: TrackedRun, label, overrides, noise, free, field: str) -> Dataset:

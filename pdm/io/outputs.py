@@ -19,7 +19,7 @@ from ..core.errors import UsageError
 from ..core.units import display_unit
 from .files import MARK_XATTR, WriteError, atomic_write, is_signed
 
-__all__ = ["FOLDER_MARK", "XATTR", "check_file_target", "claim_folder", "owned_file", "trajectory_csv"]
+__all__ = ["FOLDER_MARK", "XATTR", "check_file_target", "claim_folder", "owned_file", "stamp_folder", "trajectory_csv"]
 
 FOLDER_MARK = ".pdm-sim-folder.json"
 XATTR = MARK_XATTR  # set on every file by pdm.io.files.atomic_write
@@ -68,10 +68,20 @@ def check_distinct_targets(targets) -> None:
         seen[key] = flag
 
 
-def claim_folder(path: str | Path, kind: str, overwrite: bool = False) -> Path:
+def _read_mark(mark: Path) -> dict:
+    try:
+        doc = json.loads(mark.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def claim_folder(path: str | Path, kind: str, overwrite: bool = False, fingerprint: str | None = None) -> Path:
     """Make ``path`` a folder of the tool's own (created, or empty, or already marked; a non-empty unmarked one
-    only with ``overwrite``) and mark it. Returns the path. A folder that cannot be made or marked (read-only,
-    full, permission denied) is a one-line :class:`WriteError`."""
+    only with ``overwrite``) and mark it. Returns the path. ``fingerprint`` (a hash of the run's inputs) keeps a
+    second, different run out of a folder that holds another one's results: refused unless ``overwrite``
+    (the same inputs again rewrite the same files). A folder that cannot be made or marked (read-only, full,
+    permission denied) is a one-line :class:`WriteError`."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UsageError(f"--out: {str(path)!r}: exists and is not a folder")
@@ -87,6 +97,16 @@ def claim_folder(path: str | Path, kind: str, overwrite: bool = False) -> Path:
                 f"--out: {str(path)!r}: is not empty and not a pdm-sim folder (it holds {shown}); "
                 "choose another --out, or pass --overwrite"
             )
+    if mark.exists() and not overwrite:
+        old = _read_mark(mark)
+        if old.get("kind", kind) != kind or (
+            fingerprint and old.get("fingerprint") and old["fingerprint"] != fingerprint
+        ):
+            what = f"a {old.get('kind', kind)}'s results of other inputs"
+            raise UsageError(
+                f"--out: {str(path)!r}: holds {what} (data, settings or model differ); "
+                "choose another --out, or pass --overwrite to replace pdm-sim's files there"
+            )
     created = not path.exists()
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -94,12 +114,19 @@ def claim_folder(path: str | Path, kind: str, overwrite: bool = False) -> Path:
         raise WriteError(path, e, "cannot create the folder") from None
     if not mark.exists():
         try:
-            atomic_write(mark, json.dumps({"producer": "pdm-sim", "kind": kind}) + "\n", fsync=False)
+            stamp_folder(path, kind, fingerprint, fsync=False)
         except WriteError:
             if created:
                 path.rmdir()  # made by us a moment ago and still empty: nothing half-made is left
             raise
     return path
+
+
+def stamp_folder(path: str | Path, kind: str, fingerprint: str | None = None, fsync: bool = True) -> None:
+    """(Re)write the folder's mark with the inputs' ``fingerprint``: call it once the results are written, so a
+    folder whose run failed still names the inputs of the results it holds."""
+    doc = {"producer": "pdm-sim", "kind": kind, **({"fingerprint": fingerprint} if fingerprint else {})}
+    atomic_write(Path(path) / FOLDER_MARK, json.dumps(doc) + "\n", fsync=fsync)
 
 
 def trajectory_csv(traj) -> str:

@@ -373,18 +373,26 @@ def build_tolerance_spec(
         raise ConfigError(
             "tolerances", raw_tol, "must be a non-empty mapping: dotted path -> '+/- X' or a distribution"
         )
-    tols = tuple(
-        _parse_tolerance(str(p), body, float(get(base_spec.base, str(p))) if str(p) in config_paths() else 0.0)
-        if str(p) != MATERIAL_PATH
-        else _parse_tolerance(str(p), body, 0.0)
-        for p, body in raw_tol.items()
-    )
+
+    def nominal(path: str) -> float:
+        # only a continuous parameter has a nominal number; _parse_tolerance refuses the rest with one line
+        ok = path in config_paths() and path != MATERIAL_PATH and not field_info(path)["static"]
+        return float(get(base_spec.base, path)) if ok else 0.0
+
+    tols = tuple(_parse_tolerance(str(p), body, nominal(str(p))) for p, body in raw_tol.items())
     paths = tuple(t.path for t in tols)
     corr = _parse_correlation(doc.get("correlation"), paths)
     raw_req = doc.get("requirements") or {}
     if not isinstance(raw_req, Mapping):
         raise ConfigError("requirements", raw_req, "must be a mapping: metric -> 'X +/- Y' | '< X' | '> X'")
     reqs = tuple(_parse_requirement(str(m), r) for m, r in raw_req.items())
+    for r in reqs:  # the yield counts what the run computes: a requirement on a metric left out of outputs
+        if r.metric not in base_spec.outputs:
+            raise ConfigError(
+                f"requirements.{r.metric}",
+                raw_req[r.metric],
+                f"is not among the spec's outputs ({', '.join(base_spec.outputs)}): add it",
+            )
     n, n_paths, sobol_base, halving, max_invalid, total = _parse_sizes(doc, len(tols))
 
     # The sweep that runs the table: its parameters are the toleranced paths (a custom table), its hash covers the
