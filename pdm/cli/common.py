@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,10 @@ def check_output_path(path: str | None, suffixes: tuple[str, ...], flag: str, ov
     parent = Path(path).resolve().parent
     if not parent.is_dir():
         raise UsageError(f"{flag}: {path!r}: folder {str(parent)!r} does not exist")
+    # before the work, not after it: a read-only folder is known now (the effective ids, as the write will use)
+    eff = os.access in os.supports_effective_ids
+    if not os.access(parent, os.W_OK | os.X_OK, effective_ids=eff):
+        raise UsageError(f"{flag}: {path!r}: cannot write into folder {str(parent)!r} (permission denied)")
     check_file_target(Path(path), overwrite, flag)
 
 
