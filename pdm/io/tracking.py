@@ -11,12 +11,13 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.units import display
+from ..vision.checks import check
 from ..vision.detect import detect, detect_near, make_detector, merge
 from ..vision.track import Track, track
 from .rig import load_rig
 from .video import probe, read_frames
 
-__all__ = ["LONG_CLIP", "TrackedSource", "track_file", "tracked_csv", "tracked_source"]
+__all__ = ["LONG_CLIP", "TrackedSource", "detect_clip", "track_file", "tracked_csv", "tracked_source"]
 
 LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
 ROI_HALF, ROI_SCALE = 160, 3  # px, x: the second look for the wheels' targets, around where they were last seen
@@ -116,9 +117,25 @@ def track_file(video: str, rig_path: str, per_frame: bool = False, progress: boo
 
 
 def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> Track:
+    rig = load_rig(rig_path)
+    dets, diffs = detect_clip(video, rig, rig_path, progress)
+    tr = track(dets, rig, rig.camera, str(video), per_frame)
+    found = check(dets, tr, rig, rig.camera, diffs, str(video))
+    refused = next((f for f in found if f.refuse), None)
+    if refused is not None:
+        raise ConfigError(str(video), f"{len(dets)} frames", refused.message)
+    return tr._replace(findings=found)
+
+
+DIFF_STEP = 4  # px: the image difference between frames (the repeated-frame check) on every 4th pixel
+
+
+def detect_clip(video: str, rig, rig_path: str = "", progress: bool = False):
+    """(per-frame Detections, per-frame image differences (F,): the mean absolute grey difference to the frame
+    before on a 1-in-``DIFF_STEP`` grid, NaN for the first) of a clip: the whole frame, then the looks around the
+    targets' last place (docs/tracking.md)."""
     from tqdm import tqdm
 
-    rig = load_rig(rig_path)
     info = probe(video)
     if rig.camera is None:
         raise ConfigError(f"{rig_path} camera", "", "the rig needs the camera's intrinsics (or calibration: FILE)")
@@ -129,7 +146,7 @@ def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> T
             f"intrinsics are for another resolution than the video's {info.width}x{info.height}",
         )
     det = make_detector(rig.dictionary)
-    dets = []
+    dets, diffs, prev = [], [], None
     target_ids = [t.id for t in rig.targets]
     last = None  # image position of the last target seen: the object moves a few pixels a frame
     origin = np.array([[0.0, 0.0, np.mean([t.height for t in rig.targets])]])
@@ -150,5 +167,8 @@ def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> T
             if seen:
                 last = np.mean([c.mean(axis=0) for c in seen], axis=0)
             dets.append(d)
+            small = gray[::DIFF_STEP, ::DIFF_STEP].astype(np.int16)
+            diffs.append(np.nan if prev is None else float(np.mean(np.abs(small - prev))))
+            prev = small
             bar.update(1)
-    return track(dets, rig, rig.camera, str(video), per_frame)
+    return dets, np.array(diffs)

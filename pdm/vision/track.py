@@ -62,7 +62,10 @@ class Track(NamedTuple):
     targets seen), ``from_big`` (only the big wheel's target seen: the small centre is L0 along the axle from
     it), ``frame`` (index in the clip), ``xy_surface`` (n, 2) [m] and ``heading_surface`` [rad] in the
     rig's surface frame. Totals: ``frames`` scanned, ``gaps`` (frames without a target, after the release),
-    ``t_release`` [s] in the clip's time, ``camera``."""
+    ``t_release`` [s] in the clip's time, ``camera``; ``accel`` [m/s^2] the release fit's acceleration (d = a/2
+    (t - t0)^2 over the first 50 mm; NaN when too few frames); ``findings``: the checks' flags
+    (:class:`pdm.vision.checks.Finding`, filled by :func:`pdm.vision.checks.check`); ``targets_xy`` (n, targets,
+    2) [m] each rig target's axle point per written frame, surface frame (NaN: not seen)."""
 
     t: np.ndarray
     xy: np.ndarray
@@ -78,6 +81,9 @@ class Track(NamedTuple):
     gaps: int
     t_release: float
     camera: CameraFit
+    accel: float = float("nan")
+    findings: tuple = ()
+    targets_xy: np.ndarray | None = None
 
 
 def _platform_points(det: Detections, rig: Rig):
@@ -325,9 +331,10 @@ def _axle_line(pos, pts, sig):
     return c, e, float(np.hypot(np.sqrt(1.0 / np.sum(w)), abs(s_w) * s_h)), s_h
 
 
-def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: float, alpha: float):
+def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: float, alpha: float, points=None):
     """One frame's row (frame, t, x, y, heading, sigma_xy, sigma_heading, both wheels seen, big wheel only), or
-    None when no object target is found in it.
+    None when no object target is found in it; ``points`` (targets, 2), if given, receives each seen target's
+    axle point [m] (the geometry check's input).
 
     Every target's centre (a rider card's axle point) lies on the axle line at its known axle position: where
     they span at least ``BASE_MIN`` along the axle (two faces or cards, of one wheel or both) a weighted line
@@ -343,6 +350,9 @@ def _frame_row(i: int, d: Detections, rig: Rig, cam: CameraModel, R, t, p_rms: f
                 seen.append((tgt, *got))
     if not seen:
         return None
+    if points is not None:
+        for v in seen:
+            points[rig.targets.index(v[0])] = v[1][:2]
     sig = []
     for _tgt, centre, _n, res, dist in seen:
         ray = centre - camera_center(R, t)
@@ -373,21 +383,23 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
     tracked frames after the release."""
     camfit = camera_pose(dets, rig, cam, source, per_frame)
     alpha = _axle_tilt(rig)
-    rows = []
+    rows, points = [], []
     for i, d in enumerate(dets):
         R, t = camfit.R[i], camfit.t[i]
         if not np.all(np.isfinite(R)):
             continue
         p_rms = camfit.rms[i] if np.isfinite(camfit.rms[i]) else float(np.nanmedian(camfit.rms))
-        row = _frame_row(i, d, rig, cam, R, t, p_rms, alpha)
+        pts = np.full((len(rig.targets), 2), np.nan)
+        row = _frame_row(i, d, rig, cam, R, t, p_rms, alpha, pts)
         if row is not None:
             rows.append(row)
+            points.append(pts)
     if not rows:
         ids = ", ".join(str(t.id) for t in rig.targets)
         raise ConfigError(source, f"{len(dets)} frames", f"object targets never found (expected ArUco IDs {ids})")
     a = np.array(rows, dtype=float)
     frame, tt, xy, head = a[:, 0].astype(int), a[:, 1], a[:, 2:4], np.unwrap(a[:, 4])
-    t_rel, p0, h0, first = _release(tt, xy, head, source)
+    t_rel, p0, h0, first, accel = _release(tt, xy, head, source)
     keep = tt >= first
     gaps = int(np.sum([1 for i in range(len(dets)) if dets[i].t >= first]) - np.sum(keep))
     # The rig's x-axis is the initial axle by convention (the object is laid along it): positions are shifted to the
@@ -409,11 +421,14 @@ def track(dets: Sequence[Detections], rig: Rig, cam: CameraModel, source: str, p
         gaps=gaps,
         t_release=float(t_rel),
         camera=camfit,
+        accel=float(accel),
+        targets_xy=np.array(points)[keep],
     )
 
 
 def _release(t, xy, head, source):
-    """(t_release, rest position (2,), rest heading, first kept time) from the start of motion.
+    """(t_release, rest position (2,), rest heading, first kept time, acceleration [m/s^2]) from the start of
+    motion.
 
     The onset: the first frame displaced by more than max(1 mm, 6 x the rest noise) from the first frames' median.
     The release time: least squares of d(t) = a/2 (t - t0)^2 (uniform acceleration from rest, d = 0 before t0)
@@ -433,6 +448,7 @@ def _release(t, xy, head, source):
     disp = np.linalg.norm(xy - p0, axis=1)
     sel = np.flatnonzero((disp < 0.05) & (np.arange(len(t)) <= k + 90))
     t_rel = float(t[max(k - 1, 0)])
+    acc = float("nan")
     if len(sel) >= 4 and k > 0:
         ts, ds = t[sel], disp[sel]
         dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
@@ -441,6 +457,7 @@ def _release(t, xy, head, source):
         a = np.sum(q * ds, axis=1) / np.maximum(np.sum(q * q, axis=1), 1e-30)
         cost = np.sum((a[:, None] * q - ds) ** 2, axis=1)
         t_rel = float(grid[int(np.argmin(cost))])
+        acc = float(a[int(np.argmin(cost))])
     first = t_rel
     after = t >= first
     if int(np.sum(after)) < 10:
@@ -449,4 +466,4 @@ def _release(t, xy, head, source):
             f"{int(np.sum(after))} frames",
             "the clip is shorter than the fit needs (10 tracked frames after the release)",
         )
-    return t_rel, p0, h0, first
+    return t_rel, p0, h0, first, acc
