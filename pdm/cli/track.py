@@ -51,7 +51,7 @@ def cmd_calibrate(args) -> int:
     except KeyError:
         raise ConfigError("--dictionary", args.dictionary, "is not a cv2.aruco dictionary (e.g. DICT_4X4_50)") from None
     board = Board((int(cols), int(rows)), square, marker, args.dictionary)
-    cal = calibrate((g for _t, g in read_frames(args.calibrate)), board, args.calibrate)
+    cal = calibrate((g for _t, g in read_frames(args.calibrate, timed=False)), board, args.calibrate)
     atomic_write(args.out, camera_yaml(cal.camera, cal.rms))
     K = cal.camera.K
     print(
@@ -75,10 +75,19 @@ def cmd_track(args) -> int:
         raise UsageError("track: give VIDEO and --rig RIG.yaml (or --calibrate BOARD.mp4)")
     check_output_path(args.out, (".csv",), "--out", args.overwrite)
     check_output_path(args.overlay, (".png", ".mp4"), "--overlay", args.overwrite)
+    from pathlib import Path
+
+    clip = Path(args.video).resolve()
+    for name, out in (("--out", args.out), ("--overlay", args.overlay)):
+        # never the input clip, --overwrite or not (it would be replaced by what is drawn from it)
+        if out and (Path(out).resolve() == clip or (Path(out).exists() and Path(out).samefile(args.video))):
+            raise UsageError(f"{name}: {out}: is the input clip; give another file")
     tr = track_file(args.video, args.rig, args.per_frame, progress=not args.json)
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
     atomic_write(args.out, tracked_csv(tr, args.video, args.rig))
+    for f in tr.findings:
+        print(f"pdm-sim track: flag: {f.message}", file=sys.stderr)
     after = tr.frames - int(tr.frame.min())  # frames from the release on
     if len(tr.t) < 0.5 * after:
         print(
@@ -105,6 +114,7 @@ def cmd_track(args) -> int:
         "camera_rms_px": float(np.nanmedian(tr.camera.rms)),
         "sigma_xy_median": float(np.median(tr.sigma_xy)),
         "out": args.out,
+        "flags": [f.message for f in tr.findings],
     }
     if args.json:
         print(json.dumps(summary, allow_nan=False))

@@ -117,7 +117,13 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
         doc = read_yaml(path, "config", "a YAML mapping of sections")
         if not doc:
             raise ConfigError("config", str(path), "is empty: give at least one section (e.g. object:)")
-        # the renderer's camera (pdm-sim run --video) is not a parameter: pdm.io.rig.config_camera reads it
+        # the renderer's camera (pdm-sim run --video) is not a parameter: pdm.io.rig.config_camera reads it --
+        # and checks it here too, so that a bad camera: section is refused by every command, rendering or not
+        if isinstance(doc, dict) and "camera" in doc:
+            from ..vision.rig import Rig
+            from .rig import config_camera
+
+            config_camera(path, Rig("DICT_4X4_50", (), (), 0.2))
         flat = flatten({k: v for k, v in doc.items() if k != "camera"})
         config_dir = path.parent
     over = parse_overrides(overrides)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.units import parse_quantity
+from ..vision.checks import distortion_problem
 from ..vision.detect import aruco_dictionary
 from ..vision.rig import CameraModel, CameraPose, Marker, RenderSettings, Rig, Target, intrinsics_from_fov
 from .files import read_yaml
@@ -94,6 +95,9 @@ def _camera(d, where, base: Path) -> tuple[CameraModel | None, CameraPose | None
         coeffs = np.zeros(5)
         coeffs[: len(dist)] = [_num(x, f"{where}.distortion[{i}]", -100, 100) for i, x in enumerate(dist)]
         cam = cam._replace(dist=coeffs)
+        why = distortion_problem(cam)
+        if why is not None:
+            raise ConfigError(f"{where}.distortion", dist, why)
     return cam, pose
 
 
@@ -229,6 +233,14 @@ def load_rig(path: str | Path) -> Rig:
                 f"{w}.lift", tdoc.get("lift", "0"), "an inner rider rests on its bearing above the axle: 0 to 100 mm"
             )
         targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face), str(mount), lift))
+    for k, t in enumerate(targets):
+        if t.face == "inner" and t.offset >= axle:
+            raise ConfigError(
+                f"{f} targets[{k}].offset",
+                f"{t.offset * 1e3:.4g} mm",
+                f"an inner target sits between the wheels: less than axle_length ({axle * 1e3:.4g} mm) from its "
+                "wheel's centre",
+            )
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))

@@ -48,18 +48,21 @@ class TrackedSource(NamedTuple):
 
 
 SOURCE_PREFIX = "# clip: "  # the header line naming the clip and the rig (read back by tracked_source)
+FLAG_PREFIX = "# flag: "  # a check's finding within the accuracy (pdm.vision.checks), one line each
 
 
 def tracked_csv(tr: Track, source: str, rig: str | None = None) -> str:
     """The tracked-run CSV (pdm.io.measurements): t [s], x, y [mm], heading [deg], sigma_xy [mm],
-    sigma_heading [deg]; a comment header names the source, the release and the gaps, and (with ``rig``) the clip
-    and rig files as absolute paths, so that a fit's report can draw its fitted path on the clip."""
+    sigma_heading [deg]; a comment header names the source, the release and the gaps, (with ``rig``) the clip
+    and rig files as absolute paths, so that a fit's report can draw its fitted path on the clip, and the checks'
+    flags (``# flag: ...``, :mod:`pdm.vision.checks`)."""
     lines = [
         f"# tracked by pdm-sim track from {source}: {tr.frames} frames, release at {tr.t_release:.4f} s of the clip,",
         f"# {len(tr.t)} frames written after the release, {tr.gaps} gaps (frames without a target; not filled)",
     ]
     if rig is not None:
         lines.append(f"{SOURCE_PREFIX}{Path(source).resolve()} | rig: {Path(rig).resolve()}")
+    lines += [f"{FLAG_PREFIX}{f.message}" for f in tr.findings]
     lines += [
         "t [s],x [mm],y [mm],heading [deg],sigma_xy [mm],sigma_heading [deg]",
     ]

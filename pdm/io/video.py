@@ -47,6 +47,18 @@ def _open(path: Path):
     return c
 
 
+def _by_time(photos: list[Path], ts: list[float], where: str) -> tuple[list[Path], list[float]]:
+    """The photos in the order of their times (not of their names: frame_9 before frame_10); two photos at one
+    time refused."""
+    order = np.argsort(np.asarray(ts, float), kind="stable")
+    photos, ts = [photos[i] for i in order], [float(ts[i]) for i in order]
+    same = np.flatnonzero(np.diff(ts) <= 0)
+    if same.size:
+        k = int(same[0])
+        raise ConfigError(where, f"{photos[k].name}, {photos[k + 1].name}", f"two photos at the same time ({ts[k]} s)")
+    return photos, ts
+
+
 def _photo_times(folder: Path) -> tuple[list[Path], list[float]]:
     photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES)
     if not photos:
@@ -62,14 +74,15 @@ def _photo_times(folder: Path) -> tuple[list[Path], list[float]]:
                 "a folder of photos needs times.csv (columns: file,t [s]) or EXIF DateTimeOriginal in every photo "
                 f"(not in {missing[0]})",
             )
-        ts = [t - ts[0] for t in ts]
-        if np.any(np.diff(ts) <= 0):
-            raise ConfigError(folder.name, "EXIF", "times must increase with the file names (add SubSecTimeOriginal)")
-        return photos, ts
+        photos, ts = _by_time(photos, ts, f"{folder.name} EXIF (add SubSecTimeOriginal)")
+        return photos, [t - ts[0] for t in ts]
     rows = [r for r in csv.reader(read_text(tf, tf.name).splitlines()) if r and not r[0].startswith("#")]
     if not rows or len(rows[0]) != 2:
         raise ConfigError(tf.name, rows[:1], "must have the header 'file,t [s]'")
-    unit = rows[0][1].partition("[")[2].rstrip("]").strip() or "s"
+    unit = rows[0][1].partition("[")[2].rstrip("]").strip()
+    if not unit:
+        # a header without a unit left the reader to guess seconds: milliseconds read as seconds made a 2,500 s run
+        raise ConfigError(tf.name, ",".join(rows[0]), "the time column must name its unit: 't [s]' or 't [ms]'")
     times = {}
     for r in rows[1:]:
         if len(r) != 2:
@@ -78,10 +91,7 @@ def _photo_times(folder: Path) -> tuple[list[Path], list[float]]:
     missing = [p.name for p in photos if p.name not in times]
     if missing:
         raise ConfigError(tf.name, missing[0], "photo without a time")
-    ts = [times[p.name] for p in photos]
-    if np.any(np.diff(ts) <= 0):
-        raise ConfigError(tf.name, "", "times must increase with the file names")
-    return photos, ts
+    return _by_time(photos, [times[p.name] for p in photos], tf.name)
 
 
 EXIF_IFD, DATETIME_ORIGINAL, SUBSEC_ORIGINAL = 0x8769, 0x9003, 0x9291  # EXIF 2.3 tags (Pillow's ExifTags)
@@ -121,6 +131,11 @@ def probe(path: str | Path) -> VideoInfo:
             raise ConfigError(photos[0].name, str(photos[0]), "is not a readable image")
         fps = (len(ts) - 1) / (ts[-1] - ts[0]) if len(ts) > 1 else 1.0
         return VideoInfo(img.shape[1], img.shape[0], len(photos), fps)
+    if path.exists() and not path.is_file():
+        # a FIFO or a device (/dev/zero) exists but is no file to decode (and would be read forever)
+        raise ConfigError(
+            path.name, str(path), "is not a regular file (a FIFO or a device): give a video or a photo folder"
+        )
     if not path.is_file():
         raise ConfigError(path.name, str(path), "does not exist")
     if path.stat().st_size == 0:
@@ -132,16 +147,23 @@ def probe(path: str | Path) -> VideoInfo:
         return VideoInfo(int(s.codec_context.width), int(s.codec_context.height), frames, rate)
 
 
-def read_frames(path: str | Path) -> Iterator[tuple[float, np.ndarray]]:
+def read_frames(path: str | Path, timed: bool = True) -> Iterator[tuple[float, np.ndarray]]:
     """(t [s], grey uint8 (h, w)) per frame: container time stamps (PTS) for a video, ``times.csv`` for a photo
-    folder. Raises ConfigError for an unreadable stream, a codec the decoder lacks, or no frames."""
+    folder (``timed=False``: a folder's photos by name, t their index -- a calibration, which uses no times).
+    Raises ConfigError for an unreadable stream, a codec the decoder lacks, or no frames."""
     import av
 
     path = Path(path)
     if path.is_dir():
         import cv2
 
-        photos, ts = _photo_times(path)
+        if timed:
+            photos, ts = _photo_times(path)
+        else:
+            photos = sorted(p for p in path.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES)
+            if not photos:
+                raise ConfigError(path.name, str(path), f"holds no photos ({', '.join(PHOTO_SUFFIXES)})")
+            ts = [float(k) for k in range(len(photos))]
         for p, t in zip(photos, ts):
             img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
             if img is None:
