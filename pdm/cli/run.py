@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from ..core import registry as _registry
 from ..core.errors import UsageError
@@ -101,6 +102,16 @@ def cmd_run(args) -> int:
             f"--rig: {rig.source}: --video needs the rig's camera with width, height, fovy, position, look_at"
         )
     params = load_config(args.config, args.overrides)
+    if rig is not None:
+        from ..report.rendering import check_render
+
+        work = check_render(rig, rig.camera, rig.pose, params, float(params.simulation.duration))
+        if work.seconds > 30:
+            print(
+                f"pdm-sim run: rendering {work.frames} frames of {rig.camera.width}x{rig.camera.height} will take "
+                f"about {work.seconds / 60:.0f} min",
+                file=sys.stderr,
+            )
     start_jax()
     with Phases() as phase:  # a line on stderr only for a phase over ~2 s (a compile without a warm cache)
         phase(f"compiling and evaluating the {args.model} model for 1 row")

@@ -131,12 +131,22 @@ def camera_yaml(cam: CameraModel, rms: float | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+MAX_LEAD_IN = 60.0  # s of rest before the release in a rendered clip (1e6 s would be 3e7 frames)
+
+
+def _lead_in(v, where) -> float:
+    t = parse_quantity(v, "time", where)
+    if not 0 <= t <= MAX_LEAD_IN:
+        raise ConfigError(where, v, f"must be from 0 to {MAX_LEAD_IN:g} s")
+    return t
+
+
 def _render(d, where) -> RenderSettings:
     _keys(d, ("fps", "lead_in", "noise", "blur", "light", "crf"), (), where)
     r = RenderSettings()
     return RenderSettings(
         fps=_num(d.get("fps", r.fps), f"{where}.fps", 1, 240),
-        lead_in=parse_quantity(d["lead_in"], "time", f"{where}.lead_in") if "lead_in" in d else r.lead_in,
+        lead_in=_lead_in(d["lead_in"], f"{where}.lead_in") if "lead_in" in d else r.lead_in,
         noise=_num(d.get("noise", r.noise), f"{where}.noise", 0, 50),
         blur=_int(d.get("blur", r.blur), f"{where}.blur", 1, 16),
         light=_num(d.get("light", r.light), f"{where}.light", 0.05, 1.0),

@@ -31,7 +31,18 @@ from ..vision.camera import look_at
 from ..vision.detect import marker_image
 from ..vision.rig import CameraModel, CameraPose, Rig, Target
 
-__all__ = ["GroundTruth", "axle_height", "default_pose", "render_frames", "render_run", "target_geometry", "target_rig"]
+__all__ = [
+    "GroundTruth",
+    "RenderWork",
+    "axle_height",
+    "check_render",
+    "default_pose",
+    "render_frames",
+    "render_run",
+    "render_work",
+    "target_geometry",
+    "target_rig",
+]
 
 MARGIN = 0.25  # white paper around each platform marker, a fraction of its side (the detector needs a quiet zone)
 CARD_THICKNESS = 0.0015  # m: a rider card (printed card on a stiff backing)
@@ -49,6 +60,118 @@ class GroundTruth(NamedTuple):
     heading: np.ndarray
     seconds: float
     visible: np.ndarray | None = None
+
+
+S_PER_MEGAPIXEL_FRAME = (
+    0.17  # s: software GL, one sub-frame of 1280 x 720 (0.92 MP) took 0.157 s (benchmarks/README.md)
+)
+MAX_RENDER_SECONDS = 3600.0  # an estimate beyond an hour is refused: shorten the run, the lead-in or the image
+MAX_RENDER_PIXELS = 4096 * 4096  # MuJoCo's offscreen buffer; a 8192 x 8192 frame is 200 MB of RGB per frame
+MAX_RENDER_MARKERS = 100  # textures: 100 markers of 240 px is 6 MB; a rig of 886 markers is a sheet, not a platform
+
+
+class RenderWork(NamedTuple):
+    """What a render will cost: ``frames`` (lead-in and run at the rig's fps), ``subframes`` (x blur),
+    ``megapixels`` per frame and ``seconds`` estimated (``S_PER_MEGAPIXEL_FRAME`` per sub-frame megapixel)."""
+
+    frames: int
+    subframes: int
+    megapixels: float
+    seconds: float
+
+
+def render_work(rig: Rig, cam: CameraModel, duration: float) -> RenderWork:
+    """The render's size for a run of ``duration`` [s] (:class:`RenderWork`), before any work."""
+    rs = rig.render
+    frames = round(rs.lead_in * rs.fps) + int(np.floor(duration * rs.fps + 1e-9)) + 1
+    mp = cam.width * cam.height / 1e6
+    sub = frames * rs.blur
+    return RenderWork(frames, sub, mp, sub * mp * S_PER_MEGAPIXEL_FRAME)
+
+
+def _drawable(cam: CameraModel) -> str | None:
+    """Why MuJoCo's camera (a vertical field of view, square pixels, the principal point at the image's centre,
+    no distortion) cannot draw ``cam``, or None."""
+    K = cam.K
+    if np.any(cam.dist):
+        return f"has lens distortion {[float(x) for x in cam.dist]}, which the renderer cannot draw"
+    if abs(K[0, 0] - K[1, 1]) > 1e-6 * K[1, 1]:
+        return f"has fx {K[0, 0]:.6g} != fy {K[1, 1]:.6g} px, which the renderer cannot draw (square pixels only)"
+    c = ((cam.width - 1) / 2.0, (cam.height - 1) / 2.0)
+    if abs(K[0, 2] - c[0]) > 1e-3 or abs(K[1, 2] - c[1]) > 1e-3:
+        return (
+            f"has its principal point at ({K[0, 2]:.6g}, {K[1, 2]:.6g}) px, not the image's centre ({c[0]:g}, "
+            f"{c[1]:g}), which the renderer cannot draw"
+        )
+    return None
+
+
+def check_render(rig: Rig, cam: CameraModel, pose: CameraPose, p: Params, duration: float) -> RenderWork:
+    """Refuse (ConfigError, one line naming the rig) what the renderer cannot draw or would draw uselessly, before
+    any work: a camera it cannot draw (:func:`_drawable`), an odd width or height (H.264), a camera under the
+    platform, inside the object's wheels, or seeing no platform marker or not the object at the release; a
+    render over ``MAX_RENDER_PIXELS`` a frame, ``MAX_RENDER_MARKERS`` markers or ``MAX_RENDER_SECONDS`` estimated.
+    Returns the work estimate."""
+    from ..core.errors import ConfigError
+    from ..vision.camera import project
+
+    env = os.environ.get("MUJOCO_GL", "").lower()
+    if env and env not in ("egl", "osmesa"):
+        # mujoco itself refuses any other value with a traceback when it is first imported
+        raise ConfigError("MUJOCO_GL", env, "the offscreen renderer needs egl or osmesa (or leave it unset)")
+    where = f"{Path(rig.source).name or 'rig'} camera"
+    why = _drawable(cam)
+    if why:
+        raise ConfigError(where, f"{cam.width}x{cam.height}", why + "; give fovy for rendering")
+    for k, v in (("width", cam.width), ("height", cam.height)):
+        if v % 2:
+            raise ConfigError(f"{where}.{k}", v, "must be even to render (H.264 video)")
+    if cam.width * cam.height > MAX_RENDER_PIXELS:
+        raise ConfigError(where, f"{cam.width}x{cam.height}", "is more than 4096 x 4096 pixels to render")
+    if len(rig.markers) + len(rig.targets) > MAX_RENDER_MARKERS:
+        raise ConfigError(
+            f"{Path(rig.source).name or 'rig'} platform",
+            f"{len(rig.markers)} markers",
+            f"the renderer draws at most {MAX_RENDER_MARKERS} markers and targets",
+        )
+    pos = np.asarray(pose.position, float)
+    if pos[2] <= 0:
+        raise ConfigError(f"{where}.position", f"z {pos[2] * 1e3:.4g} mm", "is under the platform (z must be > 0)")
+    lay = object_layout(p)
+    r_big = max(float(p.object.r_small), float(p.object.r_big))
+    xs, xb = float(lay["x_small"]), float(lay["x_big"])
+    # the object at rest: its axle from the small wheel's centre (the origin, r_small up) along +x for L0
+    axle0 = np.array([0.0, 0.0, float(p.object.r_small)])
+    seg = np.array([xb - xs, 0.0, 0.0])
+    s = np.clip((pos - axle0) @ seg / (seg @ seg), -0.2, 1.2)
+    if np.linalg.norm(pos - (axle0 + s * seg)) < r_big:
+        raise ConfigError(f"{where}.position", list(pos), "is inside the object (within a wheel's radius of its axle)")
+    R, t = look_at(pose.position, pose.look_at)
+
+    def inside(pts):
+        pts = np.asarray(pts, float).reshape(-1, 3)
+        front = (R @ pts.T + t[:, None])[2] > 0
+        uv = project(pts, cam, R, t)
+        ok = (uv[:, 0] >= 0) & (uv[:, 0] <= cam.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= cam.height - 1)
+        return front & ok
+
+    seen = inside([[*m.center, 0.0] for m in rig.markers])
+    if not seen.any():
+        raise ConfigError(
+            where, f"looking at {list(pose.look_at)}", "sees none of the platform markers: fix position/look_at"
+        )
+    obj = [axle0 + f * seg for f in np.linspace(0, 1, 5)]
+    if not inside(obj).any():
+        raise ConfigError(where, f"looking at {list(pose.look_at)}", "does not see the object at the release")
+    work = render_work(rig, cam, duration)
+    if work.seconds > MAX_RENDER_SECONDS:
+        raise ConfigError(
+            f"{Path(rig.source).name or 'rig'} render",
+            f"{work.frames} frames of {cam.width}x{cam.height}",
+            f"would take about {work.seconds / 3600:.1f} h to render (at most {MAX_RENDER_SECONDS / 3600:g} h): "
+            "shorten the run, the lead-in or the image",
+        )
+    return work
 
 
 def target_geometry(p: Params, traj) -> dict:
@@ -256,6 +379,10 @@ class _Offscreen:
         import mujoco
 
         env = os.environ.get("MUJOCO_GL", "").lower()
+        if env and env not in ("egl", "osmesa"):
+            from ..core.errors import ConfigError
+
+            raise ConfigError("MUJOCO_GL", env, "the offscreen renderer needs egl or osmesa (or leave it unset)")
         order = [env] if env in ("egl", "osmesa") else []
         order += [b for b in ("egl", "osmesa") if b not in order]
         self.ctx, errors = None, []
