@@ -54,6 +54,10 @@ RIG_ROWS = {  # name: (what the user got wrong, rig text -> wrong rig text)
         "a distortion the clip does not have (k1 -0.3)",
         lambda s: s.replace("fovy: 40 deg", "fovy: 40 deg\n  distortion: [-0.3, 0, 0, 0]"),
     ),
+    "k1_-0.1": (
+        "a milder distortion the clip does not have (k1 -0.1: a lens, so read, and checked against the clip)",
+        lambda s: s.replace("fovy: 40 deg", "fovy: 40 deg\n  distortion: [-0.1, 0, 0, 0]"),
+    ),
     "k1_100": ("an absurd k1 = 100", lambda s: s.replace("fovy: 40 deg", "fovy: 40 deg\n  distortion: [100, 0, 0, 0]")),
 }  # fmt: skip
 
@@ -113,6 +117,35 @@ def _error(tr, clean):
     return float(np.sqrt(np.mean(e**2))), float(e.max())
 
 
+def clean_measures(dets, tr, rig) -> dict:
+    """What the checks measure on the clean clip (their noise, behind the thresholds of docs/tracking.md): each
+    platform marker's offset from the others' pose [mm], the focal scale and k1 the platform gives with their
+    sigmas, each target's median place along the axle less the rig's [mm], the release's acceleration [m/s^2]."""
+    from pdm.vision import checks
+    from pdm.vision.camera import rays_to_plane, undistort
+    from pdm.vision.detect import square_center
+
+    corners = checks._median_corners(dets, rig)
+    ms = checks._consistent([m for m in rig.markers if m.id in corners], corners, rig.camera)
+    R, t, rms = checks._pose(ms, corners, rig.camera)
+    off = {}
+    for m in ms:
+        c = rays_to_plane(square_center(undistort(corners[m.id], rig.camera))[None], rig.camera, R, t, 0.0)[0, :2]
+        off[str(m.id)] = float(np.linalg.norm(c - m.center) * 1e3)
+    s, k1, sd_s, sd_k1, _ = checks._refit(ms, corners, rig.camera)
+    along = np.nanmedian(checks._along(tr, rig), axis=0) * 1e3
+    return {
+        "marker_offset_mm": off,
+        "platform_rms_px": rms,
+        "focal_scale": s,
+        "focal_scale_sd": sd_s,
+        "k1": k1,
+        "k1_sd": sd_k1,
+        "along_axle_mm": {str(tg.id): (None if not np.isfinite(a) else float(a)) for tg, a in zip(rig.targets, along)},
+        "release_accel": tr.accel,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
@@ -141,6 +174,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     clean = tracked(dets, rig, diffs)
     clean_s = time.perf_counter() - t0
+    noise = clean_measures(dets, clean, rig)
     records = [{"row": "clean", "what": "the shipped clip and rig, no mistake", "outcome": "flagged" if clean.findings else "clean",
                 "message": [f.message for f in clean.findings], "path_rms_mm": 0.0, "path_max_mm": 0.0}]  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
@@ -199,6 +233,7 @@ def main(argv=None) -> int:
         "clean_clip": records[0]["outcome"],
         "detect_s": detect_s,
         "track_and_check_s_clean": clean_s,
+        "clean_measures": noise,
     }
     if args.json:
         print(json.dumps({"records": records, "summary": summary, "machine": machine()}))

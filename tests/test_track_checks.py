@@ -114,6 +114,16 @@ def test_a_wrong_axle_length_is_refused_with_the_clips_spacing(clip):
 
 
 @pytest.mark.slow
+def test_target_heights_too_high_are_refused(clip):
+    """Every height 10 mm too high: the viewing rays meet the cards' planes nearer the camera, the cards' spacing
+    along the axle shrinks by (c_z - h') / (c_z - h) (1.3 % here), which the check reads back as the heights' error."""
+    rig, cam, dets, _ = clip
+    bad = rig._replace(targets=tuple(t._replace(height=t.height + 0.01) for t in rig.targets))
+    f = _refused(_checked(dets, bad, cam)[1], "geometry", "target heights", "too high")
+    assert abs(float(f.message.split("every height were ")[1].split(" mm")[0]) - 10.0) < 1.0
+
+
+@pytest.mark.slow
 def test_a_wrong_offset_is_named(clip):
     rig, cam, dets, _ = clip
     tg = list(rig.targets)
@@ -380,3 +390,40 @@ def test_rig_distortion_reader_never_crashes(tmp_path, dist):
         assert "\n" not in str(e) and "camera.distortion" in str(e)
     else:
         assert checks.distortion_problem(rig.camera) is None
+
+
+def test_the_fault_table_quoted_is_its_record():
+    """benchmarks/README.md's issue-29 table and docs/tracking.md's clean-clip numbers are those of
+    ``benchmarks/tracking_faults.py --json`` (benchmarks/records/tracking_faults.json); the thresholds quoted are
+    the module's."""
+    import json
+    import re
+
+    rec = json.loads((ROOT / "benchmarks" / "records" / "tracking_faults.json").read_text())
+    text = (ROOT / "benchmarks" / "README.md").read_text()
+    section = text[text.index("## Issue 29") : text.index("## Fabrication tolerances")]
+    for r in rec["records"][1:]:
+        row = next(line for line in section.splitlines() if line.startswith(f"| {r['what']} |"))
+        assert f"| {r['outcome']} |" in row, row
+        msg = r["message"] if isinstance(r["message"], str) else "; ".join(r["message"])
+        if "the path would be" in msg:
+            assert "the path would be " + msg.split("the path would be ")[1].split(" off")[0] in row, row
+        if r["path_rms_mm"] is not None:
+            assert f"{r['path_rms_mm']:.2f} mm rms" in row, row
+    s = rec["summary"]
+    assert s["clean_clip"] == "clean" and s["silent_over_1mm"] == ["heights_10mm"]
+    assert f"{s['refused']} of {s['rows']} refused, {s['flagged']} flagged, {s['silent']} silent" in section
+    cm = s["clean_measures"]
+    doc = re.sub(r"\s+", " ", (ROOT / "docs" / "tracking.md").read_text())
+    for quoted in (
+        f"at most {max(cm['marker_offset_mm'].values()):.2f} mm",
+        f"scale {cm['focal_scale']:.4f} +/- {cm['focal_scale_sd']:.4f}, k1 {cm['k1']:+.3f} +/- {cm['k1_sd']:.3f}",
+        f"shipped clip: {cm['along_axle_mm']['12']:.2f} mm",
+        f"shipped clip: {cm['release_accel']:.3f} m/s^2",
+        f"{s['refused']} of {s['rows']} refused",
+    ):
+        assert quoted in doc, quoted
+    for name, value in (("MARKER_OFF", "3 mm"), ("GEOM_OFF", "3 mm"), ("HEIGHT_SCALE", "0.4 %"), ("ACCURACY", "1 mm")):
+        assert f"{value} (`{name}`)" in doc or f"**{value}** (the tracking's stated accuracy, `{name}`)" in doc, name
+    assert checks.MARKER_OFF == 3e-3 and checks.GEOM_OFF == 3e-3 and checks.HEIGHT_SCALE == 0.004
+    assert checks.ACCURACY == 1e-3 and checks.ACC_MIN == 0.005 and checks.RUN_MAX == 600.0
