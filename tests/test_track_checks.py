@@ -99,7 +99,9 @@ def test_an_absurd_distortion_is_refused_when_the_rig_is_read(tmp_path, capsys):
     assert checks.distortion_problem(cam) is None
     assert checks.distortion_problem(cam._replace(dist=np.array([-0.3, 0.1, 0, 0, 0.0]))) is None
     assert "no lens" in checks.distortion_problem(cam._replace(dist=np.array([100.0, 0, 0, 0, 0])))
-    assert "folds" in checks.distortion_problem(cam._replace(dist=np.array([-2.0, 0, 0, 0, 0])))
+    assert "folds" in checks.distortion_problem(cam._replace(dist=np.array([-4.0, 0, 0, 0, 0])))
+    # a calibration's k3 that turns back only beyond the inscribed circle (the board never went there): read
+    assert checks.distortion_problem(cam._replace(dist=np.array([-0.06, 1.05, 0, 0, -4.8]))) is None
     f = tmp_path / "rig.yaml"
     f.write_text(RIG.read_text().replace("fovy: 40 deg", "fovy: 40 deg\n  distortion: [100, 0, 0, 0]"))
     with pytest.raises(ConfigError, match=r"camera.distortion.*no lens"):
@@ -427,3 +429,23 @@ def test_the_fault_table_quoted_is_its_record():
         assert f"{value} (`{name}`)" in doc or f"**{value}** (the tracking's stated accuracy, `{name}`)" in doc, name
     assert checks.MARKER_OFF == 3e-3 and checks.GEOM_OFF == 3e-3 and checks.HEIGHT_SCALE == 0.004
     assert checks.ACCURACY == 1e-3 and checks.ACC_MIN == 0.005 and checks.RUN_MAX == 600.0
+
+
+def test_flags_reach_the_fit_report(tmp_path):
+    """A flag in a tracked CSV's header is read back (pdm.io.tracking.tracked_flags) and stated in the fit's
+    report.md beside the fit that used the data."""
+    import types
+
+    from test_track_overlay import _fake_track
+
+    from pdm.io.tracking import tracked_csv, tracked_flags
+    from pdm.report.fit import _tracking_flags
+
+    tr = _fake_track()._replace(findings=(checks.Finding("times", "times: 1 gap(s) in the time stamps", False),))
+    csv = tmp_path / "run.csv"
+    csv.write_text(tracked_csv(tr, "clip.mp4"))
+    assert tracked_flags(csv) == ["times: 1 gap(s) in the time stamps"]
+    assert tracked_flags(tmp_path / "missing.csv") == []
+    d = types.SimpleNamespace(kind="trajectory", data=types.SimpleNamespace(source=str(csv)))
+    lines = _tracking_flags(types.SimpleNamespace(problem=types.SimpleNamespace(datasets=[d])))
+    assert "- tracking flag (run.csv): times: 1 gap(s) in the time stamps" in lines

@@ -93,6 +93,8 @@ def _tracked_video(args, tmp: str):
     tr = track_file(args.video, args.rig, progress=not args.json)
     csv = Path(tmp) / (Path(args.video).stem + "_tracked.csv")
     csv.write_text(tracked_csv(tr, args.video, args.rig))
+    for f in tr.findings:  # the tracker's checks (pdm.vision.checks): flags within the accuracy
+        print(f"pdm-sim fit: tracking flag: {f.message}", file=sys.stderr)
     args.data = [*args.data, str(csv)]
     args.tracked_clip = (args.video, args.rig, len(args.data) - 1)  # --overlay: the clip, rig and dataset index
 

@@ -17,7 +17,7 @@ from ..vision.track import Track, track
 from .rig import load_rig
 from .video import probe, read_frames
 
-__all__ = ["LONG_CLIP", "TrackedSource", "detect_clip", "track_file", "tracked_csv", "tracked_source"]
+__all__ = ["LONG_CLIP", "TrackedSource", "detect_clip", "track_file", "tracked_csv", "tracked_flags", "tracked_source"]
 
 LONG_CLIP = 300  # frames: a progress bar from here on (a short clip tracks in a few seconds)
 ROI_HALF, ROI_SCALE = 160, 3  # px, x: the second look for the wheels' targets, around where they were last seen
@@ -92,6 +92,22 @@ def tracked_source(csv_path: str | Path) -> TrackedSource | None:
     except (OSError, UnicodeDecodeError):
         return None
     return None
+
+
+def tracked_flags(csv_path: str | Path) -> list[str]:
+    """The checks' flags (``# flag: ...`` lines) in a tracked-run CSV's header (:func:`tracked_csv`); none for
+    another CSV or an unreadable file."""
+    out = []
+    try:
+        with open(csv_path, encoding="utf-8") as f:
+            for line in f:
+                if not line.startswith("#"):
+                    break
+                if line.startswith(FLAG_PREFIX):
+                    out.append(line[len(FLAG_PREFIX) :].rstrip("\n"))
+    except (OSError, UnicodeDecodeError):
+        return []
+    return out
 
 
 _CACHE: dict[tuple, Track] = {}  # the last clip tracked in this process (a fit's report draws it again)

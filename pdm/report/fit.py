@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -41,6 +42,20 @@ def render(result) -> dict[str, bytes | str]:
     return files
 
 
+def _tracking_flags(result) -> list[str]:
+    """The tracker's flags of each tracked dataset (its CSV's ``# flag:`` lines, pdm.vision.checks): what the
+    clip and rig disagreed on within the tracking's accuracy, stated beside the fit that used them."""
+    from ..io.tracking import tracked_flags
+
+    out = []
+    problem = getattr(result, "problem", None)
+    for d in getattr(problem, "datasets", None) or []:
+        src = getattr(getattr(d, "data", None), "source", None)
+        if getattr(d, "kind", None) == "trajectory" and src:
+            out += [f"- tracking flag ({Path(str(src)).name}): {f}" for f in tracked_flags(src)]
+    return ["**The tracker's flags** (within its 1 mm accuracy; docs/tracking.md):", "", *out, ""] if out else []
+
+
 def report_markdown(result, images: Sequence[str] = ()) -> str:
     """A short human report (markdown)."""
     lines = [
@@ -51,6 +66,7 @@ def report_markdown(result, images: Sequence[str] = ()) -> str:
         f"(s^2 = RSS/(m-n) = {result.s2:.4g}; covariance: {result.covariance_mode}).",
         "",
     ]
+    lines += _tracking_flags(result)
     lines += report_lines(result.uncertainty, result.names, result.dims, fmt)
     lines += ["| parameter | initial | fitted | std. error | 95% interval |", "|---|---|---|---|---|"]
     for k, dim in zip(result.names, result.dims):

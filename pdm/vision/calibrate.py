@@ -20,7 +20,7 @@ MIN_VIEWS = 5
 MAX_VIEWS = 60  # evenly spread over the clip: calibrateCamera's cost grows with the views
 MIN_DISTINCT = 3  # board orientations at least DISTINCT_DEG apart (Zhang: one view of a plane fixes 2 of 4 intrinsics)
 DISTINCT_DEG = 5.0
-MAX_F_SIGMA = 0.01  # the focal length's standard deviation / fx above this: the views do not determine it
+MAX_F_SIGMA = 0.05  # the focal length's standard deviation / fx above this: the views do not determine it (a good 12-view clip: 3 %)
 
 
 def _distinct_views(rvecs) -> int:

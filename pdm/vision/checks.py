@@ -275,30 +275,35 @@ def check_intrinsics(dets, tr: Track, rig: Rig, cam: CameraModel, source: str = 
 
 
 def distortion_problem(cam: CameraModel) -> str | None:
-    """Why ``cam``'s distortion is no lens, or None: the radial mapping must be monotone out to the image's
-    farthest corner and change that corner's distance from the principal point by less than a factor of two
-    (k1 = 100 puts the whole field of view of a 40 deg lens into a 10 deg cone)."""
+    """Why ``cam``'s distortion is no lens, or None: within the circle the image's edges inscribe about the
+    principal point, the radial mapping must be monotone and change that circle's radius by less than a factor of
+    two (k1 = 100 puts a 40 deg lens's view into a 15 deg cone). Outside it a calibration's k2, k3 often turn the
+    mapping back where the board never was (a 12-view calibration's k3 -4.8 folds at the image's corner), so the
+    corners are not asked."""
     if not np.any(cam.dist):
         return None
     K = cam.K
-    corners = np.array([[0, 0], [cam.width - 1, 0], [0, cam.height - 1], [cam.width - 1, cam.height - 1]], float)
-    xy = (corners - K[:2, 2]) / np.diag(K)[:2]
-    far = xy[int(np.argmax(np.linalg.norm(xy, axis=1)))]
-    r_img = float(np.linalg.norm(far))
-    u = far / r_img
-    r = np.linspace(0.0, 3.0 * r_img, 601)[1:]
-    pts = np.stack([r * u[0], r * u[1], np.ones_like(r)], axis=1)
+    c = K[:2, 2]
+    edges = np.array(
+        [c[0] / K[0, 0], (cam.width - 1 - c[0]) / K[0, 0], c[1] / K[1, 1], (cam.height - 1 - c[1]) / K[1, 1]]
+    )
+    r_in = float(edges.min())
+    if not r_in > 0:
+        return None
+    r = np.linspace(0.0, 3.0 * r_in, 901)[1:]
+    pts = np.stack([r, np.zeros_like(r), np.ones_like(r)], axis=1)  # radial terms: any direction (tangential small)
     uv, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), np.eye(3), cam.dist)
     rd = np.linalg.norm(uv.reshape(-1, 2), axis=1)
-    reach = np.flatnonzero(rd >= r_img)
+    reach = np.flatnonzero(rd >= r_in)
     end = int(reach[0]) + 1 if reach.size else len(r)
-    if np.any(np.diff(rd[:end]) <= 0) or not np.all(np.isfinite(rd[:end])):
+    if not np.all(np.isfinite(rd[:end])) or np.any(np.diff(rd[:end]) <= 0):
         return "folds the image (its radial mapping turns back inside the picture)"
-    if not reach.size:
-        return f"maps 3x the image's corner distance inside the picture (k1 {cam.dist[0]:+.3g}): no lens does"
-    ratio = float(r[reach[0]] / r_img)
+    ratio = float(r[reach[0]] / r_in) if reach.size else 3.0
     if not 0.5 <= ratio <= 2.0:
-        return f"puts the image's corner at {ratio:.2f} x its undistorted distance from the centre: no lens does"
+        return (
+            f"puts the edge of the picture at {ratio:.2f} x its undistorted distance from the centre (k1 "
+            f"{cam.dist[0]:+.3g}): no lens does"
+        )
     return None
 
 
