@@ -61,7 +61,7 @@ GAP_RATIO = 3.0  # a frame interval this many times the median is a gap (flagged
 REPEAT_DIFF = 0.25  # a frame differing from the one before by less than this fraction of the moving frames' median
 REPEAT_STEP = 0.3  # ... and moving less than this fraction of its neighbours' steps is a repeated frame
 STEP_MIN = 1e-3  # m: only frames whose neighbours move at least this far per frame are checked for repeats
-BACK_STEP = 1e-3  # m: a step this far back along the path (and 3 sigma) is two frames out of order
+BACK_STEP = 1e-3  # m: a step this far back along the path (and 3 sigma of a step) is two frames out of order
 SLOWING = 0.5  # the last quarter's speed under this fraction of the first quarter's (after the release): backwards
 
 
@@ -447,13 +447,16 @@ def check_times(t_clip: np.ndarray, tr: Track, diffs: np.ndarray | None = None) 
             "the image unchanged, the time going on): the clip stutters and its times are not its frames' times"
         )
         return [Finding("times", msg, True)]
-    # two frames out of order: a step back along the path
+    # two frames out of order: a step back along the path, beyond the path's own noise (sigma_xy is a bound, 2 mm
+    # on the shipped clip against its 0.21 mm error: the noise from the second differences, robustly, instead)
+    d2 = np.linalg.norm(xy[2:] - 2 * xy[1:-1] + xy[:-2], axis=1)
+    sigma = 1.4826 * float(np.median(d2)) / np.sqrt(6.0) if d2.size else 0.0
     for k in range(1, len(xy) - 2):
         u = xy[min(k + 2, len(xy) - 1)] - xy[max(k - 2, 0)]
         if np.linalg.norm(u) < STEP_MIN:
             continue
         back = float(-(xy[k + 1] - xy[k]) @ (u / np.linalg.norm(u)))
-        noise = 3.0 * float(np.hypot(tr.sigma_xy[k], tr.sigma_xy[k + 1]))
+        noise = 3.0 * np.sqrt(2.0) * sigma
         if back > max(BACK_STEP, noise):
             msg = (
                 f"times: frames {fr[k]} and {fr[k + 1]} are out of order (the object moves {_mm(back)} back "
