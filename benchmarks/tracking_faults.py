@@ -172,8 +172,11 @@ def main(argv=None) -> int:
         return tr._replace(findings=found)
 
     t0 = time.perf_counter()
-    clean = tracked(dets, rig, diffs)
-    clean_s = time.perf_counter() - t0
+    clean = track(dets, rig, rig.camera, str(CLIP))
+    track_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    clean = clean._replace(findings=check(dets, clean, rig, rig.camera, diffs, str(CLIP)))
+    check_s = time.perf_counter() - t0
     noise = clean_measures(dets, clean, rig)
     records = [{"row": "clean", "what": "the shipped clip and rig, no mistake", "outcome": "flagged" if clean.findings else "clean",
                 "message": [f.message for f in clean.findings], "path_rms_mm": 0.0, "path_max_mm": 0.0}]  # fmt: skip
@@ -232,7 +235,10 @@ def main(argv=None) -> int:
         "silent_over_1mm": silent_bad,
         "clean_clip": records[0]["outcome"],
         "detect_s": detect_s,
-        "track_and_check_s_clean": clean_s,
+        "track_s_clean": track_s,
+        "check_s_clean": check_s,
+        "check_share": check_s / (detect_s + track_s + check_s),
+        "frames_per_s_with_checks": len(dets) / (detect_s + track_s + check_s),
         "clean_measures": noise,
     }
     if args.json:

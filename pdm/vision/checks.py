@@ -52,6 +52,7 @@ FLAG_SHIFT = 0.3e-3  # m: a significant disagreement that moves the path less th
 SAMPLE_FRAMES = 12  # frames on which a finding's path shift is measured (rest frame + frames over the run)
 MARKER_OFF = 3e-3  # m: a marker whose centre the others place further off is named (clean clip: <= 1.2 mm)
 MARKER_DROP = 0.5  # a marker whose removal cuts the pose's rms by this factor is left out of the pose
+GREEDY_MAX = 12  # up to this many markers every one is tried out of the pose; beyond, the worst under the pose
 GEOM_OFF = 3e-3  # m: a target's place along the axle off by more than this is named (shipped clip: 1.5 mm)
 HEIGHT_SCALE = 0.004  # the cards' spacing along the axle scaled by more than this: heights (clean: < 0.1 %)
 ACC_MAX = G0  # m/s^2: no incline accelerates an object from rest faster than g
@@ -134,9 +135,10 @@ def _finding(check: str, message: str, shift: float) -> Finding | None:
 def _median_corners(dets: Sequence[Detections], rig: Rig) -> dict[int, np.ndarray]:
     """Each platform marker's corners (4, 2), the median over the frames that show four markers or more (a fixed
     camera: one view, its noise averaged)."""
+    ok = [d for d in dets if np.isin(d.ids, rig.marker_ids).sum() >= 4]
     out = {}
     for m in rig.markers:
-        cs = [d.find(m.id) for d in dets if d.find(m.id) is not None and np.isin(rig.marker_ids, d.ids).sum() >= 4]
+        cs = [c for c in (d.find(m.id) for d in ok) if c is not None]
         if cs:
             out[m.id] = np.median(np.array(cs), axis=0)
     return out
@@ -154,16 +156,24 @@ def _pose(markers, corners, cam):
 
 def _consistent(markers, corners, cam):
     """The markers that agree with one another: the pose of all of them, then, while leaving one out cuts the
-    rms by ``MARKER_DROP`` or more (and three stay: twelve corners give a pose), the worst left out."""
+    rms by ``MARKER_DROP`` or more (and three stay: twelve corners give a pose), the worst left out (the one whose
+    removal helps most; over ``GREEDY_MAX`` markers, the one worst under the current pose)."""
     keep = list(markers)
-    rms = _pose(keep, corners, cam)[2]
+    R, t, rms = _pose(keep, corners, cam)
     while len(keep) > 3:
-        trials = [(_pose([o for o in keep if o.id != m.id], corners, cam)[2], k) for k, m in enumerate(keep)]
-        best, k = min(trials)
+        if len(keep) <= GREEDY_MAX:
+            trials = [(_pose([o for o in keep if o.id != m.id], corners, cam)[2], k) for k, m in enumerate(keep)]
+            best, k = min(trials)
+        else:  # many markers: the one worst under the pose of all, one solve a step (886 markers: not 886^2)
+            err = [
+                float(np.sqrt(np.mean(np.sum((project(m.corners(), cam, R, t) - corners[m.id]) ** 2, 1)))) for m in keep
+            ]
+            k = int(np.argmax(err))
+            best = _pose([o for i, o in enumerate(keep) if i != k], corners, cam)[2]
         if best > MARKER_DROP * rms:
             break
         keep.pop(k)
-        rms = best
+        R, t, rms = _pose(keep, corners, cam)
     return keep
 
 
