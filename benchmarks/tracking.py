@@ -348,6 +348,7 @@ def main(argv=None) -> int:
                 "rms_mm": float(np.sqrt(np.mean(err**2)) * 1e3),
                 "rms_heading_deg": float(np.degrees(np.sqrt(np.mean(dh**2)))),
                 "release_error_ms": float((tr.t_release - (-gt.t[0] + 0.0)) * 1e3) if gt.t[0] < 0 else None,
+                "flags": [f.message for f in tr.findings],  # the tracker's checks (issue 29): a clean clip has none
             }
             if not args.no_fit:
                 csv = tmp / f"run{i}.csv"
