@@ -449,3 +449,14 @@ def test_flags_reach_the_fit_report(tmp_path):
     d = types.SimpleNamespace(kind="trajectory", data=types.SimpleNamespace(source=str(csv)))
     lines = _tracking_flags(types.SimpleNamespace(problem=types.SimpleNamespace(datasets=[d])))
     assert "- tracking flag (run.csv): times: 1 gap(s) in the time stamps" in lines
+
+
+@pytest.mark.slow
+def test_a_moving_camera_tracked_per_frame_is_not_refused(clip):
+    """--per-frame: the checks that need a fixed camera stand aside, the others compare per-frame paths."""
+    rig, cam, dets, _ = clip
+    R2, t2 = look_at((-0.75, -0.55, 0.85), rig.pose.look_at)
+    moved, _ = _synthetic_clip(rig, cam, R2, t2, n=36, noise_px=0.05, seed=3)
+    both = dets[:18] + moved[18:]
+    tr = track(both, rig, cam, "clip", per_frame=True)
+    assert tr.camera.moving and checks.check(both, tr, rig, cam) == ()

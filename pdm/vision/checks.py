@@ -94,13 +94,13 @@ def _sample(dets: Sequence[Detections], tr: Track, rig: Rig) -> np.ndarray:
     return np.array(([rest[-1]] if rest else []) + [int(i) for i in run if not rest or i != rest[-1]])
 
 
-def _path(dets, idx, rig: Rig, cam: CameraModel, source: str) -> np.ndarray:
+def _path(dets, idx, rig: Rig, cam: CameraModel, source: str, per_frame: bool = False) -> np.ndarray:
     """The small wheel's centre (k, 2) [m] at frames ``idx`` tracked with ``rig`` and ``cam`` (the pose pooled
-    over the whole clip), counted from the first of them; NaN rows where a frame gives none."""
+    over the whole clip, or per frame), counted from the first of them; NaN rows where a frame gives none."""
     from ..core.errors import ConfigError
 
     try:
-        fit = camera_pose(dets, rig, cam, source, per_frame=False)
+        fit = camera_pose(dets, rig, cam, source, per_frame=per_frame)
     except ConfigError:
         return np.full((len(idx), 2), np.nan)
     alpha = _axle_tilt(rig)
@@ -113,12 +113,15 @@ def _path(dets, idx, rig: Rig, cam: CameraModel, source: str) -> np.ndarray:
     return out - out[0]
 
 
-def path_shift(dets, idx, a: tuple[Rig, CameraModel], b: tuple[Rig, CameraModel], source: str = "") -> float:
+def path_shift(
+    dets, idx, a: tuple[Rig, CameraModel], b: tuple[Rig, CameraModel], source: str = "", per_frame: bool = False
+) -> float:
     """The largest difference [m] between the paths (counted from the first frame of ``idx``) tracked with rig and
-    camera ``a`` and with ``b`` over frames ``idx``: how far a finding moves the result."""
-    d = np.linalg.norm(_path(dets, idx, *a, source) - _path(dets, idx, *b, source), axis=1)
+    camera ``a`` and with ``b`` over frames ``idx``: how far a finding moves the result (NaN: no frame to compare,
+    no finding)."""
+    d = np.linalg.norm(_path(dets, idx, *a, source, per_frame) - _path(dets, idx, *b, source, per_frame), axis=1)
     d = d[np.isfinite(d)]
-    return float(d.max()) if d.size else float("inf")
+    return float(d.max()) if d.size else float("nan")
 
 
 def _finding(check: str, message: str, shift: float) -> Finding | None:
@@ -401,7 +404,7 @@ def check_geometry(dets, tr: Track, rig: Rig, cam: CameraModel, source: str = ""
         msg = f"target {tgt.id} offset: the clip puts it {_mm(off)} from its wheel's centre, the rig says {_mm(tgt.offset)}"
     if ambiguous:
         msg += " (two targets only: axle_length, an offset or the heights could be the cause)"
-    shift = path_shift(dets, _sample(dets, tr, rig), (rig, cam), (fixed, cam), source)
+    shift = path_shift(dets, _sample(dets, tr, rig), (rig, cam), (fixed, cam), source, tr.camera.per_frame)
     f = _finding("geometry", msg, shift)
     return [f] if f else []
 
