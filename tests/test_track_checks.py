@@ -460,3 +460,23 @@ def test_a_moving_camera_tracked_per_frame_is_not_refused(clip):
     both = dets[:18] + moved[18:]
     tr = track(both, rig, cam, "clip", per_frame=True)
     assert tr.camera.moving and checks.check(both, tr, rig, cam) == ()
+
+
+def test_the_clean_benchmark_clips_quoted_are_their_record():
+    """benchmarks/README.md: 6 of the 30-clip benchmark's clips tracked with the checks, none refused, none flagged
+    (benchmarks/records/tracking_checks_clean6.jsonl)."""
+    import json
+    import re
+
+    recs = [
+        json.loads(x)
+        for x in (ROOT / "benchmarks" / "records" / "tracking_checks_clean6.jsonl").read_text().splitlines()
+    ]
+    assert len(recs) == 6 and all("error" not in r and r["flags"] == [] for r in recs)
+    rms = [r["rms_mm"] for r in recs]
+    cam = [r["camera"] for r in recs]
+    bench = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text())
+    assert "**none refused, none flagged** in 6 of 6" in bench
+    assert f"tracked at {min(rms):.2f}-{max(rms):.2f} mm rms" in bench
+    el = [c["elevation_deg"] for c in cam]
+    assert f"{min(el):.0f}-{max(el):.0f} deg elevation" in bench
