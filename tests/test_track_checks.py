@@ -480,3 +480,17 @@ def test_the_clean_benchmark_clips_quoted_are_their_record():
     assert f"tracked at {min(rms):.2f}-{max(rms):.2f} mm rms" in bench
     el = [c["elevation_deg"] for c in cam]
     assert f"{min(el):.0f}-{max(el):.0f} deg elevation" in bench
+
+
+@pytest.mark.slow
+def test_refine_intrinsics_recovers_the_focal_length(clip):
+    """--refine-intrinsics: a rig at fovy 45 deg for a 40 deg clip gets the clip's focal length back from the
+    platform (k1 kept: not told apart from the rig's), stated as a flag; too few markers refused."""
+    rig, cam, dets, _ = clip
+    wrong = intrinsics_from_fov(1280, 720, np.radians(45))
+    est, flag = checks.refine_intrinsics(dets, rig, wrong, "clip")
+    assert abs(est.K[0, 0] / cam.K[0, 0] - 1) < 0.002 and est.dist[0] == 0.0
+    assert not flag.refuse and "intrinsics refined from the platform" in flag.message and "k1 the rig's" in flag.message
+    few = rig._replace(markers=rig.markers[:3] + tuple(m._replace(id=40 + k) for k, m in enumerate(rig.markers[3:])))
+    with pytest.raises(ConfigError, match="needs four platform markers"):
+        checks.refine_intrinsics(dets, few, wrong, "clip")

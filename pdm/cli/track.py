@@ -23,6 +23,11 @@ def register(sub):
     p.add_argument("--marker", default="22 mm", help="--calibrate: marker side (default '22 mm')")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="--calibrate: ArUco dictionary (default DICT_4X4_50)")
     p.add_argument("--per-frame", action="store_true", help="a moving camera: solve its pose in every frame")
+    p.add_argument(
+        "--refine-intrinsics",
+        action="store_true",
+        help="estimate the focal length and k1 from the platform markers instead of the rig's (stated as a flag)",
+    )
     p.add_argument("--overlay", metavar="FILE.png|mp4", help="the tracking drawn on the clip (PNG: the middle frame)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object")
     p.add_argument("--overwrite", action="store_true", help="replace an output file pdm-sim did not write")
@@ -82,7 +87,9 @@ def cmd_track(args) -> int:
         # never the input clip, --overwrite or not (it would be replaced by what is drawn from it)
         if out and (Path(out).resolve() == clip or (Path(out).exists() and Path(out).samefile(args.video))):
             raise UsageError(f"{name}: {out}: is the input clip; give another file")
-    tr = track_file(args.video, args.rig, args.per_frame, progress=not args.json)
+    tr = track_file(
+        args.video, args.rig, args.per_frame, progress=not args.json, refine_intrinsics=args.refine_intrinsics
+    )
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
     atomic_write(args.out, tracked_csv(tr, args.video, args.rig))

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.units import display
-from ..vision.checks import check
+from ..vision.checks import check, refine_intrinsics
 from ..vision.detect import detect, detect_near, make_detector, merge
 from ..vision.track import Track, track
 from .rig import load_rig
@@ -113,8 +113,12 @@ def tracked_flags(csv_path: str | Path) -> list[str]:
 _CACHE: dict[tuple, Track] = {}  # the last clip tracked in this process (a fit's report draws it again)
 
 
-def track_file(video: str, rig_path: str, per_frame: bool = False, progress: bool = True) -> Track:
-    """Decode, detect and track one clip (every check before the work where possible). The last result is kept
+def track_file(
+    video: str, rig_path: str, per_frame: bool = False, progress: bool = True, refine_intrinsics: bool = False
+) -> Track:
+    """Decode, detect and track one clip (every check before the work where possible; ``refine_intrinsics``: the
+    focal length and k1 from the platform instead of the rig's, :func:`pdm.vision.checks.refine_intrinsics`, stated
+    as a flag). The last result is kept
     for the same files (paths, sizes and modification times) in this process: ``fit --video`` tracks, fits and
     then draws the clip with the fitted path without tracking it twice."""
 
@@ -123,23 +127,27 @@ def track_file(video: str, rig_path: str, per_frame: bool = False, progress: boo
         return (str(Path(f).resolve()), st.st_size, st.st_mtime_ns)
 
     try:
-        key = (stamp(video), stamp(rig_path), per_frame)
+        key = (stamp(video), stamp(rig_path), per_frame, refine_intrinsics)
     except OSError:
         key = None  # a missing file: the checks below say so
     if key is not None and key in _CACHE:
         return _CACHE[key]
-    tr = _track_file(video, rig_path, per_frame, progress)
+    tr = _track_file(video, rig_path, per_frame, progress, refine_intrinsics)
     if key is not None:
         _CACHE.clear()
         _CACHE[key] = tr
     return tr
 
 
-def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool) -> Track:
+def _track_file(video: str, rig_path: str, per_frame: bool, progress: bool, refine: bool = False) -> Track:
     rig = load_rig(rig_path)
     dets, diffs = detect_clip(video, rig, rig_path, progress)
+    refined = ()
+    if refine:
+        cam, flag = refine_intrinsics(dets, rig, rig.camera, str(video))
+        rig, refined = rig._replace(camera=cam), (flag,)
     tr = track(dets, rig, rig.camera, str(video), per_frame)
-    found = check(dets, tr, rig, rig.camera, diffs, str(video))
+    found = refined + check(dets, tr, rig, rig.camera, diffs, str(video))
     refused = next((f for f in found if f.refuse), None)
     if refused is not None:
         raise ConfigError(str(video), f"{len(dets)} frames", refused.message)

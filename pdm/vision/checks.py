@@ -45,6 +45,7 @@ __all__ = [
     "check_times",
     "distortion_problem",
     "path_shift",
+    "refine_intrinsics",
 ]
 
 ACCURACY = 1e-3  # m: the tracking's stated accuracy; a check whose finding moves the path more than this refuses
@@ -228,37 +229,37 @@ def _scaled(cam: CameraModel, s: float, k1: float) -> CameraModel:
     return cam._replace(K=K, dist=d)
 
 
-def _refit(markers, corners, cam: CameraModel):
+def _refit(markers, corners, cam: CameraModel, fix_k1: bool = False):
     """(focal scale s, k1, their sigmas, rms px) from the platform's median corners: the pose, a common scale on
-    fx and fy and k1 free (the principal point and the other distortion terms the rig's; one view of a plane fixes
-    no more), by least squares from k1 = the rig's and from 0, the better kept."""
+    fx and fy and k1 free (``fix_k1``: the rig's, sigma 0; the principal point and the other distortion terms the
+    rig's: one view of a plane fixes no more), by least squares from k1 = the rig's and from 0, the better kept."""
     from scipy.optimize import least_squares
 
     obj = np.concatenate([m.corners() for m in markers])
     img = np.concatenate([corners[m.id] for m in markers])
+    k1_rig = float(cam.dist[0])
 
     def resid(x):
-        c = _scaled(cam, np.exp(x[6]), x[7])
+        c = _scaled(cam, np.exp(x[6]), k1_rig if fix_k1 else x[7])
         uv, _ = cv2.projectPoints(obj.reshape(-1, 1, 3), x[:3], x[3:6], c.K, c.dist)
         return (uv.reshape(-1, 2) - img).ravel()
 
     best = None
-    for k1 in {float(cam.dist[0]), 0.0}:
-        c0 = _scaled(cam, 1.0, k1)
-        R, t, _ = _pose(markers, corners, c0)
-        x0 = np.concatenate([cv2.Rodrigues(R)[0].ravel(), t, [0.0, k1]])
+    for k1 in {k1_rig} if fix_k1 else {k1_rig, 0.0}:
+        R, t, _ = _pose(markers, corners, _scaled(cam, 1.0, k1))
+        x0 = np.concatenate([cv2.Rodrigues(R)[0].ravel(), t, [0.0] if fix_k1 else [0.0, k1]])
         sol = least_squares(resid, x0, method="lm", x_scale="jac")
         if best is None or sol.cost < best.cost:
             best = sol
     J = best.jac
-    dof = max(J.shape[0] - J.shape[1], 1)
-    s2 = 2 * best.cost / dof
+    s2 = 2 * best.cost / max(J.shape[0] - J.shape[1], 1)
     try:
-        cov = np.linalg.inv(J.T @ J) * s2
-        sd = np.sqrt(np.abs(np.diag(cov)))
+        sd = np.sqrt(np.abs(np.diag(np.linalg.inv(J.T @ J) * s2)))
     except np.linalg.LinAlgError:
-        sd = np.full(8, np.inf)
-    return float(np.exp(best.x[6])), float(best.x[7]), float(sd[6]), float(sd[7]), float(np.sqrt(s2 / 2))
+        sd = np.full(J.shape[1], np.inf)
+    k1 = k1_rig if fix_k1 else float(best.x[7])
+    sd_k1 = 0.0 if fix_k1 else float(sd[7])
+    return float(np.exp(best.x[6])), k1, float(sd[6]), sd_k1, float(np.sqrt(s2 / 2))
 
 
 def check_intrinsics(dets, tr: Track, rig: Rig, cam: CameraModel, source: str = "") -> list[Finding]:
@@ -285,6 +286,47 @@ def check_intrinsics(dets, tr: Track, rig: Rig, cam: CameraModel, source: str = 
     )
     f = _finding("intrinsics", msg, shift)
     return [f] if f else []
+
+
+REFINE_MAX_SD = 0.01  # the refined focal length's sigma / f above this: the platform does not determine it
+
+
+def refine_intrinsics(dets, rig: Rig, cam: CameraModel, source: str = "") -> tuple[CameraModel, Finding]:
+    """``--refine-intrinsics``: the camera with the focal scale and k1 the platform's corners give
+    (:func:`_refit`, from the markers that agree with one another; k1 only where it differs from the rig's by
+    more than 3 sigma, else the rig's, the scale alone), and the flag stating them and how well they are
+    determined. Raises ConfigError (one line) with fewer than four markers in view or a focal length
+    determined worse than ``REFINE_MAX_SD``."""
+    from ..core.errors import ConfigError
+
+    corners = _median_corners(dets, rig)
+    ms = [m for m in rig.markers if m.id in corners]
+    if len(ms) < 4:
+        raise ConfigError(source, f"{len(ms)} markers", "--refine-intrinsics needs four platform markers in view")
+    if len(ms) >= 5:
+        ms = _consistent(ms, corners, cam)
+    s, k1, sd_s, sd_k1, rms = _refit(ms, corners, cam)
+    if not abs(k1 - float(cam.dist[0])) > 3 * sd_k1:  # k1 not told apart from the rig's: keep it, the scale alone
+        s, k1, sd_s, sd_k1, rms = _refit(ms, corners, cam, fix_k1=True)
+    if not sd_s <= REFINE_MAX_SD:
+        raise ConfigError(
+            source,
+            f"{len(ms)} markers",
+            f"--refine-intrinsics: the platform does not determine the focal length (+/- {100 * sd_s:.1f} %, more "
+            f"than {100 * REFINE_MAX_SD:g} %): calibrate the camera (pdm-sim track --calibrate)",
+        )
+    est = _scaled(cam, s, k1)
+    msg = (
+        f"intrinsics refined from the platform ({len(ms)} markers, {rms:.2f} px rms): fx {est.K[0, 0]:.1f}, fy "
+        f"{est.K[1, 1]:.1f} px (+/- {100 * sd_s:.2f} %; the rig's {cam.K[0, 0]:.1f}, {cam.K[1, 1]:.1f}), "
+        + (
+            f"k1 the rig's {k1:+.4f} (the platform does not tell it apart)"
+            if sd_k1 == 0.0
+            else f"k1 {k1:+.4f} (+/- {sd_k1:.4f}; the rig's {float(cam.dist[0]):+.4f})"
+        )
+        + "; the principal point and the other terms the rig's"
+    )
+    return est, Finding("intrinsics", msg, False)
 
 
 def distortion_problem(cam: CameraModel) -> str | None:
