@@ -210,6 +210,20 @@ def main(argv=None) -> int:
         out, msg, _ = _outcome(lambda: list(read_frames(photos)) and clean)
         records.append({"row": "times_ms_no_unit", "what": "times.csv in ms under a header `t` without unit",
                         "outcome": out, "message": msg, "path_rms_mm": None, "path_max_mm": None})  # fmt: skip
+    # --refine-intrinsics on the two wrong cameras: the refined camera and the path against the clean run's
+    from pdm.vision.checks import refine_intrinsics
+
+    refine = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("fovy_45", "k1_-0.3"):
+            f = Path(tmp) / f"{name}.yaml"
+            f.write_text(RIG_ROWS[name][1](RIG.read_text()))
+            wrong = load_rig(f)
+            est, flag = refine_intrinsics(dets, wrong, wrong.camera, str(CLIP))
+            tr = track(dets, wrong._replace(camera=est), est, str(CLIP))
+            rms, mx = _error(tr, clean)
+            refine[name] = {"fx": float(est.K[0, 0]), "k1": float(est.dist[0]), "flag": flag.message,
+                            "path_rms_mm": rms, "path_max_mm": mx}  # fmt: skip
     # the renderer asked for a camera it cannot draw
     params = load_config(ROOT / "configs" / "paper_basic.yaml")
     cam = rig.camera
@@ -240,6 +254,7 @@ def main(argv=None) -> int:
         "check_share": check_s / (detect_s + track_s + check_s),
         "frames_per_s_with_checks": len(dets) / (detect_s + track_s + check_s),
         "clean_measures": noise,
+        "refine_intrinsics": refine,
     }
     if args.json:
         print(json.dumps({"records": records, "summary": summary, "machine": machine()}))

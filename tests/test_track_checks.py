@@ -425,6 +425,14 @@ def test_the_fault_table_quoted_is_its_record():
         f"{s['refused']} of {s['rows']} refused",
     ):
         assert quoted in doc, quoted
+    rf = s["refine_intrinsics"]
+    for quoted in (
+        f"fx {rf['fovy_45']['fx']:.1f} px +/- ",
+        f"the path {rf['fovy_45']['path_rms_mm']:.2f} mm rms from the clean run's",
+        f"k1 is refined to {rf['k1_-0.3']['k1']:.3f}",
+        f"the path is {rf['k1_-0.3']['path_rms_mm']:.2f} mm rms from the clean run's",
+    ):
+        assert quoted in doc, quoted
     for name, value in (("MARKER_OFF", "3 mm"), ("GEOM_OFF", "3 mm"), ("HEIGHT_SCALE", "0.4 %"), ("ACCURACY", "1 mm")):
         assert f"{value} (`{name}`)" in doc or f"**{value}** (the tracking's stated accuracy, `{name}`)" in doc, name
     assert checks.MARKER_OFF == 3e-3 and checks.GEOM_OFF == 3e-3 and checks.HEIGHT_SCALE == 0.004
@@ -478,6 +486,8 @@ def test_the_clean_benchmark_clips_quoted_are_their_record():
     bench = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text())
     assert "**none refused, none flagged** in 6 of 6" in bench
     assert f"tracked at {min(rms):.2f}-{max(rms):.2f} mm rms" in bench
+    before = [json.loads(x) for x in (ROOT / "benchmarks" / "tracking_riders_30.jsonl").read_text().splitlines()][:6]
+    assert [round(b["rms_mm"], 6) for b in before] == [round(r, 6) for r in rms]  # "as before the checks"
     el = [c["elevation_deg"] for c in cam]
     assert f"{min(el):.0f}-{max(el):.0f} deg elevation" in bench
 
