@@ -504,3 +504,27 @@ def test_refine_intrinsics_recovers_the_focal_length(clip):
     few = rig._replace(markers=rig.markers[:3] + tuple(m._replace(id=40 + k) for k, m in enumerate(rig.markers[3:])))
     with pytest.raises(ConfigError, match="needs four platform markers"):
         checks.refine_intrinsics(dets, few, wrong, "clip")
+
+
+@settings(derandomize=True, max_examples=40, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(
+    axle=st.floats(0.0005, 12.0, allow_nan=False),
+    inner=st.floats(0.0, 1.2, allow_nan=False),
+    lead=st.one_of(st.floats(-5.0, 1e7, allow_nan=False), st.just(float("nan"))),
+)
+def test_rig_geometry_reader_never_crashes(tmp_path, axle, inner, lead):
+    """Any axle_length, inner card offset and lead-in in a rig file: a Rig whose inner cards sit between the
+    wheels and whose lead-in is at most 60 s, or one ConfigError line naming the file."""
+    f = tmp_path / "rig.yaml"
+    text = RIG.read_text().replace("axle_length: 213 mm", f"axle_length: {axle * 1e3!r} mm")
+    text = text.replace("offset: 53 mm", f"offset: {inner * 1e3!r} mm").replace(
+        "lead_in: 0.3 s", f"lead_in: {lead!r} s"
+    )
+    try:
+        rig = load_rig(f)
+    except ConfigError as e:
+        assert "\n" not in str(e) and "rig.yaml" in str(e)
+    else:
+        assert all(t.offset < rig.axle_length for t in rig.targets if t.face == "inner")
+        assert 0 <= rig.render.lead_in <= 60
