@@ -23,6 +23,11 @@ def register(sub):
     p.add_argument("--marker", default="22 mm", help="--calibrate: marker side (default '22 mm')")
     p.add_argument("--dictionary", default="DICT_4X4_50", help="--calibrate: ArUco dictionary (default DICT_4X4_50)")
     p.add_argument("--per-frame", action="store_true", help="a moving camera: solve its pose in every frame")
+    p.add_argument(
+        "--refine-intrinsics",
+        action="store_true",
+        help="estimate the focal length and k1 from the platform markers instead of the rig's (stated as a flag)",
+    )
     p.add_argument("--overlay", metavar="FILE.png|mp4", help="the tracking drawn on the clip (PNG: the middle frame)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object")
     p.add_argument("--overwrite", action="store_true", help="replace an output file pdm-sim did not write")
@@ -51,7 +56,7 @@ def cmd_calibrate(args) -> int:
     except KeyError:
         raise ConfigError("--dictionary", args.dictionary, "is not a cv2.aruco dictionary (e.g. DICT_4X4_50)") from None
     board = Board((int(cols), int(rows)), square, marker, args.dictionary)
-    cal = calibrate((g for _t, g in read_frames(args.calibrate)), board, args.calibrate)
+    cal = calibrate((g for _t, g in read_frames(args.calibrate, timed=False)), board, args.calibrate)
     atomic_write(args.out, camera_yaml(cal.camera, cal.rms))
     K = cal.camera.K
     print(
@@ -75,10 +80,21 @@ def cmd_track(args) -> int:
         raise UsageError("track: give VIDEO and --rig RIG.yaml (or --calibrate BOARD.mp4)")
     check_output_path(args.out, (".csv",), "--out", args.overwrite)
     check_output_path(args.overlay, (".png", ".mp4"), "--overlay", args.overwrite)
-    tr = track_file(args.video, args.rig, args.per_frame, progress=not args.json)
+    from pathlib import Path
+
+    clip = Path(args.video).resolve()
+    for name, out in (("--out", args.out), ("--overlay", args.overlay)):
+        # never the input clip, --overwrite or not (it would be replaced by what is drawn from it)
+        if out and (Path(out).resolve() == clip or (Path(out).exists() and Path(out).samefile(args.video))):
+            raise UsageError(f"{name}: {out}: is the input clip; give another file")
+    tr = track_file(
+        args.video, args.rig, args.per_frame, progress=not args.json, refine_intrinsics=args.refine_intrinsics
+    )
     if len(tr.t) < 10:
         raise UsageError(f"track: {args.video}: only {len(tr.t)} frames tracked; the fit needs at least 10")
     atomic_write(args.out, tracked_csv(tr, args.video, args.rig))
+    for f in tr.findings:
+        print(f"pdm-sim track: flag: {f.message}", file=sys.stderr)
     after = tr.frames - int(tr.frame.min())  # frames from the release on
     if len(tr.t) < 0.5 * after:
         print(
@@ -105,6 +121,7 @@ def cmd_track(args) -> int:
         "camera_rms_px": float(np.nanmedian(tr.camera.rms)),
         "sigma_xy_median": float(np.median(tr.sigma_xy)),
         "out": args.out,
+        "flags": [f.message for f in tr.findings],
     }
     if args.json:
         print(json.dumps(summary, allow_nan=False))

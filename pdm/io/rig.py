@@ -13,6 +13,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.units import parse_quantity
+from ..vision.checks import distortion_problem
 from ..vision.detect import aruco_dictionary
 from ..vision.rig import CameraModel, CameraPose, Marker, RenderSettings, Rig, Target, intrinsics_from_fov
 from .files import read_yaml
@@ -94,6 +95,9 @@ def _camera(d, where, base: Path) -> tuple[CameraModel | None, CameraPose | None
         coeffs = np.zeros(5)
         coeffs[: len(dist)] = [_num(x, f"{where}.distortion[{i}]", -100, 100) for i, x in enumerate(dist)]
         cam = cam._replace(dist=coeffs)
+        why = distortion_problem(cam)
+        if why is not None:
+            raise ConfigError(f"{where}.distortion", dist, why)
     return cam, pose
 
 
@@ -127,12 +131,22 @@ def camera_yaml(cam: CameraModel, rms: float | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+MAX_LEAD_IN = 60.0  # s of rest before the release in a rendered clip (1e6 s would be 3e7 frames)
+
+
+def _lead_in(v, where) -> float:
+    t = parse_quantity(v, "time", where)
+    if not 0 <= t <= MAX_LEAD_IN:
+        raise ConfigError(where, v, f"must be from 0 to {MAX_LEAD_IN:g} s")
+    return t
+
+
 def _render(d, where) -> RenderSettings:
     _keys(d, ("fps", "lead_in", "noise", "blur", "light", "crf"), (), where)
     r = RenderSettings()
     return RenderSettings(
         fps=_num(d.get("fps", r.fps), f"{where}.fps", 1, 240),
-        lead_in=parse_quantity(d["lead_in"], "time", f"{where}.lead_in") if "lead_in" in d else r.lead_in,
+        lead_in=_lead_in(d["lead_in"], f"{where}.lead_in") if "lead_in" in d else r.lead_in,
         noise=_num(d.get("noise", r.noise), f"{where}.noise", 0, 50),
         blur=_int(d.get("blur", r.blur), f"{where}.blur", 1, 16),
         light=_num(d.get("light", r.light), f"{where}.light", 0.05, 1.0),
@@ -229,6 +243,14 @@ def load_rig(path: str | Path) -> Rig:
                 f"{w}.lift", tdoc.get("lift", "0"), "an inner rider rests on its bearing above the axle: 0 to 100 mm"
             )
         targets.append(Target(i, size, str(tdoc["wheel"]), height, offset, str(face), str(mount), lift))
+    for k, t in enumerate(targets):
+        if t.face == "inner" and t.offset >= axle:
+            raise ConfigError(
+                f"{f} targets[{k}].offset",
+                f"{t.offset * 1e3:.4g} mm",
+                f"an inner target sits between the wheels: less than axle_length ({axle * 1e3:.4g} mm) from its "
+                "wheel's centre",
+            )
     cam, pose = _camera(doc.get("camera", {}) or {}, f"{f} camera", path.parent)
     render = _render(doc.get("render", {}) or {}, f"{f} render")
     return Rig(str(name), tuple(markers), tuple(targets), axle, cam, pose, render, str(path))
