@@ -486,7 +486,9 @@ def test_the_clean_benchmark_clips_quoted_are_their_record():
     bench = re.sub(r"\s+", " ", (ROOT / "benchmarks" / "README.md").read_text())
     assert "**none refused, none flagged** in 6 of 6" in bench
     assert f"tracked at {min(rms):.2f}-{max(rms):.2f} mm rms" in bench
-    before = [json.loads(x) for x in (ROOT / "benchmarks" / "records" / "tracking_riders_30.jsonl").read_text().splitlines()][:6]
+    before = [
+        json.loads(x) for x in (ROOT / "benchmarks" / "records" / "tracking_riders_30.jsonl").read_text().splitlines()
+    ][:6]
     assert np.allclose([b["rms_mm"] for b in before], rms, rtol=1e-4)  # "as before the checks"
     el = [c["elevation_deg"] for c in cam]
     assert f"{min(el):.0f}-{max(el):.0f} deg elevation" in bench
