@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import ConfigError
-from .geometry import tilt_angle
+from .geometry import path_radius, tilt_angle
 from .params import ObjectParams, _concrete_scalar, _pytree
 
 __all__ = [
@@ -162,18 +162,28 @@ class Vehicle:
     collars: tuple = ()
     payloads: tuple = ()
     apex_tolerance: Any = APEX_TOLERANCE
+    #: the reference wheel's eq. (7) radius [m]; None: its touching rim centre's distance from A on the surface,
+    #: (s - b/2) cos(alpha). :func:`from_object` passes the paper's r_s L0 / (r_b - r_s), equal to 1e-12 relative
+    #: (checked) but computed as today, so that the paper's object keeps its R to the last bit.
+    path_radius: Any = None
+    #: the wheel the path metrics follow (None: the smallest radius, the first of equals -- set at construction)
+    reference_wheel: int | None = _static(None)
 
     def __post_init__(self):
         for name in ("wheels", "axles", "collars", "payloads"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.reference_wheel is None and self.wheels and _concrete(self):
+            radii = [float(np.asarray(w.radius)) for w in self.wheels]
+            object.__setattr__(self, "reference_wheel", int(np.argmin(radii)))
         _validate(self)
 
     @property
     def reference(self) -> int:
         """Index of the wheel whose centre the path metrics follow: the smallest radius (the first of equals) --
-        the paper's small wheel."""
-        radii = [float(np.asarray(w.radius)) for w in self.wheels]
-        return int(np.argmin(radii))
+        the paper's small wheel -- unless ``reference_wheel`` names one (needed under tracing)."""
+        if self.reference_wheel is None:
+            raise ValueError("a vehicle built from tracers needs reference_wheel")
+        return self.reference_wheel
 
 
 # ------------------------------------------------------------------------------------------------ validity rules
@@ -308,6 +318,15 @@ def _validate(v: Vehicle):
         for i in range(len(v.wheels)):
             if _inside_cylinder(points, *_wheel_geometry(v, i)).any():
                 raise ConfigError(f"vehicle.payloads[{j}]", cog.tolist(), f"is inside vehicle.wheels[{i}]")
+    if v.reference_wheel is not None and not 0 <= v.reference_wheel < len(v.wheels):
+        raise ConfigError("vehicle.reference_wheel", v.reference_wheel, f"must name a wheel (0 to {len(v.wheels) - 1})")
+    if v.path_radius is not None and v.reference_wheel is not None:
+        w = v.wheels[v.reference_wheel]
+        own = (float(w.position) - 0.5 * float(w.width)) * math.cos(float(v.axles[w.axle].tilt))
+        if not abs(float(v.path_radius) - own) <= 1e-9 * own:
+            raise ConfigError(
+                "vehicle.path_radius", float(v.path_radius), f"must equal the reference wheel's {own!r} m (eq. 7)"
+            )
     tol = float(v.apex_tolerance)
     if not tol > 0:
         raise ConfigError("vehicle.apex_tolerance", tol, "must be positive")
@@ -358,7 +377,8 @@ def from_object(obj: ObjectParams) -> Vehicle:
     s_b = s_s + L
     wheels = (Wheel(obj.r_small, b, s_s, obj.density, 0), Wheel(obj.r_big, b, s_b, obj.density, 0))
     collars = (Collar(obj.axle_mass, s_s + 0.5 * L, obj.axle_radius, L - b, 0),)
-    return Vehicle(wheels, (Axle(jnp.zeros_like(alpha), alpha),), collars, ())
+    axles = (Axle(jnp.zeros_like(alpha), alpha),)
+    return Vehicle(wheels, axles, collars, (), path_radius=path_radius(obj), reference_wheel=0)
 
 
 # ------------------------------------------------------------------------------------------------ composite

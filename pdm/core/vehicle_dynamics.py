@@ -106,7 +106,7 @@ def dynamics(v: Vehicle, slope) -> VehicleDynamics:
     w = v.wheels[i]
     ax = v.axles[w.axle]
     ca = jnp.cos(ax.tilt)
-    R = (w.position - 0.5 * w.width) * ca
+    R = (w.position - 0.5 * w.width) * ca if v.path_radius is None else v.path_radius
     return VehicleDynamics(M, J, G, G_y, R, w.position * ca, w.position * ax.direction(), c.cog, beta, d_x, d_y)
 
 
