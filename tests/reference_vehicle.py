@@ -128,3 +128,29 @@ class Body:
         P = start * (1 - R / u)
         pts = np.stack([(_rot([0, 0, 1], th) @ (s * a))[:2] for th in np.atleast_1d(theta)])
         return R, np.linalg.norm(pts - P, axis=1)
+
+
+def moment_residual(body, beta, theta, theta_dot, theta_ddot, points, loads, h=1e-6):
+    """Newton-Euler about A in the surface frame with the oracle's own moment of momentum
+    H = sum m r_G x (omega x r_G) + I_G(theta) omega of the rotated parts (dH/dt = dH/dtheta theta' + H(theta, 1)
+    theta'', H linear in theta'): sum p_i x N_i n + r_G x M g - dH/dt and sum N_i - M g cos(beta), for the loads
+    ``loads`` at the chassis-frame contact ``points`` (n, 3). Returns (moment residual (3,), force residual)."""
+
+    def H(th, thd):
+        out = np.zeros(3)
+        for m, cog, I_G, k in body.parts:
+            Rm = body._pose(th, k)
+            r = Rm @ cog
+            om = body._rate(th, k) * thd
+            out += m * np.cross(r, np.cross(om, r)) + (Rm @ I_G @ Rm.T) @ om
+        return out
+
+    dH = (H(theta + h, theta_dot) - H(theta - h, theta_dot)) / (2 * h) * theta_dot + H(theta, 1.0) * theta_ddot
+    g = G0 * np.array([0.0, np.sin(beta), -np.cos(beta)])
+    Rz = _rot([0, 0, 1], theta)
+    n = np.array([0.0, 0.0, 1.0])
+    moment = sum(np.cross(Rz @ p, N * n) for p, N in zip(points, loads))
+    M = sum(m for m, *_ in body.parts)
+    rG = sum(m * (body._pose(theta, k) @ cog) for m, cog, _, k in body.parts)
+    moment = moment + np.cross(rG, g)
+    return moment - dH, sum(loads) - M * G0 * np.cos(beta)

@@ -9,13 +9,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from reference_vehicle import Body
+from reference_vehicle import Body, moment_residual
 
 import pdm
 from pdm.core import vehicle as V
 from pdm.core import vehicle_dynamics as VD
 from pdm.core.errors import ConfigError
 from pdm.core.geometry import path_radius, tilted_geometry
+from pdm.core.rolling_dynamics import contact_forces
 from pdm.core.rolling_dynamics import dynamics as rolling_dynamics
 from pdm.models import rolling
 
@@ -69,11 +70,17 @@ def paired():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("k", METRICS)
-def test_paper_object_as_one_axle_vehicle_is_bit_identical(paired, k):
-    """Every metric of every row equal to the last bit: the composite's sums run in tilted_geometry's order, R is
-    eq. (7) itself, and the motion goes through the same motion.theta_max / swing calls on the same w(theta)."""
+def test_paper_object_as_one_axle_vehicle_matches_rolling_compiled(paired, k):
+    """Every metric of every row within the suite's few-ulp rule (conftest.ULP_RTOL, 8 ulp). The composite's sums
+    run in tilted_geometry's order, R is eq. (7) itself, and the motion goes through the same motion.theta_max /
+    swing calls on the same w(theta), so eagerly the numbers are equal to the last bit (the coefficient test
+    below); compiled, XLA fuses the two programs differently (a multiply-add contracted in one and not the
+    other). Measured (2-core AMD EPYC): 7 of 8 rows bit-identical in R, R_max, t_quarter, a0; the eighth
+    (axle_mass 0.19 kg) 1 ulp off in t_quarter and a0, traced to the total mass M differing by 1 ulp."""
+    from conftest import ULP_RTOL
+
     mv, mr = paired
-    np.testing.assert_array_equal(np.asarray(getattr(mv, k)), np.asarray(getattr(mr, k)))
+    np.testing.assert_allclose(np.asarray(getattr(mv, k)), np.asarray(getattr(mr, k)), rtol=ULP_RTOL, atol=0)
 
 
 @pytest.mark.parametrize("i", range(8))
@@ -328,3 +335,77 @@ def test_paper_object_vehicle_passes_the_rules_with_its_axle_rod():
     """The axle rod abuts both wheels' inner faces (a collar may touch a wheel, not enter it)."""
     v = V.from_object(pdm.replace(pdm.Params(), {"object.axle_mass": 0.05}).object)
     assert V.require_compatible(v) is v and v.reference == 0
+
+
+# ------------------------------------------------------------------------------------------ normal loads, tipping
+def _tricycle(payload_cog=(0.8, 0.0, 0.06)):
+    """Three wheels on three radial axles (one each, tilt 2 deg) and a 1 kg box on the chassis."""
+    tilt = math.radians(2.0)
+    axles = tuple(V.Axle(a, tilt) for a in (-0.4, 0.0, 0.4))
+    wheels = tuple(V.wheel_on_cone(r, 0.02, tilt, axle=k) for k, r in enumerate((0.03, 0.035, 0.03)))
+    box = V.Payload.box((0.1, 0.1, 0.04), payload_cog, mass=1.0)
+    return V.require_compatible(V.Vehicle(wheels, axles, (), (box,)))
+
+
+@pytest.mark.slow
+def test_normal_loads_of_the_paper_object_equal_rolling():
+    """One axle, two wheels (determinate): the loads from the chassis-frame balance equal
+    rolling_dynamics.contact_forces (another derivation: the moment about the travel direction) to 1e-10."""
+    p = pdm.Params()
+    v = V.from_object(p.object)
+    d = rolling_dynamics(p)
+    for th in (0.0, 0.7, 1.57, 2.5):
+        thd = jnp.sqrt(d.w(th))
+        cf = contact_forces(d, th, thd, d.accel(th, thd))
+        nl = VD.normal_loads(v, p.platform.slope, th, thd)
+        np.testing.assert_allclose(np.asarray(nl.N), [float(cf.N_s), float(cf.N_b)], rtol=1e-10)
+        assert nl.determinate and float(nl.margin) > 0 and not bool(nl.tips)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["tricycle", "two_axles"])
+def test_normal_loads_satisfy_newton_euler_of_the_oracle(which):
+    """The loads close the oracle's own balance of moments about A (its H from rotated parts) to 1e-9 N m and the
+    normal force balance to 1e-9 N, at several points of the swing (theta, theta' from the energy integral)."""
+    v = _tricycle() if which == "tricycle" else _two_axle_vehicle()
+    body = _oracle_body(v) if which == "two_axles" else _tricycle_body(v)
+    beta = math.radians(2.7)
+    d = VD.dynamics(v, beta)
+    P = np.asarray(VD.contact_points(v))
+    assert np.abs(P[:, 2]).max() < 1e-12
+    for th in (0.0, 0.6, 1.4, 2.2):
+        thd = float(jnp.sqrt(d.w(th)))
+        nl = VD.normal_loads(v, beta, th, thd)
+        res_m, res_f = moment_residual(body, beta, th, thd, float(d.accel(th)), P, np.asarray(nl.N))
+        assert abs(res_f) < 1e-9
+        if nl.determinate:
+            assert np.abs(res_m[:2]).max() < 1e-9, res_m
+        # the centre of pressure is the loads' resultant point (every admissible split shares it)
+        cop = (np.asarray(nl.N) @ P[:, :2]) / np.sum(np.asarray(nl.N))
+        np.testing.assert_allclose(np.asarray(nl.cop), cop, atol=1e-9)
+    assert nl.determinate == (which == "tricycle")
+
+
+def _tricycle_body(v):
+    axles = [(float(a.angle), float(a.tilt)) for a in v.axles]
+    wheels = [(float(w.radius), float(w.width), float(w.position), float(w.density), w.axle) for w in v.wheels]
+    p = v.payloads[0]
+    return Body(axles, wheels, (), [(float(p.mass), np.asarray(p.cog), np.asarray(p.inertia))])
+
+
+def test_tipping_flag():
+    """A payload hung beyond the support tips the vehicle (margin < 0, a wheel's load below zero); inside it does
+    not. One axle: a 5 kg point mass on the chassis beyond the big wheel's contact; the tricycle: its box moved
+    outside the triangle of contacts."""
+    p = pdm.Params()
+    obj = V.from_object(p.object)
+    big_s = float(obj.wheels[1].position)
+    beta = p.platform.slope
+    for x, tips in ((big_s + 0.25, True), (0.5 * (big_s + float(obj.wheels[0].position)), False)):
+        v = V.Vehicle(obj.wheels, obj.axles, obj.collars, (V.Payload.point(5.0, (x, 0.0, 0.05)),))
+        nl = VD.normal_loads(v, beta, 0.0, 0.0)
+        assert bool(nl.tips) == tips and (float(jnp.min(nl.N)) < 0) == tips
+    inside = VD.normal_loads(_tricycle(), beta, 0.0, 0.0)
+    outside = VD.normal_loads(_tricycle((0.5, 0.0, 0.06)), beta, 0.0, 0.0)
+    assert not bool(inside.tips) and float(jnp.min(inside.N)) > 0
+    assert bool(outside.tips) and float(jnp.min(outside.N)) < 0

@@ -170,3 +170,100 @@ def trajectory(v: Vehicle, slope, duration, n_frames: int = 601, substeps: int =
     t, th, thd = _motion.integrate(lambda a, b: jnp.where(d.starts(), d.accel(a), 0.0), duration, n_frames, substeps)
     energy = 0.5 * d.J * thd**2 + d.potential(th)
     return VehicleTrajectory(t, th, thd, _turn(d.ref_center, th), _turn(d.cog, th), energy)
+
+
+# ------------------------------------------------------------------------------------------------ normal loads
+class NormalLoads(NamedTuple):
+    """Normal forces of the surface on the wheels at one instant, and how far the vehicle is from tipping.
+
+    ``N`` (n_wheels,) [N]: exact where the loads are statically determinate (one axle with two wheels; three wheels
+    not on one line), else the least-squares (minimum-norm) split of the three balance equations -- then they are
+    one of many admissible splits. ``cop`` (2,) [m]: the centre of pressure on the surface (chassis frame), the
+    one point every split shares. ``margin`` [m]: its distance inside the contacts' support (the segment of the
+    contact line for one axle, the convex hull otherwise); <= 0 means no split keeps every wheel loaded: the
+    vehicle tips (a wheel's load goes to zero), whatever the split. ``determinate``: whether ``N`` is unique."""
+
+    N: Any
+    cop: Any
+    margin: Any
+    determinate: bool
+
+    @property
+    def tips(self):
+        return self.margin <= 0
+
+
+def contact_points(v: Vehicle):
+    """Each wheel's contact point in the chassis frame (the surface frame at the release), (n_wheels, 3) [m]: the
+    lowest point of its rim nearer A, (s - b/2) a - r u with u the unit normal to a in its vertical plane."""
+    pts = []
+    for w in v.wheels:
+        ax = v.axles[w.axle]
+        a = ax.direction()
+        up = jnp.stack([-jnp.sin(ax.tilt) * jnp.cos(ax.angle), -jnp.sin(ax.tilt) * jnp.sin(ax.angle), jnp.cos(ax.tilt)])
+        pts.append((w.position - 0.5 * w.width) * a - w.radius * up)
+    return jnp.stack(pts)
+
+
+def _moment_of_momentum_rate(v: Vehicle, theta_dot, theta_ddot):
+    """dH_A/dt in the chassis frame [N m]: h theta'' + theta'^2 n x h, h = sum_k I_A,k c_k + I_chassis n with
+    omega_k = theta' c_k, c_k = n - a_k / sin(alpha_k) (each axle assembly's tensor turns with the chassis only:
+    it is axially symmetric)."""
+    c = composite(v)
+    n = jnp.array([0.0, 0.0, 1.0])
+    h = c.I_chassis @ n
+    for k, ax in enumerate(v.axles):
+        a = ax.direction()
+        aa = jnp.outer(a, a)
+        I_k = c.I_a_axle[k] * aa + c.I_t_axle[k] * (jnp.eye(3) - aa)
+        h = h + I_k @ (n - a / jnp.sin(ax.tilt))
+    return h * theta_ddot + theta_dot**2 * jnp.cross(n, h)
+
+
+def normal_loads(v: Vehicle, slope, theta, theta_dot, theta_ddot=None) -> NormalLoads:
+    """Normal loads at heading theta [rad] and rate theta' [rad/s] (theta'' from the equation of motion unless
+    given). In the chassis frame: sum N_i = M g cos(beta) (every CoG keeps its height), and the moments about the
+    two surface axes through A, sum N_i (p_i x n) = dH_A/dt - r_G x M g (the friction forces lie in the surface,
+    through lines of A: no moment about those axes)."""
+    d = dynamics(v, slope)
+    theta_ddot = d.accel(theta) if theta_ddot is None else theta_ddot
+    c = composite(v)
+    g = G0 * jnp.stack([jnp.sin(theta) * jnp.sin(d.beta), jnp.cos(theta) * jnp.sin(d.beta), -jnp.cos(d.beta)])
+    dH = _moment_of_momentum_rate(v, theta_dot, theta_ddot)
+    rhs_m = dH - jnp.cross(c.cog, c.M * g)
+    P = contact_points(v)
+    n_tot = c.M * G0 * jnp.cos(d.beta)
+    # sum N_i p_iy = rhs_x, -sum N_i p_ix = rhs_y, sum N_i = n_tot
+    A = jnp.stack([P[:, 1], -P[:, 0], jnp.ones(P.shape[0])])
+    b = jnp.stack([rhs_m[0], rhs_m[1], n_tot])
+    N = jnp.linalg.pinv(A) @ b
+    cop = jnp.stack([-rhs_m[1], rhs_m[0]]) / n_tot
+    xy = P[:, :2]
+    if len(v.axles) == 1:
+        e = jnp.stack([jnp.cos(v.axles[0].angle), jnp.sin(v.axles[0].angle)])
+        rho = xy @ e
+        t = cop @ e
+        margin = jnp.minimum(t - jnp.min(rho), jnp.max(rho) - t)
+        determinate = len(v.wheels) == 2
+    else:
+        margin = _hull_margin(xy, cop)
+        determinate = len(v.wheels) == 3
+    return NormalLoads(N, cop, margin, determinate)
+
+
+def _hull_margin(xy, q):
+    """Signed distance [m] of q inside the convex hull of the points xy (n, 2), n >= 3 not all on one line: the
+    least distance to a supporting line through two of the points (every point on its inner side); negative
+    outside. O(n^3), trace-friendly (n is the number of wheels)."""
+    n = xy.shape[0]
+    best = jnp.inf
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            e = xy[j] - xy[i]
+            normal = jnp.stack([-e[1], e[0]]) / jnp.linalg.norm(e)  # left of i -> j
+            side = (xy - xy[i]) @ normal
+            supporting = jnp.all(side >= -1e-12)
+            best = jnp.where(supporting, jnp.minimum(best, (q - xy[i]) @ normal), best)
+    return best
