@@ -322,6 +322,7 @@ def _bad(**kw):
             "inside vehicle.wheels[2]",
         ),
         (lambda: _bad(axles=(V.Axle(0.0, 0.0), V.Axle(PHI1, ALPHA1)))(), "vehicle.axles[0].tilt", "(0, 90) deg"),
+        (lambda: _bad(axles=(V.Axle(0.0, 0.03), V.Axle(2 * math.pi, ALPHA1)))(), "vehicle.axles[1].angle", "one axle"),
     ],
 )
 def test_bad_vehicles_are_one_line_errors(build, field, words):

@@ -238,6 +238,13 @@ def _validate(v: Vehicle):
             raise ConfigError(f"vehicle.axles[{k}].tilt", tilt, "must be in (0, 90) deg")
         if not math.isfinite(float(ax.angle)):
             raise ConfigError(f"vehicle.axles[{k}].angle", float(ax.angle), "must be finite")
+    for k in range(n_ax):
+        for j in range(k):
+            gap = (float(v.axles[k].angle) - float(v.axles[j].angle) + math.pi) % (2 * math.pi) - math.pi
+            if abs(gap) < 1e-6:
+                raise ConfigError(
+                    f"vehicle.axles[{k}].angle", float(v.axles[k].angle), f"equals vehicle.axles[{j}]'s: one axle line"
+                )
     used = set()
     for i, w in enumerate(v.wheels):
         if not (isinstance(w.axle, int) and 0 <= w.axle < n_ax):
