@@ -170,7 +170,7 @@ def test_two_axle_inertia_against_oracle():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("duration", [4.0, 12.0])  # before and after the turning point (t_turn ~5.3 s)
+@pytest.mark.parametrize("duration", [4.0, 12.0])  # before and after the turning point (t_turn 5.90 s)
 def test_two_axle_metrics_against_scipy(duration):
     """t_quarter, the turning time and R_max vs DOP853 at rtol 1e-11: agreement 1e-8 relative in times (the
     oracle's tolerance with a 1e-6 rad central-difference force; the quadratures are ~1e-12) and 1e-9 m in R_max
