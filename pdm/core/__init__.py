@@ -34,6 +34,11 @@ _EXPORTS = {
     "violations": ".params",
     "Trajectory": ".trajectory",
     "parse_quantity": ".units",
+    "Axle": ".vehicle",
+    "Collar": ".vehicle",
+    "Payload": ".vehicle",
+    "Vehicle": ".vehicle",
+    "Wheel": ".vehicle",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
