@@ -410,3 +410,10 @@ def test_tipping_flag():
     outside = VD.normal_loads(_tricycle((0.5, 0.0, 0.06)), beta, 0.0, 0.0)
     assert not bool(inside.tips) and float(jnp.min(inside.N)) > 0
     assert bool(outside.tips) and float(jnp.min(outside.N)) < 0
+
+
+def test_a_batch_of_objects_builds_a_batched_vehicle_without_checks():
+    """A batched ObjectParams gives a batched vehicle (rules are checked on concrete scalars only, as for Params)."""
+    p, _ = pdm.batch(pdm.Params(), {"object.r_small": [0.028, 0.03]})
+    v = V.from_object(p.object)
+    assert np.shape(v.wheels[0].radius) == (2,) and v.reference == 0

@@ -188,11 +188,19 @@ class Vehicle:
 
 # ------------------------------------------------------------------------------------------------ validity rules
 def _concrete(v: Vehicle) -> bool:
+    """True when every scalar of ``v`` is a concrete number (not a tracer, not a batch) and its payloads' arrays are
+    concrete: only then are the rules checked (as for :class:`pdm.core.params.Params`)."""
     import jax
 
-    leaves = jax.tree_util.tree_leaves(v)
-    return all(np.ndim(x) > 0 or _concrete_scalar(x) is not None for x in leaves) and not any(
-        isinstance(x, jax.core.Tracer) for x in leaves
+    scalars = [getattr(w, f) for w in v.wheels for f in ("radius", "width", "position", "density")]
+    scalars += [getattr(a, f) for a in v.axles for f in ("angle", "tilt")]
+    scalars += [getattr(c, f) for c in v.collars for f in ("mass", "position", "radius", "length")]
+    scalars += [p.mass for p in v.payloads] + [v.apex_tolerance]
+    if v.path_radius is not None:
+        scalars.append(v.path_radius)
+    arrays = jax.tree_util.tree_leaves(v.payloads)
+    return all(_concrete_scalar(x) is not None for x in scalars) and not any(
+        isinstance(x, jax.core.Tracer) for x in arrays
     )
 
 
