@@ -131,6 +131,8 @@ class Payload:
         ``cog`` and ``inertia`` given, a non-uniform load whose CoG must lie in the box."""
         size = np.asarray(size, float)
         center = np.asarray(center, float)
+        if size.shape != (3,) or not (size > 0).all():
+            raise ConfigError("payload.size", size.tolist(), "must be 3 positive lengths")
         if (density is None) == (mass is None):
             raise ConfigError("payload.mass", mass, "give exactly one of mass and density for a box")
         if density is not None:
@@ -292,8 +294,8 @@ def _validate(v: Vehicle):
                 )
             if overlap:
                 raise ConfigError(f"vehicle.wheels[{i}]", float(wi.position), f"overlaps vehicle.wheels[{j}]")
-    # A collar inside a wheel: a coaxial part may abut a wheel's face (the paper's axle rod) but not enter it,
-    # unless it is thinner than the wheel and ... it is not: a clamped payload's span must stay clear of the wheels.
+    # A collar inside a wheel: a coaxial part may abut a wheel's face (the paper's axle rod does) but its axial
+    # span may not enter the wheel's.
     for j, c in enumerate(v.collars):
         for i, w in enumerate(v.wheels):
             if w.axle != c.axle or float(c.mass) == 0:
