@@ -73,10 +73,10 @@ def paired():
 def test_paper_object_as_one_axle_vehicle_matches_rolling_compiled(paired, k):
     """Every metric of every row within the suite's few-ulp rule (conftest.ULP_RTOL, 8 ulp). The composite's sums
     run in tilted_geometry's order, R is eq. (7) itself, and the motion goes through the same motion.theta_max /
-    swing calls on the same w(theta), so eagerly the numbers are equal to the last bit (the coefficient test
-    below); compiled, XLA fuses the two programs differently (a multiply-add contracted in one and not the
-    other). Measured (2-core AMD EPYC): 7 of 8 rows bit-identical in R, R_max, t_quarter, a0; the eighth
-    (axle_mass 0.19 kg) 1 ulp off in t_quarter and a0, traced to the total mass M differing by 1 ulp."""
+    swing calls on the same w(theta), so eagerly the coefficients are equal to the last bit (the coefficient test
+    below); compiled, XLA compiles the two programs differently (the instruction was not traced). Measured
+    (2-core AMD EPYC): 7 of 8 rows bit-identical in R, R_max, t_quarter, a0; the eighth
+    (axle_mass 0.19 kg) 1 ulp off in t_quarter and 2 ulp in a0."""
     from conftest import ULP_RTOL
 
     mv, mr = paired

@@ -446,6 +446,13 @@ def composite(v: Vehicle) -> Composite:
         sG_k.append(first / M)
         Ia_k.append(I_a)
         It_k.append(I_t)
+    # the total mass as a running sum of the scalars (no reduction, no added zeros): for the paper's object it is
+    # tilted_geometry's m_s + m_b + m_ax, the same expression for XLA to compile
+    M = M_k[0]
+    for m in M_k[1:]:
+        M = M + m
+    for p in v.payloads:
+        M = M + jnp.asarray(p.mass, float)
     M_k, sG_k, Ia_k, It_k = (jnp.stack(x) for x in (M_k, sG_k, Ia_k, It_k))
     dirs = jnp.stack([ax.direction() for ax in v.axles])  # (n_axles, 3)
     eye = jnp.eye(3)
@@ -459,7 +466,6 @@ def composite(v: Vehicle) -> Composite:
         M_c = M_c + m
         first_c = first_c + m * r
         I_c = I_c + jnp.asarray(p.inertia, float) + m * (jnp.dot(r, r) * eye - jnp.outer(r, r))
-    M = jnp.sum(M_k) + M_c
     cog = (jnp.sum((M_k * sG_k)[:, None] * dirs, axis=0) + first_c) / M
     aa = jnp.einsum("ki,kj->kij", dirs, dirs)
     I_axles = jnp.sum(Ia_k[:, None, None] * aa + It_k[:, None, None] * (eye - aa), axis=0)
