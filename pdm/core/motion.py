@@ -196,8 +196,8 @@ def swing(w_fn, th_max) -> Swing:
     return Swing(th_max, g)
 
 
-def integrate(accel_fn, duration, n_frames: int, substeps: int):
-    """Fixed-step RK4 of theta'' = accel_fn(theta, theta') from rest at theta = 0.
+def integrate(accel_fn, duration, n_frames: int, substeps: int, theta0=0.0):
+    """Fixed-step RK4 of theta'' = accel_fn(theta, theta') from rest at theta = ``theta0`` (0: the paper's release).
 
     Returns (t, theta, theta_dot), each of shape (n_frames,), sampled uniformly over [0, duration].
     """
@@ -213,7 +213,9 @@ def integrate(accel_fn, duration, n_frames: int, substeps: int):
         y, _ = lax.scan(step, y, None, length=substeps)
         return y, y
 
-    y0 = jnp.zeros(2, dtype=jnp.result_type(duration, float))
+    y0 = jnp.stack(
+        [jnp.asarray(theta0, dtype=jnp.result_type(duration, float)), jnp.zeros((), jnp.result_type(duration, float))]
+    )
     _, ys = lax.scan(frame, y0, None, length=n_frames - 1)
     ys = jnp.concatenate([y0[None], ys], axis=0)
     t = jnp.linspace(0.0, 1.0, n_frames) * duration

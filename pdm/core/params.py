@@ -32,6 +32,7 @@ __all__ = [
     "Params",
     "PenaltyParams",
     "PlatformParams",
+    "ReleaseParams",
     "SimulationParams",
     "TwinParams",
     "batch",
@@ -238,6 +239,14 @@ RULES: tuple[Rule, ...] = tuple(
             _at_most(0.25 * math.pi),
             "must be at most 45 deg (the paper's slopes are 0.9-4.5 deg)",
         ),
+        # +-90 deg is the axle along the slope's gradient: an equilibrium (the object would not move, or fall over
+        # the unstable one); beyond it the small wheel would lead downhill, the same motion mirrored
+        Rule(
+            _SET,
+            ("release.heading",),
+            _open(-0.5 * math.pi, 0.5 * math.pi),
+            "must be in (-90, 90) deg (the axle's angle to the contour line at the release)",
+        ),
         *[
             r
             for name in ("mu_static", "mu_dynamic")
@@ -391,6 +400,17 @@ class PlatformParams:
     slope: Any = _leaf(math.radians(2.7), "angle")
 
 
+@_section("release")
+class ReleaseParams:
+    """How the object is set down. ``heading`` [rad]: the axle's angle to the platform's contour line at the
+    release, measured as the paper's theta (towards the slope's gradient); 0 is the paper's release (Fig. 5, "without
+    loss of generality"). The object then swings about theta = pi/2 between ``heading`` and about pi - ``heading``:
+    it changes both the swing's amplitude and its timing. The trajectory frame stays the platform's (x along the
+    contour line, y down the slope, origin at the small wheel centre's release)."""
+
+    heading: Any = _leaf(0.0, "angle")
+
+
 @_section("contact")
 class ContactParams:
     """Coulomb friction (dimensionless) and the rolling-resistance coefficient (rolling model and twin).
@@ -488,6 +508,7 @@ class Params:
     platform: PlatformParams = dataclasses.field(default_factory=PlatformParams)
     contact: ContactParams = dataclasses.field(default_factory=ContactParams)
     simulation: SimulationParams = dataclasses.field(default_factory=SimulationParams)
+    release: ReleaseParams = dataclasses.field(default_factory=ReleaseParams)
     twin: TwinParams = dataclasses.field(default_factory=TwinParams)
     penalty: PenaltyParams = dataclasses.field(default_factory=PenaltyParams)
 
@@ -508,6 +529,7 @@ _SECTIONS = {
     "platform": PlatformParams,
     "contact": ContactParams,
     "simulation": SimulationParams,
+    "release": ReleaseParams,
     "twin": TwinParams,
     "penalty": PenaltyParams,
 }

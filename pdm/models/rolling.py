@@ -128,11 +128,12 @@ def _accel_both_ways(d: RollingDynamics, eps=1e-3):
     return f
 
 
-def points_on_surface(d: RollingDynamics, theta, radius, height):
-    """Position of a body point at projected distance ``radius`` from A and ``height`` above the surface."""
+def points_on_surface(d: RollingDynamics, theta, radius, height, heading0=0.0):
+    """Position of a body point at projected distance ``radius`` from A and ``height`` above the surface; A lies
+    u_s behind the origin (the small wheel centre's release) along the release heading ``heading0``."""
     geo = d.geo
-    x = -geo.u_s + radius * jnp.cos(theta)
-    y = radius * jnp.sin(theta)
+    x = -geo.u_s * jnp.cos(heading0) + radius * jnp.cos(theta)
+    y = -geo.u_s * jnp.sin(heading0) + radius * jnp.sin(theta)
     return jnp.stack([x, y, jnp.broadcast_to(height, jnp.shape(theta))], axis=-1)
 
 
@@ -142,19 +143,20 @@ def trajectory(p: Params) -> Trajectory:
     geo = d.geo
     sim = p.simulation
     accel = _accel_both_ways(d)
-    t, th, thd = _motion.integrate(accel, sim.duration, sim.n_frames, sim.substeps)
+    psi = p.release.heading  # the release heading (0: the paper's); the frame stays the platform's
+    t, th, thd = _motion.integrate(accel, sim.duration, sim.n_frames, sim.substeps, theta0=psi)
     thdd = jax.vmap(accel)(th, thd)
     cf = jax.vmap(lambda a, b, c: contact_forces(d, a, b, c))(th, thd, thdd)
-    cog = points_on_surface(d, th, geo.d_G, geo.z_G)
-    energy = 0.5 * d.J * thd**2 - geo.M * G0 * jnp.sin(d.beta) * geo.d_G * jnp.sin(th)
+    cog = points_on_surface(d, th, geo.d_G, geo.z_G, psi)
+    energy = 0.5 * d.J * thd**2 - geo.M * G0 * jnp.sin(d.beta) * geo.d_G * (jnp.sin(th) - jnp.sin(psi))
     return Trajectory(
         t=t,
         theta=th,
         theta_dot=thd,
-        small_center=points_on_surface(d, th, geo.u_s, geo.h_s),
-        big_center=points_on_surface(d, th, geo.u_b, geo.h_b),
-        small_contact=points_on_surface(d, th, geo.rho_s, 0.0),
-        big_contact=points_on_surface(d, th, geo.rho_b, 0.0),
+        small_center=points_on_surface(d, th, geo.u_s, geo.h_s, psi),
+        big_center=points_on_surface(d, th, geo.u_b, geo.h_b, psi),
+        small_contact=points_on_surface(d, th, geo.rho_s, 0.0, psi),
+        big_contact=points_on_surface(d, th, geo.rho_b, 0.0, psi),
         cog=cog,
         cog_world=to_world(cog, d.beta),
         N_small=cf.N_s,

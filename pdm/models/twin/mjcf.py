@@ -73,7 +73,10 @@ def object_layout(p: Params) -> dict:
     position ``cog0`` (3,) in the surface frame (m).
     """
     geo = tilted_geometry(p.object)
-    cog0 = jnp.stack([-geo.u_s + geo.d_G, jnp.zeros_like(geo.d_G), geo.z_G])
+    # the apex A lies u_s behind the small wheel centre's release (the origin) along the axle's heading
+    # (release.heading, 0 for the paper's release), the CoG d_G beyond A
+    psi = p.release.heading
+    cog0 = jnp.stack([(geo.d_G - geo.u_s) * jnp.cos(psi), (geo.d_G - geo.u_s) * jnp.sin(psi), geo.z_G])
     return {
         "x_small": geo.s_s - geo.s_G,
         "x_big": geo.s_b - geo.s_G,
@@ -87,11 +90,13 @@ def object_layout(p: Params) -> dict:
 
 def initial_qpos(p: Params):
     """Free-joint qpos (7,) at the release: CoG position, then the quaternion of a rotation by -alpha about y
-    (which turns the body x-axis from the surface up to the axle's direction (cos alpha, 0, sin alpha))."""
+    (which turns the body x-axis from the surface up to the axle's direction (cos alpha, 0, sin alpha)), preceded
+    by the release heading psi about z: q = (cos psi/2, 0, 0, sin psi/2) (cos a/2, 0, sin a/2, 0), a = -alpha."""
     lay = object_layout(p)
     half = -0.5 * lay["alpha"]
-    z = jnp.zeros_like(half)
-    return jnp.concatenate([lay["cog0"], jnp.stack([jnp.cos(half), z, jnp.sin(half), z])])
+    hz = 0.5 * jnp.asarray(p.release.heading, dtype=float) + jnp.zeros_like(half)
+    c, s, cz, sz = jnp.cos(half), jnp.sin(half), jnp.cos(hz), jnp.sin(hz)
+    return jnp.concatenate([lay["cog0"], jnp.stack([cz * c, -sz * s, cz * s, sz * c])])
 
 
 def model_fields(p: Params) -> dict:
