@@ -1,7 +1,7 @@
 """``pdm-sim``: the command line, a thin layer of argparse over the Python API.
 
 One module per subcommand (``run``, ``sweep``, ``sensitivity``/``report``, ``compare``, ``fit``, ``design``,
-``examples``, ``tolerance``, ``track``, ``rig``), each with ``register(subparsers)``, listed in :data:`COMMANDS` and imported only when used. This package is the only place that makes the process-wide JAX
+``plan``, ``examples``, ``tolerance``, ``track``, ``rig``), each with ``register(subparsers)``, listed in :data:`COMMANDS` and imported only when used. This package is the only place that makes the process-wide JAX
 settings (:func:`pdm.setup_jax`). Bad input -> one line on stderr (field, value, rule), exit code 2, nothing
 written; stdout carries the result only.
 """
@@ -29,6 +29,7 @@ COMMANDS = {
     "compare": ("compare", "the paper's Tables 1-3 beside the paper model, the rolling model and the twin"),
     "fit": ("fit", "fit model parameters to tracked trajectories or summary tables"),
     "design": ("design", "inverse design: parameters whose motion meets targets"),
+    "plan": ("plan", "plan a move from one configuration to another (rest or stop), checked in the twin"),
     "tolerance": (
         "tolerance",
         "Monte Carlo + delta method under fabrication tolerances: bands, yield, ranking (resumable)",

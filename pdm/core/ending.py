@@ -81,7 +81,9 @@ class Stop(NamedTuple):
     """A stop on the platform [SI, platform frame: x along the contour line, y down the slope, origin at the small
     wheel centre's release]. ``kind`` :data:`STOP_NONE` | :data:`STOP_EDGE` | :data:`STOP_POST`; ``x``, ``y`` a
     point of the edge's line / the post's axis [m]; ``angle`` the edge line's direction from the x axis [rad];
-    ``radius`` the post's radius [m]. The edge blocks the side of its line away from the release."""
+    ``radius`` the post's radius [m]. The edge blocks the side of its line away from the release. A Python int
+    ``kind`` is static (only that stop's gap is computed: :data:`STOP_NONE` skips the search); an array kind
+    computes both and selects."""
 
     kind: object = STOP_NONE
     x: object = 0.0
@@ -198,13 +200,24 @@ def _post_distance(cyl: Cylinder, q2):
 
 def stop_gap(p: Params, stop: Stop, theta):
     """Gap [m] between the object at heading ``theta`` and the stop: > 0 clear, <= 0 touching (inf: no stop)."""
+    kind = stop.kind
+    static = isinstance(kind, int | np.integer)  # a Python kind: only that stop's gap is traced
+    if static and kind == STOP_NONE:
+        return jnp.inf + 0.0 * jnp.asarray(theta, dtype=float)
     parts = part_cylinders(p, theta)
-    n, c = _edge_normal(stop)
-    edge = c - jnp.max(jnp.stack([_support(cyl, n) for cyl in parts]))
-    q = jnp.stack([jnp.asarray(stop.x, dtype=float), jnp.asarray(stop.y, dtype=float)])
-    post = jnp.min(jnp.stack([_post_distance(cyl, q) for cyl in parts])) - stop.radius
-    kind = jnp.asarray(stop.kind)
-    return jnp.where(kind == STOP_EDGE, edge, jnp.where(kind == STOP_POST, post, jnp.inf))
+
+    def edge():
+        n, c = _edge_normal(stop)
+        return c - jnp.max(jnp.stack([_support(cyl, n) for cyl in parts]))
+
+    def post():
+        q = jnp.stack([jnp.asarray(stop.x, dtype=float), jnp.asarray(stop.y, dtype=float)])
+        return jnp.min(jnp.stack([_post_distance(cyl, q) for cyl in parts])) - stop.radius
+
+    if static:
+        return edge() if kind == STOP_EDGE else post()
+    kind = jnp.asarray(kind)
+    return jnp.where(kind == STOP_EDGE, edge(), jnp.where(kind == STOP_POST, post(), jnp.inf))
 
 
 def _half_swing_w(d: RollingDynamics, theta_a, s):
@@ -249,21 +262,11 @@ def end_state(p: Params, stop: Stop | None = None, v_rest=V_REST, n_swings: int 
     def gap(th):
         return stop_gap(p, stop, th)
 
+    no_stop = isinstance(stop.kind, int | np.integer) and stop.kind == STOP_NONE
     starts_clear = gap(th0) > 0
 
-    def step(carry, k):
-        th_a, t_a, moving, hit, hit_th, hit_t, hit_v, t_set, n_sw = carry
-        go = moving & ~hit & ~_holds(d_sg, th_a)
-        s = jnp.where(jnp.cos(th_a) >= 0, 1.0, -1.0)
-        th_s = jnp.where(go, th_a, 0.0)  # a well-defined swing where nothing moves (its results are discarded)
-        upper = jnp.maximum(jnp.abs(jnp.pi - 2 * lax.stop_gradient(th_s)), 1e-6)
-        w = _half_swing_w(d, th_s, s)
-        w_nd = _half_swing_w(d_sg, lax.stop_gradient(th_s), s)
-        phi_max = _motion.theta_max(w, upper=upper, w_nodiff=w_nd)
-        sw = _motion.swing(w, phi_max)
-        phis = lax.stop_gradient(phi_max) * u_grid
-        w_grid = jax.vmap(w_nd)(phis)
-        # the stop: first sign change of the gap on this swing
+    def contact(th_s, s, phi_max, go):
+        """(touches, the heading offset phi of the first contact on this swing; IFT-differentiable)."""
         phg = lax.stop_gradient(phi_max) * gap_grid
         gaps = jax.vmap(lambda ph: lax.stop_gradient(gap(th_s + s * ph)))(phg)
         closed = gaps <= 0
@@ -291,6 +294,25 @@ def end_state(p: Params, stop: Stop | None = None, v_rest=V_REST, n_swings: int 
         dg = lax.stop_gradient(jax.grad(g_fn)(lax.stop_gradient(ph_c)))
         dg = jnp.where(touches & (dg != 0), dg, 1.0)
         ph_c = lax.stop_gradient(ph_c) - g_fn(lax.stop_gradient(ph_c)) / dg * touches  # IFT step
+        return touches, ph_c
+
+    def step(carry, k):
+        th_a, t_a, moving, hit, hit_th, hit_t, hit_v, t_set, n_sw = carry
+        go = moving & ~hit & ~_holds(d_sg, th_a)
+        s = jnp.where(jnp.cos(th_a) >= 0, 1.0, -1.0)
+        th_s = jnp.where(go, th_a, 0.0)  # a well-defined swing where nothing moves (its results are discarded)
+        upper = jnp.maximum(jnp.abs(jnp.pi - 2 * lax.stop_gradient(th_s)), 1e-6)
+        w = _half_swing_w(d, th_s, s)
+        w_nd = _half_swing_w(d_sg, lax.stop_gradient(th_s), s)
+        phi_max = _motion.theta_max(w, upper=upper, w_nodiff=w_nd)
+        sw = _motion.swing(w, phi_max)
+        phis = lax.stop_gradient(phi_max) * u_grid
+        w_grid = jax.vmap(w_nd)(phis)
+        # the stop: first sign change of the gap on this swing
+        if no_stop:
+            touches, ph_c = jnp.asarray(False), 0.5 * phi_max
+        else:
+            touches, ph_c = contact(th_s, s, phi_max, go)
         t_c = t_a + sw.time_at_heading(ph_c)
         v_c = geo.u_s * jnp.sqrt(jnp.maximum(w(ph_c), 0.0))
         # rest: the last time on this swing the speed exceeds v_rest (grid, linear in heading)

@@ -343,34 +343,25 @@ def _time_slots(targets) -> dict:
     return out
 
 
-def design(problem: DesignProblem) -> Design:
-    """Solve a design problem (augmented Lagrangian over optax L-BFGS), evaluate it and check it in the twin."""
-    if not problem.free:
-        raise ConfigError("free", [], "name at least one free parameter")
-    if not problem.targets:
-        raise ConfigError("targets", [], "give at least one target")
-    info = _registry.get(problem.model) if problem.model in _registry.names() else None
-    if info is None or not info.has(_registry.Capability.ROW_KERNEL) or info.has(_registry.Capability.CONTACT):
-        raise ConfigError("model", problem.model, "designs are optimised in the rolling or paper model")
-    names = tuple(problem.names)
-    full, value_and_grad = _compiled(problem.model, names)
-    tr = Transform(problem.free)
-    tra = tr.arrays()
-    data = problem.arrays()
-    z0 = jnp.asarray(tr.to_z(tr.x0))
-    n_c = _N_CONS
-    lam, rho = jnp.zeros(n_c), jnp.asarray(10.0)
-    # Normalise the misfit by its starting value, so that multipliers and penalty live on a scale of 1.
+def augmented_lagrangian(full, value_and_grad, z0, tra, data, n_rows: int, n_cons: int, optimizer, outer_iterations):
+    """The outer loop of every constrained problem here (designs, plans): from ``z0``, solve the inner problems
+    min L(z; lam, rho) by optax L-BFGS (:func:`pdm.inverse.optimize.minimize`), update the multipliers
+    lam <- max(0, lam + rho g) and raise rho tenfold while the violation does not shrink by 4x.
+
+    ``full(z, tra, data, z0, lam, rho, fscale)`` returns (L, dL/dz, v, aux) with v = (e (n_rows,), g (n_cons,));
+    ``value_and_grad`` the first two. The misfit is normalised by its starting value (``fscale``), so that
+    multipliers and penalty live on a scale of 1. Returns (z, history, (lam, rho, fscale))."""
+    lam, rho = jnp.zeros(n_cons), jnp.asarray(10.0)
     v0 = np.asarray(full(z0, tra, data, z0, lam, rho, jnp.asarray(1.0))[2])
-    fscale = jnp.asarray(max(1.0, float(v0[:_N_ROWS] @ v0[:_N_ROWS])))
+    fscale = jnp.asarray(max(1.0, float(v0[:n_rows] @ v0[:n_rows])))
     z = z0
     history = []
     viol_prev = np.inf
-    for it in range(problem.outer_iterations):
-        res = minimize(value_and_grad, z, problem.optimizer, (tra, data, z0, lam, rho, fscale))
+    for it in range(outer_iterations):
+        res = minimize(value_and_grad, z, optimizer, (tra, data, z0, lam, rho, fscale))
         z = jnp.asarray(res.z)
         v = np.asarray(full(z, tra, data, z0, lam, rho, fscale)[2])
-        e, g = v[:_N_ROWS], v[_N_ROWS:]
+        e, g = v[:n_rows], v[n_rows:]
         viol = float(np.max(np.maximum(g, 0.0)))
         history.append(
             {
@@ -393,6 +384,27 @@ def design(problem: DesignProblem) -> Design:
         if viol > 0.25 * viol_prev:
             rho = jnp.minimum(rho * 10.0, 1e10)
         viol_prev = viol
+    return z, history, (lam, rho, fscale)
+
+
+def design(problem: DesignProblem) -> Design:
+    """Solve a design problem (augmented Lagrangian over optax L-BFGS), evaluate it and check it in the twin."""
+    if not problem.free:
+        raise ConfigError("free", [], "name at least one free parameter")
+    if not problem.targets:
+        raise ConfigError("targets", [], "give at least one target")
+    info = _registry.get(problem.model) if problem.model in _registry.names() else None
+    if info is None or not info.has(_registry.Capability.ROW_KERNEL) or info.has(_registry.Capability.CONTACT):
+        raise ConfigError("model", problem.model, "designs are optimised in the rolling or paper model")
+    names = tuple(problem.names)
+    full, value_and_grad = _compiled(problem.model, names)
+    tr = Transform(problem.free)
+    tra = tr.arrays()
+    data = problem.arrays()
+    z0 = jnp.asarray(tr.to_z(tr.x0))
+    z, history, (lam, rho, fscale) = augmented_lagrangian(
+        full, value_and_grad, z0, tra, data, _N_ROWS, _N_CONS, problem.optimizer, problem.outer_iterations
+    )
     _, _, v, (q, m, mass) = jax.tree_util.tree_map(np.asarray, full(z, tra, data, z0, lam, rho, fscale))
     x = np.asarray(to_x(z, tra))
     return _finish(problem, x, history, q, m, mass, v[_N_ROWS:])

@@ -240,3 +240,16 @@ def spec_from_manifest(man: Mapping, results: str | Path) -> SweepSpec:
             return load_spec(src)
         return load_spec(man.get("spec") or {}, base_dir=results)
     return respec_from_manifest(man, results)()
+
+
+# ------------------------------------------------------------------------------------------------ plan (task)
+def load_plan_spec(path: str | Path, overrides=None):
+    """Read a planning task YAML (``configs/plan_*.yaml``, docs/plan.md) into a
+    :class:`~pdm.inverse.plan.PlanProblem`: strict YAML, the base config with ``set:`` and ``--set``, the materials
+    table the task's ``materials:`` list names, every value with its unit; bad input is one :class:`ConfigError`."""
+    from ..inverse.plan_spec import PLAN_KEYS, build_plan
+    from .config import load_materials
+
+    doc, path, base = read_spec(path, PLAN_KEYS, "task", "is a data file, not a planning task (YAML)", overrides)
+    table = load_materials(path.parent) if doc.get("materials") is not None else None
+    return build_plan({k: v for k, v in doc.items() if k not in ("base", "set")}, base, table)

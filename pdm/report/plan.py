@@ -1,0 +1,260 @@
+"""The hand-over of a plan (``pdm-sim plan --out DIR``): what a workshop and a lab need, as files by name.
+
+* ``plan.json`` -- the plan (SI): free values, parameters, stop, end configuration, constraints, starts, twin check;
+* ``report.md`` with ``plan.png`` -- the planned path on the platform (rigid model and twin), the start, the goal and
+  its tolerance, the end configuration, the stop and the footprint; the heading over time;
+* ``small_wheel.stl``, ``big_wheel.stl``, ``axle.stl`` -- one mesh per part (trimesh, in mm, each in its own frame:
+  axis along z, centred), watertight, their volumes within 0.5 % of the model's parts (128 sides: the polygon's
+  area is (128 / 2 pi) sin(2 pi / 128) = 0.9996 of the circle's; :func:`part_meshes`);
+* ``scene.xml`` -- the MuJoCo scene (MJCF) of the planned run, the stop as geometry (:mod:`pdm.models.twin.scene`):
+  frame = the trajectory frame (origin at the start, x along the contour line, y down the slope; gravity tilted by
+  the slope), keyframe ``release`` the initial pose. Replay: ``m = mujoco.MjModel.from_xml_path("scene.xml");
+  d = mujoco.MjData(m); mujoco.mj_resetDataKeyframe(m, d, 0)`` then ``mujoco.mj_step``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from ..core.ending import part_cylinders
+from ..core.geometry import tilted_geometry
+from ..core.params import Params, replace
+from ..core.units import display_unit
+from ..models.batch import simulate
+from .figures import mpl, png_bytes
+
+__all__ = ["MESH_SECTIONS", "handover", "part_meshes", "part_volumes", "plan_figure", "report_md"]
+
+MESH_SECTIONS = 128
+
+
+def part_volumes(p: Params) -> dict[str, float]:
+    """The model's parts' volumes [m^3]: the wheels pi r^2 b, the axle pi r_a^2 (L - b) (the rod between the
+    wheels' inner faces, L = L0 / cos(alpha) the centre distance; :func:`pdm.core.geometry.tilted_geometry`)."""
+    o = p.object
+    geo = tilted_geometry(o)
+    L = float(o.axle_length) / math.cos(float(geo.alpha))
+    b = float(o.wheel_width)
+    return {
+        "small_wheel": math.pi * float(o.r_small) ** 2 * b,
+        "big_wheel": math.pi * float(o.r_big) ** 2 * b,
+        "axle": math.pi * float(o.axle_radius) ** 2 * (L - b),
+    }
+
+
+def part_meshes(p: Params) -> dict:
+    """``trimesh.Trimesh`` per part, in mm, axis along z and centred (see the module docstring)."""
+    import trimesh
+
+    o = p.object
+    geo = tilted_geometry(o)
+    L = float(o.axle_length) / math.cos(float(geo.alpha))
+    b = float(o.wheel_width)
+    dims = {
+        "small_wheel": (float(o.r_small), b),
+        "big_wheel": (float(o.r_big), b),
+        "axle": (float(o.axle_radius), L - b),
+    }
+    return {
+        name: trimesh.creation.cylinder(radius=r * 1e3, height=h * 1e3, sections=MESH_SECTIONS)
+        for name, (r, h) in dims.items()
+    }
+
+
+def _path(pl):
+    """The rigid model's small-wheel path (t, x, y, heading) over the planned run, platform frame [SI]."""
+    end = pl.end["t_stop"] if math.isfinite(pl.end["t_stop"]) else 60.0
+    n = int(min(max(end / 0.005, 50), 20000)) + 1
+    p = replace(pl.params, {"simulation.duration": max(end, 1e-3), "simulation.n_frames": n, "simulation.substeps": 2})
+    tr = simulate(p, "rolling")
+    sx, sy = pl.problem.start
+    xy = np.asarray(tr.small_center)[:, :2] + [sx, sy]
+    return np.asarray(tr.t), xy, np.asarray(tr.theta)
+
+
+def _outline(ax, p: Params, theta, start, k, **kw):
+    """The object's footprint at heading theta: each part's projection (a rectangle per cylinder)."""
+    for c in part_cylinders(p, theta):
+        cc, a, half, r = (np.asarray(v, dtype=float) for v in c)
+        e1 = a[:2] / max(np.hypot(*a[:2]), 1e-12)
+        e2 = np.array([-e1[1], e1[0]])
+        hx = half * np.hypot(*a[:2]) + r * abs(a[2])
+        corners = [cc[:2] + sx * hx * e1 + sy * r * e2 for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 1))]
+        pts = (np.array(corners) + start) * k
+        ax.plot(pts[:, 0], pts[:, 1], **kw)
+
+
+def plan_figure(pl) -> bytes:
+    """The planned path on the platform and the heading over time (rigid model and twin); PNG."""
+    plt = mpl()
+    mm, k = display_unit("length")
+    deg, kd = display_unit("angle")
+    pr = pl.problem
+    t, xy, th = _path(pl)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1.3, 1]})
+    ax.plot(xy[:, 0] * k, xy[:, 1] * k, "-", color="C0", label="planned path (rigid rolling)")
+    tc = pl.twin_check
+    if tc.get("available") and tc.get("path"):
+        tp = tc["path"]
+        ax.plot(np.asarray(tp["x"]) * k, np.asarray(tp["y"]) * k, ":", color="C1", lw=1.6, label="twin (MuJoCo)")
+        ax2.plot(tp["t"], np.asarray(tp["heading"]) * kd, ":", color="C1", label="twin")
+    sx, sy = pr.start
+    ax.plot([sx * k], [sy * k], "ko", label="start")
+    g = pr.goal
+    ax.add_patch(plt.Circle((g.x * k, g.y * k), g.tol_pos * k, color="C3", fill=False, lw=1))
+    ax.plot([g.x * k], [g.y * k], "r*", ms=12, label=f"goal (+-{g.tol_pos * k:g} {mm}, +-{g.tol_heading * kd:g} {deg})")
+    ax.plot([pl.end["x"] * k], [pl.end["y"] * k], "C0x", ms=10, label="end (rigid)")
+    _outline(
+        ax,
+        pl.params,
+        pl.end["heading"],
+        np.array([sx, sy]),
+        k,
+        color="C0",
+        lw=0.8,
+    )
+    _outline(ax, pl.params, float(pl.params.release.heading), np.array([sx, sy]), k, color="0.5", lw=0.8)
+    if pl.stop is not None:
+        s = pl.stop
+        if s.kind == "edge":
+            d = np.array([math.cos(s.angle), math.sin(s.angle)])
+            a, b = np.array([s.x, s.y]) - 0.4 * d, np.array([s.x, s.y]) + 0.4 * d
+            ax.plot([a[0] * k, b[0] * k], [a[1] * k, b[1] * k], "-", color="brown", lw=3, label="stop (edge)")
+        else:
+            ax.add_patch(plt.Circle((s.x * k, s.y * k), s.radius * k, color="brown", label="stop (post)"))
+    if pr.footprint is not None:
+        f = np.asarray(pr.footprint) * k
+        ax.plot([f[0], f[1], f[1], f[0], f[0]], [f[2], f[2], f[3], f[3], f[2]], "k-", lw=0.6, label="platform")
+    ax.set_aspect("equal")
+    ax.invert_yaxis()
+    ax.set_xlabel(f"x [{mm}] (along the contour line)")
+    ax.set_ylabel(f"y [{mm}] (down the slope)")
+    ax.set_title("the move on the platform" + ("" if pl.feasible else " (infeasible: closest plan)"))
+    ax.legend(fontsize=7, loc="best")
+    ax2.plot(t, th * kd, "-", color="C0", label="rigid rolling")
+    ax2.axhline(g.heading * kd, color="C3", lw=0.8, ls="--", label="goal heading")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel(f"heading [{deg}]")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    return png_bytes(fig)
+
+
+def report_md(pl) -> str:
+    """The plan's report (markdown, the paper's units), with ``plan.png``."""
+    from .fit import fmt
+
+    mm, k = display_unit("length")
+    deg, kd = display_unit("angle")
+    pr = pl.problem
+    g = pr.goal
+    e = pl.end
+    lines = [
+        "# Plan",
+        "",
+        f"**{pl.message}**",
+        "",
+        f"Task: from ({pr.start[0] * k:g}, {pr.start[1] * k:g}) {mm} to ({g.x * k:g}, {g.y * k:g}) {mm} at heading "
+        f"{g.heading * kd:g} {deg} (tolerances {g.tol_pos * k:g} {mm}, {g.tol_heading * kd:g} {deg}), arriving "
+        f"{'at rest' if pr.arrive == 'rest' else 'at the stop'}.",
+        "",
+        "![the planned path](plan.png)",
+        "",
+        "## Design",
+        "",
+        "| parameter | value |",
+        "|---|---|",
+    ]
+    if pl.material:
+        lines.append(f"| material | {pl.material} |")
+    for n, v in pl.values.items():
+        dim = "angle" if n in ("stop.angle", "platform.slope", "release.heading") else "length"
+        if n.startswith("contact."):
+            dim = "dimensionless"
+        lines.append(f"| {n} | {fmt(n, dim, v, 6)} |")
+    o = pl.params.object
+    for n in ("r_small", "r_big", "wheel_width", "axle_length", "axle_radius"):
+        lines.append(f"| object.{n} | {float(getattr(o, n)) * k:.3f} {mm} |")
+    lines += [
+        f"| platform.slope | {float(pl.params.platform.slope) * kd:.4f} {deg} |",
+        f"| release.heading | {float(pl.params.release.heading) * kd:.3f} {deg} |",
+        f"| mass | {pl.mass:.4g} kg |",
+    ]
+    if pl.stop is not None:
+        s = pl.stop
+        extra = f", angle {s.angle * kd:.3f} {deg}" if s.kind == "edge" else f", radius {s.radius * k:g} {mm}"
+        lines.append(f"| stop | {s.kind} at ({s.x * k:.2f}, {s.y * k:.2f}) {mm}{extra} |")
+    how = "at rest" if e["at_rest"] else ("at the stop" if e["hit"] else "not arrived")
+    lines += [
+        "",
+        "## End of the run",
+        "",
+        "| | x | y | heading | time | speed |",
+        "|---|---|---|---|---|---|",
+        f"| rigid rolling ({how}) | {e['x'] * k:.2f} {mm} | {e['y'] * k:.2f} {mm} | {e['heading'] * kd:.3f} {deg} | "
+        f"{e['time']:.3f} s | {e['speed'] * k:.1f} {mm}/s |",
+    ]
+    tc = pl.twin_check
+    if tc.get("available"):
+        te = tc["end"]
+        lines.append(
+            f"| twin, native MuJoCo ({'at rest' if te['at_rest'] else ('at the stop' if te['hit'] else 'not arrived')}) | "
+            f"{te['x'] * k:.2f} {mm} | {te['y'] * k:.2f} {mm} | {te['heading'] * kd:.3f} {deg} | {te['time']:.3f} s | "
+            f"{te['speed'] * k:.1f} {mm}/s |"
+        )
+        ev, er = tc["errors_vs_goal"], tc["errors_vs_rigid"]
+        lines += [
+            "",
+            f"Twin check: **{'ok' if tc['ok'] else 'off'}** -- {ev['position'] * k:.3g} {mm} and {ev['heading'] * kd:.3g} "
+            f"{deg} from the goal; {er['position'] * k:.3g} {mm} and {er['heading'] * kd:.3g} {deg} from the rigid model.",
+        ]
+    else:
+        lines += ["", f"Twin check: skipped ({tc.get('reason')})."]
+    lines += ["", "## Constraints", "", "| constraint | value | limit | ok |", "|---|---|---|---|"]
+    for c in pl.constraints:
+        val = c["value"] if not isinstance(c["value"], float) else f"{c['value']:.5g}"
+        lim = c["limit"] if not isinstance(c["limit"], float) else f"{c['limit']:.5g}"
+        lines.append(
+            f"| {c['name']} | {val} | {lim} | {'yes' if c['ok'] else 'NO'}{' (active)' if c['active'] and c['ok'] else ''} |"
+        )
+    lines += [
+        "",
+        "## Starts",
+        "",
+        "| material | start | feasible | misfit | violation | iterations |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in pl.starts:
+        lines.append(
+            f"| {r['material'] or '-'} | {r['start']} | {'yes' if r['feasible'] else 'no'} | {r['misfit']:.3g} | "
+            f"{r['violation']:.3g} | {r['iterations']} |"
+        )
+    lines += [
+        "",
+        "## Files",
+        "",
+        "* `plan.json` -- the plan in SI units;",
+        "* `small_wheel.stl`, `big_wheel.stl`, `axle.stl` -- one mesh per part, in mm, axis along z, centred;",
+        "* `scene.xml` -- the MuJoCo scene of the planned run (origin at the start; keyframe `release`).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def handover(pl) -> dict[str, bytes | str]:
+    """Every file of ``pdm-sim plan --out`` by name (the caller writes them atomically)."""
+    from ..models.twin.scene import scene_xml
+
+    out: dict[str, bytes | str] = {
+        "plan.json": json.dumps({"producer": "pdm-sim", **pl.to_json()}, indent=2, allow_nan=False) + "\n",
+        "plan.png": plan_figure(pl),
+        "report.md": report_md(pl),
+    }
+    for name, mesh in part_meshes(pl.params).items():
+        out[f"{name}.stl"] = mesh.export(file_type="stl")
+    stop = pl.stop.core(pl.problem.start) if pl.stop is not None else None
+    out["scene.xml"] = scene_xml(replace(pl.params, {"twin.backend": "mujoco"}), stop)
+    return out

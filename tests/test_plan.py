@@ -1,0 +1,177 @@
+"""pdm-sim plan: the task file's refusals, the hand-over's meshes and scene, and plans checked in the twin."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pdm
+
+pdm.setup_jax()
+
+from pdm.core.errors import ConfigError  # noqa: E402
+from pdm.core.params import Params, replace  # noqa: E402
+from pdm.inverse.plan_spec import build_plan  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+MATERIALS = {"steel": {"density": "7975 kg/m^3", "mu_static": 0.6, "mu_dynamic": 0.4}}
+TASK = {
+    "start": {"x": "0 mm", "y": "0 mm"},
+    "goal": {"x": "-800 mm", "y": "5 mm", "heading": "120 deg"},
+    "tolerance": {"position": "3 mm", "heading": "1 deg"},
+    "arrive": "stop",
+    "stop": {"type": "edge", "at": ["-800 mm", "-40 mm"], "angle": "120 deg"},
+    "max_speed": "50 mm/s",
+    "platform": {"x": ["-1300 mm", "300 mm"], "y": ["-300 mm", "700 mm"]},
+    "free": {
+        "object.r_big": {"initial": "38 mm", "bounds": ["36 mm", "45 mm"]},
+        "release.heading": {"initial": "55 deg", "bounds": ["30 deg", "75 deg"]},
+        "stop.y": {"initial": "-40 mm", "bounds": ["-200 mm", "200 mm"]},
+    },
+    "starts": 1,
+}
+
+
+def _with(**changes):
+    doc = json.loads(json.dumps(TASK))
+    for k, v in changes.items():
+        if v is None:
+            doc.pop(k, None)
+        else:
+            doc[k] = v
+    return doc
+
+
+def test_task_builds():
+    pr = build_plan(TASK, Params(), MATERIALS)
+    assert pr.arrive == "stop" and pr.stop.kind == "edge"
+    assert pr.goal.heading == pytest.approx(math.radians(120))
+    assert pr.max_speed == pytest.approx(0.05)
+    assert [f.name for f in pr.free] == ["object.r_big", "release.heading", "stop.y"]
+
+
+@pytest.mark.parametrize(
+    "changes, match",
+    [
+        ({"goal": {"x": "-2000 mm", "y": "5 mm", "heading": "120 deg"}}, r"^goal: .*is outside the platform"),
+        ({"tolerance": {"position": "0 mm"}}, r"^tolerance.position: .*must be positive"),
+        ({"tolerance": {"heading": "-1 deg"}}, r"^tolerance.heading: .*must be positive"),
+        (
+            {"stop": {"type": "edge", "at": ["0 mm", "10 mm"], "angle": "0 deg"}, "free": {"platform.slope": "3 deg"}},
+            r"^stop: .*intersects the object at the start",
+        ),
+        (
+            {"stop": {"type": "post", "at": ["5 mm", "0 mm"], "radius": "10 mm"}, "free": {"platform.slope": "3 deg"}},
+            r"^stop: .*intersects the object at the start",
+        ),
+        (
+            {"materials": ["steel", "unobtainium"]},
+            r"^materials\[1\]: 'unobtainium': is not a material of materials.yaml",
+        ),
+        ({"time": ["30 s", "10 s"]}, r"^time: .*is empty: min must be below max"),
+        ({"time": ["10 s", "10 s"]}, r"^time: .*is empty"),
+        ({"arrive": "somewhere"}, r"^arrive: .*must be rest or stop"),
+        ({"max_speed": "50 mm"}, r"^max_speed: .*dimension"),
+        ({"goal": {"x": "-800 mm", "y": "5 mm"}}, r"^goal.heading: .*goal needs 'heading'"),
+        ({"stop": None}, r"^stop: .*arrive: stop needs a stop"),
+        ({"starts": 0}, r"^starts: .*from 1 to 64"),
+        ({"goal": {"x": -800, "y": "5 mm", "heading": "120 deg"}}, r"^goal.x: .*needs a unit"),
+        ({"free": {"stop.x": {"initial": "-800 mm"}}}, r"^free.stop.x.bounds: .*needs bounds"),
+    ],
+)
+def test_bad_task_is_one_line(changes, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        build_plan(_with(**changes), Params(), MATERIALS)
+    assert "\n" not in str(err.value)
+
+
+def test_bad_task_from_the_command_line_writes_nothing(tmp_path):
+    task = tmp_path / "task.yaml"
+    doc = _with(tolerance={"position": "0 mm"})
+    task.write_text(json.dumps(doc))  # JSON is YAML
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "pdm.cli", "plan", str(task), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "tolerance.position" in r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert not out.exists()
+
+
+def test_meshes_are_watertight_with_the_parts_volumes():
+    """trimesh's meshes (128 sides) close and hold the model's part volumes to 0.5 % (the polygon: 0.04 % less)."""
+    from pdm.report.plan import part_meshes, part_volumes
+
+    for p in (Params(), replace(Params(), {"object.r_big": 0.05, "object.axle_radius": 0.004})):
+        meshes, vols = part_meshes(p), part_volumes(p)
+        assert set(meshes) == {"small_wheel", "big_wheel", "axle"}
+        for name, mesh in meshes.items():
+            assert mesh.is_watertight and mesh.is_volume
+            v = mesh.volume * 1e-9  # mm^3 -> m^3
+            assert abs(v / vols[name] - 1) < 0.005
+            assert abs(v / vols[name] - 1) > 1e-5  # a polygon, not the circle: the check can fail
+
+
+def test_mesh_stl_round_trip(tmp_path):
+    import trimesh
+
+    from pdm.report.plan import part_meshes
+
+    mesh = part_meshes(Params())["big_wheel"]
+    f = tmp_path / "big.stl"
+    f.write_bytes(mesh.export(file_type="stl"))
+    back = trimesh.load(f)
+    assert back.is_watertight
+    assert back.volume == pytest.approx(mesh.volume, rel=1e-5)  # STL stores float32
+    assert back.extents[0] == pytest.approx(75.0, rel=1e-3)  # the big wheel's diameter in mm
+
+
+@pytest.mark.slow
+def test_stop_plan_meets_the_goal_in_the_twin_and_its_scene_replays(tmp_path):
+    """A stop task planned in the rigid model: feasible, and the native MuJoCo twin (the stop as geometry) ends
+    within the issue's 3 mm / 1 deg of the goal, at <= 50 mm/s; the exported scene.xml, loaded on its own in
+    MuJoCo and stepped from its keyframe, meets the stop where the plan says."""
+    import mujoco
+
+    from pdm.inverse.plan import plan
+    from pdm.report.plan import handover
+
+    pr = build_plan(TASK, Params(), MATERIALS)
+    pl = plan(pr)
+    assert pl.feasible, pl.message
+    assert pl.errors["position"] <= 0.003 and pl.errors["heading"] <= math.radians(1)
+    assert pl.end["hit"] and pl.end["speed"] <= 0.05 * (1 + 1e-6)
+    tc = pl.twin_check
+    assert tc["available"] and tc["arrived"]
+    assert tc["errors_vs_goal"]["position"] <= 0.003
+    assert tc["errors_vs_goal"]["heading"] <= math.radians(1)
+    files = handover(pl)
+    assert {"plan.json", "report.md", "plan.png", "scene.xml", "small_wheel.stl", "big_wheel.stl", "axle.stl"} <= set(
+        files
+    )
+    (tmp_path / "scene.xml").write_text(files["scene.xml"])
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    stop = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "stop")
+    hit_t = None
+    while d.time < 1.5 * pl.end["time"] + 1:
+        mujoco.mj_step(m, d)
+        con = d.contact[: d.ncon]
+        if d.ncon and np.any(((con.geom1 == stop) | (con.geom2 == stop)) & (con.dist <= 0)):
+            hit_t = d.time
+            break
+    assert hit_t is not None
+    assert hit_t == pytest.approx(pl.end["time"], abs=0.01)
+    e = d.xmat[1].reshape(3, 3)[:, 0]
+    assert math.degrees(math.atan2(e[1], e[0])) % 360 == pytest.approx(math.degrees(pl.end["heading"]), abs=0.2)
