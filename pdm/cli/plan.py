@@ -10,7 +10,7 @@ __all__ = ["register"]
 
 
 def register(sub):
-    p = sub.add_parser("plan", help="plan a move: the object and platform that take a part from A to B (rest or stop)")
+    p = sub.add_parser("plan", help="plan a move from one configuration to another (rest or stop), checked in the twin")
     p.add_argument("task", help="task YAML (configs/plan_*.yaml; docs/plan.md)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--no-twin", action="store_true", help="skip the twin check")

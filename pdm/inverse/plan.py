@@ -36,13 +36,13 @@ import numpy as np
 from ..core.ending import N_SWINGS, STOP_EDGE, STOP_NONE, STOP_POST, V_REST, Stop, end_state, part_cylinders, stop_gap
 from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
-from ..core.params import Params, replace
+from ..core.params import Params, get, replace
 from ..core.units import display_unit
 from .design import _at_bound, augmented_lagrangian
 from .free import FreeParam, Transform, dx_dz, to_x
 from .optimize import Optimizer
 
-__all__ = ["STOP_PATHS", "Goal", "Plan", "PlanProblem", "PlanStop", "plan", "twin_check"]
+__all__ = ["DRAWN", "STOP_PATHS", "Goal", "Plan", "PlanProblem", "PlanStop", "dimension_tolerances", "plan", "twin_check"]
 
 #: Free variables of the stop (not :class:`~pdm.core.params.Params` leaves): its place [m] and direction [rad].
 STOP_PATHS = {"stop.x": "length", "stop.y": "length", "stop.angle": "angle"}
@@ -575,3 +575,39 @@ def twin_check(pl: Plan, duration: float | None = None) -> dict:
             "heading": te.headings.tolist(),
         },
     }
+
+
+#: The dimensions a drawing states (object) and the platform's slope: the tolerances :func:`dimension_tolerances`
+#: allocates.
+DRAWN = ("object.r_small", "object.r_big", "object.wheel_width", "object.axle_length", "platform.slope")
+
+
+def dimension_tolerances(pl: Plan) -> dict[str, float]:
+    """Symmetric tolerances [SI] of the drawn dimensions (:data:`DRAWN`) within which every part made still meets
+    the goal, to first order and in the worst case: with J = d(x, y, heading)_end / d(dimensions) at the plan
+    (forward-mode AD through :func:`pdm.core.ending.end_state`) and the goal's remaining margins m = (tol_pos -
+    position error, tol_pos - ..., tol_heading - heading error), each dimension gets an equal share,
+    delta_i = min_j m_j / (n |J_ji|), so that sum_i |J_ji| delta_i <= m_j for every coordinate j (the position's
+    x and y each within tol_pos / sqrt(2), so that the point stays inside the tolerance circle)."""
+    pr = pl.problem
+    names = tuple(pr.names)
+    x = jnp.asarray([pl.values[n] for n in names])
+    kind = _kind(pr)
+    data = _data(pr, pl.params)
+
+    def end_xyh(dims):
+        base = replace(pl.params, dict(zip(DRAWN, dims)))
+        p, st = _split(names, x, data._replace(base=base), kind)
+        p = replace(p, dict(zip(DRAWN, dims)))
+        e = end_state(p, st, v_rest=data.v_rest, n_swings=pr.n_swings)
+        return jnp.stack([e.x, e.y, e.heading])
+
+    d0 = jnp.asarray([float(get(pl.params, n)) for n in DRAWN])
+    J = np.asarray(jax.jit(jax.jacfwd(end_xyh))(d0))
+    g = pr.goal
+    pos_margin = max(g.tol_pos - pl.errors["position"], 0.0) / math.sqrt(2)
+    margins = np.array([pos_margin, pos_margin, max(g.tol_heading - pl.errors["heading"], 0.0)])
+    n = len(DRAWN)
+    with np.errstate(divide="ignore"):
+        per = margins[:, None] / (n * np.abs(J))
+    return {name: float(np.min(per[:, i])) for i, name in enumerate(DRAWN)}

@@ -6,6 +6,8 @@
 * ``small_wheel.stl``, ``big_wheel.stl``, ``axle.stl`` -- one mesh per part (trimesh, in mm, each in its own frame:
   axis along z, centred), watertight, their volumes within 0.5 % of the model's parts (128 sides: the polygon's
   area is (128 / 2 pi) sin(2 pi / 128) = 0.9996 of the circle's; :func:`part_meshes`);
+* ``drawing.pdf`` -- the dimensioned drawing: the assembly, every dimension with its tolerance, the material and the
+  platform's settings (:func:`drawing_pdf`);
 * ``scene.xml`` -- the MuJoCo scene (MJCF) of the planned run, the stop as geometry (:mod:`pdm.models.twin.scene`):
   frame = the trajectory frame (origin at the start, x along the contour line, y down the slope; gravity tilted by
   the slope), keyframe ``release`` the initial pose. Replay: ``m = mujoco.MjModel.from_xml_path("scene.xml");
@@ -14,6 +16,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 
@@ -21,6 +24,7 @@ import numpy as np
 
 from ..core.ending import part_cylinders
 from ..core.geometry import tilted_geometry
+from ..core.jsonsafe import json_safe
 from ..core.params import Params, replace
 from ..core.units import display_unit
 from ..models.batch import simulate
@@ -143,7 +147,7 @@ def plan_figure(pl) -> bytes:
     return png_bytes(fig)
 
 
-def report_md(pl) -> str:
+def report_md(pl, tol: dict[str, float] | None = None) -> str:
     """The plan's report (markdown, the paper's units), with ``plan.png``."""
     from .fit import fmt
 
@@ -232,26 +236,131 @@ def report_md(pl) -> str:
             f"| {r['material'] or '-'} | {r['start']} | {'yes' if r['feasible'] else 'no'} | {r['misfit']:.3g} | "
             f"{r['violation']:.3g} | {r['iterations']} |"
         )
+    if tol:
+        lines += [
+            "",
+            "## Tolerances (drawing.pdf)",
+            "",
+            "Worst case, first order (forward-mode AD of the end configuration): every part whose dimensions all lie "
+            "within these still meets the goal; each dimension takes an equal share of the goal's tolerance.",
+            "",
+            "| dimension | tolerance |",
+            "|---|---|",
+        ]
+        for n, v in tol.items():
+            lines.append(
+                f"| {n} | ±{v * kd:.4f} {deg} |" if n == "platform.slope" else f"| {n} | ±{v * k * 1e3:.1f} um |"
+            )
     lines += [
         "",
         "## Files",
         "",
         "* `plan.json` -- the plan in SI units;",
         "* `small_wheel.stl`, `big_wheel.stl`, `axle.stl` -- one mesh per part, in mm, axis along z, centred;",
-        "* `scene.xml` -- the MuJoCo scene of the planned run (origin at the start; keyframe `release`).",
+        "* `scene.xml` -- the MuJoCo scene of the planned run (origin at the start; keyframe `release`);",
+        "* `drawing.pdf` -- the dimensioned drawing with tolerances and material.",
         "",
     ]
     return "\n".join(lines)
 
 
+def drawing_pdf(pl, tol: dict[str, float]) -> bytes:
+    """The dimensioned drawing (one A4 page, PDF): the assembly seen across the axle -- both wheels, the axle --
+    with every dimension, its tolerance (:func:`pdm.inverse.plan.dimension_tolerances`: worst-case, first-order,
+    equal shares of the goal's tolerance) and the material; the platform's settings beside it."""
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    plt = mpl()
+    o = pl.params.object
+    geo = tilted_geometry(o)
+    ca = math.cos(float(geo.alpha))
+    rs, rb, b, L0, ra = (
+        float(getattr(o, n)) * 1e3 for n in ("r_small", "r_big", "wheel_width", "axle_length", "axle_radius")
+    )
+    L = L0 / ca  # centre distance along the axle, mm
+    t = {k: v * 1e3 for k, v in tol.items() if not k.startswith("platform")}
+    fig = plt.figure(figsize=(11.69, 8.27))
+    ax = fig.add_axes([0.05, 0.3, 0.9, 0.62])
+    ax.set_aspect("equal")
+    ax.axis("off")
+
+    def box(x0, w, h, **kw):
+        ax.add_patch(plt.Rectangle((x0, -h), w, 2 * h, fill=False, lw=1.4, **kw))
+
+    box(-b / 2, b, rs)
+    box(L - b / 2, b, rb)
+    box(b / 2, L - b, ra, ls="-")
+    ax.plot([-b, L + b], [0, 0], "k-.", lw=0.5)
+
+    def dim_h(x0, x1, y, text):
+        ax.annotate("", (x0, y), (x1, y), arrowprops={"arrowstyle": "<->", "lw": 0.8})
+        ax.text(0.5 * (x0 + x1), y + 1.5, text, ha="center", va="bottom", fontsize=9)
+
+    def dim_v(x, y0, y1, text):
+        ax.annotate("", (x, y0), (x, y1), arrowprops={"arrowstyle": "<->", "lw": 0.8})
+        ax.text(x + 2, 0.5 * (y0 + y1), text, ha="left", va="center", fontsize=9, rotation=90)
+
+    fmt2 = "{:.3f}".format
+
+    def pm(v):  # a tolerance, or none where the dimension does not move the end (first order)
+        return f"±{v:.3f}" if math.isfinite(v) else "(free)"
+
+    dim_v(-b / 2 - 8, -rs, rs, f"Ø{fmt2(2 * rs)} {pm(2 * t['object.r_small'])}")
+    dim_v(L + b / 2 + 4, -rb, rb, f"Ø{fmt2(2 * rb)} {pm(2 * t['object.r_big'])}")
+    dim_h(-b / 2, b / 2, rs + 6, f"{fmt2(b)} {pm(t['object.wheel_width'])}")
+    dim_h(L - b / 2, L + b / 2, rb + 6, f"{fmt2(b)} {pm(t['object.wheel_width'])}")
+    dim_h(
+        0,
+        L,
+        -rb - 12,
+        f"centre distance {fmt2(L)} {pm(t['object.axle_length'] / ca)} (L0 = {fmt2(L0)} on the surface)",
+    )
+    dim_h(b / 2, L - b / 2, -ra - 5, f"axle Ø{fmt2(2 * ra)}, {fmt2(L - b)} between the wheels")
+    ax.set_xlim(-b - 20, L + b + 25)
+    ax.set_ylim(-rb - 25, rb + 20)
+    ax.set_title("two-wheel object: assembly (dimensions in mm)", fontsize=12)
+    mat = pl.material or f"as the base config (density {float(o.density):.0f} kg/m^3)"
+    deg = 180 / math.pi
+    slope = float(pl.params.platform.slope) * deg
+    st = tol["platform.slope"] * deg
+    slope_tol = f"±{st:.4f}" if math.isfinite(st) else "(free)"
+    lines = [
+        f"material: {mat}; density {float(o.density):.1f} kg/m^3; mass {pl.mass:.4g} kg",
+        "tolerances: worst case, first order: every part inside all of them still meets the goal "
+        f"({pl.problem.goal.tol_pos * 1e3:g} mm, {pl.problem.goal.tol_heading * deg:g} deg); equal shares per dimension",
+        f"platform: slope {slope:.4f} {slope_tol} deg; release heading "
+        f"{float(pl.params.release.heading) * deg:.3f} deg (axle to the contour line); "
+        f"small wheel centre released at ({pl.problem.start[0] * 1e3:g}, {pl.problem.start[1] * 1e3:g}) mm",
+    ]
+    if pl.stop is not None:
+        s = pl.stop
+        what = (
+            f"edge through ({s.x * 1e3:.2f}, {s.y * 1e3:.2f}) mm at {s.angle * deg:.3f} deg"
+            if s.kind == "edge"
+            else (f"post Ø{2 * s.radius * 1e3:g} mm at ({s.x * 1e3:.2f}, {s.y * 1e3:.2f}) mm")
+        )
+        lines.append(f"stop: {what} (platform frame: x along the contour line, y down the slope)")
+    fig.text(0.05, 0.22, "\n".join(lines), fontsize=9, va="top", family="monospace")
+    fig.text(0.95, 0.03, "pdm-sim plan: drawing", ha="right", fontsize=8)
+    buf = io.BytesIO()
+    with PdfPages(buf, metadata={"Creator": "pdm-sim"}) as pdf:
+        pdf.savefig(fig)
+    plt.close(fig)
+    return buf.getvalue()
+
+
 def handover(pl) -> dict[str, bytes | str]:
     """Every file of ``pdm-sim plan --out`` by name (the caller writes them atomically)."""
+    from ..inverse.plan import dimension_tolerances
     from ..models.twin.scene import scene_xml
 
+    tol = dimension_tolerances(pl)
+    doc = {"producer": "pdm-sim", **pl.to_json(), "tolerances": json_safe(tol)}
     out: dict[str, bytes | str] = {
-        "plan.json": json.dumps({"producer": "pdm-sim", **pl.to_json()}, indent=2, allow_nan=False) + "\n",
+        "plan.json": json.dumps(doc, indent=2, allow_nan=False) + "\n",
         "plan.png": plan_figure(pl),
-        "report.md": report_md(pl),
+        "report.md": report_md(pl, tol),
+        "drawing.pdf": drawing_pdf(pl, tol),
     }
     for name, mesh in part_meshes(pl.params).items():
         out[f"{name}.stl"] = mesh.export(file_type="stl")
