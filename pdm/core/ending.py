@@ -330,6 +330,10 @@ def end_state(p: Params, stop: Stop | None = None, v_rest=V_REST, n_swings: int 
         t_fast = t_a + sw.time_at_heading(ph_last)
         th_next = th_s + s * phi_max
         t_next = t_a + sw.t_turn
+        # a creeping swing just outside the dead band (its quadrature ill-conditioned, or longer than ~3 h): the
+        # object is at rest where it is
+        go = go & jnp.isfinite(sw.t_turn) & (sw.t_turn < 1e4)
+        touches = touches & go
         new = (
             jnp.where(go & ~touches, th_next, th_a),
             jnp.where(go & ~touches, t_next, t_a),
@@ -347,10 +351,10 @@ def end_state(p: Params, stop: Stop | None = None, v_rest=V_REST, n_swings: int 
 
     z = jnp.zeros_like(th0)
     init = (th0, z, starts_clear, jnp.asarray(False), th0, jnp.asarray(jnp.inf), z, z, jnp.asarray(0))
-    (th_end, t_end, _moving, hit, hit_th, hit_t, hit_v, t_set, n_sw), (phi_first, w_first, turns, turn_t) = lax.scan(
+    (th_end, t_end, moving, hit, hit_th, hit_t, hit_v, t_set, n_sw), (phi_first, w_first, turns, turn_t) = lax.scan(
         step, init, jnp.arange(n_swings)
     )
-    at_rest = ~hit & _holds(d_sg, th_end) & starts_clear
+    at_rest = ~hit & ~moving & starts_clear  # stopped: held by the resistance (or creeping, see above)
     heading = jnp.where(hit, hit_th, th_end)
     xy = A + geo.u_s * jnp.stack([jnp.cos(heading), jnp.sin(heading)])
     # required friction on the first swing, up to the contact (the fastest swing: the largest lateral force)

@@ -541,7 +541,7 @@ def twin_check(pl: Plan, duration: float | None = None) -> dict:
     pr = pl.problem
     p = replace(pl.params, {"twin.backend": "mujoco"})
     stop = pl.stop.core(pr.start) if pl.stop is not None else None
-    t_end = pl.end["t_stop"] if math.isfinite(pl.end["t_stop"]) else 60.0
+    t_end = pl.end["t_stop"] if math.isfinite(pl.end["t_stop"]) and pl.end["t_stop"] <= 300 else 60.0
     dur = duration if duration is not None else min(max(1.3 * t_end + 2.0, 5.0), 300.0)
     te = simulate_end(p, stop, duration=dur, v_rest=pr.v_rest)
     sx, sy = pr.start
@@ -567,6 +567,8 @@ def twin_check(pl: Plan, duration: float | None = None) -> dict:
             "heading": abs(te.heading - pl.end["heading"]),
         },
         "arrived": bool(arrived),
+        # the speed at the stop against the task's limit (the rigid plan's speed constraint may be active)
+        "speed_within_limit": None if pr.max_speed is None else bool(te.speed <= pr.max_speed),
         "ok": bool(arrived and pos <= goal.tol_pos and head <= goal.tol_heading),
         "path": {
             "t": te.t.tolist(),

@@ -70,7 +70,7 @@ def part_meshes(p: Params) -> dict:
 
 def _path(pl):
     """The rigid model's small-wheel path (t, x, y, heading) over the planned run, platform frame [SI]."""
-    end = pl.end["t_stop"] if math.isfinite(pl.end["t_stop"]) else 60.0
+    end = pl.end["t_stop"] if math.isfinite(pl.end["t_stop"]) and pl.end["t_stop"] <= 300 else 60.0
     n = int(min(max(end / 0.005, 50), 20000)) + 1
     p = replace(pl.params, {"simulation.duration": max(end, 1e-3), "simulation.n_frames": n, "simulation.substeps": 2})
     tr = simulate(p, "rolling")
