@@ -175,3 +175,32 @@ def test_stop_plan_meets_the_goal_in_the_twin_and_its_scene_replays(tmp_path):
     assert hit_t == pytest.approx(pl.end["time"], abs=0.01)
     e = d.xmat[1].reshape(3, 3)[:, 0]
     assert math.degrees(math.atan2(e[1], e[0])) % 360 == pytest.approx(math.degrees(pl.end["heading"]), abs=0.2)
+
+
+@pytest.mark.parametrize("feasible", [True, False])
+def test_drawing_is_one_pdf_page(feasible, tmp_path):
+    """The drawing of a plan (here a hand-made one: the basic object, a post): one page, a PDF; an infeasible plan's
+    drawing says so instead of drawing zero tolerances."""
+    from pdm.inverse.plan import DRAWN, Goal, Plan, PlanProblem, PlanStop
+    from pdm.report.plan import drawing_pdf
+
+    pr = PlanProblem(Params(), (0.0, 0.0), Goal(-0.8, 0.0, 2.0, 0.003, 0.017), "stop", [])
+    pl = Plan(
+        feasible,
+        "",
+        None,
+        {},
+        Params(),
+        PlanStop("post", -0.8, 0.05, 0.0, 0.01),
+        {},
+        {},
+        [],
+        [],
+        [],
+        0,
+        1.6,
+        problem=pr,
+    )
+    pdf = drawing_pdf(pl, dict.fromkeys(DRAWN, 1e-5) | {"platform.slope": math.inf})
+    assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") <= 2
+    (tmp_path / "d.pdf").write_bytes(pdf)

@@ -303,6 +303,8 @@ def drawing_pdf(pl, tol: dict[str, float]) -> bytes:
     fmt2 = "{:.3f}".format
 
     def pm(v):  # a tolerance, or none where the dimension does not move the end (first order)
+        if not pl.feasible:
+            return "(no tolerance: goal not met)"
         return f"±{v:.3f}" if math.isfinite(v) else "(free)"
 
     dim_v(-b / 2 - 8, -rs, rs, f"Ø{fmt2(2 * rs)} {pm(2 * t['object.r_small'])}")
@@ -318,19 +320,24 @@ def drawing_pdf(pl, tol: dict[str, float]) -> bytes:
     dim_h(b / 2, L - b / 2, -ra - 5, f"axle Ø{fmt2(2 * ra)}, {fmt2(L - b)} between the wheels")
     ax.set_xlim(-b - 20, L + b + 25)
     ax.set_ylim(-rb - 25, rb + 20)
-    ax.set_title("two-wheel object: assembly (dimensions in mm)", fontsize=12)
+    title = "two-wheel object: assembly (dimensions in mm)"
+    if not pl.feasible:
+        title += "\nINFEASIBLE TASK: the closest plan, which does not meet the goal"
+    ax.set_title(title, fontsize=12, color="black" if pl.feasible else "darkred")
     mat = pl.material or f"as the base config (density {float(o.density):.0f} kg/m^3)"
     deg = 180 / math.pi
     slope = float(pl.params.platform.slope) * deg
     st = tol["platform.slope"] * deg
     slope_tol = f"±{st:.4f}" if math.isfinite(st) else "(free)"
+    if not pl.feasible:
+        slope_tol = "(no tolerance: goal not met)"
     lines = [
         f"material: {mat}; density {float(o.density):.1f} kg/m^3; mass {pl.mass:.4g} kg",
         "tolerances: worst case, first order: every part inside all of them still meets the goal "
         f"({pl.problem.goal.tol_pos * 1e3:g} mm, {pl.problem.goal.tol_heading * deg:g} deg); equal shares per dimension",
         f"platform: slope {slope:.4f} {slope_tol} deg; release heading "
-        f"{float(pl.params.release.heading) * deg:.3f} deg (axle to the contour line); "
-        f"small wheel centre released at ({pl.problem.start[0] * 1e3:g}, {pl.problem.start[1] * 1e3:g}) mm",
+        f"{float(pl.params.release.heading) * deg:.3f} deg (axle to the contour line)",
+        f"release: the small wheel centre at ({pl.problem.start[0] * 1e3:g}, {pl.problem.start[1] * 1e3:g}) mm",
     ]
     if pl.stop is not None:
         s = pl.stop
