@@ -42,7 +42,17 @@ from .design import _at_bound, augmented_lagrangian
 from .free import FreeParam, Transform, dx_dz, to_x
 from .optimize import Optimizer
 
-__all__ = ["DRAWN", "STOP_PATHS", "Goal", "Plan", "PlanProblem", "PlanStop", "dimension_tolerances", "plan", "twin_check"]
+__all__ = [
+    "DRAWN",
+    "STOP_PATHS",
+    "Goal",
+    "Plan",
+    "PlanProblem",
+    "PlanStop",
+    "dimension_tolerances",
+    "plan",
+    "twin_check",
+]
 
 #: Free variables of the stop (not :class:`~pdm.core.params.Params` leaves): its place [m] and direction [rad].
 STOP_PATHS = {"stop.x": "length", "stop.y": "length", "stop.angle": "angle"}
