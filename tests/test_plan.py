@@ -204,3 +204,20 @@ def test_drawing_is_one_pdf_page(feasible, tmp_path):
     pdf = drawing_pdf(pl, dict.fromkeys(DRAWN, 1e-5) | {"platform.slope": math.inf})
     assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") <= 2
     (tmp_path / "d.pdf").write_bytes(pdf)
+
+
+def test_quoted_benchmark_numbers_are_the_record():
+    """docs/plan.md and benchmarks/README.md quote benchmarks/records/plan.json (python benchmarks/plan.py --json)."""
+    rec = json.loads((ROOT / "benchmarks" / "records" / "plan.json").read_text())
+    st, rs = rec["median_stop"], rec["median_rest"]
+    assert st["n"] == 20 and rs["n"] == 6
+    docs = (ROOT / "docs" / "plan.md").read_text() + (ROOT / "benchmarks" / "README.md").read_text()
+    for text in (
+        f"{st['position_mm']:.2f} mm and {st['heading_deg']:.3f} deg",
+        f"{st['max_position_mm']:.2f} mm, {st['max_heading_deg']:.3f} deg",
+        f"{rs['position_mm']:.1f} mm and {rs['heading_deg']:.2f} deg",
+        f"**{st['position_mm']:.2f} mm, {st['heading_deg']:.3f} deg**",
+        f"**{rs['position_mm']:.1f} mm, {rs['heading_deg']:.2f} deg**",
+    ):
+        assert text in " ".join(docs.split()), text
+    assert st["position_mm"] <= 2 and st["heading_deg"] <= 0.5  # the issue's median target, met for stops
