@@ -149,12 +149,17 @@ def test_stop_plan_meets_the_goal_in_the_twin_and_its_scene_replays(tmp_path):
     pr = build_plan(TASK, Params(), MATERIALS)
     pl = plan(pr)
     assert pl.feasible, pl.message
+    # the numbers README.md and docs/plan.md quote (configs/plan_stop_120.yaml's feasible start is its first)
+    assert math.degrees(pl.values["release.heading"]) == pytest.approx(59.319, abs=0.01)
+    assert pl.values["object.r_big"] * 1e3 == pytest.approx(38.215, abs=0.005)
     assert pl.errors["position"] <= 0.003 and pl.errors["heading"] <= math.radians(1)
     assert pl.end["hit"] and pl.end["speed"] <= 0.05 * (1 + 1e-6)
     tc = pl.twin_check
     assert tc["available"] and tc["arrived"]
     assert tc["errors_vs_goal"]["position"] <= 0.003
     assert tc["errors_vs_goal"]["heading"] <= math.radians(1)
+    assert tc["errors_vs_goal"]["position"] == pytest.approx(0.16e-3, abs=0.05e-3)  # quoted: 0.16 mm, 0.005 deg
+    assert math.degrees(tc["errors_vs_goal"]["heading"]) == pytest.approx(0.005, abs=0.002)
     files = handover(pl)
     assert {"plan.json", "report.md", "plan.png", "scene.xml", "small_wheel.stl", "big_wheel.stl", "axle.stl"} <= set(
         files
@@ -221,3 +226,37 @@ def test_quoted_benchmark_numbers_are_the_record():
     ):
         assert text in " ".join(docs.split()), text
     assert st["position_mm"] <= 2 and st["heading_deg"] <= 0.5  # the issue's median target, met for stops
+
+
+@pytest.mark.slow
+def test_infeasible_example_is_reported_with_its_limits():
+    """configs/plan_infeasible.yaml (rest within 20 s): infeasible, the closest plan shown, the time window named;
+    and the command prints one JSON object and exits 1."""
+    from pdm.inverse.plan import plan
+    from pdm.io.specs import load_plan_spec
+
+    pr = load_plan_spec(ROOT / "configs" / "plan_infeasible.yaml")
+    pr.starts, pr.twin_check = 1, False
+    pl = plan(pr)
+    assert not pl.feasible
+    assert pl.message.startswith("infeasible: closest plan shown") and "time_max" in pl.message
+    assert pl.end["at_rest"] and pl.end["time"] > 20
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdm.cli",
+            "plan",
+            "configs/plan_infeasible.yaml",
+            "--no-twin",
+            "--json",
+            "--set",
+            "contact.rolling_resistance=0.003",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert r.returncode == 1, r.stderr[-2000:]
+    doc = json.loads(r.stdout)
+    assert doc["feasible"] is False and doc["end"]["at_rest"] is True
