@@ -131,6 +131,7 @@ _BUILTIN = (
         "rolling",
         "pdm.models.rolling",
         _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE,
+        reads=(*SHARED_SECTIONS, "release"),  # the trajectory and the end of a run start at release.heading
         steps_per_second=2e8,
     ),
     ModelInfo(
@@ -139,6 +140,7 @@ _BUILTIN = (
         "pdm.models.twin.model",
         _C.BATCHED | _C.FORWARD | _C.REVERSE | _C.CENTRAL | _C.BACKENDS | _C.CONTACT,
         section="twin",
+        reads=(*SHARED_SECTIONS, "release"),  # the scene's initial pose
         steps_per_second=5e4,
         stepping=Stepping.TIMESTEP,
     ),
