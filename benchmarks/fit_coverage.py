@@ -324,9 +324,7 @@ def main(argv=None) -> int:
                 "converged": res.converged,
                 "message": res.message,
                 "seconds": time.perf_counter() - ts,
-                "lag1_max": max(
-                    e["lag1"] for k, e in unc.diagnostics["run"].items() if isinstance(e, dict) and "lag1" in e
-                ),
+                "lag1_max": max(v.lag1 for v in unc.diagnostics["run"].components().values()),
                 "warning": unc.warning is not None,
                 "bandwidth": unc.bandwidth,
                 "model_form": None
