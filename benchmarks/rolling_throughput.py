@@ -10,9 +10,12 @@ Baselines (same physics, same metrics: t_quarter, R_max over the duration, a0, m
   without rolling resistance), vectorised over the whole batch, geometry included: the floor of what any
   evaluation of this design space costs.
 
-Usage: python benchmarks/rolling_throughput.py [--sizes 1000 10000 100000 1000000] [--scipy-n 200] [--json]
-Targets (issue 13, 2 cores): 1e6 combinations <= 25x the NumPy closed form; >= 2000x the SciPy loop;
-Jacobian <= 2x forward (median of 5 runs). ``--json`` prints one JSON object (times, ratios, targets, machine)
+Usage: python benchmarks/rolling_throughput.py [--sizes 1000 10000 100000 1000000] [--scipy-n 200] [--rounds 7]
+       [--only throughput,scipy,numpy,closed_form,jacobian] [--json]
+Targets (issue 30, 2 cores): 1e6 combinations <= 25x the NumPy closed form; >= 2000x the SciPy loop;
+pdm.jacobian <= 2x pdm.evaluate (8 metrics x 12 parameters, >= JAC_MIN_ROWS rows). Timed comparisons are interleaved
+round by round (benchmarks/_timing.py): each ratio is the median of per-round ratios, given with its min/max, IQR
+and the relative change it resolves. ``--json`` prints one JSON object (times, ratios with spread, targets, machine)
 as the last line.
 """
 
@@ -32,6 +35,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import describe, machine  # noqa: E402
+from _timing import interleaved, paired_ratio, summary  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import pdm  # noqa: E402
@@ -177,25 +181,15 @@ def numpy_closed_form(v: dict) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------------------- main
-def timed_median(fn, repeat=5):
-    ts, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        jax.block_until_ready(out)
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), out
+#: The smallest Jacobian batch whose ratio this script states: below it a forward call is a few tens of ms and the
+#: per-call dispatch and the timer's jitter are a large part of the ratio (measured spread: benchmarks/README.md).
+JAC_MIN_ROWS = 32768
+SECTIONS = ("throughput", "scipy", "numpy", "closed_form", "jacobian")
 
 
-def timed(fn, repeat=3):
-    best = np.inf
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        jax.block_until_ready(out)
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def _ratio_line(name, r):
+    return (f"{name}: median {r['median']:.2f}x (min {r['min']:.2f}, max {r['max']:.2f}, IQR {r['q1']:.2f}-{r['q3']:.2f}"
+            f" over {r['n']} interleaved rounds; resolves changes > {100 * r['resolution']:.0f} %)")  # fmt: skip
 
 
 def main():
@@ -203,130 +197,158 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000, 1_000_000])
     ap.add_argument("--scipy-n", type=int, default=200)
     ap.add_argument("--numpy-n", type=int, default=10_000)
-    ap.add_argument("--jac-n", type=int, default=32768)  # a multiple of the engine's blocks
+    ap.add_argument("--jac-n", type=int, default=JAC_MIN_ROWS)  # a multiple of the engine's blocks
+    ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds of every timed comparison")
+    ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated subset of {','.join(SECTIONS)}")
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
+    only = {s.strip() for s in args.only.split(",") if s.strip()}
+    if only - set(SECTIONS):
+        ap.error(f"--only: unknown section {sorted(only - set(SECTIONS))[0]!r} (known: {', '.join(SECTIONS)})")
     print(f"machine: {describe(machine())}")
     base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
     T = float(base.simulation.duration)
+    out = {"script": "rolling_throughput", "machine": machine(), "rounds": args.rounds, "sections": sorted(only)}
+    targets = {"ratio_to_closed_form_max": 25, "ratio_vs_scipy_min": 2000, "jacobian_over_forward_max": 2}
+    met = {}
 
-    print("\n== pdm rolling model, all metrics, float64 ==")
     rates = {}
-    for n in args.sizes:
-        b, axes = pdm.batch(base, design(n))
-        t_compile0 = time.perf_counter()
-        jax.block_until_ready(pdm.evaluate(b, axes, "rolling"))
-        first = time.perf_counter() - t_compile0
-        best, _ = timed(lambda b=b, axes=axes: pdm.evaluate(b, axes, "rolling"))
-        rates[n] = n / best
-        print(f"N={n:>9,d}  first call {first:7.3f} s  steady {best:7.3f} s  {n / best:12,.0f} combinations/s")
-
-    # Accuracy reference for the baselines: the exact metrics of the first combinations.
-    ns = args.scipy_n
-    v = design(ns, seed=1)
-    b, axes = pdm.batch(base, v)
-    exact = pdm.evaluate(b, axes, "rolling")
-    d = np_dynamics(v)
-
-    print(f"\n== SciPy solve_ivp loop ({ns} combinations) ==")
-    for rtol in (1e-5, 1e-6, 1e-7, 1e-8):  # the loosest tolerance that meets rtol 1e-6 on t_quarter
-        t0 = time.perf_counter()
-        res = [scipy_one({k: (x[i] if np.ndim(x) else x) for k, x in d.items()}, T, rtol) for i in range(ns)]
-        dt_scipy = time.perf_counter() - t0
-        err = np.max(np.abs(np.array([r[0] for r in res]) / np.asarray(exact.t_quarter) - 1))
-        print(f"rtol {rtol:g}: {ns / dt_scipy:10,.0f} combinations/s, max rel. error of t_quarter {err:.1e}")
-        if err < 1e-6:
-            break
-    scipy_rate = ns / dt_scipy
-
-    nn = args.numpy_n
-    v = design(nn, seed=2)
-    b, axes = pdm.batch(base, v)
-    exact_t = np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter)
-    print(f"\n== vectorised NumPy RK4 ({nn:,d} combinations) ==")
-    for dt in (0.05, 0.02, 0.01, 0.005):
-        t0 = time.perf_counter()
-        tq, _, _ = numpy_batch(v, T, dt)
-        dt_np = time.perf_counter() - t0
-        err = np.max(np.abs(tq / exact_t - 1))
-        print(f"dt {dt:g} s: {nn / dt_np:10,.0f} combinations/s, max rel. error of t_quarter {err:.1e}")
-        if err < 1e-6:
-            break
-    numpy_rate = nn / dt_np
-
+    if only & {"throughput", "scipy", "numpy"}:
+        print("\n== pdm rolling model, all metrics, float64 ==")
+        for n in args.sizes:
+            b, axes = pdm.batch(base, design(n))
+            t_compile0 = time.perf_counter()
+            jax.block_until_ready(pdm.evaluate(b, axes, "rolling"))
+            first = time.perf_counter() - t_compile0
+            ts = interleaved({"pdm": lambda b=b, axes=axes: pdm.evaluate(b, axes, "rolling")}, args.rounds, warm=False)
+            best = summary(ts["pdm"])["median"]
+            rates[n] = n / best
+            print(
+                f"N={n:>9,d}  first call {first:7.3f} s  steady {best:7.3f} s (median)  {n / best:12,.0f} combinations/s"
+            )
+        out["steady_s"] = {str(n): n / r for n, r in rates.items()}
+        out["combinations_per_s"] = {str(n): r for n, r in rates.items()}
     nbig = max(args.sizes)
-    v = design(nbig)
-    t_cf, tq_cf = timed(lambda: numpy_closed_form(v))
-    k = min(nbig, 10_000)  # the first k combinations of the same design (design(k) would draw other values)
-    b, axes = pdm.batch(base, {name: x[:k] for name, x in v.items()})
-    err_cf = np.max(np.abs(tq_cf[:k] / np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter) - 1))
-    print(f"\n== vectorised NumPy closed-form pendulum t_quarter (N={nbig:,d}) ==")
-    print(f"{t_cf:.4f} s, max rel. difference from pdm's t_quarter {err_cf:.1e}")
 
-    t_pdm = nbig / rates[nbig]
-    print("\n== ratios ==")
-    print(f"pdm at N={nbig:,d}: {t_pdm:.3f} s for {nbig:,d} combinations")
-    print(f"pdm / NumPy closed form: {t_pdm / t_cf:8.1f}x the time (target <= 25x)")
-    print(f"pdm / SciPy loop : {rates[nbig] / scipy_rate:10,.0f}x (target >= 2000x)")
-    print(f"pdm / NumPy RK4  : {rates[nbig] / numpy_rate:10,.1f}x")
+    if "scipy" in only:
+        # Accuracy reference for the baselines: the exact metrics of the first combinations.
+        ns = args.scipy_n
+        v = design(ns, seed=1)
+        b, axes = pdm.batch(base, v)
+        exact = pdm.evaluate(b, axes, "rolling")
+        d = np_dynamics(v)
+        print(f"\n== SciPy solve_ivp loop ({ns} combinations) ==")
+        for rtol in (1e-5, 1e-6, 1e-7, 1e-8):  # the loosest tolerance that meets rtol 1e-6 on t_quarter
+            t0 = time.perf_counter()
+            res = [scipy_one({k: (x[i] if np.ndim(x) else x) for k, x in d.items()}, T, rtol) for i in range(ns)]
+            dt_scipy = time.perf_counter() - t0
+            err = np.max(np.abs(np.array([r[0] for r in res]) / np.asarray(exact.t_quarter) - 1))
+            print(f"rtol {rtol:g}: {ns / dt_scipy:10,.0f} combinations/s, max rel. error of t_quarter {err:.1e}")
+            if err < 1e-6:
+                break
+        scipy_rate = ns / dt_scipy
+        out.update(scipy_rate=scipy_rate, ratio_vs_scipy=rates[nbig] / scipy_rate)
+        met["scipy"] = out["ratio_vs_scipy"] >= targets["ratio_vs_scipy_min"]
+        print(f"pdm / SciPy loop : {rates[nbig] / scipy_rate:10,.0f}x (target >= 2000x)")
 
-    print(f"\n== full Jacobian of all metrics w.r.t. {len(PATHS)} continuous parameters (N={args.jac_n:,d}) ==")
-    nj = args.jac_n
-    v = design(nj, seed=3)
-    b, axes = pdm.batch(base, v)
-    names = ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin")
+    if "numpy" in only:
+        nn = args.numpy_n
+        v = design(nn, seed=2)
+        b, axes = pdm.batch(base, v)
+        exact_t = np.asarray(pdm.evaluate(b, axes, "rolling").t_quarter)
+        print(f"\n== vectorised NumPy RK4 ({nn:,d} combinations) ==")
+        for dt in (0.05, 0.02, 0.01, 0.005):
+            t0 = time.perf_counter()
+            tq, _, _ = numpy_batch(v, T, dt)
+            dt_np = time.perf_counter() - t0
+            err = np.max(np.abs(tq / exact_t - 1))
+            print(f"dt {dt:g} s: {nn / dt_np:10,.0f} combinations/s, max rel. error of t_quarter {err:.1e}")
+            if err < 1e-6:
+                break
+        numpy_rate = nn / dt_np
+        out.update(numpy_rk4_rate=numpy_rate, ratio_vs_numpy_rk4=rates[nbig] / numpy_rate)
+        print(f"pdm / NumPy RK4  : {rates[nbig] / numpy_rate:10,.1f}x")
 
-    def vec(q):
-        m = pdm.metrics(q, "rolling")
-        return jnp.stack([getattr(m, k) for k in names])
+    if "closed_form" in only:
+        # pdm at N = max(sizes) and the NumPy closed form on the same rows, interleaved round by round
+        v = design(nbig)
+        b, axes = pdm.batch(base, v)
+        ts = interleaved(
+            {"pdm": lambda: pdm.evaluate(b, axes, "rolling"), "closed_form": lambda: numpy_closed_form(v)}, args.rounds
+        )
+        tq_cf = numpy_closed_form(v)
+        k = min(nbig, 10_000)  # the first k combinations of the same design (design(k) would draw other values)
+        bk, axk = pdm.batch(base, {name: x[:k] for name, x in v.items()})
+        err_cf = np.max(np.abs(tq_cf[:k] / np.asarray(pdm.evaluate(bk, axk, "rolling").t_quarter) - 1))
+        r = paired_ratio(ts["pdm"], ts["closed_form"])
+        print(f"\n== pdm (N={nbig:,d}) against the vectorised NumPy closed-form pendulum t_quarter, same rows ==")
+        print(f"pdm {summary(ts['pdm'])['median']:.3f} s, closed form {summary(ts['closed_form'])['median']:.4f} s "
+              f"(medians); max rel. difference from pdm's t_quarter {err_cf:.1e}")  # fmt: skip
+        print(_ratio_line("pdm / NumPy closed form (target <= 25x)", r))
+        out.update(
+            closed_form_n=nbig,
+            pdm_s=summary(ts["pdm"]),
+            numpy_closed_form_s=summary(ts["closed_form"]),
+            ratio_to_closed_form=r["median"],
+            ratio_to_closed_form_spread=r,
+        )
+        met["closed_form"] = r["median"] <= targets["ratio_to_closed_form_max"]
 
-    def jac_row(q):
-        # d(8 metrics) / d(the 12 physical parameters): the tangents seed those 12 leaves only (jacfwd of the
-        # whole Params pytree would also push tangents for the 14 twin/penalty settings the model never reads)
-        x0 = jnp.stack([jnp.asarray(pdm.get(q, k), dtype=float) for k in PATHS])
-        return jax.jacfwd(lambda x: vec(pdm.replace(q, dict(zip(PATHS, x)))))(x0)
+    if "jacobian" in only:
+        nj = args.jac_n
+        print(f"\n== full Jacobian of all metrics w.r.t. {len(PATHS)} continuous parameters (N={nj:,d}) ==")
+        if nj < JAC_MIN_ROWS:
+            print(f"(N below the stated minimum size {JAC_MIN_ROWS:,d}: the ratio is not a measurement)")
+        v = design(nj, seed=3)
+        b, axes = pdm.batch(base, v)
+        names = ("R", "R_max", "d_max", "d_rel", "t_quarter", "a0", "mu_required_max", "slip_margin")
 
-    fwd = jax.jit(jax.vmap(vec, in_axes=(axes,)))
-    jac = jax.jit(jax.vmap(jac_row, in_axes=(axes,)))
-    jax.block_until_ready(fwd(b))
-    jax.block_until_ready(jac(b))
-    tf_raw, _ = timed_median(lambda: fwd(b))
-    tj_raw, J = timed_median(lambda: jac(b))
-    assert J.shape == (nj, len(names), len(PATHS)) and np.isfinite(np.asarray(J)).all()
-    print(f"bare jit(vmap): forward {tf_raw:.3f} s, jacfwd {tj_raw:.3f} s (medians of 5): {tj_raw / tf_raw:.2f}x")
-    # The user's path: pdm.evaluate and pdm.jacobian through the batch engine (chunks, cache-sized blocks, masks).
-    ev = lambda: pdm.evaluate(b, axes, "rolling")  # noqa: E731
-    jf = lambda: pdm.jacobian(b, axes, "rolling", outputs=names, wrt=PATHS)["jacobian"]  # noqa: E731
-    jax.block_until_ready(ev())
-    jax.block_until_ready(jf())
-    tf, _ = timed_median(ev)
-    tj, J = timed_median(jf)
-    assert np.isfinite(np.asarray(J)).all()
-    print(f"pdm.evaluate {tf:.3f} s, pdm.jacobian {tj:.3f} s (medians of 5): Jacobian / forward = {tj / tf:.2f}x"
-          " (target <= 2x)")  # fmt: skip
-    if args.json:
-        out = {
-            "script": "rolling_throughput",
-            "machine": machine(),
-            "steady_s": {str(n): n / r for n, r in rates.items()},
-            "combinations_per_s": {str(n): r for n, r in rates.items()},
-            "numpy_closed_form_s": t_cf,
-            "scipy_rate": scipy_rate,
-            "numpy_rk4_rate": numpy_rate,
-            "ratio_to_closed_form": t_pdm / t_cf,
-            "ratio_vs_scipy": rates[nbig] / scipy_rate,
-            "ratio_vs_numpy_rk4": rates[nbig] / numpy_rate,
-            "jacobian_s": tj,
-            "forward_s": tf,
-            "jacobian_over_forward": tj / tf,
-            "bare_jit_vmap": {"forward_s": tf_raw, "jacobian_s": tj_raw, "ratio": tj_raw / tf_raw},
-            "targets": {"ratio_to_closed_form_max": 25, "ratio_vs_scipy_min": 2000, "jacobian_over_forward_max": 2},
-            "met": {
-                "closed_form": t_pdm / t_cf <= 25,
-                "scipy": rates[nbig] / scipy_rate >= 2000,
-                "jacobian": tj / tf <= 2,
+        def vec(q):
+            m = pdm.metrics(q, "rolling")
+            return jnp.stack([getattr(m, k) for k in names])
+
+        def jac_row(q):
+            # d(8 metrics) / d(the 12 physical parameters): the tangents seed those 12 leaves only (jacfwd of the
+            # whole Params pytree would also push tangents for the 14 twin/penalty settings the model never reads)
+            x0 = jnp.stack([jnp.asarray(pdm.get(q, k), dtype=float) for k in PATHS])
+            return jax.jacfwd(lambda x: vec(pdm.replace(q, dict(zip(PATHS, x)))))(x0)
+
+        fwd = jax.jit(jax.vmap(vec, in_axes=(axes,)))
+        jac = jax.jit(jax.vmap(jac_row, in_axes=(axes,)))
+        # The user's path: pdm.evaluate and pdm.jacobian through the batch engine (chunks, cache-sized blocks, masks).
+        ev = lambda: pdm.evaluate(b, axes, "rolling")  # noqa: E731
+        jf = lambda: pdm.jacobian(b, axes, "rolling", outputs=names, wrt=PATHS)["jacobian"]  # noqa: E731
+        ts = interleaved({"bare_fwd": lambda: fwd(b), "bare_jac": lambda: jac(b), "evaluate": ev, "jacobian": jf},
+                         args.rounds)  # fmt: skip
+        J = np.asarray(jf())
+        assert J.shape == (nj, len(names), len(PATHS)) and np.isfinite(J).all()
+        rb = paired_ratio(ts["bare_jac"], ts["bare_fwd"])
+        ru = paired_ratio(ts["jacobian"], ts["evaluate"])
+        print(f"bare jit(vmap): forward {summary(ts['bare_fwd'])['median']:.3f} s, "
+              f"jacfwd {summary(ts['bare_jac'])['median']:.3f} s (medians)")  # fmt: skip
+        print(_ratio_line("bare jacfwd / forward", rb))
+        print(f"pdm.evaluate {summary(ts['evaluate'])['median']:.3f} s, pdm.jacobian {summary(ts['jacobian'])['median']:.3f} s"
+              " (medians)")  # fmt: skip
+        print(_ratio_line("pdm.jacobian / pdm.evaluate (target <= 2x)", ru))
+        out.update(
+            jac_n=nj,
+            jac_below_minimum_size=nj < JAC_MIN_ROWS,
+            jac_min_rows=JAC_MIN_ROWS,
+            jacobian_s=summary(ts["jacobian"])["median"],
+            forward_s=summary(ts["evaluate"])["median"],
+            jacobian_over_forward=ru["median"],
+            jacobian_over_forward_spread=ru,
+            times_s={k: summary(x) for k, x in ts.items()},
+            bare_jit_vmap={
+                "forward_s": summary(ts["bare_fwd"])["median"],
+                "jacobian_s": summary(ts["bare_jac"])["median"],
+                "ratio": rb["median"],
+                "spread": rb,
             },
-        }
+        )
+        met["jacobian"] = ru["median"] <= targets["jacobian_over_forward_max"]
+    if args.json:
+        out.update(targets=targets, met=met)
         print(json.dumps(out))
 
 

@@ -89,3 +89,84 @@ def test_t_quarter_derivative_is_not_a_step_count(basic):
     d = np.asarray(g(s))
     assert np.all(d < 0)
     assert np.max(np.abs(np.diff(d, 2))) < 1e-3 * np.max(np.abs(d))
+
+
+def _rule_vs_plain_ad_rows(n=48, seed=11):
+    """Random rows of the rolling model's design space: slope 0.5-5 deg, both radii, width, axle length, density,
+    axle mass 0-0.1 kg, rolling resistance 0-0.004 (a quarter of the rows exactly 0, the default) and durations
+    2-12 s (so that the run ends before, and after, the turning point)."""
+    rng = np.random.default_rng(seed)
+    crr = rng.uniform(0.0, 0.004, n)
+    crr[: n // 4] = 0.0
+    vals = {
+        "platform.slope": np.radians(rng.uniform(0.5, 5.0, n)),
+        "object.r_small": rng.uniform(0.024, 0.034, n),
+        "object.r_big": rng.uniform(0.036, 0.040, n),
+        "object.wheel_width": rng.uniform(0.015, 0.040, n),
+        "object.axle_length": rng.uniform(0.15, 0.30, n),
+        "object.density": rng.uniform(400.0, 9000.0, n),
+        "object.axle_mass": rng.uniform(0.0, 0.1, n),
+        "contact.rolling_resistance": crr,
+        "simulation.duration": rng.uniform(2.0, 12.0, n),
+    }
+    return pdm.batch(pdm.load_config("configs/paper_basic.yaml"), vals)
+
+
+@pytest.mark.slow  # ~3 min on the shared 2 cores: two Jacobian compiles (plain AD's is the slow one)
+def test_rolling_derivative_rules_match_plain_ad():
+    """The rolling model's hand-written derivative rules (the swing's closed-form quadrature and root sensitivities,
+    the friction maximum's gradient rule; pdm.core.derivatives) against plain AD of the same computation, every
+    differentiable metric w.r.t. every continuous parameter at 48 random rows: 1e-10 relative.
+
+    The scale of an entry is the larger of |d metric / d p| and, for the differences d_max = R_max - R and
+    d_max_half_turn, the derivatives of their two terms: AD itself loses those digits to the cancellation (measured
+    3.8e-10 of d_max_half_turn's own size, 2.5e-11 of d_max's; both agree to 5e-13 on the scale of their terms).
+    A derivative that is zero (rounding noise, ~1e-20) is held to an absolute 1e-12 of the output's largest value
+    over the parameter's largest magnitude. Values are the same bit for bit (the rules change derivatives only)."""
+    from pdm.core.derivatives import plain_ad
+    from pdm.core.metrics import DIFFERENTIABLE_OUTPUTS
+
+    b, axes = _rule_vs_plain_ad_rows()
+    paths = [p for p in pdm.leaf_paths() if not p.startswith(("twin.", "penalty."))]
+    names = (*DIFFERENTIABLE_OUTPUTS, "R_half_turn")
+
+    def vec(q):
+        m = pdm.metrics(q, "rolling")
+        return jnp.stack([*(getattr(m, k) for k in DIFFERENTIABLE_OUTPUTS), m.d_max_half_turn + m.R])
+
+    def jac_row(q):
+        x0 = jnp.stack([jnp.asarray(pdm.get(q, k), dtype=float) for k in paths])
+        return jax.jacfwd(lambda x: vec(pdm.replace(q, dict(zip(paths, x)))))(x0)
+
+    def run():  # a fresh jit each time: the switch is read at trace time
+        return [
+            np.asarray(f(b))
+            for f in (jax.jit(jax.vmap(vec, in_axes=(axes,))), jax.jit(jax.vmap(jac_row, in_axes=(axes,))))
+        ]
+
+    y1, j1 = run()
+    with plain_ad():
+        y0, j0 = run()
+    np.testing.assert_array_equal(y1, y0)
+    ok = np.isfinite(j0)
+    assert ok.mean() > 0.9 and np.array_equal(ok, np.isfinite(j1))  # t_quarter = inf where the turn stops short
+    scale = np.abs(j0)
+    k = {n: i for i, n in enumerate(names)}
+    for diff, terms in (("d_max", ("R_max", "R")), ("d_max_half_turn", ("R_half_turn", "R"))):
+        scale[:, k[diff]] = np.maximum(scale[:, k[diff]], sum(np.abs(j0[:, k[t]]) for t in terms))
+    # a derivative that is zero (d_max_half_turn w.r.t. the axle mass: ~1e-20 of rounding noise) is held to an
+    # absolute floor of 1e-12 of the output's largest value over its parameter's largest magnitude (rows)
+    xs = np.stack(
+        [np.abs(np.broadcast_to(np.asarray(pdm.get(b, q), dtype=float), (y0.shape[0],))).max() for q in paths]
+    )
+    floor = 1e-2 * np.nanmax(np.where(np.isfinite(y0), np.abs(y0), 0.0), axis=0)[:, None] / np.where(xs > 0, xs, 1.0)
+    scale = np.maximum(scale, floor[None])
+    err = np.where(ok, np.abs(j1 - j0), 0.0)
+    tol = 1e-10 * scale + 1e-300
+    worst = np.unravel_index(np.argmax(err / tol), err.shape)
+    assert (err <= tol).all(), (names[worst[1]], paths[worst[2]], j0[worst], j1[worst])
+    # every metric and parameter was exercised: nonzero derivatives in every output, from every parameter the
+    # model reads (contact.mu_dynamic and the twin/penalty settings are not read)
+    nz = np.abs(np.where(ok, j0, 0.0)).max(axis=0) > 0
+    assert nz.any(axis=1).all()
+    assert {paths[j] for j in np.flatnonzero(nz.any(axis=0))} == set(paths) - {"contact.mu_dynamic"}

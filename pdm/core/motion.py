@@ -15,6 +15,8 @@ Both analytical models reduce to one coordinate, the heading theta, with theta-d
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -22,9 +24,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from .derivatives import plain_ad_active
 from .rigid import rk4_step
 
-__all__ = ["Swing", "hermite_interp", "integrate", "swing", "theta_max", "time_to"]
+__all__ = ["Swing", "SwingModel", "hermite_interp", "integrate", "swing", "swing_times", "theta_max", "time_to"]
 
 _N_QUAD = 48
 _X, _W = np.polynomial.legendre.leggauss(_N_QUAD)
@@ -166,25 +169,32 @@ class Swing(NamedTuple):
 
         A bracket from 33 equispaced samples of t(u) (one small matrix product), linear interpolation, then
         Newton steps on t(u) = T with dt/du from its own series; the last step carries the IFT derivative."""
-        sg = lax.stop_gradient
         t_turn = self.t_turn
         Tc = jnp.minimum(T, t_turn)
+        u_sg, g_u = self._u_at_time(Tc, n_newton)
+        u = u_sg - (self.time_at_u(u_sg) - Tc) / g_u  # IFT: du/dp = -(dt/dp) / (dt/du)
+        theta = self.th_max * jnp.sin(0.5 * jnp.pi * u) ** 2
+        return jnp.where(T >= t_turn, self.th_max, theta)
+
+    def _u_at_time(self, Tc, n_newton=4):
+        """(u with t(u) = Tc after ``n_newton`` derivative-free Newton steps, dt/du there), both without
+        derivatives; Tc <= t_turn."""
+        sg = lax.stop_gradient
         g = sg(self.g)
+        Tc = sg(Tc)
         t_grid = jnp.asarray(_VG @ _T_COEF) @ g
-        k = jnp.clip(jnp.sum(t_grid < sg(Tc)) - 1, 0, _NG - 2)
+        k = jnp.clip(jnp.sum(t_grid < Tc) - 1, 0, _NG - 2)
         t0, t1 = t_grid[k], t_grid[k + 1]
-        u0 = _UG[0] + (k + jnp.where(t1 > t0, (sg(Tc) - t0) / jnp.where(t1 > t0, t1 - t0, 1.0), 0.0)) / (_NG - 1)
+        u0 = _UG[0] + (k + jnp.where(t1 > t0, (Tc - t0) / jnp.where(t1 > t0, t1 - t0, 1.0), 0.0)) / (_NG - 1)
         t_coef = jnp.asarray(_T_COEF) @ g  # series of t(u) and dt/du, without derivatives, for the iterations
         g_coef = jnp.asarray(_TO_COEF) @ g
 
         def newton(_, u):
-            fu = _clenshaw(t_coef, u) - sg(Tc)
+            fu = _clenshaw(t_coef, u) - Tc
             return jnp.clip(u - fu / _clenshaw(g_coef, u), 0.0, 1.0)
 
         u = sg(lax.fori_loop(0, n_newton, newton, u0))
-        u = u - (self.time_at_u(u) - Tc) / _clenshaw(g_coef, u)  # IFT: du/dp = -(dt/dp) / (dt/du)
-        theta = self.th_max * jnp.sin(0.5 * jnp.pi * u) ** 2
-        return jnp.where(T >= t_turn, self.th_max, theta)
+        return u, _clenshaw(g_coef, u)
 
 
 def swing(w_fn, th_max) -> Swing:
@@ -194,6 +204,87 @@ def swing(w_fn, th_max) -> Swing:
     theta = th_max * s**2
     g = th_max * jnp.pi * s * c / jnp.sqrt(jnp.maximum(jax.vmap(w_fn)(theta), 1e-300))
     return Swing(th_max, g)
+
+
+class SwingModel(NamedTuple):
+    """theta'^2 = w(theta; c) of a first swing as a function of a coefficient vector c (m,), for
+    :func:`swing_times`: ``value(theta, c)`` [1/s^2] and ``partials(theta, c)`` = (dw/dc (m,), dw/dtheta), both in
+    closed form. Hashable (two functions): a static argument."""
+
+    value: Callable
+    partials: Callable
+
+
+def swing_times(model: SwingModel, c, T):
+    """(theta_max, t at the heading min(pi/2, theta_max), heading at time T) [rad, s, rad] of theta'^2 = w(theta; c):
+    :func:`theta_max`, :func:`swing`, :meth:`Swing.time_at_heading` and :meth:`Swing.heading_at_time`.
+
+    Its derivative rule is written by hand from the closed-form sensitivities of the quadrature and of the two
+    implicit roots, and contracted on the primal side into one 3 x (m + 1) matrix per row: k tangents (a Jacobian
+    of k parameters) then cost one small matrix product each instead of k passes through the 20 nodes, the
+    Newton roots and the series. AD of the same computation (:func:`pdm.core.derivatives.plain_ad`) is its test
+    oracle (tests/test_gradients.py)."""
+    if plain_ad_active():
+        return _swing_times(model, c, T)[0]
+    return _swing_times_rule(model, c, T)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _swing_times_rule(model: SwingModel, c, T):
+    return _swing_times(model, c, T)[0]
+
+
+def _swing_times(model: SwingModel, c, T):
+    def w(theta):
+        return model.value(theta, c)
+
+    th_max = theta_max(w)
+    sw = swing(w, th_max)
+    quarter = jnp.minimum(0.5 * jnp.pi, th_max)
+    t_q = sw.time_at_heading(quarter)
+    t_turn = sw.t_turn
+    Tc = jnp.minimum(T, t_turn)
+    u_sg, g_u = sw._u_at_time(Tc)
+    u = u_sg - (sw.time_at_u(u_sg) - Tc) / g_u
+    th_T = jnp.where(T >= t_turn, th_max, th_max * jnp.sin(0.5 * jnp.pi * u) ** 2)
+    return (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u)
+
+
+@_swing_times_rule.defjvp
+def _swing_times_jvp(model, primals, tangents):
+    c, T = primals
+    dc, dT = tangents
+    (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u) = _swing_times(model, c, T)
+    g = sw.g
+    # the turning point: w(theta_max; c) = 0, so d theta_max / dc = -(dw/dc) / (dw/dtheta) there
+    wc_max, wth_max = model.partials(th_max, c)
+    dthm = -wc_max / wth_max  # (m,)
+    # the nodes theta_i = theta_max s_i^2 move with theta_max; g_i = theta_max pi s_i c_i / sqrt(w_i)
+    uc = jnp.asarray(_UC)
+    s2 = jnp.sin(0.5 * jnp.pi * uc) ** 2
+    wi = jnp.maximum(jax.vmap(lambda th: model.value(th, c))(th_max * s2), 1e-300)
+    wci, wthi = jax.vmap(lambda th: model.partials(th, c))(th_max * s2)  # (NC, m), (NC,)
+    dw = wci + (wthi * s2)[:, None] * dthm[None, :]  # total dw_i / dc
+    D = g[:, None] * (dthm[None, :] / th_max - dw / (2 * wi[:, None]))  # dg_i / dc, (NC, m)
+    t_coef = jnp.asarray(_T_COEF)
+    # t at the quarter heading: u_q = (2 / pi) arcsin(sqrt(r)), r = quarter / theta_max
+    r = jnp.clip(quarter / th_max, 0.0, 1.0)
+    uq = jnp.arcsin(jnp.sqrt(r)) * 2 / jnp.pi
+    dquarter = jnp.where(th_max < 0.5 * jnp.pi, 1.0, 0.0) * dthm
+    inside = (r > 0) & (r < 1)
+    du_dr = jnp.where(inside, 1.0 / (jnp.pi * jnp.sqrt(jnp.where(inside, r * (1 - r), 1.0))), 0.0)
+    dr = (dquarter * th_max - quarter * dthm) / th_max**2
+    gq = (_basis(uq, _NC) @ jnp.asarray(_TO_COEF)) @ g
+    dtq = (_basis(uq, _NC + 1) @ t_coef) @ D + gq * du_dr * dr
+    # the heading at T: t(u) = min(T, t_turn), so du = (dTc - dt(u)|_u) / (dt/du), theta = theta_max sin^2(pi u / 2)
+    dt_turn = (_basis(jnp.asarray(1.0), _NC + 1) @ t_coef) @ D
+    before = T < t_turn
+    du_c = (jnp.where(before, 0.0, 1.0) * dt_turn - (_basis(u_sg, _NC + 1) @ t_coef) @ D) / g_u
+    du_T = jnp.where(before, 1.0, 0.0) / g_u
+    sn, cs = jnp.sin(0.5 * jnp.pi * u), jnp.cos(0.5 * jnp.pi * u)
+    dthT_c = jnp.where(T >= t_turn, dthm, sn**2 * dthm + th_max * jnp.pi * sn * cs * du_c)
+    dthT_T = jnp.where(T >= t_turn, 0.0, th_max * jnp.pi * sn * cs * du_T)
+    return (th_max, t_q, th_T), (dthm @ dc, dtq @ dc, dthT_c @ dc + dthT_T * dT)
 
 
 def integrate(accel_fn, duration, n_frames: int, substeps: int):

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 
 from . import metrics as _metrics
@@ -63,22 +62,81 @@ class RollingDynamics(NamedTuple):
 
     def w(self, theta):
         """theta'^2 [1/s^2] as a function of heading during the first swing (closed form)."""
-        q = 2 * self.C * self.H2 / self.J
-        e = jnp.exp(-q * theta)
-        den = 1 + q**2
-        i_c = (q * jnp.cos(theta) + jnp.sin(theta) - q * e) / den
-        i_s = (q * jnp.sin(theta) - jnp.cos(theta) + e) / den
-        x = q * theta
-        # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
-        small = jnp.abs(x) < 1e-6
-        xs = jnp.where(small, 1.0, x)
-        h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
-        i_1 = theta * h
-        return (2 / self.J) * (self.G * i_c - self.C * self.H1 * i_s - self.C * self.H0 * i_1)
+        return _w(theta, self.coefficients())
+
+    def coefficients(self):
+        """c = (J, G, C, H0, H1, H2), the coefficients of w(theta) (:data:`SWING`)."""
+        return jnp.stack(jnp.broadcast_arrays(self.J, self.G, self.C, self.H0, self.H1, self.H2))
 
     def starts(self):
         """True when gravity overcomes rolling resistance at the release (G > C H0)."""
         return self.G > self.C * self.H0
+
+
+def _w_terms(theta, c):
+    """w(theta) with its pieces: the solution of dw/dtheta = (2 / J)(G cos - C (H0 + H1 sin + H2 w)), w(0) = 0,
+    w = (2 / J)(G i_c - C H1 i_s - C H0 i_1) with q = 2 C H2 / J."""
+    J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
+    q = 2 * C * H2 / J
+    e = jnp.exp(-q * theta)
+    den = 1 + q**2
+    i_c = (q * jnp.cos(theta) + jnp.sin(theta) - q * e) / den
+    i_s = (q * jnp.sin(theta) - jnp.cos(theta) + e) / den
+    x = q * theta
+    # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
+    small = jnp.abs(x) < 1e-6
+    xs = jnp.where(small, 1.0, x)
+    h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
+    i_1 = theta * h
+    w = (2 / J) * (G * i_c - C * H1 * i_s - C * H0 * i_1)
+    return w, (q, e, den, i_c, i_s, i_1, x)
+
+
+def _w(theta, c):
+    return _w_terms(theta, c)[0]
+
+
+def _dh_dx(x):
+    """h'(x) for h(x) = (1 - e^{-x}) / x: its Taylor series below |x| = 0.1 (12 terms, truncation < 1e-22), where
+    the closed form (e^{-x} (1 + x) - 1) / x^2 cancels."""
+    small = jnp.abs(x) < 0.1
+    xs = jnp.where(small, 0.0, x)
+    closed = (jnp.exp(-xs) * (1 + xs) - 1) / jnp.where(small, 1.0, xs**2)
+    series, fact, xp = jnp.zeros_like(x), 1.0, jnp.ones_like(x)
+    for n in range(1, 13):  # sum_n n (-1)^n x^(n-1) / (n + 1)!
+        fact *= n + 1
+        series = series + n * (-1) ** n * xp / fact
+        xp = xp * x
+    return jnp.where(small, series, closed)
+
+
+def _w_partials(theta, c):
+    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form: dw/dtheta from the equation of motion, dw/dq from
+    the derivatives of i_c, i_s, i_1."""
+    J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
+    w, (q, e, den, i_c, i_s, i_1, x) = _w_terms(theta, c)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    di_c = (ct - e + q * theta * e - 2 * q * i_c) / den
+    di_s = (st - theta * e - 2 * q * i_s) / den
+    di_1 = theta**2 * _dh_dx(x)
+    dw_dq = (2 / J) * (G * di_c - C * H1 * di_s - C * H0 * di_1)
+    k = 2 / J
+    dw = jnp.stack(
+        [
+            -w / J - dw_dq * q / J,  # J (directly and through q)
+            k * i_c,  # G
+            k * (-H1 * i_s - H0 * i_1) + dw_dq * 2 * H2 / J,  # C (directly and through q)
+            -k * C * i_1,  # H0
+            -k * C * i_s,  # H1
+            dw_dq * 2 * C / J,  # H2
+        ]
+    )
+    dw_dtheta = k * (G * ct - C * (H0 + H1 * st + H2 * w))
+    return dw, dw_dtheta
+
+
+#: w(theta; J, G, C, H0, H1, H2) of the first swing with its closed-form partials (:func:`pdm.core.motion.swing_times`).
+SWING = _motion.SwingModel(_w, _w_partials)
 
 
 def dynamics(p: Params) -> RollingDynamics:
@@ -174,12 +232,13 @@ def _least_friction_split(a, c, F1, N_s, N_b):
 
 
 def first_swing(p: Params, d: RollingDynamics):
-    """(R, the turning point theta_max, the first :class:`~pdm.core.motion.Swing`, the heading at the end of
-    ``simulation.duration``) -- shared by the metrics and the window reference."""
+    """(R, the turning point theta_max, the time t at the heading min(pi/2, theta_max), the heading at the end of
+    ``simulation.duration``) -- shared by the metrics and the window reference. The three swing quantities come
+    from :func:`pdm.core.motion.swing_times`, whose derivatives are its closed-form rule (not AD through the
+    quadrature's nodes and the Newton roots)."""
     R = path_radius(p.object)
-    th_max = _motion.theta_max(d.w, w_nodiff=jax.lax.stop_gradient(d).w)
-    sw = _motion.swing(d.w, th_max)
-    return R, th_max, sw, sw.heading_at_time(p.simulation.duration)
+    th_max, t_q, th_peak = _motion.swing_times(SWING, d.coefficients(), jnp.asarray(p.simulation.duration, float))
+    return R, th_max, t_q, th_peak
 
 
 def window(d: RollingDynamics, R, th_max, th_peak):

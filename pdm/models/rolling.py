@@ -28,7 +28,8 @@ from ..core import metrics as _metrics
 from ..core import motion as _motion
 from ..core import registry as _registry
 from ..core import rolling_dynamics as _rd
-from ..core.geometry import G0, tilted_geometry
+from ..core.derivatives import gradient_rule
+from ..core.geometry import G0, TiltedGeometry, tilted_geometry
 from ..core.params import Params
 from ..core.rolling_dynamics import ContactForces, RollingDynamics, contact_forces, dynamics, window_reference
 from ..core.trajectory import Trajectory, to_world
@@ -54,11 +55,12 @@ _N_MU = 13  # heading samples on [0, pi/2] for the maximum required friction coe
 _N_REFINE = 3  # successive-parabola steps refining the heading of the largest required friction
 
 
-def _max_over_heading(f, hi):
-    """max of f(theta) on [0, hi] (``f`` returns (value, aux)): a grid, then parabolic refinement around the best
-    node, all under stop_gradient; only the final evaluation at the maximiser carries derivatives, which are exact
-    by the envelope theorem (d/dp max_theta f = df/dp at the maximiser; at an end point of [0, hi] likewise).
-    Returns the maximum and ``aux`` on the grid (no derivatives)."""
+def _argmax_over_heading(f, hi):
+    """The maximiser of f(theta) on [0, hi] (``f`` returns (value, aux)): a grid, then parabolic refinement around
+    the best node, all under stop_gradient; the maximum's derivatives are those of f at this point with the point
+    held fixed, exact by the envelope theorem (d/dp max_theta f = df/dp at the maximiser; at an end point of
+    [0, hi] likewise, which is why the end point theta = hi keeps its own derivatives).
+    Returns the maximiser and ``aux`` on the grid (no derivatives)."""
     sg = jax.lax.stop_gradient
     hi_sg = sg(hi)
     h = hi_sg / (_N_MU - 1)
@@ -77,30 +79,54 @@ def _max_over_heading(f, hi):
         th_best, f_best = jnp.where(better, th, th_best), jnp.where(better, f0, f_best)
         h = 0.5 * h
     # keep the end point exact (theta = hi moves with the parameters when hi = theta_max < pi/2)
-    th_best = jnp.where(th_best >= hi_sg, hi, th_best)
-    return f(th_best)[0], aux
+    return jnp.where(th_best >= hi_sg, hi, th_best), aux
+
+
+# What the required friction at one heading reads of the dynamics (contact_forces, w and accel), in this order:
+_MU_GEO = ("M", "d_G", "rho_s", "rho_b")
+_MU_DYN = ("beta", "J", "G", "C", "H0", "H1", "H2", "I31", "cot_a")
+
+
+def _mu_of(z):
+    """The required friction coefficient at one heading from z = (the fields of :data:`_MU_GEO`, of
+    :data:`_MU_DYN`, theta) (14,); every other field of the dynamics is unused (zero)."""
+    zero = jnp.zeros_like(z[0])
+    geo = TiltedGeometry(*([zero] * len(TiltedGeometry._fields)))._replace(**dict(zip(_MU_GEO, z[:4])))
+    d = RollingDynamics(geo, *([zero] * (len(RollingDynamics._fields) - 1)))._replace(**dict(zip(_MU_DYN, z[4:13])))
+    th = z[13]
+    w = d.w(th)
+    return contact_forces(d, th, None, d.accel(th, 0.0, w), w=w).mu
+
+
+#: The required friction at the maximiser, differentiated by its gradient (one reverse pass per row) instead of
+#: k tangents through the contact forces and the least-friction split (pdm.core.derivatives).
+_mu_at = gradient_rule(_mu_of)
+
+
+def _max_over_heading(d: RollingDynamics, hi):
+    """(max over 0 <= theta <= hi of the required friction, min over the grid of the smaller normal load)."""
+
+    def mu_and_load(th):
+        w = d.w(th)
+        cf = contact_forces(d, th, None, d.accel(th, 0.0, w), w=w)
+        return cf.mu, jnp.minimum(cf.N_s, cf.N_b)
+
+    th_best, n_grid = _argmax_over_heading(mu_and_load, hi)
+    z = jnp.stack([getattr(d.geo, k) for k in _MU_GEO] + [getattr(d, k) for k in _MU_DYN] + [th_best])
+    return _mu_at(z), n_grid
 
 
 def metrics(p: Params) -> _metrics.Metrics:
     """All metrics for one parameter set, exactly (closed forms, Chebyshev quadrature and IFT roots)."""
     d = dynamics(p)
     geo = d.geo
-    R, th_max, sw, th_peak = _rd.first_swing(p, d)
+    R, th_max, t_at_quarter, th_peak = _rd.first_swing(p, d)
     starts = d.starts()
     quarter = jnp.minimum(0.5 * jnp.pi, th_max)
-    t_q = jnp.where(th_max > 0.5 * jnp.pi, sw.time_at_heading(quarter), jnp.inf)
+    t_q = jnp.where(th_max > 0.5 * jnp.pi, t_at_quarter, jnp.inf)
     window = _rd.window(d, R, th_max, th_peak)  # (R_max over the run, over the half turn)
     a0 = geo.d_G * d.accel(0.0, 0.0)
-
-    def cf_at(th):
-        w = d.w(th)
-        return contact_forces(d, th, None, d.accel(th, 0.0, w), w=w)
-
-    def mu_and_load(th):
-        cf = cf_at(th)
-        return cf.mu, jnp.minimum(cf.N_s, cf.N_b)
-
-    mu_max, n_grid = _max_over_heading(mu_and_load, quarter)
+    mu_max, n_grid = _max_over_heading(d, quarter)
     n_min = jnp.min(n_grid)
     return _metrics.make(
         R=R,
