@@ -39,6 +39,7 @@ from _timing import interleaved, paired_ratio, summary  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import pdm  # noqa: E402
+from pdm.core.derivatives import plain_ad  # noqa: E402
 
 G0 = 9.80665
 PATHS = [p for p in pdm.leaf_paths() if not p.startswith(("twin.", "penalty."))]  # the 12 physical ones
@@ -315,18 +316,29 @@ def main():
 
         fwd = jax.jit(jax.vmap(vec, in_axes=(axes,)))
         jac = jax.jit(jax.vmap(jac_row, in_axes=(axes,)))
+        # the same-run baseline of the derivative rules: plain AD through the quadrature, the roots and the friction
+        # search (what the Jacobian was before issue 30), traced under the switch
+        with plain_ad():
+            jac_ad = jax.jit(jax.vmap(jac_row, in_axes=(axes,))).lower(b).compile()
         # The user's path: pdm.evaluate and pdm.jacobian through the batch engine (chunks, cache-sized blocks, masks).
         ev = lambda: pdm.evaluate(b, axes, "rolling")  # noqa: E731
         jf = lambda: pdm.jacobian(b, axes, "rolling", outputs=names, wrt=PATHS)["jacobian"]  # noqa: E731
-        ts = interleaved({"bare_fwd": lambda: fwd(b), "bare_jac": lambda: jac(b), "evaluate": ev, "jacobian": jf},
-                         args.rounds)  # fmt: skip
+        ts = interleaved({"bare_fwd": lambda: fwd(b), "bare_jac": lambda: jac(b), "bare_jac_plain_ad": lambda: jac_ad(b),
+                          "evaluate": ev, "jacobian": jf}, args.rounds)  # fmt: skip
         J = np.asarray(jf())
         assert J.shape == (nj, len(names), len(PATHS)) and np.isfinite(J).all()
         rb = paired_ratio(ts["bare_jac"], ts["bare_fwd"])
         ru = paired_ratio(ts["jacobian"], ts["evaluate"])
+        ra = paired_ratio(ts["bare_jac_plain_ad"], ts["bare_fwd"])
+        J_ad = np.asarray(jac_ad(b))
+        rule_err = float(
+            np.max(np.abs(J_ad - np.asarray(jac(b))) / np.maximum(np.abs(J_ad).max(axis=2, keepdims=True), 1e-300))
+        )
         print(f"bare jit(vmap): forward {summary(ts['bare_fwd'])['median']:.3f} s, "
               f"jacfwd {summary(ts['bare_jac'])['median']:.3f} s (medians)")  # fmt: skip
         print(_ratio_line("bare jacfwd / forward", rb))
+        print(_ratio_line("the same with plain AD (no derivative rules: the baseline)", ra))
+        print(f"derivative rules vs plain AD: max |difference| {rule_err:.1e} of each row's largest derivative")
         print(f"pdm.evaluate {summary(ts['evaluate'])['median']:.3f} s, pdm.jacobian {summary(ts['jacobian'])['median']:.3f} s"
               " (medians)")  # fmt: skip
         print(_ratio_line("pdm.jacobian / pdm.evaluate (target <= 2x)", ru))
@@ -344,6 +356,10 @@ def main():
                 "jacobian_s": summary(ts["bare_jac"])["median"],
                 "ratio": rb["median"],
                 "spread": rb,
+                "plain_ad_jacobian_s": summary(ts["bare_jac_plain_ad"])["median"],
+                "plain_ad_ratio": ra["median"],
+                "plain_ad_spread": ra,
+                "rules_vs_plain_ad_max_rel": rule_err,
             },
         )
         met["jacobian"] = ru["median"] <= targets["jacobian_over_forward_max"]

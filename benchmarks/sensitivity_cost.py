@@ -3,7 +3,8 @@ combination, relative to the forward sweep on the same combinations, and relativ
 (2 x 8 + 1 = 17 forward evaluations), all measured in the same run. CPU time is reported beside wall time
 (both cores are used).
 
-Usage: python benchmarks/sensitivity_cost.py [--n 65536] [--json]      Target (issue 13): <= 3x the forward sweep.
+Usage: python benchmarks/sensitivity_cost.py [--n 65536] [--rounds 7] [--json]   Target (issue 30): <= 3x the forward
+sweep, the median of interleaved per-round ratios (benchmarks/_timing.py).
 ``--json`` prints one JSON object (times, ratios, target, machine) as the last line.
 """
 
@@ -22,6 +23,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 from _machine import describe, machine  # noqa: E402
+from _timing import interleaved, paired_ratio, summary  # noqa: E402
 
 import pdm  # noqa: E402
 from pdm.analysis import sensitivity as _sensitivity  # noqa: E402
@@ -57,6 +59,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=65536)
     ap.add_argument("--chunk", type=int, default=8192)
+    ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds of forward and AD")
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
     base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
@@ -84,14 +87,17 @@ def main():
                 outs.append(pdm.evaluate(q, axes, "rolling", chunk_size=args.chunk))
         return outs
 
-    jax.block_until_ready(fwd())
-    jax.block_until_ready(loc())
-    tf, cf = timed(fwd)
-    tl, cl = timed(loc)
+    # forward and AD interleaved round by round (benchmarks/_timing.py): the ratio is the median of per-round ratios
+    ts = interleaved({"forward": fwd, "local_sensitivity": loc}, args.rounds)
+    rr = paired_ratio(ts["local_sensitivity"], ts["forward"])
+    tf, tl = summary(ts["forward"])["median"], summary(ts["local_sensitivity"])["median"]
+    _, cf = timed(fwd, repeat=1)
+    _, cl = timed(loc, repeat=1)
     tfd, cfd = timed(fd, repeat=1)
     print(f"machine: {describe(machine())}; N = {n:,d}")
     print(f"forward sweep          : wall {tf:7.3f} s  cpu {cf:7.3f} s")
-    print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {tl / tf:5.2f}x forward (target <= 3x)")
+    print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {rr['median']:5.2f}x forward (target <= 3x;"
+          f" per-round min {rr['min']:.2f}, max {rr['max']:.2f}, IQR {rr['q1']:.2f}-{rr['q3']:.2f}, {rr['n']} rounds)")  # fmt: skip
     print(f"central FD (17 evals)  : wall {tfd:7.3f} s  cpu {cfd:7.3f} s  -> {tfd / tf:5.2f}x forward")
     print(f"AD / FD                : {tl / tfd:5.2f}")
     if args.json:
@@ -101,10 +107,12 @@ def main():
             "n": n,
             "wall_s": {"forward": tf, "local_sensitivity": tl, "central_fd": tfd},
             "cpu_s": {"forward": cf, "local_sensitivity": cl, "central_fd": cfd},
-            "ratio_ad_to_forward": tl / tf,
+            "ratio_ad_to_forward": rr["median"],
+            "ratio_ad_to_forward_spread": rr,
+            "rounds": args.rounds,
             "ratio_fd_to_forward": tfd / tf,
             "target_ratio_ad_to_forward_max": 3,
-            "met": tl / tf <= 3,
+            "met": rr["median"] <= 3,
         }
         print(json.dumps(out))
 
