@@ -184,3 +184,40 @@ def test_fit_coverage_low_noise_paragraph_quotes_its_runs():
     ) in part
     hws = ", ".join(f"{100 * cov[p]['median_half_width']:.2f} %" for p in cov)
     assert f"(median half-widths {hws})" in part
+
+
+def test_interleaved_rounds_rotate_and_ratios_carry_their_spread():
+    """benchmarks/_timing.py: one call of every function per round in a rotating order (so a load change hits all
+    of them alike), per-round ratios summarised with their spread and the change they resolve."""
+    sys.path.insert(0, str(BENCH))
+    try:
+        import _timing
+    finally:
+        sys.path.remove(str(BENCH))
+    calls = []
+    fns = {k: (lambda k=k: calls.append(k)) for k in "abc"}
+    ts = _timing.interleaved(fns, rounds=3, warm=False)
+    assert calls == list("abcbcacab") and all(len(v) == 3 for v in ts.values())
+    r = _timing.paired_ratio([2.0, 2.2, 1.8, 2.0, 2.0], [1.0, 1.0, 1.0, 1.0, 1.0])
+    assert r["median"] == 2.0 and r["min"] == 1.8 and r["max"] == 2.2 and r["enough_rounds"]
+    assert r["resolution"] == _timing.FLOOR  # IQR 0: the floor
+    wide = _timing.paired_ratio([1.0, 2.0, 3.0, 4.0], [1.0] * 4)
+    assert wide["resolution"] == pytest.approx((3.25 - 1.75) / 2.5) and not wide["enough_rounds"]
+
+
+def test_issue30_jacobian_table_quotes_its_records():
+    """benchmarks/README.md's issue-30 table quotes the two recorded runs of rolling_throughput.py."""
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    part = part[: part.index("\n## ", 5)]
+    before = json.loads((BENCH / "records" / "issue30_jacobian_77e5164.json").read_text())
+    after = json.loads((BENCH / "records" / "issue30_jacobian_e7d0070.json").read_text())
+    for rec in (before, after):
+        s = rec["jacobian_over_forward_spread"]
+        assert f"**{s['median']:.2f}x** ({s['min']:.2f}-{s['max']:.2f}; resolves {100 * s['resolution']:.0f} %)" in part
+        b = rec["bare_jit_vmap"]["spread"]
+        assert f"{b['median']:.2f}x ({b['min']:.2f}-{b['max']:.2f})" in part
+        assert rec["jac_n"] == 32768 and not rec["jac_below_minimum_size"] and rec["rounds"] == 7
+    a = after["bare_jit_vmap"]["plain_ad_spread"]
+    assert f"{a['median']:.2f}x ({a['min']:.2f}-{a['max']:.2f})" in part
+    assert f"| {after['bare_jit_vmap']['rules_vs_plain_ad_max_rel']:.1e} |" in part
