@@ -27,6 +27,7 @@ from _timing import interleaved, paired_ratio, summary  # noqa: E402
 
 import pdm  # noqa: E402
 from pdm.analysis import sensitivity as _sensitivity  # noqa: E402
+from pdm.core.derivatives import plain_ad  # noqa: E402
 
 WRT = [
     "platform.slope",
@@ -60,6 +61,7 @@ def main():
     ap.add_argument("--n", type=int, default=65536)
     ap.add_argument("--chunk", type=int, default=8192)
     ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds of forward and AD")
+    ap.add_argument("--plain-ad", action="store_true", help="also time plain AD (no derivative rules), same rounds")
     ap.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     args = ap.parse_args()
     base = pdm.load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "paper_basic.yaml"))
@@ -88,8 +90,18 @@ def main():
         return outs
 
     # forward and AD interleaved round by round (benchmarks/_timing.py): the ratio is the median of per-round ratios
-    ts = interleaved({"forward": fwd, "local_sensitivity": loc}, args.rounds)
+    # the same-run baseline: plain AD, without the rolling model's derivative rules (what it was before issue 30);
+    # the engine keys its compiled Jacobian by the switch, so both stay compiled side by side
+    def loc_plain():
+        with plain_ad():
+            return loc()
+
+    fns = {"forward": fwd, "local_sensitivity": loc}
+    if args.plain_ad:
+        fns["local_sensitivity_plain_ad"] = loc_plain
+    ts = interleaved(fns, args.rounds)
     rr = paired_ratio(ts["local_sensitivity"], ts["forward"])
+    rp = paired_ratio(ts["local_sensitivity_plain_ad"], ts["forward"]) if args.plain_ad else None
     tf, tl = summary(ts["forward"])["median"], summary(ts["local_sensitivity"])["median"]
     _, cf = timed(fwd, repeat=1)
     _, cl = timed(loc, repeat=1)
@@ -98,6 +110,10 @@ def main():
     print(f"forward sweep          : wall {tf:7.3f} s  cpu {cf:7.3f} s")
     print(f"local sensitivity (AD) : wall {tl:7.3f} s  cpu {cl:7.3f} s  -> {rr['median']:5.2f}x forward (target <= 3x;"
           f" per-round min {rr['min']:.2f}, max {rr['max']:.2f}, IQR {rr['q1']:.2f}-{rr['q3']:.2f}, {rr['n']} rounds)")  # fmt: skip
+    if rp is not None:
+        print(
+            f"the same, plain AD     : -> {rp['median']:5.2f}x forward (per-round min {rp['min']:.2f}, max {rp['max']:.2f})"
+        )
     print(f"central FD (17 evals)  : wall {tfd:7.3f} s  cpu {cfd:7.3f} s  -> {tfd / tf:5.2f}x forward")
     print(f"AD / FD                : {tl / tfd:5.2f}")
     if args.json:
@@ -109,6 +125,7 @@ def main():
             "cpu_s": {"forward": cf, "local_sensitivity": cl, "central_fd": cfd},
             "ratio_ad_to_forward": rr["median"],
             "ratio_ad_to_forward_spread": rr,
+            "ratio_plain_ad_to_forward_spread": rp,
             "rounds": args.rounds,
             "ratio_fd_to_forward": tfd / tf,
             "target_ratio_ad_to_forward_max": 3,

@@ -170,3 +170,22 @@ def test_rolling_derivative_rules_match_plain_ad():
     nz = np.abs(np.where(ok, j0, 0.0)).max(axis=0) > 0
     assert nz.any(axis=1).all()
     assert {paths[j] for j in np.flatnonzero(nz.any(axis=0))} == set(paths) - {"contact.mu_dynamic"}
+
+
+@pytest.mark.slow  # two small Jacobian compiles
+def test_plain_ad_switch_reaches_the_batch_engine():
+    """``plain_ad`` is read at trace time: the engine's compiled Jacobian is keyed by it, so ``pdm.jacobian`` under
+    the switch retraces (plain AD) instead of answering with the rules' compiled function -- same derivatives."""
+    from pdm.core.derivatives import plain_ad
+    from pdm.models import batch as engine
+
+    b, axes = _rule_vs_plain_ad_rows(n=2, seed=3)
+    wrt = ("platform.slope", "object.r_small", "contact.rolling_resistance")
+    j1 = pdm.jacobian(b, axes, "rolling", wrt=wrt)["jacobian"]
+    size = engine._chunk_jacobian._cache_size()
+    with plain_ad():
+        j0 = pdm.jacobian(b, axes, "rolling", wrt=wrt)["jacobian"]
+    assert engine._chunk_jacobian._cache_size() == size + 1
+    ok = np.isfinite(j0)
+    assert np.array_equal(ok, np.isfinite(j1))
+    np.testing.assert_allclose(j1[ok], j0[ok], rtol=1e-10, atol=1e-14)

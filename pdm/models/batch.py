@@ -38,6 +38,7 @@ import numpy as np
 
 from ..core import metrics as _metrics
 from ..core import registry as _registry
+from ..core.derivatives import plain_ad_active
 from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS
 from ..core.motion import hermite_interp
@@ -210,13 +211,15 @@ def _blocked_vmap(f, chunk, in_axes, kernel, block: int = 0):
     return jax.tree_util.tree_map(lambda y: y.reshape((size, *y.shape[2:])), out)
 
 
-@functools.partial(jax.jit, static_argnames=("in_axes", "kernel"))
-def _chunk_metrics(chunk, in_axes, safe, ctx, kernel):
+# ``plain``: whether :func:`pdm.core.derivatives.plain_ad` was on when the call was traced -- part of the compiled
+# functions' cache key, so that the switch (read at trace time) is never answered by a function traced without it.
+@functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "plain"))
+def _chunk_metrics(chunk, in_axes, safe, ctx, kernel, plain=False):
     return _blocked_vmap(lambda p: _masked_metrics(p, safe, kernel, ctx), chunk, in_axes, kernel)
 
 
-@functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "outputs", "wrt", "mode"))
-def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode):
+@functools.partial(jax.jit, static_argnames=("in_axes", "kernel", "outputs", "wrt", "mode", "plain"))
+def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode, plain=False):
     def one(p):
         x0 = jnp.stack([jnp.asarray(get(p, w), dtype=float) for w in wrt])
 
@@ -304,11 +307,11 @@ def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | 
     kernel = plan.kernel
     if kernel is not None and _traced(params):
         # Under a JAX transformation (jax.grad of a loss over a batch): one traced call, no chunks, no host copy.
-        return _chunk_metrics(params, in_axes, safe, plan.ctx, kernel)
+        return _chunk_metrics(params, in_axes, safe, plan.ctx, kernel, plain_ad_active())
     if kernel is None:  # a host pipeline per chunk (native MuJoCo)
         run = lambda chunk, _ctx: m.host_chunk(chunk, in_axes, safe)  # noqa: E731
     else:
-        run = lambda chunk, c: _chunk_metrics(chunk, in_axes, safe, c, kernel)  # noqa: E731
+        run = lambda chunk, c: _chunk_metrics(chunk, in_axes, safe, c, kernel, plain_ad_active())  # noqa: E731
     return _metrics.Metrics(*_map_chunks(params, in_axes, n, plan.size, run, plan.ctx, progress))
 
 
@@ -352,8 +355,8 @@ def jacobian(
     def run(chunk, c):
         if m.info.has(Capability.BATCHED):
             with m.derivative_context():  # affects tracing only
-                return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode)
-        return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode)
+                return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode, plain_ad_active())
+        return _chunk_jacobian(chunk, in_axes, safe, c, plan.kernel, outputs, wrt, mode, plain_ad_active())
 
     y, jac, x = _map_chunks(params, in_axes, n, plan.size, run, plan.ctx, progress)
     return {"value": y, "jacobian": jac, "x": x, "outputs": outputs, "wrt": wrt}
