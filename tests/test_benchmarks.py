@@ -221,3 +221,17 @@ def test_issue30_jacobian_table_quotes_its_records():
     a = after["bare_jit_vmap"]["plain_ad_spread"]
     assert f"{a['median']:.2f}x ({a['min']:.2f}-{a['max']:.2f})" in part
     assert f"| {after['bare_jit_vmap']['rules_vs_plain_ad_max_rel']:.1e} |" in part
+
+
+def test_issue30_sensitivity_row_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    rec = json.loads((BENCH / "records" / "issue30_sensitivity_0a0071b.json").read_text())
+    a, p = rec["ratio_ad_to_forward_spread"], rec["ratio_plain_ad_to_forward_spread"]
+    assert f"**{a['median']:.2f}x** ({a['min']:.2f}-{a['max']:.2f}; resolves {100 * a['resolution']:.0f} %)" in part
+    assert f"{p['median']:.2f}x ({p['min']:.2f}-{p['max']:.2f}), plain AD in the same run" in part
+    assert f"AD {rec['wall_s']['local_sensitivity']:.2f} s" in part and rec["n"] == 65536 and rec["rounds"] == 7
+    early = json.loads((BENCH / "records" / "issue30_sensitivity_7d46294.json").read_text())[
+        "ratio_ad_to_forward_spread"
+    ]
+    assert f"gave {early['median']:.2f}x with a {early['min']:.2f}-{early['max']:.2f} spread" in part
