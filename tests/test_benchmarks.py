@@ -235,3 +235,12 @@ def test_issue30_sensitivity_row_quotes_its_record():
         "ratio_ad_to_forward_spread"
     ]
     assert f"gave {early['median']:.2f}x with a {early['min']:.2f}-{early['max']:.2f} spread" in part
+
+
+def test_issue30_latency_line_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    res = json.loads((BENCH / "records" / "issue30_latency_warm_bec6de4.json").read_text())["results"]
+    for r in res:
+        assert r["rc"] == 0 and r["cache"] == "warm"
+        assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
