@@ -189,3 +189,31 @@ def test_plain_ad_switch_reaches_the_batch_engine():
     ok = np.isfinite(j0)
     assert np.array_equal(ok, np.isfinite(j1))
     np.testing.assert_allclose(j1[ok], j0[ok], rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.slow  # ~20 s each on the shared 2 cores (eager op-by-op compiles)
+@pytest.mark.parametrize("crr", [0.0, 0.003])
+def test_swing_rule_and_w_partials_match_plain_ad(crr):
+    """The fast part of the oracle: pdm.core.motion.swing_times's rule (d theta_max, d t(pi/2), d theta(T) w.r.t.
+    the six coefficients of w and T) and w's closed-form partials against plain AD, one object, the run ending
+    before (3 s) and after (20 s) the turning point: 1e-12 of each output's largest derivative."""
+    from pdm.core import motion
+    from pdm.core import rolling_dynamics as rd
+    from pdm.core.derivatives import plain_ad
+
+    p = pdm.replace(pdm.load_config("configs/paper_basic.yaml"), {"contact.rolling_resistance": crr})
+    c = rd.dynamics(p).coefficients()
+    for th in (0.3, 1.3, 2.9):
+        dc, dth = rd._w_partials(th, c)
+        np.testing.assert_allclose(dc, jax.grad(rd._w, argnums=1)(th, c), rtol=1e-12, atol=1e-14 * float(abs(dc).max()))
+        assert float(dth) == pytest.approx(float(jax.grad(rd._w)(th, c)), rel=1e-12)
+
+    def f(c, T):
+        return jnp.stack(motion.swing_times(rd.SWING, c, T))
+
+    for T in (3.0, 20.0):
+        j1 = np.concatenate([np.asarray(x).reshape(3, -1) for x in jax.jacfwd(f, argnums=(0, 1))(c, T)], axis=1)
+        with plain_ad():
+            j0 = np.concatenate([np.asarray(x).reshape(3, -1) for x in jax.jacfwd(f, argnums=(0, 1))(c, T)], axis=1)
+        scale = np.abs(j0).max(axis=1, keepdims=True)
+        assert (np.abs(j1 - j0) <= 1e-12 * scale).all(), (T, np.abs(j1 - j0) / scale)
