@@ -195,3 +195,63 @@ def test_benchmarks_folder_is_scripts_readme_and_indexed_records():
     for rec in (BENCH / "records").iterdir():
         if rec.name != "README.md":
             assert f"`{rec.name}`" in index or f"[{rec.name}]({rec.name})" in index, rec.name
+
+
+def test_interleaved_rounds_rotate_and_ratios_carry_their_spread():
+    """benchmarks/_timing.py: one call of every function per round in a rotating order (so a load change hits all
+    of them alike), per-round ratios summarised with their spread and the change they resolve."""
+    sys.path.insert(0, str(BENCH))
+    try:
+        import _timing
+    finally:
+        sys.path.remove(str(BENCH))
+    calls = []
+    fns = {k: (lambda k=k: calls.append(k)) for k in "abc"}
+    ts = _timing.interleaved(fns, rounds=3, warm=False)
+    assert calls == list("abcbcacab") and all(len(v) == 3 for v in ts.values())
+    r = _timing.paired_ratio([2.0, 2.2, 1.8, 2.0, 2.0], [1.0, 1.0, 1.0, 1.0, 1.0])
+    assert r["median"] == 2.0 and r["min"] == 1.8 and r["max"] == 2.2 and r["enough_rounds"]
+    assert r["resolution"] == _timing.FLOOR  # IQR 0: the floor
+    wide = _timing.paired_ratio([1.0, 2.0, 3.0, 4.0], [1.0] * 4)
+    assert wide["resolution"] == pytest.approx((3.25 - 1.75) / 2.5) and not wide["enough_rounds"]
+
+
+def test_issue30_jacobian_table_quotes_its_records():
+    """benchmarks/README.md's issue-30 table quotes the two recorded runs of rolling_throughput.py."""
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    part = part[: part.index("\n## ", 5)]
+    before = json.loads((BENCH / "records" / "issue30_jacobian_77e5164.json").read_text())
+    after = json.loads((BENCH / "records" / "issue30_jacobian_e7d0070.json").read_text())
+    for rec in (before, after):
+        s = rec["jacobian_over_forward_spread"]
+        assert f"**{s['median']:.2f}x** ({s['min']:.2f}-{s['max']:.2f}; resolves {100 * s['resolution']:.0f} %)" in part
+        b = rec["bare_jit_vmap"]["spread"]
+        assert f"{b['median']:.2f}x ({b['min']:.2f}-{b['max']:.2f})" in part
+        assert rec["jac_n"] == 32768 and not rec["jac_below_minimum_size"] and rec["rounds"] == 7
+    a = after["bare_jit_vmap"]["plain_ad_spread"]
+    assert f"{a['median']:.2f}x ({a['min']:.2f}-{a['max']:.2f})" in part
+    assert f"| {after['bare_jit_vmap']['rules_vs_plain_ad_max_rel']:.1e} |" in part
+
+
+def test_issue30_sensitivity_row_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    rec = json.loads((BENCH / "records" / "issue30_sensitivity_0a0071b.json").read_text())
+    a, p = rec["ratio_ad_to_forward_spread"], rec["ratio_plain_ad_to_forward_spread"]
+    assert f"**{a['median']:.2f}x** ({a['min']:.2f}-{a['max']:.2f}; resolves {100 * a['resolution']:.0f} %)" in part
+    assert f"{p['median']:.2f}x ({p['min']:.2f}-{p['max']:.2f}), plain AD in the same run" in part
+    assert f"AD {rec['wall_s']['local_sensitivity']:.2f} s" in part and rec["n"] == 65536 and rec["rounds"] == 7
+    early = json.loads((BENCH / "records" / "issue30_sensitivity_7d46294.json").read_text())[
+        "ratio_ad_to_forward_spread"
+    ]
+    assert f"gave {early['median']:.2f}x with a {early['min']:.2f}-{early['max']:.2f} spread" in part
+
+
+def test_issue30_latency_line_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 30: derivatives at the cost of values") :]
+    res = json.loads((BENCH / "records" / "issue30_latency_warm_bec6de4.json").read_text())["results"]
+    for r in res:
+        assert r["rc"] == 0 and r["cache"] == "warm"
+        assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
