@@ -100,7 +100,8 @@ def test_a_model_says_which_sections_it_reads():
         assert model_uses("object.r_small", "lean") and not model_uses("contact.rolling_resistance", "lean")
     finally:
         registry.unregister("lean")
-    assert registry.get("twin").sections == (*registry.SHARED_SECTIONS, "twin")
+    assert registry.get("twin").sections == (*registry.SHARED_SECTIONS, "release", "twin")
+    assert registry.get("paper").sections == registry.SHARED_SECTIONS  # the paper's release is fixed (Fig. 5)
 
 
 def test_a_model_registered_after_import_is_a_choice_everywhere(pointmass, tmp_path):
