@@ -60,8 +60,9 @@ def print_human(pl) -> None:
 
 
 def cmd_plan(args) -> int:
+    from ..core.jsonsafe import fingerprint
     from ..io.files import atomic_write
-    from ..io.outputs import claim_folder
+    from ..io.outputs import claim_folder, stamp_folder
     from ..io.specs import load_plan_spec
     from ..runner import Phases
     from .common import start_jax
@@ -69,8 +70,8 @@ def cmd_plan(args) -> int:
     problem = load_plan_spec(args.task, args.overrides)
     if args.no_twin:
         problem.twin_check = False
-    if args.out:
-        claim_folder(args.out, "plan", args.overwrite)
+    if args.out:  # a folder holding another plan's hand-over is refused (or replaced with --overwrite)
+        claim_folder(args.out, "plan", args.overwrite, fingerprint(problem))
     start_jax()
     from ..inverse.plan import plan
 
@@ -87,6 +88,7 @@ def cmd_plan(args) -> int:
         for name, data in handover(pl).items():
             atomic_write(Path(args.out) / name, data)
             written.append(f"{args.out}/{name}")
+        stamp_folder(args.out, "plan", fingerprint(problem))
     if args.json:
         print(json.dumps({k: v for k, v in doc.items()}, indent=2, allow_nan=False))
     else:

@@ -50,6 +50,8 @@ def _canonical(x):
         return {str(k): _canonical(v) for k, v in sorted(x.items(), key=lambda kv: str(kv[0]))}
     if isinstance(x, list | tuple):
         return [_canonical(v) for v in x]
+    if callable(x):  # a function's repr holds its address: name it instead, the same in every process
+        return f"{getattr(x, '__module__', '')}.{getattr(x, '__qualname__', type(x).__qualname__)}"
     if hasattr(x, "__array__") and not isinstance(x, bool | int | float | str):
         a = np.ascontiguousarray(np.asarray(x))
         return {"sha256": hashlib.sha256(a.tobytes()).hexdigest(), "shape": list(a.shape), "dtype": str(a.dtype)}
