@@ -186,3 +186,27 @@ def test_the_shipped_table_and_the_rolling_model_are_plausible():
         m = pdm.metrics(p, "rolling")
         for name in ("t_quarter", "R_max", "a0", "d_rel"):
             assert implausible(name, float(getattr(m, name)), R, s) is None, (tab.labels[i], name)
+
+
+def test_claim_folder_keeps_another_runs_results(tmp_path):
+    """The rule behind fit/design/plan --out: a folder holding one run's results refuses a run of other inputs
+    (unless --overwrite), takes the same inputs again, and a folder of an older version without a fingerprint
+    is taken as it was; a fingerprint names functions, not their addresses, so it is the same in every process."""
+    from pdm.core.errors import UsageError
+    from pdm.core.jsonsafe import fingerprint
+    from pdm.io.outputs import claim_folder, stamp_folder
+
+    out = tmp_path / "fit"
+    claim_folder(out, "fit", fingerprint=fingerprint({"a": 1}))
+    (out / "result.json").write_text("{}")
+    stamp_folder(out, "fit", fingerprint({"a": 1}))
+    claim_folder(out, "fit", fingerprint=fingerprint({"a": 1}))  # the same inputs: taken
+    with pytest.raises(UsageError, match="holds a fit's results of other inputs"):
+        claim_folder(out, "fit", fingerprint=fingerprint({"a": 2}))
+    with pytest.raises(UsageError, match="holds a fit's results"):
+        claim_folder(out, "design", fingerprint=fingerprint({"a": 1}))  # another command's folder
+    claim_folder(out, "fit", overwrite=True, fingerprint=fingerprint({"a": 2}))
+    assert fingerprint(np.arange(3.0)) != fingerprint(np.arange(3.0) + 1e-12)  # arrays by their bytes
+    from pdm.core.jsonsafe import _canonical
+
+    assert _canonical(math.sin) == "math.sin" and " at 0x" not in str(_canonical(lambda: 0))
