@@ -150,10 +150,6 @@ class Swing(NamedTuple):
     def time_at_u(self, u):
         return _time_of_u(u, self.g)
 
-    def rate_at_u(self, u):
-        """dt/du at u (interpolated from the nodes)."""
-        return (_basis(u, _NC) @ jnp.asarray(_TO_COEF)) @ self.g
-
     @property
     def t_turn(self):
         """Time of the turning point [s] (half a period without dissipation)."""
