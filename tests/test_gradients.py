@@ -166,10 +166,12 @@ def test_rolling_derivative_rules_match_plain_ad():
     worst = np.unravel_index(np.argmax(err / tol), err.shape)
     assert (err <= tol).all(), (names[worst[1]], paths[worst[2]], j0[worst], j1[worst])
     # every metric and parameter was exercised: nonzero derivatives in every output, from every parameter the
-    # model reads (contact.mu_dynamic and the twin/penalty settings are not read)
+    # model's metrics read (contact.mu_dynamic and the twin/penalty settings are not read; release.heading moves
+    # the trajectory and the end of a run, while the Sec. 5 metrics assume the paper's release: docs/plan.md)
     nz = np.abs(np.where(ok, j0, 0.0)).max(axis=0) > 0
     assert nz.any(axis=1).all()
-    assert {paths[j] for j in np.flatnonzero(nz.any(axis=0))} == set(paths) - {"contact.mu_dynamic"}
+    unread = {"contact.mu_dynamic", "release.heading"}
+    assert {paths[j] for j in np.flatnonzero(nz.any(axis=0))} == set(paths) - unread
 
 
 @pytest.mark.slow  # two small Jacobian compiles
