@@ -210,3 +210,17 @@ def test_claim_folder_keeps_another_runs_results(tmp_path):
     from pdm.core.jsonsafe import _canonical
 
     assert _canonical(math.sin) == "math.sin" and " at 0x" not in str(_canonical(lambda: 0))
+
+
+@pytest.mark.parametrize("escape", ["\\U010010000", "\\Ud000512DC", "\\UFFFFFFFF"])
+def test_yaml_escape_beyond_unicode_is_one_line(tmp_path, escape):
+    """PyYAML's scanner raises ValueError / OverflowError (not a YAMLError) for a \\U escape beyond U+10FFFF:
+    found by tests/test_readers_hypothesis.py::test_config_reader; a one-line ConfigError like any bad YAML."""
+    from pdm.core.errors import ConfigError
+    from pdm.io.config import load_config
+
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(f'object:\n  material: "{escape}"\n')
+    with pytest.raises(ConfigError, match="not valid YAML") as e:
+        load_config(cfg)
+    assert "\n" not in str(e.value)

@@ -208,6 +208,8 @@ def load_yaml(text: str, field: str):
         raise ConfigError(field, "...", f"is not valid YAML{where}") from None
     except RecursionError:
         raise ConfigError(field, "...", f"YAML nested deeper than {MAX_YAML_DEPTH} levels") from None
+    except (ValueError, OverflowError):  # PyYAML's scanner: a "\U" escape beyond U+10FFFF (chr() refuses it)
+        raise ConfigError(field, "...", "is not valid YAML (an escape names no Unicode character)") from None
     finally:
         loader.dispose()
 
