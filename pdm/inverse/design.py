@@ -229,17 +229,27 @@ def _compiled(model: str, names: tuple):
     forward-mode Jacobian, chained), the terms v = (e, g) and the report's quantities; compiled once per
     (model, free set) for any targets, limits, multipliers and penalty."""
 
+    return al_objective(functools.partial(_terms, model, names), _N_ROWS)
+
+
+def al_objective(terms, n_rows: int):
+    """(jit(full), value_and_grad) of an augmented Lagrangian over the terms ``terms(x, data) -> (v, aux)``, v the
+    ``n_rows`` scaled residuals e then the constraints g <= 0: ``full(z, tr, data, z0, lam, rho, fscale) -> (L,
+    dL/dz, v, aux)`` with L = sum(e^2) / fscale + sum(max(0, lam + rho g)^2 - lam^2) / (2 rho) + reg |z - z0|^2,
+    its gradient from the terms' forward-mode Jacobian chained through the bounds' transform. Shared by
+    :func:`design` and :func:`pdm.inverse.plan.plan`."""
+
     def full(z, tr, data, z0, lam, rho, fscale):
         x = to_x(z, tr)
 
-        def terms(y):
-            v, aux = _terms(model, names, y, data)
+        def with_v(y):
+            v, aux = terms(y, data)
             return v, (v, aux)
 
-        J, (v, aux) = jax.jacfwd(terms, has_aux=True)(x)
+        J, (v, aux) = jax.jacfwd(with_v, has_aux=True)(x)
 
         def phi(v):
-            e, g = v[:_N_ROWS], v[_N_ROWS:]
+            e, g = v[:n_rows], v[n_rows:]
             al = (jnp.sum(jnp.maximum(0.0, lam + rho * g) ** 2) - jnp.sum(lam**2)) / (2 * rho)
             return jnp.sum(e**2) / fscale + al
 

@@ -38,8 +38,8 @@ from ..core.errors import ConfigError
 from ..core.geometry import tilted_geometry
 from ..core.params import Params, get, replace
 from ..core.units import display_unit
-from .design import _at_bound, augmented_lagrangian
-from .free import FreeParam, Transform, dx_dz, to_x
+from .design import _at_bound, al_objective, augmented_lagrangian
+from .free import FreeParam, Transform, to_x
 from .optimize import Optimizer
 
 __all__ = [
@@ -72,7 +72,6 @@ _CONS_NAMES = (
 )
 _N_CONS = len(_CONS_NAMES)
 _N_FOOT = 33  # headings of the first swing on which the footprint is checked
-_REG = 1e-8
 _STOP_SWINGS = 2  # half swings followed for a stop task: the stop is met on the first swing or the return swing
 
 
@@ -223,29 +222,7 @@ def _compiled(names: tuple, n_swings: int, kind: int):
     """(full, value_and_grad) of the plan's augmented Lagrangian, as :func:`pdm.inverse.design._compiled` builds
     the design's: forward-mode Jacobian of the terms, chained through the bounds' transform."""
 
-    def full(z, tr, data, z0, lam, rho, fscale):
-        x = to_x(z, tr)
-
-        def terms(y):
-            v, aux = _terms(names, n_swings, kind, y, data)
-            return v, (v, aux)
-
-        J, (v, aux) = jax.jacfwd(terms, has_aux=True)(x)
-
-        def phi(v):
-            e, g = v[:_N_ROWS], v[_N_ROWS:]
-            al = (jnp.sum(jnp.maximum(0.0, lam + rho * g) ** 2) - jnp.sum(lam**2)) / (2 * rho)
-            return jnp.sum(e**2) / fscale + al
-
-        val, dv = jax.value_and_grad(phi)(v)
-        val = val + _REG * jnp.sum((z - z0) ** 2)
-        grad = (J.T @ dv) * dx_dz(z, tr) + 2 * _REG * (z - z0)
-        return val, grad, v, aux
-
-    def value_and_grad(z, tr, data, z0, lam, rho, fscale):
-        return full(z, tr, data, z0, lam, rho, fscale)[:2]
-
-    return jax.jit(full), value_and_grad
+    return al_objective(functools.partial(_terms, names, n_swings, kind), _N_ROWS)
 
 
 def _kind(problem: PlanProblem) -> int:
