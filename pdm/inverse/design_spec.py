@@ -52,6 +52,29 @@ def _accel(raw, field) -> float:
     return parse_quantity(raw, "acceleration", field)
 
 
+def parse_constraints(cons: Mapping, parse=parse_quantity) -> tuple[float | None, float, tuple]:
+    """(mu_static or None, safety factor >= 1, (mass min or None, mass max or None) [kg]) of a ``constraints:``
+    block (its keys already checked), each a one-line :class:`ConfigError`; shared by design and plan specs
+    (``parse(raw, dim, field)`` reads a quantity: a plan's reader insists on units)."""
+    mu = None
+    if cons.get("mu_static") is not None:
+        mu = parse(cons["mu_static"], "dimensionless", "constraints.mu_static")
+        if not mu > 0:
+            raise ConfigError("constraints.mu_static", cons["mu_static"], "must be positive")
+    safety = float(parse(cons.get("safety", 1.0), "dimensionless", "constraints.safety"))
+    if not safety >= 1:
+        raise ConfigError("constraints.safety", cons.get("safety"), "must be >= 1 (mu_required <= mu_static / safety)")
+    mass = (None, None)
+    if cons.get("mass") is not None:
+        mr = cons["mass"]
+        if not isinstance(mr, Sequence) or isinstance(mr, str) or len(mr) != 2:
+            raise ConfigError("constraints.mass", mr, "must be [min, max] (null for no limit), e.g. [null, '2 kg']")
+        mass = tuple(None if v is None else parse_quantity(v, "mass", "constraints.mass") for v in mr)
+        if mass[0] is not None and mass[1] is not None and not mass[0] < mass[1]:
+            raise ConfigError("constraints.mass", mr, "is empty: min must be below max")
+    return mu, safety, mass
+
+
 def parse_target(spec, tol: float, field: str) -> Target:
     """A target from a mapping {name, value | x, y, time, tolerance} or the flag form 'NAME=VALUE',
     'heading@T=VALUE', 'point@T=X,Y'."""
@@ -171,22 +194,7 @@ def build_design(
                 cons[k],
                 f"is not a constraint (mu_static, safety, mass){did_you_mean(k, ('mu_static', 'safety', 'mass'))}",
             )
-    mu = None
-    if cons.get("mu_static") is not None:
-        mu = parse_quantity(cons["mu_static"], "dimensionless", "constraints.mu_static")
-        if not mu > 0:
-            raise ConfigError("constraints.mu_static", cons["mu_static"], "must be positive")
-    safety = float(parse_quantity(cons.get("safety", 1.0), "dimensionless", "constraints.safety"))
-    if not safety >= 1:
-        raise ConfigError("constraints.safety", cons.get("safety"), "must be >= 1 (mu_required <= mu_static / safety)")
-    mass = (None, None)
-    if cons.get("mass") is not None:
-        mr = cons["mass"]
-        if not isinstance(mr, Sequence) or isinstance(mr, str) or len(mr) != 2:
-            raise ConfigError("constraints.mass", mr, "must be [min, max] (null for no limit), e.g. ['1 kg', '2 kg']")
-        mass = tuple(None if v is None else parse_quantity(v, "mass", "constraints.mass") for v in mr)
-        if mass[0] is not None and mass[1] is not None and not mass[0] < mass[1]:
-            raise ConfigError("constraints.mass", mr, "min must be below max")
+    mu, safety, mass = parse_constraints(cons)
     opt = Optimizer.from_mapping({"max_iter": 300, **dict(optimizer or {})})
     return DesignProblem(
         base=base,

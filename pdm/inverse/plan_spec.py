@@ -15,7 +15,7 @@ from ..core.errors import ConfigError
 from ..core.names import did_you_mean
 from ..core.params import Params, get, replace
 from ..core.units import parse_quantity
-from .design_spec import _design_free
+from .design_spec import _design_free, parse_constraints
 from .free import make_free
 from .optimize import Optimizer
 from .plan import STOP_PATHS, Goal, PlanProblem, PlanStop
@@ -207,22 +207,7 @@ def build_plan(doc: Mapping, base: Params, materials_table: Mapping[str, Mapping
             free.append(_design_free(k, v, base, f"free.{k}"))
     # constraints
     cons = _mapping(doc.get("constraints") or {}, "constraints", ("mu_static", "safety", "mass"))
-    mu = None
-    if cons.get("mu_static") is not None:
-        mu = _q(cons["mu_static"], "dimensionless", "constraints.mu_static")
-        if not mu > 0:
-            raise ConfigError("constraints.mu_static", cons["mu_static"], "must be positive")
-    safety = _q(cons.get("safety", 1.0), "dimensionless", "constraints.safety")
-    if not safety >= 1:
-        raise ConfigError("constraints.safety", cons.get("safety"), "must be >= 1 (mu_required <= mu_static / safety)")
-    mass = (None, None)
-    if cons.get("mass") is not None:
-        mr = cons["mass"]
-        if not isinstance(mr, Sequence) or isinstance(mr, str) or len(mr) != 2:
-            raise ConfigError("constraints.mass", mr, "must be [min, max] (null for no limit), e.g. [null, '2 kg']")
-        mass = tuple(None if v is None else parse_quantity(v, "mass", "constraints.mass") for v in mr)
-        if mass[0] is not None and mass[1] is not None and not mass[0] < mass[1]:
-            raise ConfigError("constraints.mass", mr, "is empty: min must be below max")
+    mu, safety, mass = parse_constraints(cons, _q)
     starts = doc.get("starts", 4)
     if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= MAX_STARTS:
         raise ConfigError("starts", starts, f"must be a whole number from 1 to {MAX_STARTS}")
