@@ -51,7 +51,7 @@ from jax import lax
 from . import motion as _motion
 from .geometry import TiltedGeometry
 from .params import Params
-from .rolling_dynamics import RollingDynamics, contact_forces, dynamics
+from .rolling_dynamics import RollingDynamics, contact_forces, dynamics, exp_integrals
 
 __all__ = [
     "N_SWINGS",
@@ -225,17 +225,10 @@ def _half_swing_w(d: RollingDynamics, theta_a, s):
     q = 2 * d.C * d.H2 / d.J
     A_c = s * d.G * jnp.cos(theta_a) - d.C * d.H1 * jnp.sin(theta_a)
     A_s = -d.G * jnp.sin(theta_a) - s * d.C * d.H1 * jnp.cos(theta_a)
-    den = 1 + q**2
 
     def w(phi):
-        e = jnp.exp(-q * phi)
-        i_c = (q * jnp.cos(phi) + jnp.sin(phi) - q * e) / den
-        i_s = (q * jnp.sin(phi) - jnp.cos(phi) + e) / den
-        x = q * phi
-        small = jnp.abs(x) < 1e-6
-        xs = jnp.where(small, 1.0, x)
-        h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
-        return (2 / d.J) * (A_c * i_c + A_s * i_s - d.C * d.H0 * phi * h)
+        i_c, i_s, i_1, *_ = exp_integrals(q, phi)
+        return (2 / d.J) * (A_c * i_c + A_s * i_s - d.C * d.H0 * i_1)
 
     return w
 

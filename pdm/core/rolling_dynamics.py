@@ -73,21 +73,29 @@ class RollingDynamics(NamedTuple):
         return self.G > self.C * self.H0
 
 
+def exp_integrals(q, phi):
+    """The integrals of a swing under rolling resistance, from 0 to ``phi`` [rad] with the decay rate ``q``:
+    i_c, i_s = int e^{-q (phi - s)} (cos s, sin s) ds and i_1 = int e^{-q (phi - s)} ds, as
+    (i_c, i_s, i_1, e^{-q phi}, 1 + q^2, q phi). Shared by the first swing (:func:`_w_terms`) and
+    every later half swing (:mod:`pdm.core.ending`)."""
+    e = jnp.exp(-q * phi)
+    den = 1 + q**2
+    i_c = (q * jnp.cos(phi) + jnp.sin(phi) - q * e) / den
+    i_s = (q * jnp.sin(phi) - jnp.cos(phi) + e) / den
+    x = q * phi
+    # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
+    small = jnp.abs(x) < 1e-6
+    xs = jnp.where(small, 1.0, x)
+    h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
+    return i_c, i_s, phi * h, e, den, x
+
+
 def _w_terms(theta, c):
     """w(theta) with its pieces: the solution of dw/dtheta = (2 / J)(G cos - C (H0 + H1 sin + H2 w)), w(0) = 0,
     w = (2 / J)(G i_c - C H1 i_s - C H0 i_1) with q = 2 C H2 / J."""
     J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
     q = 2 * C * H2 / J
-    e = jnp.exp(-q * theta)
-    den = 1 + q**2
-    i_c = (q * jnp.cos(theta) + jnp.sin(theta) - q * e) / den
-    i_s = (q * jnp.sin(theta) - jnp.cos(theta) + e) / den
-    x = q * theta
-    # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
-    small = jnp.abs(x) < 1e-6
-    xs = jnp.where(small, 1.0, x)
-    h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
-    i_1 = theta * h
+    i_c, i_s, i_1, e, den, x = exp_integrals(q, theta)
     w = (2 / J) * (G * i_c - C * H1 * i_s - C * H0 * i_1)
     return w, (q, e, den, i_c, i_s, i_1, x)
 
