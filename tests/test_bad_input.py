@@ -961,6 +961,22 @@ def test_run_json_is_json(args):
     assert out["model"] == args[1] and r.returncode == 0
 
 
+def test_native_writes_to_fd1_go_to_stderr_during_a_command():
+    """A native library that writes straight to file descriptor 1 (no Python print to redirect) while a command
+    runs lands on stderr; the command's own result stays alone on stdout, and fd 1 is restored afterwards."""
+    code = (
+        "import os, sys\n"
+        "from pdm.cli import _native_writes_to_stderr as guard\n"
+        "with guard():\n"
+        "    os.write(1, b'native message\\n')\n"
+        "    print('result')\n"
+        "os.write(1, b'after\\n')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "result\nafter\n" and "native message" in r.stderr
+
+
 @pytest.mark.slow
 def test_fit_and_design_json_is_json(tmp_path):
     spec = {

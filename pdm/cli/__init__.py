@@ -9,6 +9,7 @@ written; stdout carries the result only.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -74,11 +75,41 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _native_writes_to_stderr():
+    """While a command runs, file descriptor 1 points at stderr and Python's ``sys.stdout`` at a private copy of
+    the real stdout: a message a native library writes straight to fd 1 (XLA, MuJoCo, a GL driver; subprocesses
+    inherit it too) lands on stderr, and stdout carries the result only. Only for a real process whose
+    ``sys.stdout`` is the interpreter's own (a test's capture, a caller's redirect are left as they are)."""
+    out = sys.stdout
+    try:
+        fd = out.fileno() if out is not None and out is sys.__stdout__ else None
+        err = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real descriptors (an embedded interpreter)
+        fd = None
+    if fd is None:
+        yield
+        return
+    out.flush()
+    saved = os.dup(fd)
+    os.dup2(err, fd)
+    sys.stdout = open(saved, "w", encoding=out.encoding, errors=out.errors, closefd=False, buffering=1)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError, ValueError):  # a reader of stdout that went away (| head)
+            sys.stdout.flush()
+        sys.stdout = out
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(argv).parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with _native_writes_to_stderr():
+            return int(args.func(args) or 0)
     except (ConfigError, UsageError) as e:
         print(f"pdm-sim: error: {e}", file=sys.stderr)
         return 2
