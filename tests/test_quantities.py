@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import struct
 import subprocess
 import sys
 from decimal import Decimal
@@ -261,3 +262,24 @@ def test_cells_and_units_never_raise_anything_else(text):
             assert "\n" not in str(e)
         else:
             assert math.isfinite(v)
+
+
+def test_fast_units_read_the_bits_pint_reads():
+    """Every unit of the pint-free table (:data:`pdm.core.units.FAST_UNITS`) gives, for the configs' numbers and
+    awkward ones, the float pint's conversion gives, to the bit; read for another dimension it is refused with
+    pint's path's message; pint stays the reader of everything else."""
+    from pdm.core import units
+
+    numbers = [30.0, 37.5, 2.7, 213.0, 1.5, 6.0, 7975.0, 0.1, -0.3, 1e-12, 123456.789, 5e300, 0.0, -0.0]
+    for unit, (dim, _factor) in units.FAST_UNITS.items():
+        for x in numbers:
+            fast = parse_quantity(f"{x!r} {unit}", dim, "f")
+            via_pint = units._to_si(units.ureg().Quantity(x, units._units(unit, "f", unit, "")), dim, "f", unit)
+            assert struct.pack("<d", fast) == struct.pack("<d", via_pint), (unit, x, fast, via_pint)
+        assert parse_unit(unit, dim, "f") == units._to_si(units.ureg().Quantity(1.0, unit), dim, "f", unit)
+        other = "length" if dim != "length" else "angle"
+        with pytest.raises(ConfigError):
+            parse_quantity(f"1 {unit}", other, "f")
+    with pytest.raises(ConfigError, match="must be an angle"):
+        parse_quantity("30 mm", "angle", "f")
+    assert parse_quantity("2 in", "length", "f") == 2 * 0.0254  # not in the table: pint reads it

@@ -17,6 +17,9 @@ Everything else is refused with one line and a hint: a decimal comma (``'2,7 deg
 deg``), digit groups (``7 975``, ``7_975``, ``7'975``), thin or non-breaking spaces, non-ASCII digits, arithmetic,
 a repeated unit (``deg deg``), an angle that is not a plain angle (``deg^2``, ``deg/s``), a coefficient given an
 angle (``0.6 rad``).
+
+The common units (:data:`FAST_UNITS`: mm, m, deg, rad, s, kg, kg/m^3, g/cm^3, ...) are read from a table here, to
+the bit what pint reads; pint, the reader of every other unit, is loaded only when one is met.
 """
 
 from __future__ import annotations
@@ -29,12 +32,14 @@ from typing import TYPE_CHECKING
 
 from .errors import ConfigError
 
-if TYPE_CHECKING:  # pint costs ~0.2-0.7 s to import: only the readers load it (``pdm-sim --help`` never does)
+# pint costs ~0.5 s to import and ~1 s to build its registry: loaded only for a unit that is not in FAST_UNITS
+if TYPE_CHECKING:
     import pint
 
 __all__ = [
     "DIMENSIONS",
     "DISPLAY",
+    "FAST_UNITS",
     "display",
     "display_unit",
     "format_quantity",
@@ -81,6 +86,55 @@ DISPLAY = {
     "force": ("N", 1.0),
     "dimensionless": ("", 1.0),
 }
+
+#: The common unit spellings, read without pint: unit text -> (the dimension it is read for, factor to SI). pint's
+#: registry costs 1-1.7 s of every process that reads a config on 2 cores (its definitions file parsed, dask and
+#: scipy imported behind it), more than the rest of ``pdm-sim run`` with a warm cache. Each factor is the number
+#: pint's own conversion multiplies by (its arithmetic, not the textbook value: g/cm^3 is 999.9999999999999), so
+#: both paths give the same bits; tests/test_quantities.py checks every entry against pint. A unit not here, or
+#: one read for another dimension (a refusal with pint's wording), goes to pint.
+FAST_UNITS = {
+    "m": ("length", 1.0),
+    "mm": ("length", 0.001),
+    "cm": ("length", 0.01),
+    "um": ("length", 1e-06),
+    "km": ("length", 1000.0),
+    "deg": ("angle", 0.017453292519943295),
+    "degree": ("angle", 0.017453292519943295),
+    "degrees": ("angle", 0.017453292519943295),
+    "rad": ("angle", 1.0),
+    "mrad": ("angle", 0.001),
+    "kg/m^3": ("density", 1.0),
+    "kg/m**3": ("density", 1.0),
+    "g/cm^3": ("density", 999.9999999999999),
+    "g/cm**3": ("density", 999.9999999999999),
+    "kg": ("mass", 1.0),
+    "g": ("mass", 0.001),
+    "s": ("time", 1.0),
+    "ms": ("time", 0.001),
+    "m/s": ("velocity", 1.0),
+    "mm/s": ("velocity", 0.001),
+    "m/s^2": ("acceleration", 1.0),
+    "m/s**2": ("acceleration", 1.0),
+    "mm/s^2": ("acceleration", 0.001),
+    "N*s/m": ("damping", 1.0),
+    "N s/m": ("damping", 1.0),
+    "N*s/mm": ("damping", 1000.0),
+    "N s/mm": ("damping", 1000.0),
+    "N": ("force", 1.0),
+    "%": ("dimensionless", 0.01),
+}
+
+
+def _fast_si(number: float, unit: str, dimension: str) -> float | None:
+    """``number`` in ``unit`` as SI when the unit is a :data:`FAST_UNITS` spelling of ``dimension`` and the
+    result is finite; None sends the text to pint (which reads it, or refuses it with its own message)."""
+    hit = FAST_UNITS.get(unit)
+    if hit is None or hit[0] != dimension:
+        return None
+    out = number * hit[1]
+    return out if math.isfinite(out) else None
+
 
 _ANGLE_UNITS = {"radian", "degree", "arcminute", "arcsecond", "turn", "milliradian", "microradian", "gradian"}
 _RATIO_UNITS = {"percent", "permille", "ppm"}  # what a coefficient may carry besides nothing
@@ -305,6 +359,9 @@ def parse_unit(unit: str, dimension: str, field: str) -> float:
         return 1.0
     if _NUMBER.match(text):
         raise ConfigError(field, unit, f"a unit holds no number (e.g. '{example.split(' ', 1)[-1]}')")
+    fast = _fast_si(1.0, text, dimension)
+    if fast is not None:
+        return fast
     q = ureg().Quantity(1.0, _units(text, field, unit, example))
     return _to_si(q, dimension, field, unit)
 
@@ -336,7 +393,9 @@ def parse_quantity(value, dimension: str, field: str) -> float:
                 raise ConfigError(field, value, f"needs a unit like '{example}' (SI is not assumed)")
             out = number
         else:
-            out = _to_si(ureg().Quantity(number, _units(unit, field, value, example)), dimension, field, value)
+            out = _fast_si(number, unit, dimension)
+            if out is None:
+                out = _to_si(ureg().Quantity(number, _units(unit, field, value, example)), dimension, field, value)
     else:
         raise ConfigError(field, value, f"must be a quantity like '{example}'")
     if not math.isfinite(out):
