@@ -26,6 +26,7 @@ from .units import parse_quantity
 
 __all__ = [
     "RULES",
+    "VEHICLE_UNREAD",
     "ContactParams",
     "Interval",
     "ObjectParams",
@@ -502,7 +503,11 @@ class PenaltyParams:
 
 @_pytree
 class Params:
-    """One parameter set (or a batch of them): object, platform, contact, simulation, twin, penalty."""
+    """One parameter set (or a batch of them): object, platform, contact, simulation, twin, penalty, and
+    optionally a ``vehicle`` (:class:`pdm.core.vehicle.Vehicle`, issue 28; None: the paper's two-wheel object of
+    ``object``). A vehicle replaces the object: its parts are the vehicle's, and :func:`replace` refuses the paths
+    a vehicle run does not read (:data:`VEHICLE_UNREAD`). None adds no leaf: a parameter set without a vehicle
+    flattens, batches and compiles exactly as before the field existed."""
 
     object: ObjectParams = dataclasses.field(default_factory=ObjectParams)
     platform: PlatformParams = dataclasses.field(default_factory=PlatformParams)
@@ -511,6 +516,14 @@ class Params:
     release: ReleaseParams = dataclasses.field(default_factory=ReleaseParams)
     twin: TwinParams = dataclasses.field(default_factory=TwinParams)
     penalty: PenaltyParams = dataclasses.field(default_factory=PenaltyParams)
+    vehicle: Any = None
+
+
+#: Parameters that a vehicle run does not read (prefixes of dotted paths): the object (the vehicle's parts replace
+#: it), the release heading and the rolling resistance (the vehicle's rolling has neither yet, docs/vehicle.md).
+#: :func:`replace` refuses to set them on a parameter set with a vehicle, so that no sweep, fit or ``--set``
+#: varies a number that changes nothing.
+VEHICLE_UNREAD = ("object.", "release.", "contact.rolling_resistance")
 
 
 def violations(p: Params):
@@ -583,6 +596,12 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
                 v = int(v)
         sec, name = _split(path)
         by_sec.setdefault(sec, {})[name] = v
+    if getattr(params, "vehicle", None) is not None and _VALIDATE.get():
+        for path, v in upd.items():
+            if path.replace("__", ".").startswith(VEHICLE_UNREAD):
+                raise ConfigError(
+                    path.replace("__", "."), v, "is not read with a vehicle: set the vehicle's own parts (vehicle:)"
+                )
     new = {sec: dataclasses.replace(getattr(params, sec), **fields) for sec, fields in by_sec.items()}
     return dataclasses.replace(params, **new)
 

@@ -25,6 +25,7 @@ __all__ = [
     "register",
     "unregister",
     "uses",
+    "vehicle_models",
 ]
 
 
@@ -49,6 +50,8 @@ class Capability(enum.IntFlag):
     CONTACT = 128
     #: the paper's geometry (no axle tilt: :func:`pdm.core.geometry.paper_geometry`); the others use the tilted one
     PAPER_GEOMETRY = 256
+    #: runs a wheeled body (:attr:`pdm.core.params.Params.vehicle`, issue 28); a model without it refuses one
+    VEHICLE = 512
 
 
 class Stepping(enum.IntEnum):
@@ -130,7 +133,8 @@ _BUILTIN = (
         "rolling",
         "rolling",
         "pdm.models.rolling",
-        _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE,
+        # ON_CIRCLE: the object's small wheel (a vehicle's reference wheel) moves on a circle about A
+        _C.ROW_KERNEL | _C.FORWARD | _C.REVERSE | _C.ON_CIRCLE | _C.VEHICLE,
         reads=(*SHARED_SECTIONS, "release"),  # the trajectory and the end of a run start at release.heading
         steps_per_second=2e8,
     ),
@@ -166,6 +170,11 @@ def names() -> tuple[str, ...]:
 def analytic_names() -> tuple[str, ...]:
     """The pure-JAX per-row models (:attr:`ModelInfo.analytic`)."""
     return tuple(n for n, i in _REGISTRY.items() if i.analytic)
+
+
+def vehicle_models() -> tuple[str, ...]:
+    """The models that run a vehicle (capability ``VEHICLE``), in registration order."""
+    return tuple(n for n, i in _REGISTRY.items() if i.has(Capability.VEHICLE))
 
 
 def get(name: str) -> ModelInfo:

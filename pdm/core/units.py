@@ -70,6 +70,7 @@ DIMENSIONS = {
     "acceleration": ("[length] / [time] ** 2", "m/s^2", "0.4 m/s^2"),
     "damping": ("[mass] / [time]", "N*s/m", "10 N*s/mm"),
     "force": ("[length] * [mass] / [time] ** 2", "N", "1e5 N"),
+    "inertia": ("[mass] * [length] ** 2", "kg*m^2", "0.002 kg*m^2"),
     "dimensionless": ("", "", "0.6"),
 }
 
@@ -84,6 +85,7 @@ DISPLAY = {
     "acceleration": ("m/s^2", 1.0),
     "damping": ("N s/mm", 1e-3),
     "force": ("N", 1.0),
+    "inertia": ("kg m^2", 1.0),
     "dimensionless": ("", 1.0),
 }
 
