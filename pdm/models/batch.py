@@ -82,13 +82,19 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def check_model(model: str):
-    """A :class:`ConfigError` unless ``model`` is registered."""
-    _registry.get(model)
+def check_model(model: str, params: Params | None = None):
+    """A :class:`ConfigError` unless ``model`` is registered and, for a parameter set with a vehicle, runs one
+    (capability ``VEHICLE``)."""
+    info = _registry.get(model)
+    if params is not None and params.vehicle is not None and not info.has(Capability.VEHICLE):
+        raise ConfigError(
+            "model", model, "does not run a vehicle (vehicle:): use " + " or ".join(_registry.vehicle_models())
+        )
 
 
-def _row_model(model: str, what: str):
+def _row_model(model: str, what: str, p: Params | None = None):
     """The per-row model object of ``model`` (a batched model has no function of one parameter set)."""
+    check_model(model, p)
     m = _model(model)
     if not m.info.has(Capability.ROW_KERNEL):
         raise ValueError(f"the {model} is a batched simulation: use pdm.{what}(..., model={model!r})")
@@ -98,7 +104,7 @@ def _row_model(model: str, what: str):
 # ----------------------------------------------------------------------------------------------- one parameter set
 def metrics(p: Params, model: str = "rolling") -> _metrics.Metrics:
     """Metrics of one parameter set under an analytical model (jittable; the twin runs batched: :func:`evaluate`)."""
-    return _row_model(model, "evaluate").metrics(p)
+    return _row_model(model, "evaluate", p).metrics(p)
 
 
 def simulate(p: Params, model: str = "rolling"):
@@ -107,6 +113,7 @@ def simulate(p: Params, model: str = "rolling"):
     Analytical models run as one compiled call per (model, static settings) and process: from host code, the
     trajectory's thousands of small operations would otherwise each dispatch (and first compile) on their own --
     tens of seconds of a fit's report on 2 cores. Inside a JAX transformation the call is inlined as usual."""
+    check_model(model, p)
     m = _model(model)
     if not m.info.has(Capability.ROW_KERNEL):
         return m.simulate_one(p)[0]
@@ -133,6 +140,7 @@ def state_at(p: Params, times, model: str = "rolling"):
     sampling) for the analytical models; linear for the twin's sampled frames.
     """
     times = jnp.asarray(times, dtype=jnp.result_type(float))
+    check_model(model, p)
     m = _model(model)
     if not m.info.has(Capability.ROW_KERNEL):  # a batched simulation is host code (native MuJoCo or a jitted MJX run)
         return _trajectory_state(simulate(p, model), times)
@@ -147,7 +155,7 @@ def _state_at(p: Params, times, model):
     """:func:`state_at` of an analytical model, one compiled call per (model, static settings, shape of times)."""
     tr = model.trajectory(p)
     heading, xy = trajectory_state(tr, times)
-    if model.info.has(Capability.ON_CIRCLE):
+    if model.info.has(Capability.ON_CIRCLE) and p.vehicle is None:  # a vehicle's reference axle may be at any angle
         # The small wheel centre is on a circle about the model's pivot: place it exactly at the heading.
         xy0 = tr.small_center[0]
         pivot_r = model.pivot_radius(p)
@@ -242,6 +250,7 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode, plain
 
 def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: bool = False):
     """(n, the model, stand-in, :class:`~pdm.models.protocol.ChunkPlan`) of a batch: the model's chunking policy."""
+    check_model(model, params)
     m = _model(model)
     n = rows.batch_size(params, in_axes)
     p0 = rows.first_row(params, in_axes)

@@ -33,6 +33,7 @@ from ..core.geometry import G0, TiltedGeometry, tilted_geometry
 from ..core.params import Params
 from ..core.rolling_dynamics import ContactForces, RollingDynamics, contact_forces, dynamics, window_reference
 from ..core.trajectory import Trajectory, to_world
+from . import vehicle as _vehicle
 from .protocol import AnalyticModel
 
 # The equation of motion and the contact forces live in pdm.core.rolling_dynamics (shared with the penalty model
@@ -117,7 +118,10 @@ def _max_over_heading(d: RollingDynamics, hi):
 
 
 def metrics(p: Params) -> _metrics.Metrics:
-    """All metrics for one parameter set, exactly (closed forms, Chebyshev quadrature and IFT roots)."""
+    """All metrics for one parameter set, exactly (closed forms, Chebyshev quadrature and IFT roots); a vehicle's
+    (``p.vehicle``, :mod:`pdm.models.vehicle`) when the parameter set carries one."""
+    if p.vehicle is not None:  # structural (part of the pytree): one branch per compiled program
+        return _vehicle.metrics(p)
     d = dynamics(p)
     geo = d.geo
     R, th_max, t_at_quarter, th_peak = _rd.first_swing(p, d)
@@ -164,7 +168,10 @@ def points_on_surface(d: RollingDynamics, theta, radius, height, heading0=0.0):
 
 
 def trajectory(p: Params) -> Trajectory:
-    """theta(t) by RK4 (both swing directions, rolling resistance included) and every tracked point."""
+    """theta(t) by RK4 (both swing directions, rolling resistance included) and every tracked point (a vehicle's:
+    :func:`pdm.models.vehicle.trajectory`)."""
+    if p.vehicle is not None:
+        return _vehicle.trajectory(p)
     d = dynamics(p)
     geo = d.geo
     sim = p.simulation
@@ -193,8 +200,11 @@ def trajectory(p: Params) -> Trajectory:
     )
 
 
+def pivot_radius(p: Params):
+    """The radius of the small wheel centre's (a vehicle's reference wheel centre's) circle about A [m]."""
+    return tilted_geometry(p.object).u_s if p.vehicle is None else _vehicle.pivot_radius(p)
+
+
 #: This model behind the one interface (:mod:`pdm.models.protocol`); registered in :mod:`pdm.core.registry`. Its
-#: small wheel centre moves on the circle of radius u_s about A.
-MODEL = AnalyticModel(
-    _registry.get("rolling"), metrics, trajectory, pivot_radius=lambda p: tilted_geometry(p.object).u_s
-)
+#: small wheel centre moves on the circle of radius u_s about A (a vehicle's reference wheel on its own circle).
+MODEL = AnalyticModel(_registry.get("rolling"), metrics, trajectory, pivot_radius=pivot_radius)

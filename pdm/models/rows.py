@@ -93,12 +93,12 @@ def stand_in(p: Params) -> Params:
     """The valid row evaluated in place of invalid ones: the defaults for object, platform and contact, ``p``'s
     static settings and its (uniform) simulation and twin leaves, so that it has ``p``'s pytree structure and
     step count. ``p`` is one row (see :func:`first_row`)."""
-    d = Params()
     with no_validation():
+        d = Params(vehicle=p.vehicle)  # a vehicle's parts are kept (no row rule tests them yet: docs/vehicle.md)
         leaves_p, tree = jax.tree_util.tree_flatten(p)
     leaves_d = jax.tree_util.tree_leaves(d)
     paths = [jax.tree_util.keystr(k) for k, _ in jax.tree_util.tree_flatten_with_path(p)[0]]
-    keep = (".simulation", ".twin")
+    keep = (".simulation", ".twin", ".vehicle")
     out = [lp if k.startswith(keep) else ld for k, lp, ld in zip(paths, leaves_p, leaves_d)]
     with no_validation():
         return jax.tree_util.tree_unflatten(tree, out)
