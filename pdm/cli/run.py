@@ -49,6 +49,9 @@ def _print_human(res):
         return f"{p[path] * mm_k:g} {mm}"
 
     print(f"model            {res.model}")
+    if res.vehicle is not None:
+        _print_vehicle(res, f)
+        return
     print(
         f"object           r_small {q('object.r_small')}, r_big {q('object.r_big')}, b {q('object.wheel_width')}, "
         f"L0 {q('object.axle_length')}, mass {f(res.mass, 'mass')}"
@@ -62,6 +65,31 @@ def _print_human(res):
     print(f"t_quarter        {f('t_quarter', 'time', '.4f')}")
     print(f"a0               {f('a0', 'acceleration', '.4f')}")
     print(f"mu_required_max  {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
+    print(f"status           {res.status.text}" + (f" ({res.reason})" if res.reason else ""))
+
+
+def _print_vehicle(res, f):
+    """The text of a vehicle run (``vehicle:`` config) in the paper's units."""
+    from ..core.units import display_unit
+
+    p, v, parts = res.params, res.vehicle, res.parts
+    deg, deg_k = display_unit("angle")
+    n = {k: len(parts[k]) for k in ("axles", "wheels", "collars", "payloads")}
+    print(
+        f"vehicle          {n['axles']} axles, {n['wheels']} wheels, {n['collars']} collars, {n['payloads']} payloads, "
+        f"mass {f(res.mass, 'mass')}; path of wheel {parts['reference_wheel']}"
+    )
+    print(f"slope            {p['platform.slope'] * deg_k:g} {deg}, mu_static {p['contact.mu_static']:g}")
+    print(f"R (eq. 7)        {f('R', 'length', '.1f')}")
+    win = " (window ends before a half turn)" if bool(res.metrics.window_limited) else ""
+    print(f"R_max            {f('R_max', 'length', '.1f')}   (over {f(p['simulation.duration'], 'time', 'g')}){win}")
+    print(f"d_max            {f('d_max', 'length', '.1f')}   d_rel {f('d_rel', None, '.3f', 100, '%')}")
+    print(f"t_quarter        {f('t_quarter', 'time', '.4f')}")
+    print(f"theta_max        {f(float(v.theta_max), 'angle', '.2f')}   at t {f(float(v.t_turn), 'time', '.4f')}")
+    print(f"a0               {f('a0', 'acceleration', '.4f')}")
+    print(f"mu (whole body)  {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
+    tips = "tips" if v.tip_margin <= 0 else "does not tip"
+    print(f"tipping margin   {f(float(v.tip_margin), 'length', '.1f')}   ({tips})")
     print(f"status           {res.status.text}" + (f" ({res.reason})" if res.reason else ""))
 
 
@@ -103,6 +131,10 @@ def cmd_run(args) -> int:
             f"--rig: {rig.source}: --video needs the rig's camera with width, height, fovy, position, look_at"
         )
     params = load_config(args.config, args.overrides)
+    if params.vehicle is not None:
+        for flag, value in (("--plot", args.plot), ("--snapshots", args.snapshots), ("--video", args.video)):
+            if value:
+                raise UsageError(f"{flag}: not drawn for a vehicle yet (vehicle:); --json and --trajectory are")
     if rig is not None:
         from ..report.rendering import check_render
 

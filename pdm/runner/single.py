@@ -18,10 +18,13 @@ from ..core.flags import Status
 from ..core.geometry import paper_geometry, tilted_geometry
 from ..core.jsonsafe import json_number
 from ..core.metrics import Metrics, describe_flags
-from ..core.params import Params, batch
+from ..core.params import VEHICLE_UNREAD, Params, batch
+from ..core.vehicle import Vehicle, apex_mismatch
 from ..inverse.fit import fit
 from ..io import specs as _specs
 from ..models import batch as _batch
+from ..models import vehicle as _vehicle
+from ..models.vehicle import VehicleSummary
 from .sweep import estimate_work
 
 __all__ = ["RunResult", "fit_spec", "run_one"]
@@ -50,6 +53,10 @@ class RunResult:
     mass: float
     inertia: np.ndarray
     params: Mapping[str, Any]
+    #: a vehicle run's turning point, tipping margin, CoG, ... (:class:`pdm.models.vehicle.VehicleSummary`, NumPy)
+    #: and its parts (SI, as :func:`vehicle_parts` lists them); None for the paper's object
+    vehicle: VehicleSummary | None = None
+    parts: Mapping[str, Any] | None = None
 
     @property
     def status(self) -> Status:
@@ -78,6 +85,18 @@ class RunResult:
         out["mass"] = num(self.mass)
         out["inertia"] = [[num(v) for v in row] for row in np.asarray(self.inertia).tolist()]
         out["params"] = dict(self.params)
+        if self.vehicle is not None:  # only for a vehicle: the object's document is unchanged
+            v = self.vehicle
+            out["vehicle"] = {
+                "theta_max": num(v.theta_max),
+                "t_turn": num(v.t_turn),
+                "tip_margin": num(v.tip_margin),
+                "tips": bool(v.tip_margin <= 0),
+                "cog": [num(x) for x in np.asarray(v.cog).tolist()],
+                "J": num(v.J),
+                "loads_determinate": bool(v.determinate),
+                **dict(self.parts or {}),
+            }
         return out
 
 
@@ -89,7 +108,7 @@ def run_one(params: Params, model: str) -> RunResult:
     """Every metric of one parameter set, its mass and inertia (:class:`RunResult`; ``.to_json()`` is what
     ``pdm-sim run --json`` prints)."""
 
-    _batch.check_model(model)
+    _batch.check_model(model, params)
     work = estimate_work(params, model, 1)
     if work.seconds > 10:
         print(
@@ -100,8 +119,58 @@ def run_one(params: Params, model: str) -> RunResult:
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
     m = _batch.evaluate(b, axes, model=model)
     m = type(m)(*(np.asarray(x)[0] for x in m))
+    if params.vehicle is not None:
+        mass, inertia, summary = _vehicle_mass_summary(params)
+        inputs = {k: v for k, v in resolved_inputs(params).items() if not k.startswith(VEHICLE_UNREAD)}
+        summary = VehicleSummary(*(np.asarray(x) for x in summary[:-1]), bool(summary.determinate))
+        return RunResult(model, m, float(mass), np.asarray(inertia), inputs, summary, vehicle_parts(params.vehicle))
     mass, inertia = _mass_inertia(params.object, _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY))
     return RunResult(model, m, float(mass), np.asarray(inertia), resolved_inputs(params))
+
+
+@jax.jit
+def _vehicle_mass_summary(p: Params):
+    """(M, inertia about the CoG, :class:`~pdm.models.vehicle.VehicleSummary`) of a vehicle: one compiled call."""
+    mass, inertia = _vehicle.mass_and_inertia(p)
+    return mass, inertia, _vehicle.summary(p)
+
+
+def vehicle_parts(v: Vehicle) -> dict[str, Any]:
+    """The parts of a vehicle as the ``--json`` document lists them (SI): every axle, wheel (with its mass and apex
+    mismatch), collar and payload, and the reference wheel of the path metrics."""
+
+    def f(x):
+        return json_number(np.asarray(x, float))
+
+    mismatch = np.asarray(apex_mismatch(v), float)
+    return {
+        "reference_wheel": v.reference,
+        "axles": [{"angle": f(a.angle), "tilt": f(a.tilt)} for a in v.axles],
+        "wheels": [
+            {
+                "axle": w.axle,
+                "radius": f(w.radius),
+                "width": f(w.width),
+                "position": f(w.position),
+                "density": f(w.density),
+                "mass": f(w.mass),
+                "apex_mismatch": f(mismatch[i]),
+            }
+            for i, w in enumerate(v.wheels)
+        ],
+        "collars": [
+            {"axle": c.axle, "mass": f(c.mass), "position": f(c.position), "radius": f(c.radius), "length": f(c.length)}
+            for c in v.collars
+        ],
+        "payloads": [
+            {
+                "mass": f(p.mass),
+                "cog": [f(x) for x in np.asarray(p.cog, float)],
+                "inertia": [[f(x) for x in row] for row in np.asarray(p.inertia, float)],
+            }
+            for p in v.payloads
+        ],
+    }
 
 
 def fit_spec(path, overrides=None):
