@@ -28,6 +28,23 @@ def tree_allclose(a, b, rtol=1e-7, atol=0.0):
     return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb))
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_code():
+    """Drop JAX's compiled executables after each test module.
+
+    JAX keeps every executable it compiled for the life of the process (the jit, pjit and lowering caches), so
+    one pytest process grows with every module: 3.8 GB resident by a fifth of the suite without this, 2.0 GB with
+    it (4.6 GB at most over the whole suite; 2-core AMD EPYC, 2026-12-22). Two clean-clone CI runs died inside an
+    XLA compile of the MJX twin, one of the last modules (exit 134, then 139), after the process had grown for 20
+    minutes; the cause was not seen (the log was cut), and the suite has not failed that way since this fixture
+    and the two-process run (-n 2) came in. A module's tests share their compiles through module fixtures;
+    nothing compiled in one module is needed by the next.
+    """
+    yield
+    jax.clear_caches()
+    __import__("gc").collect()
+
+
 @pytest.fixture(scope="session")
 def basic():
     """The paper's basic test (Sec. 5.1) from the shipped config."""
