@@ -676,7 +676,8 @@ def test_bad_input_one_line_exit_2(case, tmp_path, monkeypatch, capsys):
     assert rc == 2, (rc, err[-2000:])
     assert len(lines) == 1 and err.count("\n") == 1, err[-2000:]
     assert "Traceback" not in err and lines[0].startswith("pdm-sim: ")
-    assert len(lines[0]) < 300, lines[0][:400]
+    # short: 300 characters besides the paths it names (pytest's tmp_path is longer under xdist's workers)
+    assert len(lines[0].replace(str(tmp_path), "")) < 300, lines[0][:400]
     names = case.names(tmp_path) if callable(case.names) else case.names
     assert names in lines[0], lines[0]
     assert out == ""
@@ -982,15 +983,16 @@ def test_fit_and_design_json_is_json(tmp_path):
     spec = {
         "base": BASIC,
         "model": "rolling",
-        "data": [{"file": str(CONFIGS / "data" / "tracked_basic.csv"), "noise": {"xy": "0.5 mm"}}],
-        "free": {"platform.slope": {"initial": "2.5 deg", "bounds": ["1 deg", "5 deg"]}},
+        # the ADAMS t_quarter table (a metric fit: seconds; stdout's purity does not depend on the data kind)
+        "data": [{"file": str(CONFIGS / "data" / "paper_table1_adams.csv"), "metrics": ["t_quarter"]}],
+        "free": {"contact.rolling_resistance": {"initial": 0.0005, "bounds": [0, 0.005]}},
         "optimizer": {"max_iter": 20},
     }
     path = _write(tmp_path / "fit.yaml", yaml.safe_dump(spec))
     out, _ = _json_stdout("fit", path, "--json")
-    assert "platform.slope" in json.dumps(out)
-    out, _ = _json_stdout("design", DESIGN_POINT, "--no-twin", "--json")
-    assert out["twin_check"]["available"] is False  # --no-twin beside a spec applies
+    assert "contact.rolling_resistance" in json.dumps(out)
+    # design --json and --no-twin beside a spec: test_design.py::test_cli_design_spec_json_and_plot, in process;
+    # a subprocess of its own cost 39 s of compiling here for what the fd test above checks for every command
 
 
 # ------------------------------------------------------------------- issue 21: a finished folder is re-verified

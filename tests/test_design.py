@@ -117,6 +117,8 @@ def test_cli_design_spec_json_and_plot(tmp_path, capsys):
     if HAVE_TWIN:
         assert out["twin_check"]["available"] and out["twin_check"]["ok"]
     assert png.is_file() and png.stat().st_size > 1000
+    assert main(["design", str(CONFIGS / "design_timing.yaml"), "--json", "--no-twin"]) == 0  # compiled above
+    assert json.loads(capsys.readouterr().out)["twin_check"]["available"] is False  # --no-twin beside a spec
 
 
 def test_cli_design_from_flags(capsys):

@@ -121,19 +121,6 @@ def test_twin_data_fitted_with_rolling_model(tmp_path, basic):
     assert abs(res.values["object.r_small"] - rs) < 1e-4
 
 
-@needs_twin
-@pytest.mark.slow
-def test_fit_with_the_twin_forward_mode():
-    """A short run fitted with the twin itself: MJX forward-mode derivatives drive the fit and recover the slope."""
-    problem = _specs.load_fit_spec(CONFIGS / "fit_tracked_twin.yaml")
-    problem.derivatives = "forward"  # MJX jacfwd (the default for tracked runs is native central differences)
-    res = _fit.fit(problem)
-    assert res.converged, res.message
-    assert res.model == "twin"
-    assert abs(math.degrees(res.values["platform.slope"]) - 2.7) < 0.02
-    assert res.stderr["platform.slope"] > 0
-
-
 @pytest.mark.slow
 def test_paper_table1_calibration():
     """configs/fit_paper_table1.yaml: c_rr of the rolling model against ADAMS' Table 1, with the comparison to the

@@ -229,7 +229,7 @@ def test_quoted_benchmark_numbers_are_the_record():
 
 
 @pytest.mark.slow
-def test_infeasible_example_is_reported_with_its_limits():
+def test_infeasible_example_is_reported_with_its_limits(capsys, monkeypatch):
     """configs/plan_infeasible.yaml (rest within 20 s): infeasible, the closest plan shown, the time window named;
     and the command prints one JSON object and exits 1."""
     from pdm.inverse.plan import plan
@@ -241,22 +241,12 @@ def test_infeasible_example_is_reported_with_its_limits():
     assert not pl.feasible
     assert pl.message.startswith("infeasible: closest plan shown") and "time_max" in pl.message
     assert pl.end["at_rest"] and pl.end["time"] > 20
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pdm.cli",
-            "plan",
-            "configs/plan_infeasible.yaml",
-            "--no-twin",
-            "--json",
-            "--set",
-            "contact.rolling_resistance=0.003",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    assert r.returncode == 1, r.stderr[-2000:]
-    doc = json.loads(r.stdout)
+    # the command, in this process (its compiled programs are the ones just used: c_rr is a value, not a shape)
+    from pdm.cli import main
+
+    capsys.readouterr()
+    monkeypatch.chdir(ROOT)
+    args = ["plan", "configs/plan_infeasible.yaml", "--no-twin", "--json", "--set", "contact.rolling_resistance=0.003"]
+    assert main(args) == 1
+    doc = json.loads(capsys.readouterr().out)
     assert doc["feasible"] is False and doc["end"]["at_rest"] is True

@@ -136,6 +136,25 @@ def test_report_of_a_1d_sweep(tmp_path, capsys):
     # numbers in the report come from the files: the first t_quarter of the summary appears in the table (to the
     # summary table's significant figures, which let its 16 columns fit the page)
     assert _html.fmt(df["t_quarter"].iloc[0], _html.SUMMARY_DIGITS) in text
+    _screenshot_is_not_blank(out / "report.html", tmp_path)
+
+
+def _screenshot_is_not_blank(html: Path, tmp_path: Path):
+    """Debian's chromium, headless, draws the report (tests/test_report_browser.py reads it through playwright)."""
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        pytest.skip("no chromium")
+    png = tmp_path / "shot.png"
+    subprocess.run(
+        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run",
+         f"--user-data-dir={tmp_path / 'prof'}", f"--screenshot={png}", "--window-size=1200,1600", html.as_uri()],
+        check=True, capture_output=True, timeout=120,
+    )  # fmt: skip
+    from PIL import Image
+
+    img = Image.open(png).convert("L")
+    assert img.size == (1200, 1600)
+    assert np.asarray(img).std() > 10  # not a blank page
 
 
 @pytest.mark.slow
@@ -179,28 +198,6 @@ def test_report_of_a_2d_grid_has_maps_and_boundary(tmp_path):
 def test_report_bad_folder_exit_2(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     assert "is not a finished sweep folder" in capsys.readouterr().err
-
-
-@pytest.mark.skipif(not (shutil.which("chromium") or shutil.which("chromium-browser")), reason="no chromium")
-@pytest.mark.slow
-def test_report_screenshot_in_headless_chromium(tmp_path):
-    spec = _spec(tmp_path, name="shot", parameters={"platform.slope": {"values": ["1 deg", "2 deg", "3 deg"]}})
-    out = tmp_path / "res"
-    assert main(["sensitivity", str(spec), "--out", str(out), "--no-progress"]) == 0
-    assert main(["report", str(out)]) == 0
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    png = tmp_path / "shot.png"
-    subprocess.run(
-        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run",
-         f"--user-data-dir={tmp_path / 'prof'}", f"--screenshot={png}", "--window-size=1200,1600",
-         (out / "report.html").as_uri()],
-        check=True, capture_output=True, timeout=120,
-    )  # fmt: skip
-    from PIL import Image
-
-    img = Image.open(png).convert("L")
-    assert img.size == (1200, 1600)
-    assert np.asarray(img).std() > 10  # not a blank page
 
 
 # ------------------------------------------------------------------------------------ issue 22: honest numbers
