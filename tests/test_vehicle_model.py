@@ -96,3 +96,36 @@ def test_object_beside_a_vehicle_is_refused(tmp_path):
     body = f"object: {BASIC_OBJECT}\nvehicle:\n  axles:\n    - angle: 0 deg\n      object: {BASIC_OBJECT}\n"
     with pytest.raises(ConfigError, match="put the object on an axle"):
         pdm.load_config(_write(tmp_path, body))
+
+
+def test_vehicle_sweep_rows_are_the_runs(tmp_path, capsys):
+    """sweeps/vehicle_slope.yaml (the two-axle example over Table 1's slopes): every row ok, the 2.7 deg row is
+    ``pdm-sim run configs/vehicle_two_axles.yaml`` (same compiled metrics: 1e-12), a0 grows as sin(slope) to the
+    cos(slope) of the normal load (1e-3 over 0.9-4.5 deg), a second run reports the folder complete, and sweeping a
+    parameter a vehicle does not read is refused before any work."""
+    import pandas as pd
+
+    spec = CONFIGS.parent / "sweeps" / "vehicle_slope.yaml"
+    out = tmp_path / "vs"
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress"]) == 0
+    df = pd.read_parquet(out / "summary.parquet")
+    assert len(df) == 5 and (df["status"] == "ok").all()
+    capsys.readouterr()
+    assert main(["run", str(CONFIGS / "vehicle_two_axles.yaml"), "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    row = df.iloc[2]
+    assert math.isclose(float(row["platform.slope"]), math.radians(2.7), rel_tol=1e-15)
+    for k in ("R", "t_quarter", "a0", "mu_required_max"):
+        np.testing.assert_allclose(float(row[k]), run[k], rtol=1e-12)
+    ratio = df["a0"] / np.sin(df["platform.slope"])
+    np.testing.assert_allclose(ratio, ratio.iloc[0], rtol=1e-3)
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress"]) == 0
+    assert "already complete" in capsys.readouterr().out
+    bad = tmp_path / "bad.yaml"
+    text = spec.read_text().replace("../configs/", f"{CONFIGS}/")
+    text = text.replace("platform.slope:", "object.r_small:").replace(
+        "[0.9 deg, 1.8 deg, 2.7 deg, 3.6 deg, 4.5 deg]", "[29 mm, 31 mm]"
+    )
+    bad.write_text(text)
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "b"), "--no-progress"]) == 2
+    assert "is not read with a vehicle" in capsys.readouterr().err and not (tmp_path / "b").exists()

@@ -12,6 +12,7 @@ A pydantic model would duplicate that schema and produce multi-line errors, so t
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -19,18 +20,22 @@ import numpy as np
 
 from .errors import ConfigError
 from .names import did_you_mean
-from .params import Params, field_info, leaf_paths, replace
+from .params import VEHICLE_UNREAD, Params, field_info, leaf_paths, replace
 from .units import parse_number, parse_quantity
+from .vehicle_config import read_vehicle
 
 __all__ = [
     "MATERIAL_FIELDS",
     "MATERIAL_PATH",
+    "VEHICLE_SECTION",
     "config_paths",
     "flatten",
     "parse_value",
     "resolve",
     "resolved_inputs",
+    "split_vehicle",
     "unknown_path_error",
+    "with_vehicle",
 ]
 
 MATERIAL_PATH = "object.material"
@@ -40,6 +45,45 @@ MATERIAL_FIELDS = (
     ("mu_static", "contact.mu_static"),
     ("mu_dynamic", "contact.mu_dynamic"),
 )
+
+
+#: The section of a wheeled body (docs/vehicle.md): read whole by :func:`with_vehicle`, not as dotted paths.
+VEHICLE_SECTION = "vehicle"
+
+
+def split_vehicle(doc: Mapping) -> tuple[dict, Any]:
+    """(the config without its ``vehicle:`` section, that section or None). A vehicle replaces the object: a
+    config with both is refused (one line)."""
+    doc = dict(doc)
+    body = doc.pop(VEHICLE_SECTION, None)
+    if body is not None and "object" in doc:
+        raise ConfigError(
+            "object", doc["object"], "is not read with a vehicle: put the object on an axle (vehicle.axles[k].object)"
+        )
+    return doc, body
+
+
+def with_vehicle(params: Params, flat: Mapping[str, Any], body, materials: Mapping[str, Mapping] | None) -> Params:
+    """``params`` (resolved from ``flat``) carrying the vehicle of the ``vehicle:`` mapping ``body``: an axle's
+    ``object:`` is read as a config's ``object:`` section (:func:`resolve`: the same keys, units, materials and
+    rules). A value in ``flat`` that a vehicle does not read (:data:`pdm.core.params.VEHICLE_UNREAD`) is refused.
+    The rolling model is today's only one that runs a vehicle, and it needs every wheel's apex at A, so an
+    incompatible body is refused here, before any work (when a contact model runs vehicles, this moves to the
+    model's check)."""
+    for key, value in flat.items():
+        if key.startswith(VEHICLE_UNREAD):
+            raise ConfigError(key, value, "is not read with a vehicle: set the vehicle's own parts (vehicle:)")
+    table = dict(materials or {})
+
+    def read_object(where, mapping):
+        if not isinstance(mapping, Mapping):
+            raise ConfigError(where, mapping, "must be a mapping of object parameters (r_small, r_big, ...)")
+        try:
+            return resolve({f"object.{k}": v for k, v in mapping.items()}, table).object
+        except ConfigError as e:
+            raise ConfigError(where + e.field.removeprefix("object"), e.value, e.rule) from None
+
+    return dataclasses.replace(params, vehicle=read_vehicle(body, read_object, table, compatible=True))
 
 
 def config_paths() -> list[str]:

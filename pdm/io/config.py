@@ -7,18 +7,16 @@ the package) and ``--set`` overrides, and resolves them into validated SI parame
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, parse_value, resolve
+from ..core.config import MATERIAL_FIELDS, MATERIAL_PATH, flatten, parse_value, resolve, split_vehicle, with_vehicle
 from ..core.errors import ConfigError
 from ..core.names import did_you_mean
-from ..core.params import VEHICLE_UNREAD, Params
+from ..core.params import Params
 from ..core.units import parse_number, parse_quantity
-from ..core.vehicle_config import read_vehicle
 from .files import load_yaml, read_yaml
 
 __all__ = ["load_config", "load_materials", "materials_file", "parse_overrides"]
@@ -114,7 +112,7 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
     (``["platform.slope=1.8 deg"]`` or ``{"platform.slope": "1.8 deg"}``)."""
     flat: dict[str, Any] = {}
     config_dir = None
-    has_vehicle, vehicle_doc = False, None
+    vehicle_doc = None
     if path is not None:
         path = Path(path)
         doc = read_yaml(path, "config", "a YAML mapping of sections")
@@ -127,16 +125,9 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
             from .rig import config_camera
 
             config_camera(path, Rig("DICT_4X4_50", (), (), 0.2))
-        vehicle_doc = doc.get("vehicle") if isinstance(doc, dict) else None
-        if isinstance(doc, dict) and "vehicle" in doc and "object" in doc:
-            raise ConfigError(
-                "object",
-                doc["object"],
-                "is not read with a vehicle: put the object on an axle (vehicle.axles[k].object)",
-            )
-        flat = flatten({k: v for k, v in doc.items() if k not in ("camera", "vehicle")})
+        doc, vehicle_doc = split_vehicle(doc) if isinstance(doc, dict) else (doc, None)
+        flat = flatten({k: v for k, v in doc.items() if k != "camera"})
         config_dir = path.parent
-        has_vehicle = isinstance(doc, dict) and "vehicle" in doc
     over = parse_overrides(overrides)
     if MATERIAL_PATH in over:
         # a material named on the command line replaces what the file said about density and friction,
@@ -146,29 +137,8 @@ def load_config(path: str | Path | None = None, overrides=None) -> Params:
                 flat.pop(p, None)
     flat.update(over)
     materials = load_materials(config_dir) if MATERIAL_PATH in flat else None
-    if path is None or not has_vehicle:
+    if vehicle_doc is None:
         return resolve(flat, materials)
-    for key, value in flat.items():  # before anything is built: a number that would change nothing
-        if key.startswith(VEHICLE_UNREAD):
-            raise ConfigError(key, value, "is not read with a vehicle: set the vehicle's own parts (vehicle:)")
-    params = resolve(flat, materials)
-    return dataclasses.replace(params, vehicle=_vehicle(vehicle_doc, config_dir))
-
-
-def _vehicle(body, config_dir):
-    """The ``vehicle:`` section -> a :class:`~pdm.core.vehicle.Vehicle`: an axle's ``object:`` read as a config's
-    ``object:`` section (same keys, units, materials, rules), the materials table for ``material:``. The rolling
-    model is today's only one that runs a vehicle, and it needs every wheel's apex at A: an incompatible body is
-    refused here, before any work (when a contact model runs vehicles, this check moves to the model's)."""
+    # a vehicle's materials table is read whether or not object.material is set: its parts may name materials
     table = load_materials(config_dir)
-
-    def read_object(where, mapping):
-        if not isinstance(mapping, Mapping):
-            raise ConfigError(where, mapping, "must be a mapping of object parameters (r_small, r_big, ...)")
-        flat = {f"object.{k}": v for k, v in mapping.items()}
-        try:
-            return resolve(flat, table).object
-        except ConfigError as e:
-            raise ConfigError(where + e.field.removeprefix("object"), e.value, e.rule) from None
-
-    return read_vehicle(body, read_object, table, compatible=True)
+    return with_vehicle(resolve(flat, table), flat, vehicle_doc, table)

@@ -44,7 +44,9 @@ from ..core.config import (
     parse_value,
     resolve,
     resolved_inputs,
+    split_vehicle,
     unknown_path_error,
+    with_vehicle,
 )
 from ..core.errors import ConfigError
 from ..core.metrics import DIFFERENTIABLE_OUTPUTS, METRIC_NAMES
@@ -360,14 +362,21 @@ def build_spec(
     if sensitivity is not None:
         check_sensitivity_design(sensitivity, swept, outputs)
     reference = _parse_reference(doc.get("reference"), root)
-    base = _resolve_base(flatten(base_doc) if base_doc else {}, fixed, swept, materials_all)
+    plain_doc, vehicle_doc = split_vehicle(base_doc) if base_doc else ({}, None)
+    base = _resolve_base(flatten(plain_doc), fixed, swept, materials_all, vehicle_doc)
     materials_used = _materials_used(swept, fixed, materials_all)
     chunk_size = _parse_chunk_size(doc.get("chunk_size"), base, model)
 
     hashed = {k: v for k, v in doc.items() if k not in ("description", "base", "reference", "name")}
-    spec_hash = digest(
-        {"format": FORMAT, "spec": hashed, "base": resolved_inputs(base, static=True), "materials": materials_used}
-    )
+    identity = {
+        "format": FORMAT,
+        "spec": hashed,
+        "base": resolved_inputs(base, static=True),
+        "materials": materials_used,
+    }
+    if vehicle_doc is not None:  # only then: an object sweep's hash (stored in its folder) is unchanged
+        identity["vehicle"] = jsonable(vehicle_doc)
+    spec_hash = digest(identity)
     return SweepSpec(
         name=name,
         model=model,
@@ -483,9 +492,12 @@ def _parse_reference(raw, root: Path) -> Path | None:
     return (root / str(raw)).resolve()
 
 
-def _resolve_base(flat: dict, fixed: Mapping[str, Any], swept: list[ParamSpec], materials: Mapping) -> Params:
-    """The base config (flattened) with the spec's fixed values applied, resolved to :class:`Params`; a parameter
-    may not be both fixed and swept."""
+def _resolve_base(
+    flat: dict, fixed: Mapping[str, Any], swept: list[ParamSpec], materials: Mapping, vehicle_doc=None
+) -> Params:
+    """The base config (flattened) with the spec's fixed values applied, resolved to :class:`Params` (with the
+    base's ``vehicle:``, if any: then neither fixed nor swept values may be ones a vehicle does not read); a
+    parameter may not be both fixed and swept."""
     # A material the spec names (fixed or swept) supplies its density and friction even where the base config
     # states them: the spec is the later, more specific statement.
     spec_material = MATERIAL_PATH in fixed or any(p.path == MATERIAL_PATH for p in swept)
@@ -496,6 +508,8 @@ def _resolve_base(flat: dict, fixed: Mapping[str, Any], swept: list[ParamSpec], 
         flat.pop(MATERIAL_PATH, None)
     flat.update(fixed)
     base = resolve(flat, materials)
+    if vehicle_doc is not None:
+        base = with_vehicle(base, {**flat, **{p.path: "(swept)" for p in swept}}, vehicle_doc, materials)
     swept_paths = {p.path for p in swept}
     if set(fixed) & swept_paths:
         raise ConfigError(f"parameters.{sorted(set(fixed) & swept_paths)[0]}", "...", "is both fixed and swept")
