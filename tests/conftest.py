@@ -28,21 +28,36 @@ def tree_allclose(a, b, rtol=1e-7, atol=0.0):
     return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb))
 
 
+#: Resident size above which a finished module's compiled code is dropped (see _release_compiled_code).
+RELEASE_ABOVE_BYTES = 3 << 30
+
+
+def _resident_bytes() -> int:
+    """This process's resident set size (Linux /proc; 0 where it cannot be read: nothing is dropped)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
 @pytest.fixture(autouse=True, scope="module")
 def _release_compiled_code():
-    """Drop JAX's compiled executables after each test module.
+    """After a module, drop JAX's compiled executables when the process holds more than 3 GiB.
 
-    JAX keeps every executable it compiled for the life of the process (the jit, pjit and lowering caches), so
-    one pytest process grows with every module: 3.8 GB resident by a fifth of the suite without this, 2.0 GB with
-    it (4.6 GB at most over the whole suite; 2-core AMD EPYC, 2026-12-22). Two clean-clone CI runs died inside an
-    XLA compile of the MJX twin, one of the last modules (exit 134, then 139), after the process had grown for 20
-    minutes; the cause was not seen (the log was cut), and the suite has not failed that way since this fixture
-    and the two-process run (-n 2) came in. A module's tests share their compiles through module fixtures;
-    nothing compiled in one module is needed by the next.
+    JAX keeps every executable and trace it made for the life of the process (the jit, pjit and lowering
+    caches), so one pytest process grows with every module: about 3.8 GB resident a fifth into the suite, where
+    clearing after every module kept it at 2.0 GB (4.6 GB at most over the whole suite; 2-core AMD EPYC,
+    2026-12-22). Two clean-clone CI runs died inside an XLA compile of the MJX twin, one of the last modules
+    (exit 134, then 139), after the process had grown for 20 minutes; the cause was not seen (the log was cut),
+    and the suite has not failed that way since this fixture and the two-process run (-n 2) came in. Clearing
+    after every module cost 6 % of the time of five modules that share kernels (171 s against 162 s: their
+    traces are redone), hence only above the threshold.
     """
     yield
-    jax.clear_caches()
-    __import__("gc").collect()
+    if _resident_bytes() > RELEASE_ABOVE_BYTES:
+        jax.clear_caches()
+        __import__("gc").collect()
 
 
 @pytest.fixture(scope="session")

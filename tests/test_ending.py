@@ -82,11 +82,14 @@ def test_rest_turning_points_match_rk4():
     assert (float(e.x), float(e.y)) == pytest.approx(tuple(xy), abs=1e-12)
 
 
+_CYLINDERS = jax.jit(part_cylinders)  # the scans below call it thousands of times
+
+
 def _surface_points(p, th, n=360):
     """Points on every part's surface (rims, faces' edges and lines along the sides), numpy, independent of the
     support-function formula."""
     out = []
-    for c in part_cylinders(p, th):
+    for c in _CYLINDERS(p, th):
         c0, a, hl, r = (np.asarray(x, dtype=float) for x in c)
         u = np.cross(a, [0.0, 0.0, 1.0])
         u /= np.linalg.norm(u)
@@ -107,17 +110,20 @@ def test_first_contact_matches_brute_force(stop):
     e = END(p, stop)
     assert bool(e.hit) and bool(e.starts_clear)
     assert abs(float(stop_gap(p, stop, e.heading))) < 1e-9
-    first = None
-    for th in np.arange(float(p.release.heading), float(e.heading) + 0.01, 0.0005):
+
+    def touches(th):
         P = _surface_points(p, th)
-        touch = (
-            (P[:, 1] >= stop.y)
-            if stop.kind == STOP_EDGE
-            else (np.hypot(P[:, 0] - stop.x, P[:, 1] - stop.y) <= stop.radius)
-        )
-        if np.any(touch):
-            first = th
-            break
+        if stop.kind == STOP_EDGE:
+            return bool(np.any(P[:, 1] >= stop.y))
+        return bool(np.any(np.hypot(P[:, 0] - stop.x, P[:, 1] - stop.y) <= stop.radius))
+
+    # a 0.01 rad scan finds the first step that touches, a 0.0005 rad scan of the step before it the heading (the
+    # object only approaches the stop before the contact: nothing touches and leaves within one coarse step)
+    coarse = next(
+        (th for th in np.arange(float(p.release.heading), float(e.heading) + 0.02, 0.01) if touches(th)), None
+    )
+    assert coarse is not None
+    first = next((th for th in np.arange(coarse - 0.01, coarse + 0.0005, 0.0005) if touches(th)), None)
     assert first is not None
     assert float(e.heading) == pytest.approx(first, abs=1e-3)
     assert 0 < float(e.time) < float(END(p).turn_times[0])
