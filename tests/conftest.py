@@ -66,4 +66,27 @@ def basic():
     return pdm.load_config(CONFIGS / "paper_basic.yaml")
 
 
+#: The modules that took longest in the clean-clone CI run (2-core AMD EPYC, 2026-12-22, cold compilation cache;
+#: each 40-130 s), longest first. The two-process run (``-n 2 --dist loadfile``) hands whole modules to its
+#: workers in collection order; starting these first lets the many short modules fill the end, instead of one
+#: worker running test_twin.py alone while the other has finished.
+LONGEST_FIRST = (
+    "test_twin.py",
+    "test_sensitivity_report.py",
+    "test_plan.py",
+    "test_tolerance.py",
+    "test_gradients.py",
+    "test_report_browser.py",
+    "test_bad_input.py",
+    "test_fit.py",
+    "test_ending.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Modules of :data:`LONGEST_FIRST` first, in that order; every other test keeps its place (a stable sort)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 __all__ = ["CONFIGS", "ULP_RTOL", "tree_allclose"]

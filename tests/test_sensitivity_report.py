@@ -54,19 +54,27 @@ def test_local_sensitivity_matches_central_fd(basic):
     b, axes = pdm.batch(basic, {"platform.slope": slopes, "object.r_small": radii})
     wrt = ["platform.slope", "object.r_small", "object.axle_length"]
     cols = _sensitivity.local_sensitivity(b, axes, "rolling", ("t_quarter", "R_max", "slip_margin"), wrt)
+    # the central differences' 21 rows (3 base rows, each parameter +/- h) as one batch: one compiled evaluate
+    cases = []
     for i in range(3):
-        p = pdm.replace(basic, {"platform.slope": slopes[i], "object.r_small": radii[i]})
+        row = {"platform.slope": slopes[i], "object.r_small": radii[i], "object.axle_length": basic.object.axle_length}
+        cases.append(row)
         for w in wrt:
-            x = float(pdm.get(p, w))
+            h = 1e-6 * float(row[w])
+            cases += [{**row, w: row[w] + h}, {**row, w: row[w] - h}]
+    fb, fax = pdm.batch(basic, {k: np.array([float(c[k]) for c in cases]) for k in wrt})
+    m = pdm.evaluate(fb, fax, "rolling")
+    at = lambda j, o: float(np.asarray(getattr(m, o))[j])  # noqa: E731
+    for i in range(3):
+        base = 7 * i
+        for k, w in enumerate(wrt):
+            x = float(cases[base][w])
             h = 1e-6 * x
-            hi = pdm.metrics(pdm.replace(p, {w: x + h}))
-            lo = pdm.metrics(pdm.replace(p, {w: x - h}))
-            y = pdm.metrics(p)
             for o in ("t_quarter", "R_max", "slip_margin"):
-                fd = (float(getattr(hi, o)) - float(getattr(lo, o))) / (2 * h)
+                fd = (at(base + 1 + 2 * k, o) - at(base + 2 + 2 * k, o)) / (2 * h)
                 assert cols[f"grad.{o}.{w}"][i] == pytest.approx(fd, rel=1e-5, abs=1e-9)
                 el = cols[f"elasticity.{o}.{w}"][i]
-                assert el == pytest.approx(fd * x / float(getattr(y, o)), rel=1e-5, abs=1e-9)
+                assert el == pytest.approx(fd * x / at(base, o), rel=1e-5, abs=1e-9)
 
 
 class _Collect(HTMLParser):
