@@ -28,65 +28,30 @@ def tree_allclose(a, b, rtol=1e-7, atol=0.0):
     return all(np.allclose(np.asarray(x), np.asarray(y), rtol=rtol, atol=atol, equal_nan=True) for x, y in zip(la, lb))
 
 
-#: Resident size above which a finished module's compiled code is dropped (see _release_compiled_code).
-RELEASE_ABOVE_BYTES = 3 << 30
-
-
-def _resident_bytes() -> int:
-    """This process's resident set size (Linux /proc; 0 where it cannot be read: nothing is dropped)."""
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * __import__("os").sysconf("SC_PAGE_SIZE")
-    except (OSError, ValueError, IndexError):
-        return 0
-
-
 @pytest.fixture(autouse=True, scope="module")
 def _release_compiled_code():
-    """After a module, drop JAX's compiled executables when the process holds more than 3 GiB.
+    """Drop JAX's compiled executables after each test module.
 
     JAX keeps every executable and trace it made for the life of the process (the jit, pjit and lowering
-    caches), so one pytest process grows with every module: about 3.8 GB resident a fifth into the suite, where
-    clearing after every module kept it at 2.0 GB (4.6 GB at most over the whole suite; 2-core AMD EPYC,
-    2026-12-22). Two clean-clone CI runs died inside an XLA compile of the MJX twin, one of the last modules
-    (exit 134, then 139), after the process had grown for 20 minutes; the cause was not seen (the log was cut),
-    and the suite has not failed that way since this fixture and the two-process run (-n 2) came in. Clearing
-    after every module cost 6 % of the time of five modules that share kernels (171 s against 162 s: their
-    traces are redone), hence only above the threshold.
+    caches), so one pytest process grows with every module: about 3.8 GB resident a fifth into the suite, 2.0 GB
+    with this (4.6 GB at most over the whole suite; 2-core AMD EPYC, 2026-12-22). Two clean-clone CI runs died
+    inside an XLA compile of the MJX twin, one of the last modules (exit 134, then 139), after the process had
+    grown for 20 minutes; the cause was not seen (the log was cut), and the suite has not failed that way since
+    this fixture and the two-process run (-n 2) came in. Nothing compiled in one module is needed by the next
+    that the persistent compilation cache (on from collection: test_ending and test_plan call pdm.setup_jax)
+    cannot give back; only traces are redone. Measured on 2 cores: five modules that share kernels took 171 s
+    with it and 162 s without, but the whole two-process suite took 871 s clearing after every module and 926 s
+    clearing only above 3 GiB resident (with the longest modules scheduled first), hence after every module.
     """
     yield
-    if _resident_bytes() > RELEASE_ABOVE_BYTES:
-        jax.clear_caches()
-        __import__("gc").collect()
+    jax.clear_caches()
+    __import__("gc").collect()
 
 
 @pytest.fixture(scope="session")
 def basic():
     """The paper's basic test (Sec. 5.1) from the shipped config."""
     return pdm.load_config(CONFIGS / "paper_basic.yaml")
-
-
-#: The modules that took longest in the clean-clone CI run (2-core AMD EPYC, 2026-12-22, cold compilation cache;
-#: each 40-130 s), longest first. The two-process run (``-n 2 --dist loadfile``) hands whole modules to its
-#: workers in collection order; starting these first lets the many short modules fill the end, instead of one
-#: worker running test_twin.py alone while the other has finished.
-LONGEST_FIRST = (
-    "test_twin.py",
-    "test_sensitivity_report.py",
-    "test_plan.py",
-    "test_tolerance.py",
-    "test_gradients.py",
-    "test_report_browser.py",
-    "test_bad_input.py",
-    "test_fit.py",
-    "test_ending.py",
-)
-
-
-def pytest_collection_modifyitems(config, items):
-    """Modules of :data:`LONGEST_FIRST` first, in that order; every other test keeps its place (a stable sort)."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 __all__ = ["CONFIGS", "ULP_RTOL", "tree_allclose"]
