@@ -255,3 +255,13 @@ def test_issue30_latency_line_quotes_its_record():
     for r in res:
         assert r["rc"] == 0 and r["cache"] == "warm"
         assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
+
+
+def test_issue30_latency_without_pint_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("**First answers without pint**") :].split("\n\n", 1)[0]
+    (rec,) = (BENCH / "records").glob("issue30_latency_warm_units_*.json")
+    assert rec.name in part
+    for r in json.loads(rec.read_text())["results"]:
+        assert r["rc"] == 0 and r["cache"] == "warm"
+        assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
