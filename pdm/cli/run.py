@@ -32,10 +32,11 @@ def register(sub):
 
 
 def _print_human(res):
-    """The text of ``pdm-sim run`` (a :class:`pdm.runner.RunResult`) in the paper's units."""
+    """The text of ``pdm-sim run`` (a :class:`pdm.runner.RunResult`) in the paper's units: the object's run, or a
+    vehicle's (``vehicle:`` config: its parts, the turning point and the tipping margin besides)."""
     from ..core.units import display_unit
 
-    p = res.params
+    p, v = res.params, res.vehicle
     mm, mm_k = display_unit("length")
     deg, deg_k = display_unit("angle")
 
@@ -49,13 +50,17 @@ def _print_human(res):
         return f"{p[path] * mm_k:g} {mm}"
 
     print(f"model            {res.model}")
-    if res.vehicle is not None:
-        _print_vehicle(res, f)
-        return
-    print(
-        f"object           r_small {q('object.r_small')}, r_big {q('object.r_big')}, b {q('object.wheel_width')}, "
-        f"L0 {q('object.axle_length')}, mass {f(res.mass, 'mass')}"
-    )
+    if v is None:
+        print(
+            f"object           r_small {q('object.r_small')}, r_big {q('object.r_big')}, b {q('object.wheel_width')}, "
+            f"L0 {q('object.axle_length')}, mass {f(res.mass, 'mass')}"
+        )
+    else:
+        n = {k: len(res.parts[k]) for k in ("axles", "wheels", "collars", "payloads")}
+        print(
+            f"vehicle          {n['axles']} axles, {n['wheels']} wheels, {n['collars']} collars, "
+            f"{n['payloads']} payloads, mass {f(res.mass, 'mass')}; path of wheel {res.parts['reference_wheel']}"
+        )
     print(f"slope            {p['platform.slope'] * deg_k:g} {deg}, mu_static {p['contact.mu_static']:g}")
     print(f"R (eq. 7)        {f('R', 'length', '.1f')}")
     win = " (window ends before a half turn)" if bool(res.metrics.window_limited) else ""
@@ -63,33 +68,15 @@ def _print_human(res):
     # d_rel is a fraction, shown as a percentage (not a unit conversion)
     print(f"d_max            {f('d_max', 'length', '.1f')}   d_rel {f('d_rel', None, '.3f', 100, '%')}")
     print(f"t_quarter        {f('t_quarter', 'time', '.4f')}")
+    if v is not None:
+        print(f"theta_max        {f(float(v.theta_max), 'angle', '.2f')}   at t {f(float(v.t_turn), 'time', '.4f')}")
     print(f"a0               {f('a0', 'acceleration', '.4f')}")
-    print(f"mu_required_max  {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
-    print(f"status           {res.status.text}" + (f" ({res.reason})" if res.reason else ""))
-
-
-def _print_vehicle(res, f):
-    """The text of a vehicle run (``vehicle:`` config) in the paper's units."""
-    from ..core.units import display_unit
-
-    p, v, parts = res.params, res.vehicle, res.parts
-    deg, deg_k = display_unit("angle")
-    n = {k: len(parts[k]) for k in ("axles", "wheels", "collars", "payloads")}
-    print(
-        f"vehicle          {n['axles']} axles, {n['wheels']} wheels, {n['collars']} collars, {n['payloads']} payloads, "
-        f"mass {f(res.mass, 'mass')}; path of wheel {parts['reference_wheel']}"
-    )
-    print(f"slope            {p['platform.slope'] * deg_k:g} {deg}, mu_static {p['contact.mu_static']:g}")
-    print(f"R (eq. 7)        {f('R', 'length', '.1f')}")
-    win = " (window ends before a half turn)" if bool(res.metrics.window_limited) else ""
-    print(f"R_max            {f('R_max', 'length', '.1f')}   (over {f(p['simulation.duration'], 'time', 'g')}){win}")
-    print(f"d_max            {f('d_max', 'length', '.1f')}   d_rel {f('d_rel', None, '.3f', 100, '%')}")
-    print(f"t_quarter        {f('t_quarter', 'time', '.4f')}")
-    print(f"theta_max        {f(float(v.theta_max), 'angle', '.2f')}   at t {f(float(v.t_turn), 'time', '.4f')}")
-    print(f"a0               {f('a0', 'acceleration', '.4f')}")
-    print(f"mu (whole body)  {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
-    tips = "tips" if v.tip_margin <= 0 else "does not tip"
-    print(f"tipping margin   {f(float(v.tip_margin), 'length', '.1f')}   ({tips})")
+    # a vehicle's friction need is the whole body's (pdm.models.vehicle), not one wheel's
+    label = "mu_required_max " if v is None else "mu (whole body) "
+    print(f"{label} {f('mu_required_max', None, '.4f')}   margin {f('slip_margin', None, '.4f')}")
+    if v is not None:
+        tips = "tips" if v.tip_margin <= 0 else "does not tip"
+        print(f"tipping margin   {f(float(v.tip_margin), 'length', '.1f')}   ({tips})")
     print(f"status           {res.status.text}" + (f" ({res.reason})" if res.reason else ""))
 
 
