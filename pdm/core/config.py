@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .names import did_you_mean
-from .params import VEHICLE_UNREAD, Params, field_info, leaf_paths, replace
+from .params import Params, field_info, leaf_paths, refuse_unread_by_vehicle, replace
 from .units import parse_number, parse_quantity
 from .vehicle_config import read_vehicle
 
@@ -70,9 +70,7 @@ def with_vehicle(params: Params, flat: Mapping[str, Any], body, materials: Mappi
     The rolling model is today's only one that runs a vehicle, and it needs every wheel's apex at A, so an
     incompatible body is refused here, before any work (when a contact model runs vehicles, this moves to the
     model's check)."""
-    for key, value in flat.items():
-        if key.startswith(VEHICLE_UNREAD):
-            raise ConfigError(key, value, "is not read with a vehicle: set the vehicle's own parts (vehicle:)")
+    refuse_unread_by_vehicle(flat)
     table = dict(materials or {})
 
     def read_object(where, mapping):

@@ -43,6 +43,7 @@ __all__ = [
     "interval_of",
     "leaf_paths",
     "no_validation",
+    "refuse_unread_by_vehicle",
     "replace",
     "violations",
 ]
@@ -526,6 +527,16 @@ class Params:
 VEHICLE_UNREAD = ("object.", "release.", "contact.rolling_resistance")
 
 
+def refuse_unread_by_vehicle(values: Mapping[str, Any]) -> None:
+    """A one-line :class:`ConfigError` for the first dotted path of ``values`` that a vehicle run does not read
+    (:data:`VEHICLE_UNREAD`): the one rule behind :func:`replace` on a vehicle and the ``vehicle:`` config reader."""
+    for path, v in values.items():
+        if path.replace("__", ".").startswith(VEHICLE_UNREAD):
+            raise ConfigError(
+                path.replace("__", "."), v, "is not read with a vehicle: set the vehicle's own parts (vehicle:)"
+            )
+
+
 def violations(p: Params):
     """Bit mask of broken :data:`RULES` (0 = valid) for one parameter set; jittable (vmap it for a batch).
     The bits are :class:`pdm.core.flags.Flag` (texts: :data:`pdm.core.metrics.FLAGS`)."""
@@ -597,11 +608,7 @@ def replace(params: Params, updates: Mapping[str, Any] | None = None, **kw) -> P
         sec, name = _split(path)
         by_sec.setdefault(sec, {})[name] = v
     if getattr(params, "vehicle", None) is not None and _VALIDATE.get():
-        for path, v in upd.items():
-            if path.replace("__", ".").startswith(VEHICLE_UNREAD):
-                raise ConfigError(
-                    path.replace("__", "."), v, "is not read with a vehicle: set the vehicle's own parts (vehicle:)"
-                )
+        refuse_unread_by_vehicle(upd)
     new = {sec: dataclasses.replace(getattr(params, sec), **fields) for sec, fields in by_sec.items()}
     return dataclasses.replace(params, **new)
 
