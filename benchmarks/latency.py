@@ -11,7 +11,7 @@ before and after are measured in the same run, one after the other.
     python benchmarks/latency.py --only help,argerror,run_paper --cache warm
     python benchmarks/latency.py --repo /tmp/base --repo . --only run_paper --json   # before and after
 
-The last stdout line with ``--json`` is one JSON object: ``{"machine", "goals_s", "results": [{"repo", "name",
+The last stdout line with ``--json`` is one JSON object: ``{"machine", "pythonpath", "goals_s", "results": [{"repo", "name",
 "cache", "wall_s", "cpu_s", "rc", "load_before"}]}``. Progress goes to stderr.
 """
 
@@ -47,8 +47,9 @@ print(float(np.nanmean(m.t_quarter)), float(dt_dslope))
 COMMANDS = {
     "help": (["-m", "pdm.cli", "--help"], 0.5),
     "argerror": (["-m", "pdm.cli", "run"], 0.5),
-    "run_paper": (["-m", "pdm.cli", "run", "configs/paper_basic.yaml", "--model", "paper", "--json"], 2.0),
-    "run_rolling": (["-m", "pdm.cli", "run", "configs/paper_basic.yaml", "--model", "rolling", "--json"], 2.0),
+    # issue 30's goals for the two first answers (issue 21's were 2.0 s)
+    "run_paper": (["-m", "pdm.cli", "run", "configs/paper_basic.yaml", "--model", "paper", "--json"], 1.0),
+    "run_rolling": (["-m", "pdm.cli", "run", "configs/paper_basic.yaml", "--model", "rolling", "--json"], 1.5),
     "fit": (["-m", "pdm.cli", "fit", "configs/fit_tracked_basic.yaml"], 20.0),
     "design": (["-m", "pdm.cli", "design", "configs/design_point.yaml"], 20.0),
     "compare": (["-m", "pdm.cli", "compare"], 30.0),
@@ -61,8 +62,11 @@ def _child_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run_once(repo: Path, argv: list[str], cache: str, timeout: float) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(repo), "PDM_JAX_CACHE": cache, "PYTHONDONTWRITEBYTECODE": "1"}
+def run_once(repo: Path, argv: list[str], cache: str, timeout: float, prefix: str = "") -> dict:
+    # Bytecode is written (into the tree's __pycache__), as an installed package has it: without it every process
+    # compiles pdm's ~150 modules from source (~0.2 s on 2 cores), which no user pays twice.
+    path = os.pathsep.join(p for p in (prefix, str(repo)) if p)
+    env = {**os.environ, "PYTHONPATH": path, "PDM_JAX_CACHE": cache}
     env.pop("CI", None)
     load = os.getloadavg()[0]
     c0, t0 = _child_cpu(), time.perf_counter()
@@ -86,6 +90,11 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", choices=("cold", "warm", "both"), default="both")
     ap.add_argument("--repeat", type=int, default=1, help="timed runs per command and cache state (median kept)")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per command")
+    ap.add_argument(
+        "--pythonpath",
+        default="",
+        help="folders put before every tree on PYTHONPATH (e.g. another release of a dependency, to time it)",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     names = list(COMMANDS) if args.only is None else [s.strip() for s in args.only.split(",") if s.strip()]
@@ -102,11 +111,11 @@ def main(argv=None) -> int:
                 cmd, goal = COMMANDS[name]
                 for state in states:
                     if state == "warm":
-                        run_once(repo, cmd, warm_cache, args.timeout)  # fills the cache (untimed)
+                        run_once(repo, cmd, warm_cache, args.timeout, args.pythonpath)  # fills the cache (untimed)
                     runs = []
                     for i in range(max(1, args.repeat)):
                         cache = warm_cache if state == "warm" else str(Path(tmp) / f"cold{k}-{name}-{i}")
-                        runs.append(run_once(repo, cmd, cache, args.timeout))
+                        runs.append(run_once(repo, cmd, cache, args.timeout, args.pythonpath))
                     runs.sort(key=lambda r: r["wall_s"])
                     res = {"repo": str(repo), "name": name, "cache": state, "goal_s": goal, **runs[len(runs) // 2]}
                     results.append(res)
@@ -119,7 +128,12 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(HERE))
     from _machine import machine
 
-    record = {"machine": machine(), "goals_s": {n: COMMANDS[n][1] for n in names}, "results": results}
+    record = {
+        "machine": machine(),
+        "pythonpath": args.pythonpath,
+        "goals_s": {n: COMMANDS[n][1] for n in names},
+        "results": results,
+    }
     if args.json:
         print(json.dumps(record))
     else:

@@ -86,11 +86,11 @@ def cmd_run(args) -> int:
     from ..io.examples import examples_root
     from ..io.files import atomic_write
     from ..io.outputs import check_distinct_targets, trajectory_csv
-    from ..io.rig import config_camera, load_rig
     from ..models.batch import simulate
-    from ..report.figures import run_figure
-    from ..report.snapshots import render_snapshots
     from ..runner import Phases, run_one
+
+    # the rig (OpenCV), the figures and snapshots (matplotlib) are imported only when asked for: a plain run is a
+    # first answer (issue 30: <= 1 s warm), and these were 0.05-0.5 s of it
 
     if args.model not in names():
         raise UsageError(f"--model: {args.model!r}: must be one of {', '.join(names())}")
@@ -108,8 +108,11 @@ def cmd_run(args) -> int:
     check_output_path(args.video, (".mp4",), "--video", args.overwrite)
     if args.rig and not args.video:
         raise UsageError("--rig: only with --video")
-    rig = load_rig(args.rig or examples_root() / "rigs" / "basic.yaml") if args.video else None
-    if rig is not None:
+    rig = None
+    if args.video:
+        from ..io.rig import config_camera, load_rig
+
+        rig = load_rig(args.rig or examples_root() / "rigs" / "basic.yaml")
         rig = config_camera(args.config, rig)  # the config's camera: section, if any, over the rig's
     if args.video:
         from ..report.rendering import render_run
@@ -142,9 +145,13 @@ def cmd_run(args) -> int:
             if args.trajectory:
                 atomic_write(args.trajectory, trajectory_csv(traj))
             if args.plot:
+                from ..report.figures import run_figure
+
                 phase("drawing the figures")
                 atomic_write(args.plot, run_figure(params, args.model, traj, res))
             if args.snapshots:
+                from ..report.snapshots import render_snapshots
+
                 phase("drawing the snapshots")
                 render_snapshots(params, traj, args.snapshots, model=args.model)
             if args.video:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -124,6 +125,9 @@ class Metrics(NamedTuple):
     peak_slip_small: object
     peak_slip_big: object
 
+
+# A kept kernel's output (pdm.io.kernels): jax.export serialises only the NamedTuples it was told about.
+jax.export.register_namedtuple_serialization(Metrics, serialized_name="pdm.Metrics")
 
 #: Every metric, in :class:`Metrics` order (the names of ``pdm-sim run --json`` and of sweep outputs).
 METRIC_NAMES = Metrics._fields

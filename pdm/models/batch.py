@@ -36,6 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core import kernels as _kernels
 from ..core import metrics as _metrics
 from ..core import registry as _registry
 from ..core.derivatives import plain_ad_active
@@ -248,6 +249,18 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode, plain
     return _blocked_vmap(one, chunk, in_axes, kernel, block=max(BLOCK_ROWS // 4, 256))
 
 
+def _kept_name(model: str, kernel) -> str | None:
+    """The name of a chunk's kernel for a kernel store (:mod:`pdm.core.kernels`): a per-row model's metrics
+    defined in pdm, whose source is in every key; None (traced in every process) for anything else -- a model
+    defined outside pdm, a batched model's plan."""
+    if not isinstance(kernel, _RowKernel):
+        return None
+    module, qualname = getattr(kernel.metrics, "__module__", "") or "", getattr(kernel.metrics, "__qualname__", "")
+    if not module.startswith("pdm.") or not qualname or "<" in qualname:
+        return None
+    return f"pdm.models.batch._chunk_metrics[{model}: {module}.{qualname}]"
+
+
 def _setup(params, in_axes, model: str, chunk_size: int | None, derivatives: bool = False):
     """(n, the model, stand-in, :class:`~pdm.models.protocol.ChunkPlan`) of a batch: the model's chunking policy."""
     check_model(model, params)
@@ -320,7 +333,10 @@ def evaluate(params: Params, in_axes, model: str = "rolling", chunk_size: int | 
     if kernel is None:  # a host pipeline per chunk (native MuJoCo)
         run = lambda chunk, _ctx: m.host_chunk(chunk, in_axes, safe)  # noqa: E731
     else:
-        run = lambda chunk, c: _chunk_metrics(chunk, in_axes, safe, c, kernel, plain_ad_active())  # noqa: E731
+        plain = plain_ad_active()
+        fun = lambda chunk, safe, c: _chunk_metrics(chunk, in_axes, safe, c, kernel, plain)  # noqa: E731
+        name, statics = _kept_name(model, kernel), f"in_axes={in_axes!r} plain={plain}"
+        run = lambda chunk, c: _kernels.call(name, fun, statics, chunk, safe, c)  # noqa: E731
     return _metrics.Metrics(*_map_chunks(params, in_axes, n, plan.size, run, plan.ctx, progress))
 
 

@@ -10,7 +10,7 @@ row, so only the rows that fail become 'failed' rows: nothing in a sweep is an e
 The modules, bottom up: :mod:`~pdm.runner.progress` (``Progress``, ``Phases``), :mod:`~pdm.runner.chunks` (one
 chunk as a picklable job, its evaluation, the derivative columns), :mod:`~pdm.runner.cluster` (Dask: scheduler,
 workers), :mod:`~pdm.runner.sweep` (plan / run / finish of a sweep), :mod:`~pdm.runner.sensitivity` (the
-sensitivity stage), :mod:`~pdm.runner.single` (``run_one``, ``fit_spec``), :mod:`~pdm.runner.tolerance`
+sensitivity stage), :mod:`~pdm.runner.single` (``run_one``), :mod:`~pdm.runner.fitting` (``fit_spec``), :mod:`~pdm.runner.tolerance`
 (tolerance studies, the robust stage). Every name below is importable as ``pdm.runner.NAME`` (loaded on first use,
 :mod:`pdm.core.lazy`).
 
@@ -31,7 +31,7 @@ _EXPORTS = {
     "Scheduler": ".cluster",
     "parse_scheduler": ".cluster",
     "SweepPlan": ".sweep",
-    "estimate_work": ".sweep",
+    "estimate_work": ".work",
     "finish_sweep": ".sweep",
     "plan_sweep": ".sweep",
     "run_chunks": ".sweep",
@@ -40,7 +40,7 @@ _EXPORTS = {
     "run_sensitivity": ".sensitivity",
     "run_sensitivity_stage": ".sensitivity",
     "sensitivity_run": ".sensitivity",
-    "fit_spec": ".single",
+    "fit_spec": ".fitting",
     "run_one": ".single",
     "RobustReport": ".tolerance",
     "ToleranceRun": ".tolerance",

@@ -1,5 +1,8 @@
 """One run (``pdm-sim run``): every metric of one parameter set, its mass and inertia (:class:`RunResult`, which
-the command line serialises); and a fit spec run from its file (``pdm-sim fit SPEC``)."""
+the command line serialises).
+
+A run answers one question, so its compiled kernels go through the kernel store (:mod:`pdm.io.kernels`): a warm
+process reads the programs back instead of tracing the model (the same bits either way)."""
 
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from ..core import kernels as _kernels
 from ..core import registry as _registry
 from ..core.config import resolved_inputs
 from ..core.flags import Status
@@ -20,14 +24,13 @@ from ..core.jsonsafe import json_number
 from ..core.metrics import Metrics, describe_flags
 from ..core.params import VEHICLE_UNREAD, Params, batch
 from ..core.vehicle import Vehicle, apex_mismatch
-from ..inverse.fit import fit
-from ..io import specs as _specs
+from ..io import kernels as _kept
 from ..models import batch as _batch
 from ..models import vehicle as _vehicle
 from ..models.vehicle import VehicleSummary
-from .sweep import estimate_work
+from .work import estimate_work
 
-__all__ = ["RunResult", "fit_spec", "run_one"]
+__all__ = ["RunResult", "run_one"]
 
 
 @functools.partial(jax.jit, static_argnames=("paper",))
@@ -117,14 +120,22 @@ def run_one(params: Params, model: str) -> RunResult:
             flush=True,
         )
     b, axes = batch(params, {"platform.slope": [float(params.platform.slope)]})
-    m = _batch.evaluate(b, axes, model=model)
+    with _kernels.kept(_kept.store()):
+        m = _batch.evaluate(b, axes, model=model)
+        paper = _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY)
+        if params.vehicle is None:
+            mass, inertia = _kernels.call(
+                "pdm.runner.single._mass_inertia",
+                lambda obj: _mass_inertia(obj, paper),
+                f"paper={paper}",
+                params.object,
+            )
     m = type(m)(*(np.asarray(x)[0] for x in m))
     if params.vehicle is not None:
         mass, inertia, summary = _vehicle_mass_summary(params)
         inputs = {k: v for k, v in resolved_inputs(params).items() if not k.startswith(VEHICLE_UNREAD)}
         summary = VehicleSummary(*(np.asarray(x) for x in summary[:-1]), bool(summary.determinate))
         return RunResult(model, m, float(mass), np.asarray(inertia), inputs, summary, vehicle_parts(params.vehicle))
-    mass, inertia = _mass_inertia(params.object, _registry.get(model).has(_registry.Capability.PAPER_GEOMETRY))
     return RunResult(model, m, float(mass), np.asarray(inertia), resolved_inputs(params))
 
 
@@ -171,9 +182,3 @@ def vehicle_parts(v: Vehicle) -> dict[str, Any]:
             for p in v.payloads
         ],
     }
-
-
-def fit_spec(path, overrides=None):
-    """Load a fit spec (``configs/fit_*.yaml``) and run it: a :class:`~pdm.inverse.fit.FitResult`."""
-
-    return fit(_specs.load_fit_spec(path, overrides))

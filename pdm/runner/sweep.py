@@ -25,11 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core import registry as _registry
 from ..core.config import MATERIAL_PATH
 from ..core.errors import ConfigError, UsageError
-from ..core.limits import Work, check_chunks, check_disk, check_work, steps_per_row
-from ..core.params import Params
+from ..core.limits import Work, check_chunks, check_disk
 from ..io import specs as _specs
 from ..io.store import KEEP_IN_MEMORY_ROWS, ResultsStore, Sink, chunk_table, free_space, new_manifest
 from ..sweep.expand import columns, table_hash
@@ -37,28 +35,9 @@ from ..sweep.spec import SweepSpec
 from .chunks import ChunkJob, evaluate_job, local_sensitivity_for, make_job
 from .cluster import Connection, Scheduler, close, connect, parse_scheduler, run_dask
 from .progress import Phases, Progress
+from .work import estimate_work
 
-__all__ = ["SweepPlan", "estimate_work", "finish_sweep", "plan_sweep", "run_chunks", "run_sweep"]
-
-
-def estimate_work(p: Params, model: str, rows: int, cols: Mapping[str, np.ndarray] | None = None) -> Work:
-    """The work of ``rows`` rows of ``model`` at ``p`` (:mod:`pdm.core.limits`; swept durations and time steps
-    at their extremes), refused beyond the limit with the setting that lifts it."""
-    sim = p.simulation
-    duration, dt = float(sim.duration), float(p.twin.timestep)
-    if cols is not None and len(cols.get("simulation.duration", ())):
-        duration = max(duration, float(np.max(cols["simulation.duration"])))
-    if cols is not None and len(cols.get("twin.timestep", ())):
-        dt = min(dt, float(np.min(cols["twin.timestep"])))
-    per_row = steps_per_row(model, int(sim.n_frames), duration, int(p.penalty.substeps), dt)
-    field, value = {
-        _registry.Stepping.TIMESTEP: ("twin.timestep", f"{dt:g} s over {duration:g} s"),
-        _registry.Stepping.SUBSTEPS: (
-            "penalty.substeps",
-            f"{int(p.penalty.substeps)} x {int(sim.n_frames) - 1} frames",
-        ),
-    }.get(_registry.get(model).stepping, ("simulation.n_frames", int(sim.n_frames)))
-    return check_work(field, value, model, rows, per_row)
+__all__ = ["SweepPlan", "finish_sweep", "plan_sweep", "run_chunks", "run_sweep"]
 
 
 def _announce(name: str, work: Work, n_chunks: int, disk: int):
