@@ -176,4 +176,10 @@ def store() -> FileKernelStore | None:
     if os.environ.get("PDM_KERNEL_CACHE", "1") == "0":
         return None
     cache = jax.config.jax_compilation_cache_dir
-    return FileKernelStore(Path(cache) / SUBDIR) if cache else None
+    return _store_in(str(Path(cache) / SUBDIR)) if cache else None
+
+
+@functools.cache
+def _store_in(folder: str) -> FileKernelStore:
+    # one store per folder and process: a second run in the same process reuses the loaded executables
+    return FileKernelStore(Path(folder))
