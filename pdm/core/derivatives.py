@@ -14,6 +14,7 @@ import contextlib
 from collections.abc import Callable
 
 import jax
+import jax.numpy as jnp
 
 __all__ = ["gradient_rule", "plain_ad", "plain_ad_active"]
 
@@ -45,7 +46,7 @@ def gradient_rule(f: Callable) -> Callable:
     def _jvp(primals, tangents):
         (z,), (dz,) = primals, tangents
         y, gz = jax.value_and_grad(f)(z)
-        return y, gz @ dz
+        return y, jnp.sum(gz * dz, axis=-1)
 
     def call(z):
         return f(z) if _PLAIN_AD else rule(z)

@@ -103,6 +103,10 @@ _UG = np.linspace(0.0, 1.0, _NG)
 _VG = np.polynomial.chebyshev.chebvander(2 * _UG - 1, _NC)  # (NG, NC + 1): values of T_k on the samples
 
 
+def _dot(a, b):
+    return jnp.sum(a * b, axis=-1)
+
+
 def _clenshaw(coef, u):
     """Chebyshev series on u in [0, 1] at one point by Clenshaw's recurrence, unrolled at trace time so that XLA
     fuses it into one elementwise kernel over a vmapped batch (used for the derivative-free Newton iterations)."""
@@ -125,7 +129,7 @@ def _basis(u, n):
 @jax.custom_jvp
 def _time_of_u(u, g):
     """t(u) = int_0^u g(u') du' from the node values g of dt/du (a quadrature-weight vector dotted with g)."""
-    return (_basis(u, _NC + 1) @ jnp.asarray(_T_COEF)) @ g
+    return _dot(_basis(u, _NC + 1), jnp.asarray(_T_COEF) @ g)
 
 
 @_time_of_u.defjvp
@@ -135,8 +139,8 @@ def _time_of_u_jvp(primals, tangents):
     u, g = primals
     du, dg = tangents
     w = _basis(u, _NC + 1) @ jnp.asarray(_T_COEF)
-    g_at_u = (_basis(u, _NC) @ jnp.asarray(_TO_COEF)) @ g
-    return w @ g, w @ dg + g_at_u * du
+    g_at_u = _dot(_basis(u, _NC) @ jnp.asarray(_TO_COEF), g)
+    return _dot(w, g), _dot(w, dg) + g_at_u * du
 
 
 class Swing(NamedTuple):
@@ -193,22 +197,37 @@ class Swing(NamedTuple):
         return u, _clenshaw(g_coef, u)
 
 
-def swing(w_fn, th_max) -> Swing:
-    """Build the :class:`Swing` of theta'^2 = w(theta) up to its turning point ``th_max`` (20 evaluations of w)."""
+def _nodes(th_max):
+    """(theta at the Chebyshev nodes, s, c) of the substitution theta = th_max sin^2(pi u / 2), s = sin, c = cos."""
     u = jnp.asarray(_UC)
     s, c = jnp.sin(0.5 * jnp.pi * u), jnp.cos(0.5 * jnp.pi * u)
-    theta = th_max * s**2
-    g = th_max * jnp.pi * s * c / jnp.sqrt(jnp.maximum(jax.vmap(w_fn)(theta), 1e-300))
-    return Swing(th_max, g)
+    return th_max * s**2, s, c
+
+
+def _swing_of(th_max, w_nodes) -> Swing:
+    _, s, c = _nodes(th_max)
+    return Swing(th_max, th_max * jnp.pi * s * c / jnp.sqrt(jnp.maximum(w_nodes, 1e-300)))
+
+
+def swing(w_fn, th_max) -> Swing:
+    """Build the :class:`Swing` of theta'^2 = w(theta) up to its turning point ``th_max`` (20 evaluations of w)."""
+    return _swing_of(th_max, jax.vmap(w_fn)(_nodes(th_max)[0]))
 
 
 class SwingModel(NamedTuple):
     """theta'^2 = w(theta; c) of a first swing as a function of a coefficient vector c (m,), for
-    :func:`swing_times`: ``value(theta, c)`` [1/s^2] and ``partials(theta, c)`` = (dw/dc (m,), dw/dtheta), both in
-    closed form. Hashable (two functions): a static argument."""
+    :func:`swing_times`, in closed form: ``terms(theta, c)`` = (w [1/s^2], the pieces w was made of) and
+    ``partials(theta, c, w, pieces)`` = (dw/dc (m,), dw/dtheta) from them, and ``partials_dot(H, thetas, c, w,
+    pieces)`` = (sum_i H_ki dw(theta_i)/dc (K, m), dw/dtheta at each theta_i) for K weight vectors over n nodes --
+    the rule reuses the primal's transcendentals at the 20 nodes and never forms the 20 x m matrix of partials.
+    Hashable (three functions): a static argument."""
 
-    value: Callable
+    terms: Callable
     partials: Callable
+    partials_dot: Callable
+
+    def value(self, theta, c):
+        return self.terms(theta, c)[0]
 
 
 def swing_times(model: SwingModel, c, T):
@@ -235,7 +254,9 @@ def _swing_times(model: SwingModel, c, T):
         return model.value(theta, c)
 
     th_max = theta_max(w)
-    sw = swing(w, th_max)
+    nodes = _nodes(th_max)[0]
+    w_nodes, pieces = jax.vmap(lambda th: model.terms(th, c))(nodes)
+    sw = _swing_of(th_max, w_nodes)
     quarter = jnp.minimum(0.5 * jnp.pi, th_max)
     t_q = sw.time_at_heading(quarter)
     t_turn = sw.t_turn
@@ -243,44 +264,50 @@ def _swing_times(model: SwingModel, c, T):
     u_sg, g_u = sw._u_at_time(Tc)
     u = u_sg - (sw.time_at_u(u_sg) - Tc) / g_u
     th_T = jnp.where(T >= t_turn, th_max, th_max * jnp.sin(0.5 * jnp.pi * u) ** 2)
-    return (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u)
+    return (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u, nodes, w_nodes, pieces)
 
 
 @_swing_times_rule.defjvp
 def _swing_times_jvp(model, primals, tangents):
     c, T = primals
     dc, dT = tangents
-    (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u) = _swing_times(model, c, T)
+    (th_max, t_q, th_T), (sw, quarter, t_turn, u_sg, g_u, u, nodes, w_nodes, pieces) = _swing_times(model, c, T)
     g = sw.g
     # the turning point: w(theta_max; c) = 0, so d theta_max / dc = -(dw/dc) / (dw/dtheta) there
-    wc_max, wth_max = model.partials(th_max, c)
+    wc_max, wth_max = model.partials(th_max, c, *model.terms(th_max, c))
     dthm = -wc_max / wth_max  # (m,)
-    # the nodes theta_i = theta_max s_i^2 move with theta_max; g_i = theta_max pi s_i c_i / sqrt(w_i)
-    uc = jnp.asarray(_UC)
-    s2 = jnp.sin(0.5 * jnp.pi * uc) ** 2
-    wi = jnp.maximum(jax.vmap(lambda th: model.value(th, c))(th_max * s2), 1e-300)
-    wci, wthi = jax.vmap(lambda th: model.partials(th, c))(th_max * s2)  # (NC, m), (NC,)
-    dw = wci + (wthi * s2)[:, None] * dthm[None, :]  # total dw_i / dc
-    D = g[:, None] * (dthm[None, :] / th_max - dw / (2 * wi[:, None]))  # dg_i / dc, (NC, m)
+    # The nodes theta_i = theta_max s_i^2 move with theta_max; g_i = theta_max pi s_i c_i / sqrt(w_i), so
+    #   dg_i/dc = g_i (d theta_max/dc) / theta_max - g_i / (2 w_i) (dw_i/dc + dw_i/dtheta s_i^2 d theta_max/dc),
+    # and every use is a weighted sum a . dg over the nodes (a: the quadrature weights of t(u_q), t(1), t(u)):
+    #   a . dg = (a . g / theta_max - sum_i h_i dw_i/dtheta s_i^2) d theta_max/dc - sum_i h_i dw_i/dc,
+    # h = a g / (2 w). The partials come contracted with h from the primal's pieces at the nodes (no second
+    # evaluation of their transcendentals, no 20 x m matrix: under vmap such per-row matrices are what XLA's CPU
+    # backend runs slowest, benchmarks/README.md, issue 30).
+    s2 = nodes / th_max
+    wi = jnp.maximum(w_nodes, 1e-300)
     t_coef = jnp.asarray(_T_COEF)
     # t at the quarter heading: u_q = (2 / pi) arcsin(sqrt(r)), r = quarter / theta_max
     r = jnp.clip(quarter / th_max, 0.0, 1.0)
     uq = jnp.arcsin(jnp.sqrt(r)) * 2 / jnp.pi
+    A = jnp.stack([_basis(uq, _NC + 1), jnp.ones(_NC + 1), _basis(u_sg, _NC + 1)]) @ t_coef  # (3, NC); T_k(1) = 1
+    Hw = A * (g / (2 * wi))
+    Wc, wthi = model.partials_dot(Hw, nodes, c, w_nodes, pieces)  # (3, m), (NC,)
+    coef = jnp.sum(A * g, axis=-1) / th_max - jnp.sum(Hw * (wthi * s2), axis=-1)  # (3,)
+    aD = coef[:, None] * dthm[None, :] - Wc  # rows: d t(u_q)|_u, d t(1), d t(u_sg)|_u  w.r.t. c
     dquarter = jnp.where(th_max < 0.5 * jnp.pi, 1.0, 0.0) * dthm
     inside = (r > 0) & (r < 1)
     du_dr = jnp.where(inside, 1.0 / (jnp.pi * jnp.sqrt(jnp.where(inside, r * (1 - r), 1.0))), 0.0)
     dr = (dquarter * th_max - quarter * dthm) / th_max**2
-    gq = (_basis(uq, _NC) @ jnp.asarray(_TO_COEF)) @ g
-    dtq = (_basis(uq, _NC + 1) @ t_coef) @ D + gq * du_dr * dr
+    gq = _dot(_basis(uq, _NC) @ jnp.asarray(_TO_COEF), g)
+    dtq = aD[0] + gq * du_dr * dr
     # the heading at T: t(u) = min(T, t_turn), so du = (dTc - dt(u)|_u) / (dt/du), theta = theta_max sin^2(pi u / 2)
-    dt_turn = (_basis(jnp.asarray(1.0), _NC + 1) @ t_coef) @ D
     before = T < t_turn
-    du_c = (jnp.where(before, 0.0, 1.0) * dt_turn - (_basis(u_sg, _NC + 1) @ t_coef) @ D) / g_u
+    du_c = (jnp.where(before, 0.0, 1.0) * aD[1] - aD[2]) / g_u
     du_T = jnp.where(before, 1.0, 0.0) / g_u
     sn, cs = jnp.sin(0.5 * jnp.pi * u), jnp.cos(0.5 * jnp.pi * u)
     dthT_c = jnp.where(T >= t_turn, dthm, sn**2 * dthm + th_max * jnp.pi * sn * cs * du_c)
     dthT_T = jnp.where(T >= t_turn, 0.0, th_max * jnp.pi * sn * cs * du_T)
-    return (th_max, t_q, th_T), (dthm @ dc, dtq @ dc, dthT_c @ dc + dthT_T * dT)
+    return (th_max, t_q, th_T), (_dot(dthm, dc), _dot(dtq, dc), _dot(dthT_c, dc) + dthT_T * dT)
 
 
 def integrate(accel_fn, duration, n_frames: int, substeps: int, theta0=0.0):

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from . import metrics as _metrics
 from . import motion as _motion
@@ -76,18 +77,19 @@ class RollingDynamics(NamedTuple):
 def exp_integrals(q, phi):
     """The integrals of a swing under rolling resistance, from 0 to ``phi`` [rad] with the decay rate ``q``:
     i_c, i_s = int e^{-q (phi - s)} (cos s, sin s) ds and i_1 = int e^{-q (phi - s)} ds, as
-    (i_c, i_s, i_1, e^{-q phi}, 1 + q^2, q phi). Shared by the first swing (:func:`_w_terms`) and
-    every later half swing (:mod:`pdm.core.ending`)."""
+    (i_c, i_s, i_1, e^{-q phi}, 1 + q^2, q phi, cos phi, sin phi). Shared by the first swing (:func:`_w_terms`)
+    and every later half swing (:mod:`pdm.core.ending`)."""
     e = jnp.exp(-q * phi)
     den = 1 + q**2
-    i_c = (q * jnp.cos(phi) + jnp.sin(phi) - q * e) / den
-    i_s = (q * jnp.sin(phi) - jnp.cos(phi) + e) / den
+    cp, sp = jnp.cos(phi), jnp.sin(phi)
+    i_c = (q * cp + sp - q * e) / den
+    i_s = (q * sp - cp + e) / den
     x = q * phi
     # (1 - e^{-x}) / x, with its series near 0 so that c_rr = 0 keeps exact gradients.
     small = jnp.abs(x) < 1e-6
     xs = jnp.where(small, 1.0, x)
     h = jnp.where(small, 1 - x / 2 + x**2 / 6, -jnp.expm1(-xs) / xs)
-    return i_c, i_s, phi * h, e, den, x
+    return i_c, i_s, phi * h, e, den, x, cp, sp
 
 
 def _w_terms(theta, c):
@@ -95,38 +97,38 @@ def _w_terms(theta, c):
     w = (2 / J)(G i_c - C H1 i_s - C H0 i_1) with q = 2 C H2 / J."""
     J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
     q = 2 * C * H2 / J
-    i_c, i_s, i_1, e, den, x = exp_integrals(q, theta)
+    i_c, i_s, i_1, e, den, x, cp, sp = exp_integrals(q, theta)
     w = (2 / J) * (G * i_c - C * H1 * i_s - C * H0 * i_1)
-    return w, (q, e, den, i_c, i_s, i_1, x)
+    return w, (q, e, den, i_c, i_s, i_1, x, cp, sp)
 
 
 def _w(theta, c):
     return _w_terms(theta, c)[0]
 
 
-def _dh_dx(x):
-    """h'(x) for h(x) = (1 - e^{-x}) / x: its Taylor series below |x| = 0.1 (12 terms, truncation < 1e-22), where
-    the closed form (e^{-x} (1 + x) - 1) / x^2 cancels."""
+#: h'(x) = sum_n a_n x^(n-1), a_n = n (-1)^n / (n + 1)!, n = 1..12, highest first for Horner's rule
+_DH_SERIES = tuple(float(n * (-1) ** n / np.prod(np.arange(1.0, n + 2))) for n in range(12, 0, -1))
+
+
+def _dh_dx(x, e):
+    """h'(x) for h(x) = (1 - e^{-x}) / x, given e = e^{-x}: its Taylor series below |x| = 0.1 (12 terms by Horner's
+    rule, truncation < 1e-22), where the closed form (e^{-x} (1 + x) - 1) / x^2 cancels."""
     small = jnp.abs(x) < 0.1
-    xs = jnp.where(small, 0.0, x)
-    closed = (jnp.exp(-xs) * (1 + xs) - 1) / jnp.where(small, 1.0, xs**2)
-    series, fact, xp = jnp.zeros_like(x), 1.0, jnp.ones_like(x)
-    for n in range(1, 13):  # sum_n n (-1)^n x^(n-1) / (n + 1)!
-        fact *= n + 1
-        series = series + n * (-1) ** n * xp / fact
-        xp = xp * x
+    closed = (e * (1 + x) - 1) / jnp.where(small, 1.0, x**2)
+    series = jnp.full_like(x, _DH_SERIES[0])
+    for a in _DH_SERIES[1:]:
+        series = series * x + a
     return jnp.where(small, series, closed)
 
 
-def _w_partials(theta, c):
-    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form: dw/dtheta from the equation of motion, dw/dq from
-    the derivatives of i_c, i_s, i_1."""
+def _w_partials_of(theta, c, w, pieces):
+    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form from the pieces of :func:`_w_terms` (no new
+    transcendental): dw/dtheta from the equation of motion, dw/dq from the derivatives of i_c, i_s, i_1."""
     J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
-    w, (q, e, den, i_c, i_s, i_1, x) = _w_terms(theta, c)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
+    q, e, den, i_c, i_s, i_1, x, ct, st = pieces
     di_c = (ct - e + q * theta * e - 2 * q * i_c) / den
     di_s = (st - theta * e - 2 * q * i_s) / den
-    di_1 = theta**2 * _dh_dx(x)
+    di_1 = theta**2 * _dh_dx(x, e)
     dw_dq = (2 / J) * (G * di_c - C * H1 * di_s - C * H0 * di_1)
     k = 2 / J
     dw = jnp.stack(
@@ -143,8 +145,44 @@ def _w_partials(theta, c):
     return dw, dw_dtheta
 
 
+def _w_partials_dot(H, theta, c, w, pieces):
+    """(sum_i H_ki dw(theta_i)/dc (K, 6), dw/dtheta at every theta_i (n,)) from the pieces of :func:`_w_terms` at
+    n headings theta (n,) and K weight vectors H (K, n): the partials contracted with the weights without forming
+    the n x 6 matrix -- each of the six is a fixed combination of five node sums (w, dw/dq, i_c, i_s, i_1)."""
+    J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
+    q, e, den, i_c, i_s, i_1, x, ct, st = pieces
+    di_c = (ct - e + q * theta * e - 2 * q * i_c) / den
+    di_s = (st - theta * e - 2 * q * i_s) / den
+    di_1 = theta**2 * _dh_dx(x, e)
+    k = 2 / J
+    dw_dq = k * (G * di_c - C * H1 * di_s - C * H0 * di_1)
+
+    def S(v):
+        return jnp.sum(H * v, axis=-1)
+
+    Sw, Sdq, Sic, Sis, Si1 = S(w), S(dw_dq), S(i_c), S(i_s), S(i_1)
+    q0 = q[0]  # the same at every node
+    dc = jnp.stack(
+        [
+            -Sw / J - Sdq * q0 / J,
+            k * Sic,
+            k * (-H1 * Sis - H0 * Si1) + Sdq * 2 * H2 / J,
+            -k * C * Si1,
+            -k * C * Sis,
+            Sdq * 2 * C / J,
+        ],
+        axis=-1,
+    )
+    return dc, k * (G * ct - C * (H0 + H1 * st + H2 * w))
+
+
+def _w_partials(theta, c):
+    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form."""
+    return _w_partials_of(theta, c, *_w_terms(theta, c))
+
+
 #: w(theta; J, G, C, H0, H1, H2) of the first swing with its closed-form partials (:func:`pdm.core.motion.swing_times`).
-SWING = _motion.SwingModel(_w, _w_partials)
+SWING = _motion.SwingModel(_w_terms, _w_partials_of, _w_partials_dot)
 
 
 def dynamics(p: Params) -> RollingDynamics:

@@ -194,6 +194,8 @@ def _masked_metrics(p, safe, kernel, ctx):
 #: within): a chunk's intermediates then stay in cache. Measured on this project's 2-core machine
 #: (benchmarks/README.md): 10^6 rolling rows 3.46 s with 32,768-row kernels, 2.48 s with 4,096-row ones.
 BLOCK_ROWS = 4096
+#: The same for a chunk's Jacobian (every intermediate carries k tangents; measured where it is used).
+JACOBIAN_BLOCK_ROWS = 256
 
 
 def _blocked_vmap(f, chunk, in_axes, kernel, block: int = 0):
@@ -244,9 +246,10 @@ def _chunk_jacobian(chunk, in_axes, safe, ctx, kernel, outputs, wrt, mode, plain
         undefined = invalid | ~jnp.isfinite(y)[:, None]
         return y, jnp.where(undefined, jnp.nan, jac), x0
 
-    # k tangents multiply the working set: smaller blocks (measured: 65,536 rows x 12 tangents 0.80 s in blocks
-    # of 2,048 rows against 1.13 s unblocked)
-    return _blocked_vmap(one, chunk, in_axes, kernel, block=max(BLOCK_ROWS // 4, 256))
+    # k tangents multiply the working set: smaller blocks. Measured (issue 30, 32,768 rows x 13 tangents, 2 cores,
+    # one session): 0.30 s in blocks of 128-256 rows, 0.33 s of 512, 0.37 s of 1,024, 0.35-0.37 s of 2,048-4,096
+    # (earlier: 65,536 rows 0.80 s in blocks of 2,048 against 1.13 s unblocked)
+    return _blocked_vmap(one, chunk, in_axes, kernel, block=JACOBIAN_BLOCK_ROWS)
 
 
 def _kept_name(model: str, kernel) -> str | None:
