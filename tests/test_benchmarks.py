@@ -280,3 +280,30 @@ def test_issue30_latency_with_kept_kernels_quotes_its_record():
     after = {r["name"]: r["wall_s"] for r in data["same_env"]["results"] if not r["repo"].endswith("base30")}
     goals = data["same_env"]["goals_s"]
     assert after["run_paper"] <= goals["run_paper"] == 1.0 and after["run_rolling"] <= goals["run_rolling"] == 1.5
+
+
+def test_issue30_jacobian_round2_quotes_its_records():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("**Round 2 (2026-12-22, quiet machine).**") :].split("\n\n", 1)[0]
+    before = json.loads((BENCH / "records" / "issue30_jacobian_quiet_before_965fc75.json").read_text())
+    after = json.loads((BENCH / "records" / "issue30_jacobian_quiet_after_fde899c.json").read_text())
+    t0, t1 = before["times_s"], after["times_s"]
+    assert f"`pdm.evaluate` {t0['evaluate']['median']:.3f} s -> {t1['evaluate']['median']:.3f} s" in part
+    assert f"`pdm.jacobian` {t0['jacobian']['median']:.3f} s -> {t1['jacobian']['median']:.3f} s" in part
+    assert f"{before['jacobian_over_forward']:.2f}x -> {after['jacobian_over_forward']:.2f}x" in part
+    sp = after["jacobian_over_forward_spread"]
+    assert f"spread {sp['min']:.2f}-{sp['max']:.2f}" in part
+    assert f"forward {t0['bare_fwd']['median']:.3f} s -> {t1['bare_fwd']['median']:.3f} s" in part
+    assert f"{before['bare_jit_vmap']['ratio']:.2f}x -> {after['bare_jit_vmap']['ratio']:.2f}x" in part
+    assert after["met"]["jacobian"] is False and after["bare_jit_vmap"]["rules_vs_plain_ad_max_rel"] < 1e-10
+
+
+def test_issue30_sensitivity_round2_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("**Local sensitivity, round 2**") :].split("\n\n", 1)[0]
+    d = json.loads((BENCH / "records" / "issue30_sensitivity_quiet_fde899c.json").read_text())
+    sp, pa = d["ratio_ad_to_forward_spread"], d["ratio_plain_ad_to_forward_spread"]
+    assert f"forward {d['wall_s']['forward']:.3f} s, AD {d['wall_s']['local_sensitivity']:.3f} s" in part
+    assert f"**{d['ratio_ad_to_forward']:.2f}x** (per-round {sp['min']:.2f}-{sp['max']:.2f}" in part
+    assert f"{pa['median']:.2f}x" in part and f"{d['ratio_fd_to_forward']:.1f}x" in part
+    assert d["met"] is (d["ratio_ad_to_forward"] <= 3)
