@@ -307,3 +307,34 @@ def test_issue30_sensitivity_round2_quotes_its_record():
     assert f"**{d['ratio_ad_to_forward']:.2f}x** (per-round {sp['min']:.2f}-{sp['max']:.2f}" in part
     assert f"{pa['median']:.2f}x" in part and f"{d['ratio_fd_to_forward']:.1f}x" in part
     assert d["met"] is (d["ratio_ad_to_forward"] <= 3)
+
+
+def test_issue28_vehicle_cost_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("## Issue 28: vehicles through the batch engine") :].split("\n## ", 1)[0]
+    d = json.loads((BENCH / "records" / "issue28_vehicle.json").read_text())
+    t, sp = d["times_s"], d["vehicles_over_objects_spread"]
+    assert f"{t['vehicles']['median']:.3f} s against {d['n']:,d} paper objects {t['objects']['median']:.3f} s" in part
+    assert f"**{d['vehicles_over_objects']:.2f}x** (per-round\n{sp['min']:.2f}-{sp['max']:.2f}" in part
+    nb = sum(v["bit_identical"] for v in d["one_axle"].values())
+    assert f"{nb} of {len(d['one_axle'])} metrics bit-identical" in part
+    assert max(v["max_rel"] for v in d["one_axle"].values()) < 1e-14 and d["vehicles_status_ok"] == 1.0
+
+
+def test_vehicle_benchmark_batches_distinct_bodies():
+    """benchmarks/vehicle.py's vehicles differ row by row (payload mass and CoG height batched, not only the
+    slope): two rows on one slope with different payloads have different periods."""
+    import sys
+
+    import numpy as np
+
+    import pdm
+
+    sys.path.insert(0, str(BENCH))
+    import vehicle
+
+    b, axes = vehicle.vehicles(4, seed=0)
+    (pay,) = b.vehicle.payloads
+    assert np.shape(pay.mass) == (4,) and np.ptp(np.asarray(pay.cog)[:, 2]) > 0
+    m = pdm.evaluate(b, axes, "rolling")
+    assert np.all(np.isfinite(m.t_quarter)) and len(set(np.round(m.t_quarter, 12))) == 4
