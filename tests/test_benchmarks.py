@@ -338,3 +338,30 @@ def test_vehicle_benchmark_batches_distinct_bodies():
     assert np.shape(pay.mass) == (4,) and np.ptp(np.asarray(pay.cog)[:, 2]) > 0
     m = pdm.evaluate(b, axes, "rolling")
     assert np.all(np.isfinite(m.t_quarter)) and len(set(np.round(m.t_quarter, 12))) == 4
+
+
+@pytest.mark.slow  # the MJX twin compiles (about a minute on 2 cores, cold)
+def test_gpu_benchmark_runs_on_two_fake_cpu_devices():
+    """benchmarks/gpu.py (issue 30) on CPU with two XLA host devices at its --quick sizes: every section runs
+    through pdm.evaluate on both devices and the last line is its JSON record."""
+    r = subprocess.run(
+        [sys.executable, str(BENCH / "gpu.py"), "--device", "cpu", "--host-devices", "2", "--quick", "--json"],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    rec = json.loads(r.stdout.strip().splitlines()[-1])
+    assert [d["platform"] for d in rec["devices"]] == ["cpu", "cpu"] and rec["quick"]
+    assert rec["rolling"]["rows"] == 10_000 and rec["rolling"]["finite_t_quarter"] > 0.9
+    assert [m["batch"] for m in rec["mjx"]] == [64, 128] and all(m["env_steps_per_s"] > 0 for m in rec["mjx"])
+    assert rec["map"]["rows"] == 9 and rec["map"]["ok"] == 9
+
+
+def test_issue30_throughput_round2_quotes_its_record():
+    md = (BENCH / "README.md").read_text()
+    part = md[md.index("**Throughput, round 2**") :].split("\n\n", 1)[0]
+    d = json.loads((BENCH / "records" / "issue30_throughput_fde899c.json").read_text())
+    sp = d["ratio_to_closed_form_spread"]
+    assert f"10^6 rows {d['steady_s']['1000000']:.2f} s steady" in part
+    assert f"**{d['ratio_to_closed_form']:.1f}x** (per-round\n{sp['min']:.1f}-{sp['max']:.1f}" in part
+    assert f"**{d['ratio_vs_scipy']:,.0f}x**" in part and f"{d['scipy_rate']:.0f} combinations/s" in part
+    assert d["met"] == {"scipy": False, "closed_form": True}
