@@ -6,7 +6,7 @@ release heading 0-40 deg): each task's end configuration (the small wheel centre
 :func:`pdm.core.ending.end_state` and by :func:`pdm.models.twin.scene.simulate_end` (the stop as geometry, rolling
 friction for the rest). Prints a table per task and the medians; ``--json`` prints one JSON object last.
 
-    python benchmarks/plan.py [--stops 20] [--rests 6] [--seed 27] [--json]
+    python benchmarks/plan.py [--stops 20] [--rests 10] [--seed 27] [--json]
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def _task(rng, kind: str):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stops", type=int, default=20)
-    ap.add_argument("--rests", type=int, default=6)
+    ap.add_argument("--rests", type=int, default=10)
     ap.add_argument("--seed", type=int, default=27)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
@@ -78,7 +78,7 @@ def main():
         for i in range(n):
             p, stop = _task(rng, kind)
             e = end(p, stop)
-            te = simulate_end(p, stop, duration=8.0 if stop is not None else 120.0)
+            te = simulate_end(p, stop, duration=8.0 if stop is not None else min(float(e.t_stop), 180.0) + 15.0)
             arrived = (bool(e.hit) and te.hit) if stop is not None else (bool(e.at_rest) and te.at_rest)
             row = {
                 "kind": kind if stop is None else ("edge" if stop.kind == STOP_EDGE else "post"),
@@ -89,6 +89,8 @@ def main():
                 "position_mm": 1e3 * math.hypot(te.x - float(e.x), te.y - float(e.y)),
                 "heading_deg": math.degrees(abs(te.heading - float(e.heading))),
                 "time_ms": 1e3 * abs(te.time - float(e.time)),
+                "speed_pct": 100 * (te.speed / float(e.speed) - 1) if stop is not None and float(e.speed) > 0 else None,
+                "twin_mu_used": te.mu_used,
             }
             rows.append(row)
             print(
@@ -107,6 +109,8 @@ def main():
                 "max_position_mm": float(np.max([r["position_mm"] for r in sel])),
                 "max_heading_deg": float(np.max([r["heading_deg"] for r in sel])),
             }
+            if kind == "stop":
+                out[f"median_{kind}"]["max_speed_pct"] = float(np.max([abs(r["speed_pct"]) for r in sel]))
             m = out[f"median_{kind}"]
             print(
                 f"{kind}: {m['n']} tasks, median {m['position_mm']:.3f} mm {m['heading_deg']:.4f} deg, "

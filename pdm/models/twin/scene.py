@@ -10,7 +10,17 @@ What the scene adds to the twin's model (edited with ``mujoco.MjSpec``, never by
 * **rolling resistance** (``contact.rolling_resistance`` c_rr > 0): the wheels get ``condim`` 6 and MuJoCo's rolling
   friction coefficient c_rr r_i (a length: MuJoCo bounds the rolling torque by it times the normal force, and the
   rigid model's resistance moment of wheel i is c_rr r_i N_i), and 20 noslip iterations, so the twin can come to
-  rest (without them MuJoCo's soft rolling constraint creeps through the dead band to theta = pi/2);
+  rest (without them MuJoCo's soft rolling constraint creeps through the dead band to theta = pi/2). The wheels'
+  sliding coefficient in that contact is :data:`CONE_MU` (at least ``contact.mu_static``): MuJoCo's elliptic cone
+  bounds the *joint* norm |(f_t / mu, tau_roll / mu_roll)| <= N, so with the real mu the lateral friction the swing
+  needs takes its share of the rolling torque (measured: tau_roll 0.99-0.999 of mu_roll N on two wheels, 0.89 while
+  the small wheel chatters off the floor; 1.2 % less energy lost per half swing than c_rr r_i N_i, the rest heading
+  0.6 deg off after 12 half swings). With CONE_MU the rolling torque is mu_roll N to 1e-4; the wheels' sliding is
+  not what a rest run checks (the plan holds mu_required <= mu_static / safety on the fastest, first swing), and
+  :attr:`TwinEnd.mu_used` reports the friction the twin's contacts used, to compare with ``contact.mu_static``;
+* **the integrator**: RK4 at the twin's time step (MuJoCo's semi-implicit Euler at 0.5 ms gains energy: without
+  rolling resistance its first swing turns 0.27 deg beyond the energy integral's pi - theta_0, RK4's 0.03 deg;
+  with resistance that is most of the remaining rest difference -- benchmarks/README.md, issue 27);
 * the release heading (``release.heading``) through the twin's initial pose (:func:`initial_qpos`).
 
 :func:`simulate_end` runs the scene step by step (``mujoco.mj_step``, the twin's time step) and measures what
@@ -30,19 +40,23 @@ from ...core.ending import STOP_EDGE, STOP_POST, Stop
 from ...core.params import Params
 from .mjcf import build_mjcf, initial_qpos, object_layout
 
-__all__ = ["EDGE_THICKNESS", "TwinEnd", "scene_spec", "scene_xml", "simulate_end"]
+__all__ = ["CONE_MU", "EDGE_THICKNESS", "TwinEnd", "scene_spec", "scene_xml", "simulate_end"]
 
 EDGE_THICKNESS = 0.01  # m
 EDGE_LENGTH = 4.0  # m
 NOSLIP_ITERATIONS = 20  # with rolling resistance (see scene_spec)
+# the wheels' sliding coefficient where they carry rolling friction (see the module docstring): the cone's share of
+# a lateral friction f_t = 0.3 N is then (0.3 / CONE_MU)^2 / 2 = 5e-4 of the rolling torque at most
+CONE_MU = 10.0
 _WHEELS = ("small", "big")
 
 
 class TwinEnd(NamedTuple):
     """The end of a twin run (SI, platform frame as the rigid model's): ``heading`` [rad], ``x``, ``y`` [m] of the
     small wheel centre; ``time`` [s] (contact, or from when the speed stays below ``v_rest``); ``speed`` [m/s] of
-    the small wheel centre then; ``hit``/``at_rest``; ``t``, ``path`` (frames (n,), (n, 2)) and ``headings`` (n,)
-    of the run (every 10 ms) for figures."""
+    the small wheel centre then; ``hit``/``at_rest``; ``mu_used``: the largest |tangential| / normal force of a
+    wheel's floor contact over the run's frames (every 10 ms; what the twin's friction had to supply); ``t``,
+    ``path`` (frames (n,), (n, 2)) and ``headings`` (n,) of the run (every 10 ms) for figures."""
 
     heading: float
     x: float
@@ -51,6 +65,7 @@ class TwinEnd(NamedTuple):
     speed: float
     hit: bool
     at_rest: bool
+    mu_used: float
     t: np.ndarray
     path: np.ndarray
     headings: np.ndarray
@@ -61,6 +76,7 @@ def scene_spec(p: Params, stop: Stop | None = None):
     import mujoco
 
     spec = mujoco.MjSpec.from_string(build_mjcf(p, sensors=False))
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     crr = float(p.contact.rolling_resistance)
     radii = {"small": float(p.object.r_small), "big": float(p.object.r_big)}
     wheel = {g.name: g for g in spec.geoms if g.name in _WHEELS}
@@ -71,7 +87,7 @@ def scene_spec(p: Params, stop: Stop | None = None):
         spec.option.noslip_iterations = max(int(p.twin.noslip_iterations), NOSLIP_ITERATIONS)
         for name, g in wheel.items():
             g.condim = 6
-            g.friction = [float(p.contact.mu_static), 0.0, crr * radii[name]]
+            g.friction = [max(float(p.contact.mu_static), CONE_MU), 0.0, crr * radii[name]]
     if stop is not None and int(stop.kind) in (STOP_EDGE, STOP_POST):
         height = 2.0 * float(p.object.r_big) + 0.05
         g = spec.worldbody.add_geom()
@@ -158,9 +174,25 @@ def simulate_end(p: Params, stop: Stop | None = None, duration: float = 60.0, v_
     hit = False
     last_fast = 0.0
     unwrap = None
+    wheel_ids = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in _WHEELS}
+    f6 = np.zeros(6)
+    mu_used = 0.0
+
+    def friction_used():
+        # |f_t| / N of each wheel's floor contact (the contacts of the state before the last step)
+        nonlocal mu_used
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if stop_id >= 0 and stop_id in (con.geom1, con.geom2):
+                continue
+            if con.geom1 in wheel_ids or con.geom2 in wheel_ids:
+                mujoco.mj_contactForce(m, d, i, f6)
+                if f6[0] > 1e-9:
+                    mu_used = max(mu_used, math.hypot(f6[1], f6[2]) / f6[0])
 
     def sample():
         nonlocal unwrap, last_fast
+        friction_used()
         c, h, v = state()
         unwrap = h if unwrap is None else unwrap + (h - unwrap + math.pi) % (2 * math.pi) - math.pi
         if v > v_rest:
@@ -212,6 +244,7 @@ def simulate_end(p: Params, stop: Stop | None = None, duration: float = 60.0, v_
         speed=v if hit else 0.0,
         hit=hit,
         at_rest=bool(at_rest),
+        mu_used=mu_used,
         t=np.asarray(ts),
         path=np.asarray(path),
         headings=np.asarray(heads),
