@@ -150,16 +150,19 @@ def test_stop_plan_meets_the_goal_in_the_twin_and_its_scene_replays(tmp_path):
     pl = plan(pr)
     assert pl.feasible, pl.message
     # the numbers README.md and docs/plan.md quote (configs/plan_stop_120.yaml's feasible start is its first)
-    assert math.degrees(pl.values["release.heading"]) == pytest.approx(59.319, abs=0.01)
-    assert pl.values["object.r_big"] * 1e3 == pytest.approx(38.215, abs=0.005)
+    assert math.degrees(pl.values["release.heading"]) == pytest.approx(59.332, abs=0.01)
+    assert pl.values["object.r_big"] * 1e3 == pytest.approx(38.213, abs=0.005)
     assert pl.errors["position"] <= 0.003 and pl.errors["heading"] <= math.radians(1)
     assert pl.end["hit"] and pl.end["speed"] <= 0.05 * (1 + 1e-6)
     tc = pl.twin_check
     assert tc["available"] and tc["arrived"]
     assert tc["errors_vs_goal"]["position"] <= 0.003
     assert tc["errors_vs_goal"]["heading"] <= math.radians(1)
-    assert tc["errors_vs_goal"]["position"] == pytest.approx(0.16e-3, abs=0.05e-3)  # quoted: 0.16 mm, 0.005 deg
-    assert math.degrees(tc["errors_vs_goal"]["heading"]) == pytest.approx(0.005, abs=0.002)
+    assert tc["errors_vs_goal"]["position"] == pytest.approx(0.20e-3, abs=0.05e-3)  # quoted: 0.20 mm, 0.010 deg
+    assert math.degrees(tc["errors_vs_goal"]["heading"]) == pytest.approx(0.010, abs=0.002)
+    # the twin in the loop: the first plan met the stop at 50.4 mm/s in the twin, the second within the limit
+    assert tc["speed_within_limit"] and tc["end"]["speed"] <= 0.05
+    assert tc["speed_correction"]["first_twin_speed"] > 0.05 > tc["speed_correction"]["planned_limit"]
     files = handover(pl)
     assert {"plan.json", "report.md", "plan.png", "scene.xml", "small_wheel.stl", "big_wheel.stl", "axle.stl"} <= set(
         files
@@ -215,7 +218,7 @@ def test_quoted_benchmark_numbers_are_the_record():
     """docs/plan.md and benchmarks/README.md quote benchmarks/records/plan.json (python benchmarks/plan.py --json)."""
     rec = json.loads((ROOT / "benchmarks" / "records" / "plan.json").read_text())
     st, rs = rec["median_stop"], rec["median_rest"]
-    assert st["n"] == 20 and rs["n"] == 6
+    assert st["n"] == 20 and rs["n"] == 10
     docs = (ROOT / "docs" / "plan.md").read_text() + (ROOT / "benchmarks" / "README.md").read_text()
     for text in (
         f"{st['position_mm']:.2f} mm and {st['heading_deg']:.3f} deg",
@@ -226,6 +229,7 @@ def test_quoted_benchmark_numbers_are_the_record():
     ):
         assert text in " ".join(docs.split()), text
     assert st["position_mm"] <= 2 and st["heading_deg"] <= 0.5  # the issue's median target, met for stops
+    assert rs["position_mm"] <= 2 and rs["heading_deg"] <= 0.5  # and for rests (RK4, CONE_MU: docs/plan.md)
 
 
 @pytest.mark.slow

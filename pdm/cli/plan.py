@@ -55,6 +55,18 @@ def print_human(pl) -> None:
             f"twin check   {'ok' if tc['ok'] else 'OFF'}: {ev['position'] * k_mm:.3g} {mm}, {ev['heading'] * k_deg:.3g} {deg} from the "
             f"goal ({er['position'] * k_mm:.3g} {mm}, {er['heading'] * k_deg:.3g} {deg} from the rigid model)"
         )
+        if tc.get("speed_within_limit") is not None:
+            sc = tc.get("speed_correction")
+            note = (
+                f" (planned again: the first plan met the stop at {sc['first_twin_speed'] * k_mm:.1f} {mm}/s in the "
+                f"twin, so the rigid limit became {sc['planned_limit'] * k_mm:.2f} {mm}/s)"
+                if sc
+                else ""
+            )
+            print(
+                f"twin speed   {tc['end']['speed'] * k_mm:.1f} {mm}/s at the stop: "
+                f"{'within' if tc['speed_within_limit'] else 'OVER'} the limit{note}"
+            )
     else:
         print(f"twin check   skipped ({tc.get('reason')})")
 

@@ -329,8 +329,42 @@ def _initial_points(problem: PlanProblem) -> list[np.ndarray]:
     return pts
 
 
+#: A stop plan whose twin check meets the stop faster than ``max_speed`` is planned once more with the limit scaled
+#: by the rigid-to-twin speed ratio the check measured, less this margin (the soft contact meets the stop a little
+#: later and faster than the rigid first contact: +0.75 % for configs/plan_stop_120.yaml).
+SPEED_MARGIN = 2e-3
+
+
 def plan(problem: PlanProblem) -> Plan:
-    """Solve a planning task (multi-start augmented Lagrangian over optax L-BFGS) and check it in the twin."""
+    """Solve a planning task (multi-start augmented Lagrangian over optax L-BFGS) and check it in the twin.
+
+    With ``max_speed`` at a stop, the twin is in the loop once: where its speed at contact exceeds the limit, the
+    task is planned again with the limit scaled by the speed ratio of the two models at the first plan (less
+    :data:`SPEED_MARGIN`) and checked again; ``twin_check["speed_correction"]`` says what was done."""
+    pl = _plan(problem)
+    tc = pl.twin_check
+    if (
+        problem.arrive == "stop"
+        and problem.max_speed is not None
+        and tc.get("available")
+        and tc.get("speed_within_limit") is False
+        and pl.end.get("speed", 0.0) > 0
+    ):
+        ratio = float(pl.end["speed"]) / float(tc["end"]["speed"])
+        limit = problem.max_speed * ratio * (1 - SPEED_MARGIN)
+        again = _plan(dataclasses.replace(problem, max_speed=limit))
+        again.problem = problem  # the task as the user stated it (its limit, not the scaled one)
+        again.twin_check["speed_within_limit"] = bool(again.twin_check["end"]["speed"] <= problem.max_speed)
+        again.twin_check["speed_correction"] = {
+            "first_twin_speed": float(tc["end"]["speed"]),
+            "first_rigid_speed": float(pl.end["speed"]),
+            "planned_limit": limit,
+        }
+        return again
+    return pl
+
+
+def _plan(problem: PlanProblem) -> Plan:
     if not problem.free:
         raise ConfigError("free", [], "name at least one free parameter")
     names = tuple(problem.names)

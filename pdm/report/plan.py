@@ -27,6 +27,7 @@ from ..core.geometry import tilted_geometry
 from ..core.jsonsafe import json_safe
 from ..core.params import Params, replace
 from ..core.units import display_unit
+from ..inverse.plan import SPEED_MARGIN
 from ..models.batch import simulate
 from .figures import mpl, png_bytes
 
@@ -215,6 +216,16 @@ def report_md(pl, tol: dict[str, float] | None = None) -> str:
             f"Twin check: **{'ok' if tc['ok'] else 'off'}** -- {ev['position'] * k:.3g} {mm} and {ev['heading'] * kd:.3g} "
             f"{deg} from the goal; {er['position'] * k:.3g} {mm} and {er['heading'] * kd:.3g} {deg} from the rigid model.",
         ]
+        sc = tc.get("speed_correction")
+        if sc:
+            lines += [
+                "",
+                f"Speed at the stop: the first plan met the stop at {sc['first_twin_speed'] * k:.1f} {mm}/s in the twin "
+                f"({sc['first_rigid_speed'] * k:.1f} {mm}/s rigid), over the limit; planned again with the rigid limit "
+                f"{sc['planned_limit'] * k:.2f} {mm}/s (the two models' speed ratio, less "
+                f"{100 * SPEED_MARGIN:.1f} %): the twin now meets it at {te['speed'] * k:.1f} {mm}/s "
+                f"({'within' if tc['speed_within_limit'] else 'still over'} the limit).",
+            ]
     else:
         lines += ["", f"Twin check: skipped ({tc.get('reason')})."]
     lines += ["", "## Constraints", "", "| constraint | value | limit | ok |", "|---|---|---|---|"]
