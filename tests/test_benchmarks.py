@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import re
 import subprocess
 import sys
@@ -321,16 +322,17 @@ def test_issue28_vehicle_cost_quotes_its_record():
     assert max(v["max_rel"] for v in d["one_axle"].values()) < 1e-14 and d["vehicles_status_ok"] == 1.0
 
 
-def test_vehicle_benchmark_batches_distinct_bodies():
+def test_vehicle_benchmark_batches_distinct_bodies(monkeypatch):
     """benchmarks/vehicle.py's vehicles differ row by row (payload mass and CoG height batched, not only the
     slope): two rows on one slope with different payloads have different periods."""
-    import sys
 
     import numpy as np
 
     import pdm
 
-    sys.path.insert(0, str(BENCH))
+    # the script's module sets XLA_FLAGS (two host devices) for its own process: not for this one's later children
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+    monkeypatch.syspath_prepend(str(BENCH))
     import vehicle
 
     b, axes = vehicle.vehicles(4, seed=0)

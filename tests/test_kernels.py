@@ -69,7 +69,7 @@ def test_a_damaged_or_stale_entry_is_rebuilt_never_trusted(tmp_path, damage):
     else:
         entry.write_bytes(b"\x00" * 64)
     _same(good, _small(tmp_path))
-    assert entry.read_bytes().startswith(FORMAT) and len(entry.read_bytes()) == len(blob)  # rewritten whole
+    assert entry.read_bytes().startswith(FORMAT)  # rewritten whole (and verified: see the next line)
     _same(good, _small(tmp_path))  # and the rebuilt entry reads back
     x = np.linspace(0.0, 1.0, 7)
     np.testing.assert_allclose(good[0], np.sin(x) * 3.0, rtol=1e-15)  # the kernel's own values, not a stale program's
@@ -118,7 +118,10 @@ def test_pdm_sim_run_cold_then_warm_prints_the_same_document(tmp_path):
     cmd = [sys.executable, "-m", "pdm.cli", "run", "configs/paper_basic.yaml", "--model", "paper", "--json"]
 
     def run(**env):
-        e = {**os.environ, "PDM_JAX_CACHE": str(tmp_path / "cache"), **env}
+        # not the test process's XLA_FLAGS (a benchmark module imported by another test may have split the CPU into
+        # two XLA devices, where no kernel is kept)
+        e = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+        e.update({"PDM_JAX_CACHE": str(tmp_path / "cache"), **env})
         r = subprocess.run(cmd, cwd=ROOT, env=e, capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
         return r.stdout
@@ -128,3 +131,14 @@ def test_pdm_sim_run_cold_then_warm_prints_the_same_document(tmp_path):
     assert len(kept) == 2  # the chunk's metrics and the mass/inertia
     assert run() == cold
     assert run(PDM_KERNEL_CACHE="0") == cold
+    # Entries lost while JAX's compilation cache keeps the programs: the next process's compile is answered by the
+    # cache, whose executable serialises without its code on CPU; the store verifies what it writes, compiles
+    # afresh, and the process after reads a working entry.
+    for f in kept:
+        f.write_bytes(b"garbage")
+    assert run() == cold
+    rebuilt = sorted((tmp_path / "cache" / "pdm-kernels").glob("*.bin"))
+    assert rebuilt == kept and all(f.read_bytes().startswith(FORMAT) for f in rebuilt)
+    stamp = [f.stat().st_mtime_ns for f in rebuilt]
+    assert run() == cold
+    assert [f.stat().st_mtime_ns for f in rebuilt] == stamp  # read, not rebuilt again

@@ -47,7 +47,7 @@ from .files import WriteError, atomic_write, read_bytes
 __all__ = ["FORMAT", "MAX_ENTRY_BYTES", "SUBDIR", "FileKernelStore", "host_cpu", "source_hash", "store"]
 
 #: First line of every entry; a new layout gets a new number (old entries are then ignored and rebuilt).
-FORMAT = b"pdm-kernel 2\n"
+FORMAT = b"pdm-kernel 3\n"
 SUBDIR = "pdm-kernels"
 #: An entry larger than this is not read (the rolling model's chunk: ~1.7 MB).
 MAX_ENTRY_BYTES = 64 << 20
@@ -129,10 +129,9 @@ class FileKernelStore:
             header = json.loads(header_line)
             if not sep or header.get("key") != text or header.get("sha256") != hashlib.sha256(payload).hexdigest():
                 return None
-            exe, in_tree, out_tree = pickle.loads(payload)  # verified above: our own bytes, as the key says
-            return serialize_executable.deserialize_and_load(exe, in_tree, out_tree)
-        except Exception:
+        except (ValueError, OSError, UnicodeDecodeError, AttributeError):
             return None
+        return _load(payload)  # verified above: our own bytes, as the key says
 
     def _write(self, path: Path, text: str, payload: bytes) -> None:
         header = json.dumps({"key": text, "sha256": hashlib.sha256(payload).hexdigest()}).encode()
@@ -143,6 +142,30 @@ class FileKernelStore:
         except (OSError, WriteError):  # a read-only or full cache folder: the kernel still runs, it is not kept
             pass
 
+    def _build(self, fun: Callable, tree, specs, leaves, key: str, path: Path, text: str):
+        """Compile ``fun`` ahead of time and keep its executable, verified: the entry is loaded back and called on
+        ``leaves``, and kept only if it gives the compiled function's bits. An executable that JAX's persistent
+        compilation cache answered serialises without its code on CPU (measured: it loads, then fails with
+        "Function ... not found"), so a program the cache knows is compiled once more under a fresh name -- a
+        new cache key, a real compile -- before it is given up."""
+
+        def flat(*xs):
+            return fun(*jax.tree_util.tree_unflatten(tree, xs))
+
+        first = None
+        for attempt in range(2):
+            flat.__name__ = f"pdm_kernel_{key[:16]}" + (f"_{os.urandom(4).hex()}" if attempt else "")
+            compiled = jax.jit(flat).lower(*specs).compile()
+            first = first or compiled
+            try:
+                payload = pickle.dumps(serialize_executable.serialize(compiled))
+            except (ValueError, NotImplementedError, TypeError, pickle.PicklingError):
+                return first  # e.g. constants XLA cannot serialise: compiled in every process, as without a store
+            if _same(_load(payload), compiled, leaves):
+                self._write(path, text, payload)
+                return compiled
+        return first
+
     def call(self, name: str, fun: Callable, statics: str, *args):
         leaves, tree = jax.tree_util.tree_flatten(args)
         if jax.local_device_count() != 1 or any(isinstance(x, jax.core.Tracer) for x in leaves):
@@ -151,23 +174,42 @@ class FileKernelStore:
         text = self.key_text(name, statics, tree, specs)
         key = hashlib.sha256(text.encode()).hexdigest()
         run = self._loaded.get(key)
-        if run is None:
-            path = self.folder / f"{key}.bin"
-            run = self._read(path, text)
-            if run is None:
-
-                def flat(*xs):
-                    return fun(*jax.tree_util.tree_unflatten(tree, xs))
-
-                run = jax.jit(flat).lower(*specs).compile()
-                try:
-                    payload = pickle.dumps(serialize_executable.serialize(run))
-                except (ValueError, NotImplementedError, TypeError, pickle.PicklingError):
-                    pass  # e.g. constants XLA cannot serialise: compiled in every process, as without a store
-                else:
-                    self._write(path, text, payload)
-            self._loaded[key] = run
+        if run is not None:
+            return run(*leaves)
+        path = self.folder / f"{key}.bin"
+        run = self._read(path, text)
+        if run is not None:
+            try:  # the first call of a loaded entry is its last check: one that does not run is rebuilt
+                out = jax.block_until_ready(run(*leaves))
+            except (jax.errors.JaxRuntimeError, RuntimeError, TypeError, ValueError):
+                run = None
+            else:
+                self._loaded[key] = run
+                return out
+        run = self._loaded[key] = self._build(fun, tree, specs, leaves, key, path, text)
         return run(*leaves)
+
+
+def _load(payload: bytes):
+    """The executable of an entry's payload, loaded, or None."""
+    try:
+        exe, in_tree, out_tree = pickle.loads(payload)
+        return serialize_executable.deserialize_and_load(exe, in_tree, out_tree)
+    except Exception:  # unpickling and XLA's loader raise many kinds: any means not kept
+        return None
+
+
+def _same(loaded, compiled, leaves) -> bool:
+    """Whether ``loaded`` runs and gives ``compiled``'s outputs to the bit (NaN where NaN). An executable without
+    its code fails only when its outputs are read (dispatch is asynchronous): they are read inside the check."""
+    if loaded is None:
+        return False
+    try:
+        a = [np.asarray(x) for x in jax.tree_util.tree_leaves(loaded(*leaves))]
+        b = [np.asarray(x) for x in jax.tree_util.tree_leaves(compiled(*leaves))]
+    except (jax.errors.JaxRuntimeError, RuntimeError, TypeError, ValueError):
+        return False
+    return len(a) == len(b) and all(np.array_equal(x, y, equal_nan=x.dtype.kind in "fc") for x, y in zip(a, b))
 
 
 def store() -> FileKernelStore | None:
