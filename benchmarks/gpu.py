@@ -7,7 +7,8 @@
 Every section runs through the user's path (``pdm.evaluate``: fixed-size chunks dealt round-robin to the local
 devices, a lone MJX chunk sharded over them), float64, one warm-up call untimed (its compile time stated), then the
 best of ``--repeats``. On CPU the numbers are the machinery's check, not a GPU measurement. The last stdout line
-with ``--json`` is one JSON object: ``{"machine", "devices", "rolling", "mjx", "map", "wall_s"}``.
+with ``--json`` is one JSON object: ``{"machine", "devices", "rolling", "mjx", "map" (None with ``--map 0``),
+"wall_s"}``.
 """
 
 from __future__ import annotations
@@ -24,16 +25,28 @@ def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="auto", choices=["auto", "cpu", "gpu"], help="JAX platform (default: auto)")
     ap.add_argument("--host-devices", type=int, default=1, help="XLA host devices on CPU")
-    ap.add_argument("--rows", type=int, default=10_000_000, help="rolling-model rows")
-    ap.add_argument("--batches", default="1024,4096,16384,65536", help="MJX batch sizes, comma-separated")
-    ap.add_argument("--steps", type=int, default=1000, help="physics steps per MJX simulation (0.5 s at the default)")
-    ap.add_argument("--map", type=int, default=20, help="the twin map's side (slope x r_big)")
-    ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--quick", action="store_true", help="10^4 rows, batches 64,128, 100 steps, a 3 x 3 map")
+    ap.add_argument("--rows", type=int, default=None, help="rolling-model rows (10^7; --quick 10^4)")
+    ap.add_argument(
+        "--batches", default=None, help="MJX batch sizes, comma-separated (1024,4096,16384,65536; --quick 64,128)"
+    )
+    ap.add_argument(
+        "--steps", type=int, default=None, help="physics steps per MJX simulation (1000 = 0.5 s; --quick 100)"
+    )
+    ap.add_argument(
+        "--map", type=int, default=None, help="the twin map's side, slope x r_big (20; --quick 3); 0: no map"
+    )
+    ap.add_argument("--repeats", type=int, default=None, help="timed calls per case, the best kept (2; --quick 1)")
+    ap.add_argument("--quick", action="store_true", help="the small sizes (each given option still wins)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    if args.quick:
-        args.rows, args.batches, args.steps, args.map, args.repeats = 10_000, "64,128", 100, 3, 1
+    sizes = (
+        dict(rows=10_000, batches="64,128", steps=100, map=3, repeats=1)
+        if args.quick
+        else dict(rows=10_000_000, batches="1024,4096,16384,65536", steps=1000, map=20, repeats=2)
+    )
+    for k, v in sizes.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
     return args
 
 
@@ -128,11 +141,12 @@ def main() -> int:
         f"rolling: {roll['rows']:,d} rows in {roll['best_s']:.2f} s ({roll['rows_per_s']:,.0f} rows/s)", file=sys.stderr
     )
     mj = mjx([int(x) for x in args.batches.split(",") if x.strip()], args.steps, args.repeats)
-    mp = twin_map(args.map, args.repeats)
-    print(
-        f"twin map {mp['side']} x {mp['side']}: {mp['best_s']:.1f} s (first {mp['first_s']:.1f} s), {mp['ok']} ok",
-        file=sys.stderr,
-    )
+    mp = twin_map(args.map, args.repeats) if args.map > 0 else None
+    if mp is not None:
+        print(
+            f"twin map {mp['side']} x {mp['side']}: {mp['best_s']:.1f} s (first {mp['first_s']:.1f} s), {mp['ok']} ok",
+            file=sys.stderr,
+        )
     record = {
         "script": "gpu",
         "machine": machine(),

@@ -342,20 +342,22 @@ def test_vehicle_benchmark_batches_distinct_bodies(monkeypatch):
     assert np.all(np.isfinite(m.t_quarter)) and len(set(np.round(m.t_quarter, 12))) == 4
 
 
-@pytest.mark.slow  # the MJX twin compiles (about a minute on 2 cores, cold)
+@pytest.mark.slow  # the MJX twin compiles (about 30 s on 2 cores, cold)
 def test_gpu_benchmark_runs_on_two_fake_cpu_devices():
-    """benchmarks/gpu.py (issue 30) on CPU with two XLA host devices at its --quick sizes: every section runs
-    through pdm.evaluate on both devices and the last line is its JSON record."""
+    """benchmarks/gpu.py (issue 30) on CPU with two XLA host devices at its --quick sizes, one MJX batch and no
+    map (each is one more MJX compile, ~30 s: the CI budget): the sections run through pdm.evaluate on both
+    devices and the last line is its JSON record."""
     r = subprocess.run(
-        [sys.executable, str(BENCH / "gpu.py"), "--device", "cpu", "--host-devices", "2", "--quick", "--json"],
+        [sys.executable, str(BENCH / "gpu.py"), "--device", "cpu", "--host-devices", "2", "--quick",
+         "--batches", "64", "--map", "0", "--json"],
         capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
     rec = json.loads(r.stdout.strip().splitlines()[-1])
     assert [d["platform"] for d in rec["devices"]] == ["cpu", "cpu"] and rec["quick"]
     assert rec["rolling"]["rows"] == 10_000 and rec["rolling"]["finite_t_quarter"] > 0.9
-    assert [m["batch"] for m in rec["mjx"]] == [64, 128] and all(m["env_steps_per_s"] > 0 for m in rec["mjx"])
-    assert rec["map"]["rows"] == 9 and rec["map"]["ok"] == 9
+    assert [m["batch"] for m in rec["mjx"]] == [64] and rec["mjx"][0]["env_steps_per_s"] > 0
+    assert rec["map"] is None
 
 
 def test_issue30_throughput_round2_quotes_its_record():
