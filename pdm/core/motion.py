@@ -104,6 +104,9 @@ _VG = np.polynomial.chebyshev.chebvander(2 * _UG - 1, _NC)  # (NG, NC + 1): valu
 
 
 def _dot(a, b):
+    """a . b over the last axis as a product and a sum: under ``vmap`` a ``@`` of two per-row vectors is a batched
+    1 x n by n x 1 matmul, which XLA's CPU backend runs one tiny matmul per row (measured 18.8 ms against 1.7 ms
+    for 32,768 rows of 20; benchmarks/README.md, issue 30)."""
     return jnp.sum(a * b, axis=-1)
 
 

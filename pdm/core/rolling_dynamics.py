@@ -121,17 +121,24 @@ def _dh_dx(x, e):
     return jnp.where(small, series, closed)
 
 
-def _w_partials_of(theta, c, w, pieces):
-    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form from the pieces of :func:`_w_terms` (no new
-    transcendental): dw/dtheta from the equation of motion, dw/dq from the derivatives of i_c, i_s, i_1."""
+def _dw_dq_and_dtheta(theta, c, w, pieces):
+    """(dw/dq, dw/dtheta) from the pieces of :func:`_w_terms` (no new transcendental): dw/dq from the derivatives
+    of i_c, i_s, i_1, dw/dtheta from the equation of motion."""
     J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
-    q, e, den, i_c, i_s, i_1, x, ct, st = pieces
+    q, e, den, i_c, i_s, _i_1, x, ct, st = pieces
     di_c = (ct - e + q * theta * e - 2 * q * i_c) / den
     di_s = (st - theta * e - 2 * q * i_s) / den
     di_1 = theta**2 * _dh_dx(x, e)
-    dw_dq = (2 / J) * (G * di_c - C * H1 * di_s - C * H0 * di_1)
     k = 2 / J
-    dw = jnp.stack(
+    return k * (G * di_c - C * H1 * di_s - C * H0 * di_1), k * (G * ct - C * (H0 + H1 * st + H2 * w))
+
+
+def _dw_dc(c, q, w, dw_dq, i_c, i_s, i_1):
+    """dw/dc (..., 6): linear in (w, dw/dq, i_c, i_s, i_1), so the same line gives one heading's partials from its
+    values and a weighted sum of partials over headings from the same weighted sums."""
+    J, C, H0, H1, H2 = c[0], c[2], c[3], c[4], c[5]
+    k = 2 / J
+    return jnp.stack(
         [
             -w / J - dw_dq * q / J,  # J (directly and through q)
             k * i_c,  # G
@@ -139,41 +146,26 @@ def _w_partials_of(theta, c, w, pieces):
             -k * C * i_1,  # H0
             -k * C * i_s,  # H1
             dw_dq * 2 * C / J,  # H2
-        ]
+        ],
+        axis=-1,
     )
-    dw_dtheta = k * (G * ct - C * (H0 + H1 * st + H2 * w))
-    return dw, dw_dtheta
+
+
+def _w_partials_of(theta, c, w, pieces):
+    """(dw/dc (6,), dw/dtheta) of :func:`_w` in closed form from the pieces of :func:`_w_terms`."""
+    q, _e, _den, i_c, i_s, i_1 = pieces[:6]
+    dw_dq, dw_dtheta = _dw_dq_and_dtheta(theta, c, w, pieces)
+    return _dw_dc(c, q, w, dw_dq, i_c, i_s, i_1), dw_dtheta
 
 
 def _w_partials_dot(H, theta, c, w, pieces):
     """(sum_i H_ki dw(theta_i)/dc (K, 6), dw/dtheta at every theta_i (n,)) from the pieces of :func:`_w_terms` at
     n headings theta (n,) and K weight vectors H (K, n): the partials contracted with the weights without forming
-    the n x 6 matrix -- each of the six is a fixed combination of five node sums (w, dw/dq, i_c, i_s, i_1)."""
-    J, G, C, H0, H1, H2 = c[0], c[1], c[2], c[3], c[4], c[5]
-    q, e, den, i_c, i_s, i_1, x, ct, st = pieces
-    di_c = (ct - e + q * theta * e - 2 * q * i_c) / den
-    di_s = (st - theta * e - 2 * q * i_s) / den
-    di_1 = theta**2 * _dh_dx(x, e)
-    k = 2 / J
-    dw_dq = k * (G * di_c - C * H1 * di_s - C * H0 * di_1)
-
-    def S(v):
-        return jnp.sum(H * v, axis=-1)
-
-    Sw, Sdq, Sic, Sis, Si1 = S(w), S(dw_dq), S(i_c), S(i_s), S(i_1)
-    q0 = q[0]  # the same at every node
-    dc = jnp.stack(
-        [
-            -Sw / J - Sdq * q0 / J,
-            k * Sic,
-            k * (-H1 * Sis - H0 * Si1) + Sdq * 2 * H2 / J,
-            -k * C * Si1,
-            -k * C * Sis,
-            Sdq * 2 * C / J,
-        ],
-        axis=-1,
-    )
-    return dc, k * (G * ct - C * (H0 + H1 * st + H2 * w))
+    the n x 6 matrix -- :func:`_dw_dc` of five node sums."""
+    q, _e, _den, i_c, i_s, i_1 = pieces[:6]
+    dw_dq, dw_dtheta = _dw_dq_and_dtheta(theta, c, w, pieces)
+    sums = [jnp.sum(H * v, axis=-1) for v in (w, dw_dq, i_c, i_s, i_1)]
+    return _dw_dc(c, q[0], *sums), dw_dtheta  # q is the same at every node
 
 
 def _w_partials(theta, c):
