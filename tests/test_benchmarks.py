@@ -258,26 +258,30 @@ def test_issue30_latency_line_quotes_its_record():
         assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
 
 
-def test_issue30_latency_without_pint_quotes_its_record():
+def _latency_paragraph(heading: str, pattern: str):
+    """(the README paragraph that starts with ``heading``, its latency record) -- the record's name is quoted in it."""
     md = (BENCH / "README.md").read_text()
-    part = md[md.index("**First answers without pint**") :].split("\n\n", 1)[0]
-    (rec,) = (BENCH / "records").glob("issue30_latency_warm_units_*.json")
+    part = md[md.index(heading) :].split("\n\n", 1)[0]
+    (rec,) = (BENCH / "records").glob(pattern)
     assert rec.name in part
-    for r in json.loads(rec.read_text())["results"]:
-        assert r["rc"] == 0 and r["cache"] == "warm"
+    return part, json.loads(rec.read_text())
+
+
+def _quotes_runs(part: str, results, cache: str):
+    for r in results:
+        assert r["rc"] == 0 and r["cache"] == cache
         assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
 
 
+def test_issue30_latency_without_pint_quotes_its_record():
+    part, rec = _latency_paragraph("**First answers without pint**", "issue30_latency_warm_units_*.json")
+    _quotes_runs(part, rec["results"], "warm")
+
+
 def test_issue30_latency_with_kept_kernels_quotes_its_record():
-    md = (BENCH / "README.md").read_text()
-    part = md[md.index("**First answers with kept kernels**") :].split("\n\n", 1)[0]
-    (rec,) = (BENCH / "records").glob("issue30_latency_kernels_*.json")
-    assert rec.name in part
-    data = json.loads(rec.read_text())
+    part, data = _latency_paragraph("**First answers with kept kernels**", "issue30_latency_kernels_*.json")
     for key in ("same_env", "ml_dtypes_070", "cold"):
-        for r in data[key]["results"]:
-            assert r["rc"] == 0 and r["cache"] == ("cold" if key == "cold" else "warm")
-            assert f"{r['wall_s']:.2f} s / {r['cpu_s']:.2f} s" in part
+        _quotes_runs(part, data[key]["results"], "cold" if key == "cold" else "warm")
     after = {r["name"]: r["wall_s"] for r in data["same_env"]["results"] if not r["repo"].endswith("base30")}
     goals = data["same_env"]["goals_s"]
     assert after["run_paper"] <= goals["run_paper"] == 1.0 and after["run_rolling"] <= goals["run_rolling"] == 1.5

@@ -19,7 +19,7 @@ import contextvars
 from collections.abc import Callable, Iterator
 from typing import Protocol
 
-__all__ = ["KernelStore", "active", "call", "kept"]
+__all__ = ["KernelStore", "call", "kept"]
 
 
 class KernelStore(Protocol):
@@ -42,11 +42,6 @@ def kept(store: KernelStore | None) -> Iterator[None]:
         yield
     finally:
         _STORE.reset(token)
-
-
-def active() -> KernelStore | None:
-    """The store installed by the innermost :func:`kept` block, or None."""
-    return _STORE.get()
 
 
 def call(name: str | None, fun: Callable, statics: str, *args):
